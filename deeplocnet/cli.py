@@ -1,0 +1,87 @@
+"""The ``deeplocnet`` command: one entry point, one subcommand per job.
+
+Each subcommand lives in the package that owns the job, as a module with
+``add_arguments(parser)`` and ``run(args) -> int``. Modules are imported only
+when their subcommand runs, so ``deeplocnet demo`` never loads torch.
+
+Errors a user can fix (bad file, bad value) are raised as ``ValueError`` or
+``OSError`` and printed here as one line; set ``DEEPLOCNET_TRACEBACK=1`` to
+see the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from deeplocnet import __version__
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("deeplocnet.sim.cli_simulate", "simulate a labelled (de, dr, LOS) dataset"),
+    "show-layout": ("deeplocnet.sim.cli_show_layout", "draw a floor plan, APs, RSSI and LOS"),
+    "train": ("deeplocnet.train.cli_train", "train a LOS/NLOS classifier (torch)"),
+    "evaluate-classifier": (
+        "deeplocnet.train.cli_evaluate",
+        "accuracy, balanced accuracy, AUC and calibration of a classifier",
+    ),
+    "build-default-model": (
+        "deeplocnet.train.cli_build_default",
+        "rebuild the shipped default model from simulated data",
+    ),
+    "localize": ("deeplocnet.sim.cli_localize", "simulated localisation trials (PF / FastSLAM)"),
+    "experiments": ("deeplocnet.sim.cli_experiments", "the paper's Table II grid, with plots"),
+    "replay": ("deeplocnet.sim.cli_replay", "replay a recorded trial (wifi.csv, odom.csv)"),
+    "demo": ("deeplocnet.sim.cli_demo", "the Office 2D grid on the shipped model, in minutes"),
+    "bench": ("deeplocnet.bench.cli_bench", "latency and memory benchmarks with budgets"),
+}
+
+
+def _usage() -> str:
+    width = max(len(n) for n in COMMANDS)
+    rows = "\n".join(f"  {n.ljust(width)}  {h}" for n, (_, h) in COMMANDS.items())
+    return (
+        f"usage: deeplocnet COMMAND [options]   (deeplocnet COMMAND --help)\n\ncommands:\n{rows}\n"
+        "\nexport-model (a separate command) writes model.onnx, model.npz and lut.npz.\n"
+    )
+
+
+def run_command(prog: str, module_name: str, argv: list[str], description: str) -> int:
+    """Parse ``argv`` for one command module and run it, turning user errors into one line."""
+    module = importlib.import_module(module_name)
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    module.add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return int(module.run(args) or 0)
+    except (ValueError, OSError, KeyError) as exc:
+        if os.environ.get("DEEPLOCNET_TRACEBACK"):
+            raise
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"{prog}: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        sys.stdout.write(_usage())
+        return 0
+    if argv[0] == "--version":
+        print(f"deeplocnet {__version__}")
+        return 0
+    name = argv[0]
+    if name not in COMMANDS:
+        print(f"deeplocnet: error: unknown command {name!r}; run 'deeplocnet --help'", file=sys.stderr)
+        return 2
+    module_name, help_text = COMMANDS[name]
+    return run_command(f"deeplocnet {name}", module_name, argv[1:], help_text)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
