@@ -1,0 +1,19 @@
+"""The phone-side runtime: numpy and the standard library only.
+
+    from deeplocnet.runtime import Classifier, ParticleFilter, RangingModel
+    clf = Classifier.load_default()                  # shipped model, LUT form
+    pf = ParticleFilter(aps, n_particles=3000, mode="sc", classifier=clf,
+                        initial_position=start, seed=0)
+    for delta, rssi in stream:                       # metres, dBm (NaN = not heard)
+        pf.predict(delta)
+        pf.update(rssi)
+        mean, cov = pf.estimate()
+
+Shapes: ``aps`` is ``(M, dim)`` with dim 2 or 3; a reading vector is ``(M,)``
+in the same order. Units: metres, dBm, MHz. Probabilities are
+``[p_LOS, p_NLOS]``.
+"""
+
+from deeplocnet.runtime.ranging import RangingModel, free_space_loss_db
+
+__all__ = ["RangingModel", "free_space_loss_db"]
