@@ -1,0 +1,61 @@
+"""Small helpers: atomic file writes and JSON-safe values.
+
+    with atomic_path("out/model.npz") as tmp:   # write to tmp; renamed on success
+        np.savez(tmp, ...)
+
+A failed write leaves no file under the final name (the temp file is removed).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+TEMP_SUFFIX = ".partial"
+
+
+def temp_name(path: str | os.PathLike[str]) -> str:
+    """A fresh hidden temp name beside ``path`` (same directory, so rename is atomic)."""
+    path = os.fspath(path)
+    folder, base = os.path.split(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=TEMP_SUFFIX, dir=folder)
+    os.close(fd)
+    return tmp
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[str]:
+    """Yield a temp path; on success rename it to ``path``, on error delete it."""
+    tmp = temp_name(path)
+    try:
+        yield tmp
+        os.replace(tmp, os.fspath(path))
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy / torch scalars and arrays turned into plain JSON types."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if hasattr(value, "detach"):  # a torch tensor, without importing torch
+        value = value.detach().cpu().numpy()
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None  # JSON has no NaN; readers in other languages choke on it
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return str(value)

@@ -1,0 +1,316 @@
+"""``lut.npz``: p_LOS tabulated on a (de, dr) grid, so a filter step costs the same
+whatever the network's size.
+
+    meta = write_lut(model_or_checkpoint_or_fn, "lut.npz")   # grid chosen for 2e-3
+    meta = write_lut(model, "lut.npz", grid=257, axis_transform="log1p")
+    p = interpolate(de_axis, dr_axis, table, "log1p", de, dr)  # reference reader
+
+Contract (docs/FORMATS.md): axes start at 0 and are uniform in the
+transformed coordinate (``none`` or ``log1p``); p_LOS is bilinear in that
+coordinate inside a cell and clamped outside the grid.
+
+Domain: ``de`` in [0, 60] m (four times the paper's 15 m sensing range, so
+building-scale distances are covered) and ``dr`` in [0, 1000] m (free-space
+range of a -100 dBm reading at 0 dBm and 2.4 GHz is about 977 m; no phone
+reports weaker). The grid is the smallest ``2^k + 1`` nodes per axis whose
+max error against the network is below ``safety * tolerance``; the error is
+measured at every node of the grid refined twice (which holds every cell
+centre and edge midpoint) and at random points uniform in metres and in the
+transformed coordinate.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from deeplocnet.export._io import atomic_path, jsonable
+from deeplocnet.export.source import TRANSFORMS, ExportModel, load_source
+from numpy.typing import ArrayLike, NDArray
+
+DE_MAX_M = 60.0
+DR_MAX_M = 1000.0
+TOLERANCE = 2e-3
+SAFETY = 0.8  # choose a grid at 80 % of the bound, so other random points stay under it
+GRID_SIZES = (17, 33, 65, 129, 257, 513, 1025)  # each refines the previous by 2
+N_RANDOM = 100_000
+BATCH = 32_768  # rows per forward pass: keeps network D's activations near 130 MB
+
+PLos = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[Any]]
+
+
+@dataclass
+class Grid:
+    """A tabulated grid and its measured error."""
+
+    axis_transform: str
+    de_axis: NDArray[np.float64]
+    dr_axis: NDArray[np.float64]
+    p_los: NDArray[np.float32]
+    max_error: float
+    error_at: tuple[float, float]
+    n_points: int
+
+
+def as_predictor(source: Any) -> tuple[PLos, dict[str, Any]]:
+    """``(fn(de, dr) -> p_LOS, source meta)`` from a model, checkpoint, path or callable."""
+    if callable(source) and not isinstance(source, ExportModel):
+
+        def fn(de: NDArray[np.float64], dr: NDArray[np.float64]) -> NDArray[Any]:
+            p = np.asarray(source(de, dr))
+            return p[:, 0] if p.ndim == 2 else p
+
+        return fn, {}
+    from deeplocnet.export.npz import predict_proba
+
+    model = load_source(source)
+
+    def fn_model(de: NDArray[np.float64], dr: NDArray[np.float64]) -> NDArray[Any]:
+        return predict_proba(model, de, dr)[:, 0]
+
+    meta = dict(model.meta)
+    meta["parameters"] = model.parameters
+    return fn_model, meta
+
+
+def evaluate(fn: PLos, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
+    """``fn`` over flat inputs in batches, as float64."""
+    de_a = np.asarray(de, dtype=np.float64).ravel()
+    dr_a = np.asarray(dr, dtype=np.float64).ravel()
+    out = np.empty(de_a.size)
+    for s in range(0, de_a.size, BATCH):
+        out[s : s + BATCH] = np.asarray(
+            fn(de_a[s : s + BATCH], dr_a[s : s + BATCH]), dtype=np.float64
+        )
+    return out
+
+
+def forward(transform: str, d: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.log1p(d) if transform == "log1p" else np.asarray(d, dtype=np.float64)
+
+
+def inverse(transform: str, u: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.expm1(u) if transform == "log1p" else np.asarray(u, dtype=np.float64)
+
+
+def make_axis(d_max: float, n: int, transform: str) -> NDArray[np.float64]:
+    """``n`` nodes from 0 to ``d_max`` metres, uniform in the ``transform`` coordinate."""
+    if transform not in TRANSFORMS:
+        raise ValueError(f"axis_transform == {transform!r}, must be one of {TRANSFORMS}")
+    if not (n >= 2 and d_max > 0):
+        raise ValueError(f"grid n == {n}, d_max == {d_max}: need n >= 2 and d_max > 0")
+    axis = inverse(transform, np.linspace(0.0, float(forward(transform, np.float64(d_max))), n))
+    axis[0], axis[-1] = 0.0, d_max
+    return axis
+
+
+def tabulate(
+    fn: PLos, de_axis: NDArray[np.float64], dr_axis: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """p_LOS at every node, shape ``(len(de_axis), len(dr_axis))``, float64."""
+    de, dr = np.meshgrid(de_axis, dr_axis, indexing="ij")
+    return evaluate(fn, de, dr).reshape(de.shape)
+
+
+def interpolate(
+    de_axis: NDArray[np.float64],
+    dr_axis: NDArray[np.float64],
+    table: NDArray[Any],
+    transform: str,
+    de: ArrayLike,
+    dr: ArrayLike,
+) -> NDArray[np.float64]:
+    """Bilinear in the transformed coordinate, clamped: the reference LUT reader.
+
+    Cells are found by ``searchsorted`` on the axes in metres (the runtime
+    uses arithmetic instead), so the two readers are independent.
+    """
+    t = np.asarray(table, dtype=np.float64)
+    wi, i = _cell(de_axis, transform, np.asarray(de, dtype=np.float64).ravel())
+    wj, j = _cell(dr_axis, transform, np.asarray(dr, dtype=np.float64).ravel())
+    lo = t[i, j] + wj * (t[i, j + 1] - t[i, j])
+    hi = t[i + 1, j] + wj * (t[i + 1, j + 1] - t[i + 1, j])
+    out: NDArray[np.float64] = lo + wi * (hi - lo)
+    return out
+
+
+def _cell(
+    axis: NDArray[np.float64], transform: str, d: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    d = np.clip(d, axis[0], axis[-1])
+    i = np.clip(np.searchsorted(axis, d, side="right") - 1, 0, axis.size - 2)
+    u0, u1 = forward(transform, axis[i]), forward(transform, axis[i + 1])
+    return np.clip((forward(transform, d) - u0) / (u1 - u0), 0.0, 1.0), i
+
+
+def random_points(
+    de_max: float, dr_max: float, n: int, seed: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``n`` points: half uniform in metres, half uniform in log1p (dense near 0)."""
+    rng = np.random.default_rng(seed)
+    h = n // 2
+    de = np.concatenate(
+        [rng.uniform(0, de_max, h), np.expm1(rng.uniform(0, np.log1p(de_max), n - h))]
+    )
+    dr = np.concatenate(
+        [rng.uniform(0, dr_max, h), np.expm1(rng.uniform(0, np.log1p(dr_max), n - h))]
+    )
+    return de, dr
+
+
+def choose_grid(
+    fn: PLos,
+    *,
+    de_max: float = DE_MAX_M,
+    dr_max: float = DR_MAX_M,
+    tolerance: float = TOLERANCE,
+    grid: int | None = None,
+    axis_transform: str | None = None,
+    n_random: int = N_RANDOM,
+    seed: int = 0,
+) -> Grid:
+    """The smallest grid (over ``GRID_SIZES`` and both transforms) within the bound.
+
+    With ``grid`` and/or ``axis_transform`` fixed, only those are tried. If no
+    candidate is within ``SAFETY * tolerance`` the most accurate one is
+    returned; the caller compares ``max_error`` against the bound.
+    """
+    sizes = (grid,) if grid is not None else GRID_SIZES
+    if min(sizes) < 2:
+        raise ValueError(f"--lut-grid == {grid}, must be >= 2")
+    transforms = (axis_transform,) if axis_transform else ("log1p", "none")
+    de_r, dr_r = random_points(de_max, dr_max, n_random, seed)
+    truth_r = evaluate(fn, de_r, dr_r)
+    best: Grid | None = None
+    for transform in transforms:
+        coarse: NDArray[np.float64] | None = None
+        for n in sizes:
+            if (
+                best is not None
+                and best.max_error <= SAFETY * tolerance
+                and n >= best.p_los.shape[0]
+            ):
+                break  # this transform cannot beat the grid already found
+            de_a, dr_a = make_axis(de_max, n, transform), make_axis(dr_max, n, transform)
+            table = (
+                coarse
+                if coarse is not None and coarse.shape == (n, n)
+                else tabulate(fn, de_a, dr_a)
+            )
+            # the grid refined twice: its nodes are this grid's nodes, edge midpoints, cell centres
+            de_f, dr_f = (
+                make_axis(de_max, 2 * n - 1, transform),
+                make_axis(dr_max, 2 * n - 1, transform),
+            )
+            fine = tabulate(fn, de_f, dr_f)
+            coarse = fine
+            g = _measure(
+                transform, de_a, dr_a, table, fn, (de_f, dr_f, fine), (de_r, dr_r, truth_r)
+            )
+            if (
+                best is None
+                or g.max_error < best.max_error
+                and (best.max_error > SAFETY * tolerance or n < best.p_los.shape[0])
+            ):
+                best = g
+            if g.max_error <= SAFETY * tolerance:
+                break
+    assert best is not None
+    return best
+
+
+def _measure(
+    transform: str,
+    de_a: NDArray[np.float64],
+    dr_a: NDArray[np.float64],
+    table: NDArray[np.float64],
+    fn: PLos,
+    fine: tuple[NDArray[np.float64], ...],
+    rand: tuple[NDArray[np.float64], ...],
+) -> Grid:
+    p32 = table.astype(np.float32)  # measure the table as stored
+    de_f, dr_f, truth_f = fine
+    mde, mdr = np.meshgrid(de_f, dr_f, indexing="ij")
+    de_all = np.concatenate([mde.ravel(), rand[0]])
+    dr_all = np.concatenate([mdr.ravel(), rand[1]])
+    truth = np.concatenate([truth_f.ravel(), rand[2]])
+    err = np.abs(interpolate(de_a, dr_a, p32, transform, de_all, dr_all) - truth)
+    k = int(np.argmax(err))
+    return Grid(
+        transform, de_a, dr_a, p32, float(err[k]), (float(de_all[k]), float(dr_all[k])), err.size
+    )
+
+
+def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[str, Any]:
+    """The arrays of ``lut.npz`` for a measured grid."""
+    meta = {
+        "schema": 1,
+        "kind": "lut",
+        "quantity": "p_LOS",
+        "axis_transform": g.axis_transform,
+        "max_error": g.max_error,
+        "max_error_at": list(g.error_at),
+        "error_points": g.n_points,
+        "tolerance": tolerance,
+        "de_max": float(g.de_axis[-1]),
+        "dr_max": float(g.dr_axis[-1]),
+        "shape": list(g.p_los.shape),
+        "units": "m",
+        "source": jsonable(source_meta),
+    }
+    return {
+        "de_axis": g.de_axis.astype(np.float64),
+        "dr_axis": g.dr_axis.astype(np.float64),
+        "p_los": np.ascontiguousarray(g.p_los, dtype=np.float32),
+        "meta": np.array(json.dumps(jsonable(meta), sort_keys=True)),
+    }
+
+
+def write_lut(
+    source: Any,
+    path: str | os.PathLike[str],
+    *,
+    de_max: float = DE_MAX_M,
+    dr_max: float = DR_MAX_M,
+    tolerance: float = TOLERANCE,
+    grid: int | None = None,
+    axis_transform: str | None = None,
+    source_meta: dict[str, Any] | None = None,
+    seed: int = 0,
+    strict: bool = True,
+) -> dict[str, Any]:
+    """Tabulate ``source`` and write ``lut.npz`` atomically; return its ``meta``.
+
+    ``source``: an :class:`ExportModel`, a checkpoint dict, a ``.pt``/``.npz``
+    path, or ``fn(de, dr) -> p_LOS (n,) or probs (n, 2)`` (then pass
+    ``source_meta``, the model's meta). With ``strict`` a grid whose error
+    exceeds ``tolerance`` raises ``ValueError`` and nothing is written.
+    """
+    if not (de_max > 0 and dr_max > 0 and tolerance > 0):
+        raise ValueError(
+            f"de_max == {de_max}, dr_max == {dr_max}, tolerance == {tolerance}: must be > 0"
+        )
+    fn, meta = as_predictor(source)
+    g = choose_grid(
+        fn,
+        de_max=de_max,
+        dr_max=dr_max,
+        tolerance=tolerance,
+        grid=grid,
+        axis_transform=axis_transform,
+        seed=seed,
+    )
+    if strict and g.max_error > tolerance:
+        raise ValueError(
+            f"lut: best grid {g.p_los.shape[0]}x{g.p_los.shape[1]} ({g.axis_transform}) "
+            f"has max error {g.max_error:.3g} > {tolerance:g}; pass a larger --lut-grid"
+        )
+    arrays = lut_arrays(g, source_meta if source_meta is not None else meta, tolerance)
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.savez(f, **arrays)
+    out: dict[str, Any] = json.loads(str(arrays["meta"]))
+    return out
