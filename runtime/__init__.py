@@ -14,6 +14,12 @@ in the same order. Units: metres, dBm, MHz. Probabilities are
 ``[p_LOS, p_NLOS]``.
 """
 
+from deeplocnet.runtime.classifier import Classifier, LUTClassifier, MLPClassifier
+from deeplocnet.runtime.fastslam import FastSLAM
+from deeplocnet.runtime.particle_filter import ParticleFilter
 from deeplocnet.runtime.ranging import RangingModel, free_space_loss_db
 
-__all__ = ["RangingModel", "free_space_loss_db"]
+__all__ = [
+    "Classifier", "FastSLAM", "LUTClassifier", "MLPClassifier", "ParticleFilter",
+    "RangingModel", "free_space_loss_db",
+]

@@ -1,0 +1,115 @@
+"""The DeepLocNet measurement model on (k APs heard) x (N particles) arrays.
+
+Algorithm 1 of the paper with the errata fixed (NOTES 3-5): per pair,
+
+    nc:  dz = |dr - de|
+    hc:  dz = |dr - de| where the classifier says LOS; NLOS pairs are dropped
+    sc:  dz = p_LOS |dr - de| + p_NLOS |dr - dn|,  dn ~ N(R, 3^2)
+    ll  = -dz^2 / (2 var)                         (summed over APs by the caller)
+
+and one principled mode beyond the paper,
+
+    mix: ll = log( p_LOS N(dr; de, var) + p_NLOS q(dr | de) ),
+         q: log(dr / de) ~ N(nlos_log_bias, nlos_log_std^2)  (walls only add loss)
+
+The Gaussian's normalising constant is a per-AP constant that cancels in the
+weights, so nc/hc/sc use the bare kernel; mix needs both densities normalised.
+Everything is computed in place in float32 work buffers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from deeplocnet.runtime.classifier import Classifier
+from numpy.typing import NDArray
+
+F32 = np.float32
+
+
+@dataclass(frozen=True)
+class MeasurementConfig:
+    mode: str
+    classifier: Classifier | None
+    sensing_range: float
+    nlos_range_std: float = 3.0      # sigma_n of dn ~ N(R, sigma_n^2), the paper's value
+    nlos_log_bias: float = 0.7       # mix: median NLOS dr/de = e^0.7 ~ 2 (about 6 dB of walls)
+    nlos_log_std: float = 0.6        # mix: spread of log(dr/de) under NLOS
+    range_gate: bool = False         # Algorithm 1 literally: drop pairs with de > R
+
+
+def pair_loglik(
+    cfg: MeasurementConfig, de: NDArray[np.float32], dr: NDArray[Any], var: NDArray[Any],
+    out: NDArray[np.float32], work: list[NDArray[np.float32]], rng: np.random.Generator,
+) -> NDArray[np.float32]:
+    """Log-likelihood of each pair into ``out`` (shape of ``de``).
+
+    ``dr`` and ``var`` broadcast against ``de`` ((k, 1) for the PF, (k, N) for
+    FastSLAM). ``work`` holds three float32 buffers of ``de``'s shape. The
+    LOS probability used is left in ``work[0]`` (hc/sc/mix) for callers that
+    weight their map updates by it.
+    """
+    p, t, u = work[0], work[1], work[2]
+    np.subtract(de, dr, out=out)
+    np.abs(out, out=out)                                # |dr - de|
+    if cfg.mode != "nc":
+        assert cfg.classifier is not None
+        cfg.classifier.p_los(de, dr, out=p)
+    if cfg.mode == "sc":
+        rng.standard_normal(out=t, dtype=F32)
+        t *= F32(cfg.nlos_range_std)
+        t += F32(cfg.sensing_range)                     # dn
+        np.subtract(t, dr, out=t)
+        np.abs(t, out=t)                                # |dr - dn|
+        np.subtract(out, t, out=out)
+        out *= p
+        out += t                                        # p|dr-de| + (1-p)|dr-dn|
+    if cfg.mode == "mix":
+        _mixture(cfg, de, dr, var, out, p, t, u)
+    else:
+        np.square(out, out=out)
+        np.divide(out, var, out=out)
+        out *= F32(-0.5)
+        if cfg.mode == "hc":
+            np.greater_equal(p, F32(0.5), out=t)        # 1 where LOS, 0 where dropped
+            out *= t
+    if cfg.range_gate:
+        np.less_equal(de, F32(cfg.sensing_range), out=t)
+        out *= t
+    return out
+
+
+def _mixture(
+    cfg: MeasurementConfig, de: NDArray[np.float32], dr: NDArray[Any], var: NDArray[Any],
+    out: NDArray[np.float32], p: NDArray[np.float32], t: NDArray[np.float32],
+    u: NDArray[np.float32],
+) -> None:
+    # LOS branch: log p + log N(dr; de, var)
+    np.square(out, out=out)
+    np.divide(out, var, out=out)
+    out *= F32(-0.5)
+    np.log(var, out=t)
+    t *= F32(0.5)
+    out -= t
+    np.maximum(p, F32(1e-6), out=t)
+    np.log(t, out=t)
+    out += t
+    # NLOS branch: log(1-p) + log q(dr | de), q log-normal in dr / de
+    np.maximum(de, F32(0.05), out=u)
+    np.divide(dr, u, out=u)
+    np.log(u, out=u)
+    u -= F32(cfg.nlos_log_bias)
+    u *= F32(1.0 / cfg.nlos_log_std)
+    np.square(u, out=u)
+    u *= F32(-0.5)
+    np.subtract(F32(1.0), p, out=t)
+    np.maximum(t, F32(1e-6), out=t)
+    np.log(t, out=t)
+    u += t
+    u -= F32(math.log(cfg.nlos_log_std))
+    np.log(np.broadcast_to(dr, u.shape), out=t)         # Jacobian 1/dr of the log-normal
+    u -= t
+    np.logaddexp(out, u, out=out)  # both branches omit the same -log(2 pi)/2
