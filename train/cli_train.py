@@ -1,0 +1,111 @@
+"""``deeplocnet train``: fit network A, B, C, D or tiny on labelled pairs.
+
+    deeplocnet train --data data.npz --arch D --seed 0 --out model.pt
+    deeplocnet train --data trainS.csv --format deeplocnet-csv --deduplicate \
+        --arch D --seed 0 --out authors.pt --json
+
+Writes a checkpoint (docs/FORMATS.md) holding the architecture, weights,
+input transform, temperature, a description and SHA-256 of the training data
+and the validation metrics. ``--npz-out``/``--lut-out`` also export
+model.npz/lut.npz through ``deeplocnet.export``. Progress goes to stderr;
+``--json`` prints one JSON object (the validation metrics and the run) on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+from deeplocnet.sim.dataset import FORMATS, load_pairs
+from deeplocnet.train.models import ARCHITECTURES
+
+
+def add_data_arguments(parser: argparse.ArgumentParser) -> None:
+    """--data/--format and the selection filters, shared with evaluate-classifier."""
+    parser.add_argument("--data", required=True, help="data.npz (simulate) or the authors' CSV")
+    parser.add_argument("--format", default="auto", choices=FORMATS,
+                        help="file format (default: by extension)")
+    parser.add_argument("--layouts", default=None, help="keep only these layouts (comma list)")
+    parser.add_argument("--exclude-layouts", default=None, help="drop these layouts (comma list)")
+    parser.add_argument("--deduplicate", action="store_true", help="drop exact duplicate rows")
+    parser.add_argument("--max-pairs", type=int, default=None,
+                        help="random subsample of this many pairs (seeded)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_data_arguments(parser)
+    parser.add_argument("--max-distance", type=float, default=None,
+                        help="train only on pairs with de <= this (data units; default: all)")
+    parser.add_argument("--arch", required=True, choices=list(ARCHITECTURES))
+    parser.add_argument("--epochs", type=int, default=10, help="maximum epochs (default 10)")
+    parser.add_argument("--seed", type=int, required=True)
+    parser.add_argument("--out", required=True, help="checkpoint to write (model.pt)")
+    parser.add_argument("--batch-size", type=int, default=2048)
+    parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate")
+    parser.add_argument("--val-fraction", type=float, default=0.1)
+    parser.add_argument("--patience", type=int, default=3, help="early-stopping patience (epochs)")
+    parser.add_argument("--class-weight", default="balanced", choices=["balanced", "none"])
+    parser.add_argument("--calibrate", default="auto", choices=["auto", "always", "never"],
+                        help="temperature scaling on the validation split (auto: if ECE > 0.05)")
+    parser.add_argument("--npz-out", default=None, help="also write model.npz here")
+    parser.add_argument("--lut-out", default=None, help="also write lut.npz here")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    from deeplocnet.train.checkpoint import save_checkpoint
+    from deeplocnet.train.data import describe, select_pairs
+    from deeplocnet.train.metrics import json_safe
+    from deeplocnet.train.trainer import train_classifier
+
+    pairs = select_pairs(
+        load_pairs(args.data, args.format), layouts=args.layouts,
+        exclude_layouts=args.exclude_layouts, max_distance=args.max_distance,
+        deduplicate_rows=args.deduplicate, max_pairs=args.max_pairs, seed=args.seed)
+    desc = describe(pairs)
+    if not args.quiet:
+        print(f"training {args.arch} on {desc}", file=sys.stderr)
+    t0 = time.perf_counter()
+    ckpt = train_classifier(
+        pairs, arch=args.arch, seed=args.seed, epochs=args.epochs, batch_size=args.batch_size,
+        learning_rate=args.lr, val_fraction=args.val_fraction, patience=args.patience,
+        class_weight=args.class_weight, calibrate=args.calibrate, data_description=desc,
+        progress=not args.quiet)
+    save_checkpoint(ckpt, args.out)
+    out: dict[str, Any] = {"out": args.out, "arch": args.arch, "parameters": ckpt["parameters"],
+                           "paper_units": ckpt["paper_units"], "temperature": ckpt["temperature"],
+                           "training_data": ckpt["training_data"],
+                           "validation": ckpt["metrics"],
+                           "seconds": round(time.perf_counter() - t0, 2)}
+    out.update(export_files(ckpt, npz_out=args.npz_out, lut_out=args.lut_out))
+    if not args.quiet:
+        m = ckpt["metrics"]
+        print(f"wrote {args.out}: validation accuracy {m['accuracy']:.4f}, balanced "
+              f"{m['balanced_accuracy']:.4f}, ECE {m['ece']:.4f}, T {ckpt['temperature']:.3f}, "
+              f"{out['seconds']:.1f} s", file=sys.stderr)
+    if args.json:
+        print(json.dumps(json_safe(out)))
+    return 0
+
+
+def export_files(ckpt: dict[str, Any], *, npz_out: str | None, lut_out: str | None
+                 ) -> dict[str, Any]:
+    """model.npz / lut.npz through ``deeplocnet.export``; returns what was written."""
+    done: dict[str, Any] = {}
+    if npz_out is None and lut_out is None:
+        return done
+    from deeplocnet.export import load_source, write_lut, write_model_npz
+
+    model = load_source(ckpt)
+    if npz_out is not None:
+        write_model_npz(model, npz_out)
+        done["npz_out"] = npz_out
+    if lut_out is not None:
+        meta = write_lut(model, lut_out)
+        done["lut_out"] = lut_out
+        done["lut_max_error"] = meta.get("max_error")
+    return done

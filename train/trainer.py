@@ -1,0 +1,199 @@
+"""Train one LOS/NLOS classifier on labelled pairs; returns a checkpoint dict.
+
+    pairs = load_pairs("data.npz")
+    ckpt = train_classifier(pairs, arch="D", seed=0, epochs=10)
+    save_checkpoint(ckpt, "model.pt")
+
+Recipe: inputs through ``log1p`` then standardised on the training part;
+a random validation split (``val_fraction``) for early stopping (best
+validation loss, ``patience`` epochs) and calibration; Adam on cross-entropy
+with class weights ``n / (2 n_c)`` when ``class_weight="balanced"`` so the
+NLOS majority of a large building does not swamp LOS. Temperature scaling
+fits T on the validation logits by minimising the (unweighted) log loss and
+is kept when ``calibrate="always"``, or with ``"auto"`` when the validation
+ECE before it is above 0.05.
+
+Deterministic on CPU for a seed: torch's global seed, a ``torch.Generator``
+for the shuffles, ``numpy.random.default_rng(seed)`` for the splits,
+``torch.use_deterministic_algorithms(True)`` and 2 threads.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Any
+
+import numpy as np
+from deeplocnet.sim.dataset import LabelledPairs
+from deeplocnet.train.checkpoint import make_checkpoint
+from deeplocnet.train.metrics import classification_metrics, expected_calibration_error
+from deeplocnet.train.models import layers_for, parameter_count
+from deeplocnet.train.transform import InputTransform
+from numpy.typing import NDArray
+
+CLASS_WEIGHTS = ("balanced", "none")
+CALIBRATE = ("auto", "always", "never")
+ECE_LIMIT = 0.05
+
+
+def _check(name: str, value: float, ok: bool, rule: str) -> None:
+    if not ok:
+        raise ValueError(f"{name} == {value!r}, must be {rule}")
+
+
+def fit_temperature(z: NDArray[np.float64], los: NDArray[np.bool_]) -> float:
+    """T > 0 minimising the log loss of sigmoid(z / T), z = logit_LOS - logit_NLOS.
+
+    Golden-section search on log T in [log 0.05, log 20]; the loss is convex
+    in 1/T, so the search finds the optimum to ~1e-4 in log T.
+    """
+    s = np.where(los, 1.0, -1.0) * z
+
+    def nll(log_t: float) -> float:
+        return float(np.mean(np.logaddexp(0.0, -s / math.exp(log_t))))
+
+    a, b = math.log(0.05), math.log(20.0)
+    g = (math.sqrt(5) - 1) / 2
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = nll(c), nll(d)
+    while b - a > 1e-4:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = nll(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = nll(d)
+    return math.exp((a + b) / 2)
+
+
+def train_classifier(
+    pairs: LabelledPairs,
+    *,
+    arch: str,
+    seed: int,
+    epochs: int = 10,
+    batch_size: int = 2048,
+    learning_rate: float = 1e-3,
+    val_fraction: float = 0.1,
+    patience: int = 3,
+    class_weight: str = "balanced",
+    calibrate: str = "auto",
+    input_transform: str = "log1p",
+    data_description: str | None = None,
+    threads: int = 2,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Train ``arch`` on ``pairs`` and return the checkpoint (see checkpoint.py)."""
+    import torch
+    from deeplocnet.train.models import build_mlp
+    from tqdm import tqdm
+
+    layers = layers_for(arch)
+    _check("epochs", epochs, epochs >= 1, ">= 1")
+    _check("batch_size", batch_size, batch_size >= 1, ">= 1")
+    _check("learning_rate", learning_rate, learning_rate > 0, "> 0")
+    _check("val_fraction", val_fraction, 0 < val_fraction < 1, "in (0, 1)")
+    _check("patience", patience, patience >= 1, ">= 1")
+    _check("class_weight", class_weight, class_weight in CLASS_WEIGHTS, f"one of {CLASS_WEIGHTS}")
+    _check("calibrate", calibrate, calibrate in CALIBRATE, f"one of {CALIBRATE}")
+    n = len(pairs)
+    n_val = int(round(n * val_fraction))
+    _check("len(pairs)", n, n >= 20 and n_val >= 10 and n - n_val >= 10,
+           "enough for >= 10 training and >= 10 validation pairs")
+    if pairs.los.all() or not pairs.los.any():
+        raise ValueError("the training data holds only one class (all LOS or all NLOS)")
+
+    torch.set_num_threads(threads)
+    torch.manual_seed(seed)
+    torch.use_deterministic_algorithms(True)
+    gen = torch.Generator().manual_seed(seed)
+    perm = np.random.default_rng(seed).permutation(n)
+    val_idx, tr_idx = np.sort(perm[:n_val]), np.sort(perm[n_val:])
+
+    transform = InputTransform.fit(pairs.de[tr_idx], pairs.dr[tr_idx], kind=input_transform)
+    x_all = torch.from_numpy(transform.apply(pairs.de, pairs.dr))
+    y_all = torch.from_numpy((~pairs.los).astype(np.int64))  # class 0 = LOS, 1 = NLOS
+    x_tr, y_tr = x_all[tr_idx], y_all[tr_idx]
+    x_va, y_va = x_all[val_idx], y_all[val_idx]
+    counts = torch.bincount(y_tr, minlength=2).double()
+    if class_weight == "balanced":
+        weight = (counts.sum() / (2.0 * counts.clamp(min=1.0))).float()
+    else:
+        weight = torch.ones(2)
+
+    net = build_mlp(layers)
+    opt = torch.optim.Adam(net.parameters(), lr=learning_rate)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
+
+    def val_loss_and_logits() -> tuple[float, torch.Tensor]:
+        net.eval()
+        with torch.no_grad():
+            z = torch.cat([net(x_va[s:s + 65536]) for s in range(0, len(x_va), 65536)])
+        net.train()
+        return float(loss_fn(z, y_va)), z
+
+    history: list[dict[str, float]] = []
+    best_loss, best_state, best_epoch, bad = math.inf, None, 0, 0
+    t0 = time.perf_counter()
+    n_tr = len(x_tr)
+    steps = (n_tr + batch_size - 1) // batch_size
+    for epoch in range(1, epochs + 1):
+        order = torch.randperm(n_tr, generator=gen)
+        bar = tqdm(range(steps), desc=f"{arch} epoch {epoch}/{epochs}", file=sys.stderr,
+                   disable=not progress, leave=False, mininterval=1.0)
+        total = 0.0
+        for k in bar:
+            idx = order[k * batch_size:(k + 1) * batch_size]
+            opt.zero_grad(set_to_none=True)
+            loss = loss_fn(net(x_tr[idx]), y_tr[idx])
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(idx)
+            if k % 50 == 0:
+                bar.set_postfix(loss=f"{float(loss.detach()):.4f}")
+        bar.close()
+        v_loss, _ = val_loss_and_logits()
+        history.append({"epoch": epoch, "train_loss": total / n_tr, "val_loss": v_loss})
+        if progress:
+            print(f"{arch} epoch {epoch}/{epochs}: train loss {total / n_tr:.4f}, "
+                  f"val loss {v_loss:.4f}", file=sys.stderr)
+        if v_loss < best_loss - 1e-5:
+            best_loss, best_epoch, bad = v_loss, epoch, 0
+            best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+        else:
+            bad += 1
+            if bad >= patience:
+                break
+    seconds = time.perf_counter() - t0
+    assert best_state is not None
+    net.load_state_dict(best_state)
+
+    _, z_va = val_loss_and_logits()
+    zd = (z_va[:, 0] - z_va[:, 1]).double().numpy()
+    los_va = pairs.los[val_idx]
+    p_raw = 0.5 * (1.0 + np.tanh(0.5 * zd))
+    ece_raw = expected_calibration_error(los_va, p_raw)
+    temperature = 1.0
+    if calibrate == "always" or (calibrate == "auto" and ece_raw > ECE_LIMIT):
+        temperature = fit_temperature(zd, los_va)
+    p_va = 0.5 * (1.0 + np.tanh(0.5 * zd / temperature))
+    metrics = classification_metrics(los_va, p_va)
+    metrics.update({"split": "validation", "ece_before_calibration": ece_raw,
+                    "best_epoch": best_epoch, "epochs_run": len(history)})
+    desc = data_description or pairs.describe()
+    return make_checkpoint(
+        arch=arch, layers=layers, state_dict=net.state_dict(),
+        transform_meta=transform.to_meta(), temperature=temperature,
+        training_data={"description": desc, "sha256": pairs.fingerprint(), "units": pairs.units},
+        metrics=metrics,
+        training={"seed": seed, "epochs": epochs, "batch_size": batch_size,
+                  "learning_rate": learning_rate, "val_fraction": val_fraction,
+                  "patience": patience, "class_weight": class_weight, "calibrate": calibrate,
+                  "optimizer": "Adam", "loss": "cross-entropy", "n_train": int(n_tr),
+                  "n_val": int(n_val), "parameters": parameter_count(layers),
+                  "seconds": round(seconds, 2), "history": history},
+    )
