@@ -1,0 +1,225 @@
+"""JSON lines in, JSON lines out: the boundary a phone app talks to.
+
+    from deeplocnet.android_stub.bridge import Bridge
+    b = Bridge()
+    b.handle('{"type":"config","aps":[{"bssid":"aa:bb:cc:dd:ee:01","x":0,"y":0}, ...]}')
+    b.handle('{"type":"step","t":1.0,"length":0.7,"heading_rad":0.0}')     # -> None
+    b.handle('{"type":"scan","t":2.0,"results":[{"bssid":"aa:bb:cc:dd:ee:01",'
+             '"level":-60,"frequency":2412}]}')
+    # -> '{"t": 2.0, "x": ..., "y": ..., "z": null, "cov": [[...]], "n_used": 1, ...}'
+
+From Kotlin through Chaquopy: ``bridge.callAttr("handle", line)?.toString()``. From a
+shell: ``deeplocnet-bridge < lines.jsonl``. Line types: see :mod:`.protocol`.
+
+Answers: a scan answers its pose (``z`` is null in 2D) with ``cov``, ``n_used`` (readings
+the filter used), ``n_unknown`` (BSSIDs not in the config, ignored) and ``n_rejected``
+(levels no chip reports, e.g. >= 0 dBm); config and reset answer ``{"ok": ...}``; motion and
+step lines answer nothing. Any bad line answers ``{"error": "...", "line": k}`` and changes
+nothing; the stream goes on.
+
+Motion is accumulated, not applied line by line: the filter predicts once per scan with the
+summed displacement and a noise of ``motion_std * sqrt(path length)`` (plus
+``motion_floor_std``). For additive Gaussian noise in the map frame that is the same
+distribution as one predict per line with variance proportional to its length, at a cost
+per motion line of a few float additions - so 50 Hz motion between throttled scans (Android
+9+: 4 scans per 2 minutes in the foreground) costs nothing and does not inflate the noise.
+Each reading's ``frequency`` sets that AP's ranging frequency (FSPL depends on it).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+from deeplocnet.android_stub.protocol import (
+    Config,
+    Message,
+    Motion,
+    ProtocolError,
+    Reset,
+    Scan,
+    Step,
+    parse_line,
+)
+from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from numpy.typing import NDArray
+
+DEFAULT_FREQUENCY_MHZ = 2437.0  # 2.4 GHz channel 6
+DEFAULTS = {
+    "motion_std": 0.3,          # m per sqrt(m) travelled
+    "motion_floor_std": 0.1,    # m per scan; keeps particle diversity when standing still
+    "default_frequency_mhz": DEFAULT_FREQUENCY_MHZ,
+    "tx_power_dbm": 0.0,        # the paper's simulations
+    "path_loss_exponent": 2.0,  # free space
+}
+
+
+class Bridge:
+    """One localisation session; ``handle(line)`` is the whole API."""
+
+    def __init__(self) -> None:
+        self.config: Config | None = None
+        self.filter: ParticleFilter | None = None
+        self.lines = 0
+        self.errors = 0
+        self.scans = 0
+        self._clear_stream()
+
+    # -- the API ------------------------------------------------------------
+    def handle(self, line: str) -> str | None:
+        """Answer one input line with one output line, or ``None`` (motion, step)."""
+        self.lines += 1
+        try:
+            answer = self.handle_message(parse_line(line))
+        except ProtocolError as exc:
+            answer = self._error(str(exc))
+        except Exception as exc:  # noqa: BLE001 - the boundary must survive a runtime bug
+            answer = self._error(f"internal error: {type(exc).__name__}: {exc}")
+        return None if answer is None else json.dumps(answer, allow_nan=False)
+
+    def handle_message(self, msg: Message) -> dict[str, Any] | None:
+        """The same on a parsed message; raises :class:`ProtocolError` on a bad one."""
+        if isinstance(msg, Config):
+            return self._configure(msg)
+        if self.config is None or self.filter is None:
+            raise ProtocolError("no config yet: send a config line first")
+        if isinstance(msg, Reset):
+            self._configure(self.config)
+            return {"ok": "reset"}
+        self._check_time(msg.t)
+        if isinstance(msg, Motion):
+            self._move(np.asarray(msg.delta[: self.config.dim]))
+            return None
+        if isinstance(msg, Step):
+            d = [msg.length * math.cos(msg.heading_rad), msg.length * math.sin(msg.heading_rad), 0.0]
+            self._move(np.asarray(d[: self.config.dim]))
+            return None
+        return self._scan(msg)
+
+    # -- state --------------------------------------------------------------
+    def _clear_stream(self) -> None:
+        self.last_t = -math.inf
+        dim = self.config.dim if self.config else 3
+        self._pending = np.zeros(dim)
+        self._path = 0.0
+
+    def _configure(self, cfg: Config) -> dict[str, Any]:
+        opts = {**DEFAULTS, **dict(cfg.options)}
+        classifier = _classifier(cfg) if cfg.mode != "nc" else None
+        aps = np.array([a.position for a in cfg.aps], dtype=np.float64)
+        freq = np.full(len(cfg.aps), float(opts["default_frequency_mhz"]))
+        kwargs: dict[str, Any] = {
+            "n_particles": cfg.n_particles, "mode": cfg.mode, "classifier": classifier,
+            "seed": cfg.seed, "motion_std": opts["motion_floor_std"],
+        }
+        for key in ("sensing_range", "measurement_std", "bounds", "initial_position",
+                    "initial_std"):
+            if key in opts:
+                kwargs[key] = np.asarray(opts[key]) if key == "bounds" else opts[key]
+        if cfg.algo == "fastslam" and "ap_std" in opts:
+            kwargs["ap_std"] = opts["ap_std"]
+        try:
+            ranging = self._ranging_for(freq, opts)
+            flt = (FastSLAM if cfg.algo == "fastslam" else ParticleFilter)(
+                aps, ranging=ranging, **kwargs
+            )
+        except ValueError as exc:
+            raise ProtocolError(f"config: {exc}") from None
+        # only now, with everything valid, replace the session
+        self.config, self.filter, self._opts, self._freq = cfg, flt, opts, freq
+        self._index = {a.bssid: i for i, a in enumerate(cfg.aps)}
+        self._clear_stream()
+        return {"ok": "config", "algo": cfg.algo, "mode": cfg.mode, "dim": cfg.dim,
+                "n_aps": len(cfg.aps), "n_particles": cfg.n_particles, "nbytes": flt.nbytes}
+
+    @staticmethod
+    def _ranging_for(freq: NDArray[np.float64], opts: dict[str, Any]) -> RangingModel:
+        return RangingModel(tx_power_dbm=opts["tx_power_dbm"],
+                            path_loss_exponent=opts["path_loss_exponent"],
+                            frequency_mhz=freq.copy())
+
+    def _check_time(self, t: float) -> None:
+        if t < self.last_t:
+            raise ProtocolError(
+                f"t == {t!r} is before the previous line's t == {self.last_t!r} (out of order)"
+            )
+        self.last_t = t
+
+    def _move(self, delta: NDArray[np.float64]) -> None:
+        self._pending += delta
+        self._path += float(np.sqrt(delta @ delta))
+
+    def _scan(self, msg: Scan) -> dict[str, Any]:
+        assert self.filter is not None and self.config is not None
+        flt, opts = self.filter, self._opts
+        rssi = np.full(flt.n_aps, np.nan)
+        freq = self._freq.copy()
+        n_unknown = 0
+        for r in msg.results:
+            i = self._index.get(r.bssid)
+            if i is None:
+                n_unknown += 1
+            elif not r.level <= rssi[i]:  # first reading, or a stronger duplicate
+                rssi[i] = r.level
+                freq[i] = r.frequency if r.frequency is not None else opts["default_frequency_mhz"]
+        if not np.array_equal(freq, self._freq):
+            flt.ranging = self._ranging_for(freq, opts)
+            self._freq = freq
+        # one predict for all the motion since the last scan (see the module docstring)
+        std = math.sqrt(opts["motion_floor_std"] ** 2 + opts["motion_std"] ** 2 * self._path)
+        flt.predict(self._pending, motion_std=std)
+        self._pending[:] = 0.0
+        self._path = 0.0
+        rejected = flt.rejected_readings
+        flt.update(rssi)
+        self.scans += 1
+        mean, cov = flt.estimate()
+        return {
+            "t": msg.t, "x": float(mean[0]), "y": float(mean[1]),
+            "z": float(mean[2]) if self.config.dim == 3 else None,
+            "cov": cov.tolist(), "n_used": int(flt.n_used), "n_unknown": n_unknown,
+            "n_rejected": int(flt.rejected_readings - rejected),
+        }
+
+    def _error(self, message: str) -> dict[str, Any]:
+        self.errors += 1
+        return {"error": message, "line": self.lines}
+
+
+def _classifier(cfg: Config) -> Classifier:
+    """The model a classified mode needs: ``cfg.model`` or the shipped default."""
+    try:
+        return Classifier.load(cfg.model) if cfg.model else Classifier.load_default()
+    except (OSError, ValueError) as exc:
+        source = cfg.model or "the shipped default model"
+        raise ProtocolError(
+            f"config: mode {cfg.mode!r} needs a LOS/NLOS classifier and {source} is not "
+            f"available ({exc}); use mode 'nc' or give \"model\": a path to model.npz or lut.npz"
+        ) from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``deeplocnet-bridge``: stdin lines -> stdout lines; a summary on stderr; exit 0."""
+    args = sys.argv[1:] if argv is None else argv
+    if args and args[0] in ("-h", "--help"):
+        print("usage: deeplocnet-bridge < in.jsonl > out.jsonl   (protocol: "
+              "deeplocnet.android_stub.protocol, android_stub/README.md)")
+        return 0
+    bridge = Bridge()
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        answer = bridge.handle(line)
+        if answer is not None:
+            sys.stdout.write(answer + "\n")
+            sys.stdout.flush()  # an app or a pipe may be waiting for this very answer
+    print(f"deeplocnet-bridge: {bridge.lines} lines, {bridge.scans} scans, "
+          f"{bridge.errors} errors", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

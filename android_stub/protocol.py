@@ -1,0 +1,251 @@
+"""The bridge's line protocol: parse and validate one JSON line into a typed message.
+
+    msg = parse_line('{"type":"step","t":12.5,"length":0.7,"heading_rad":1.57}')
+    # -> Step(t=12.5, length=0.7, heading_rad=1.57)
+
+A bad line raises :class:`ProtocolError` with a message naming the field and the bad
+value; the bridge turns it into ``{"error": ...}`` and carries on. Standard library only
+(this runs on the phone under Chaquopy).
+
+Line types (units: metres, radians, dBm, MHz, seconds):
+
+- ``config``: ``aps`` (list of ``{"bssid", "x", "y"[, "z"]}``), optional ``algo``
+  (``pf``/``fastslam``), ``mode`` (``nc``/``hc``/``sc``/``mix``), ``n_particles``, ``seed``
+  and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS`. Unknown keys are
+  refused (a typo in a config should not pass silently).
+- ``motion``: ``t``, ``dx``, ``dy``[, ``dz``]: a displacement in the map frame.
+- ``step``: ``t``, ``length``, ``heading_rad``: one PDR step, heading counter-clockwise from
+  the map's +x axis.
+- ``scan``: ``t``, ``results``: list of ``{"bssid", "level", "frequency"}`` (Android
+  ``ScanResult`` fields; other fields are ignored, ``frequency`` is optional).
+- ``reset``: back to the state right after the last config.
+
+Other line types ignore extra keys, so an app may forward richer objects.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+ALGOS = ("pf", "fastslam")
+MODES = ("nc", "hc", "sc", "mix")
+# optional positive numbers in a config, with their meaning
+CONFIG_NUMBERS = {
+    "sensing_range": "metres, the paper's R",
+    "measurement_std": "metres, ranging noise per AP",
+    "motion_std": "metres per sqrt(metre) travelled (random-walk noise of the motion lines)",
+    "motion_floor_std": "metres added at every scan, even standing still",
+    "initial_std": "metres around initial_position",
+    "ap_std": "metres, prior AP position error (fastslam)",
+    "path_loss_exponent": "n of the log-distance model (2 = free space)",
+    "default_frequency_mhz": "used for readings without a frequency",
+}
+CONFIG_SIGNED = {"tx_power_dbm": "dBm, AP transmit power (EIRP)"}
+CONFIG_VECTORS = ("initial_position", "bounds")
+CONFIG_KEYS = {"type", "aps", "algo", "mode", "n_particles", "seed", "dim", "model",
+               *CONFIG_NUMBERS, *CONFIG_SIGNED, *CONFIG_VECTORS}
+
+
+class ProtocolError(ValueError):
+    """A line that cannot be accepted; the message is what the error line says."""
+
+
+@dataclass(frozen=True)
+class Ap:
+    bssid: str
+    position: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Config:
+    aps: tuple[Ap, ...]
+    dim: int
+    algo: str = "pf"
+    mode: str = "nc"
+    n_particles: int = 1000
+    seed: int | None = None
+    model: str | None = None
+    options: tuple[tuple[str, Any], ...] = ()
+
+    def option(self, key: str, default: Any = None) -> Any:
+        return dict(self.options).get(key, default)
+
+
+@dataclass(frozen=True)
+class Motion:
+    t: float
+    delta: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Step:
+    t: float
+    length: float
+    heading_rad: float
+
+
+@dataclass(frozen=True)
+class Reading:
+    bssid: str
+    level: float
+    frequency: float | None
+
+
+@dataclass(frozen=True)
+class Scan:
+    t: float
+    results: tuple[Reading, ...]
+
+
+@dataclass(frozen=True)
+class Reset:
+    pass
+
+
+Message = Config | Motion | Step | Scan | Reset
+
+
+def normalise_bssid(value: Any, where: str) -> str:
+    """Lower-case ``aa:bb:cc:dd:ee:ff``; Android reports lower case, tables often upper."""
+    if not isinstance(value, str) or not value.strip():
+        raise ProtocolError(f"{where}bssid == {value!r}, must be a non-empty string")
+    return value.strip().lower()
+
+
+def number(obj: dict[str, Any], key: str, where: str = "", *, required: bool = True,
+           positive: bool = False, default: float | None = None) -> float | None:
+    """``obj[key]`` as a finite float (bool and strings refused)."""
+    if key not in obj or obj[key] is None:
+        if required:
+            raise ProtocolError(f"{where}{key} is missing")
+        return default
+    v = obj[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ProtocolError(f"{where}{key} == {v!r}, must be a number")
+    f = float(v)
+    if not math.isfinite(f):
+        raise ProtocolError(f"{where}{key} == {v!r}, must be finite")
+    if positive and f <= 0:
+        raise ProtocolError(f"{where}{key} == {v!r}, must be > 0")
+    return f
+
+
+def _req(obj: dict[str, Any], key: str, where: str = "", **kw: Any) -> float:
+    v = number(obj, key, where, **kw)
+    assert v is not None
+    return v
+
+
+def parse_line(line: str) -> Message:
+    """One protocol line -> a message; raises :class:`ProtocolError` when it is bad."""
+    try:
+        obj = json.loads(line)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise ProtocolError(f"not JSON: {exc}") from None
+    if not isinstance(obj, dict):
+        raise ProtocolError(f"a line must be a JSON object, got {type(obj).__name__}")
+    kind = obj.get("type")
+    if kind == "config":
+        return _config(obj)
+    if kind == "motion":
+        return Motion(_req(obj, "t"), (_req(obj, "dx"), _req(obj, "dy"),
+                                       _req(obj, "dz", required=False, default=0.0)))
+    if kind == "step":
+        length = _req(obj, "length")
+        if length < 0:
+            raise ProtocolError(f"length == {obj['length']!r}, must be >= 0")
+        return Step(_req(obj, "t"), length, _req(obj, "heading_rad"))
+    if kind == "scan":
+        return _scan(obj)
+    if kind == "reset":
+        return Reset()
+    raise ProtocolError(f"type == {kind!r}, must be one of config, motion, step, scan, reset")
+
+
+def _scan(obj: dict[str, Any]) -> Scan:
+    t = _req(obj, "t")
+    results = obj.get("results")
+    if not isinstance(results, list):
+        raise ProtocolError(f"results == {results!r:.60}, must be a list")
+    out = []
+    for i, r in enumerate(results):
+        where = f"results[{i}]."
+        if not isinstance(r, dict):
+            raise ProtocolError(f"results[{i}] must be an object")
+        freq = number(r, "frequency", where, required=False)
+        if freq is not None and freq <= 0:
+            freq = None  # some chipsets report 0: treat as unknown
+        out.append(Reading(normalise_bssid(r.get("bssid"), where), _req(r, "level", where), freq))
+    return Scan(t, tuple(out))
+
+
+def _config(obj: dict[str, Any]) -> Config:
+    unknown = sorted(set(obj) - CONFIG_KEYS)
+    if unknown:
+        raise ProtocolError(f"config: unknown key(s) {', '.join(unknown)}")
+    aps = obj.get("aps")
+    if not isinstance(aps, list) or not aps:
+        raise ProtocolError("config: aps must be a non-empty list of {bssid, x, y[, z]}")
+    if not all(isinstance(a, dict) for a in aps):
+        raise ProtocolError("config: every entry of aps must be an object")
+    has_z = [a.get("z") is not None for a in aps]
+    dim = obj.get("dim", 3 if all(has_z) else 2)
+    if dim not in (2, 3) or isinstance(dim, bool):
+        raise ProtocolError(f"config: dim == {dim!r}, must be 2 or 3")
+    if dim == 3 and not all(has_z):
+        raise ProtocolError(f"config: dim 3 needs z for every AP (missing at aps[{has_z.index(False)}])")
+    seen: set[str] = set()
+    parsed = []
+    for i, a in enumerate(aps):
+        where = f"aps[{i}]."
+        bssid = normalise_bssid(a.get("bssid"), where)
+        if bssid in seen:
+            raise ProtocolError(f"config: {where}bssid {bssid} is listed twice")
+        seen.add(bssid)
+        pos = tuple(_req(a, k, where) for k in ("x", "y", "z")[:dim])
+        parsed.append(Ap(bssid, pos))
+    algo = obj.get("algo", "pf")
+    if algo not in ALGOS:
+        raise ProtocolError(f"config: algo == {algo!r}, must be one of {', '.join(ALGOS)}")
+    mode = obj.get("mode", "nc")
+    if mode not in MODES:
+        raise ProtocolError(f"config: mode == {mode!r}, must be one of {', '.join(MODES)}")
+    n = obj.get("n_particles", 1000)
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 < n <= 1_000_000:
+        raise ProtocolError(f"config: n_particles == {n!r}, must be an integer in 1..1000000")
+    seed = obj.get("seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise ProtocolError(f"config: seed == {seed!r}, must be a non-negative integer or null")
+    model = obj.get("model")
+    if model is not None and not isinstance(model, str):
+        raise ProtocolError(f"config: model == {model!r}, must be a path string")
+    options: dict[str, Any] = {}
+    for key in CONFIG_NUMBERS:
+        if obj.get(key) is not None:
+            options[key] = number(obj, key, "config: ", positive=True)
+    for key in CONFIG_SIGNED:
+        if obj.get(key) is not None:
+            options[key] = number(obj, key, "config: ")
+    for key in CONFIG_VECTORS:
+        if obj.get(key) is not None:
+            options[key] = _vector(obj[key], key, dim)
+    return Config(tuple(parsed), dim, algo, mode, n, seed, model, tuple(sorted(options.items())))
+
+
+def _vector(value: Any, key: str, dim: int) -> tuple[Any, ...]:
+    """``initial_position`` is ``[x, y(, z)]``; ``bounds`` is ``[[min...], [max...]]``."""
+    def row(v: Any) -> tuple[float, ...]:
+        ok = isinstance(v, list) and len(v) == dim and all(
+            isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in v
+        )
+        if not ok:
+            raise ProtocolError(f"config: {key} == {value!r}, needs {dim} finite numbers per row")
+        return tuple(float(c) for c in v)
+    if key == "initial_position":
+        return row(value)
+    if not isinstance(value, list) or len(value) != 2:
+        raise ProtocolError(f"config: bounds == {value!r}, must be [[min...], [max...]]")
+    return (row(value[0]), row(value[1]))
