@@ -1,0 +1,78 @@
+"""The train / evaluate-classifier commands end to end on a small synthetic file."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+from deeplocnet.sim.dataset import save_pairs  # noqa: E402
+from deeplocnet.train.split import main as split_main  # noqa: E402
+from deeplocnet.train.synthetic import separable_pairs  # noqa: E402
+
+from deeplocnet.cli import main  # noqa: E402
+
+
+def _json(capsys: pytest.CaptureFixture[str]) -> dict:
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1
+    return json.loads(out[0])
+
+
+def test_train_then_evaluate(tmp_path, capsys) -> None:
+    data = tmp_path / "data.npz"
+    save_pairs(data, separable_pairs(n=3000, seed=5, n_layouts=3))
+    assert split_main(["--data", str(data), "--test-layouts", "synthetic-2",
+                       "--train-out", str(tmp_path / "tr.npz"),
+                       "--test-out", str(tmp_path / "te.npz")]) == 0
+    split = _json(capsys)
+    assert split["test"]["layouts"] == ["synthetic-2"]
+    assert "synthetic-2" not in split["train"]["layouts"]
+
+    model = tmp_path / "m.pt"
+    npz = tmp_path / "m.npz"
+    rc = main(["train", "--data", str(tmp_path / "tr.npz"), "--arch", "tiny", "--epochs", "6",
+               "--batch-size", "128", "--lr", "3e-3", "--seed", "0", "--out", str(model),
+               "--npz-out", str(npz), "--quiet", "--json"])
+    assert rc == 0
+    trained = _json(capsys)
+    assert trained["parameters"] == 1714 and trained["validation"]["balanced_accuracy"] > 0.9
+
+    results = {}
+    for path in (model, npz):
+        assert main(["evaluate-classifier", "--model", str(path), "--data",
+                     str(tmp_path / "te.npz"), "--max-distance", "15", "--json"]) == 0
+        results[path.suffix] = _json(capsys)
+    r = results[".pt"]
+    assert set(r) >= {"accuracy", "balanced_accuracy", "confusion", "roc_auc", "ece", "n"}
+    c = r["confusion"]
+    assert c["TP"] + c["FP"] + c["TN"] + c["FN"] == r["n"]
+    assert r["balanced_accuracy"] > 0.9
+    # the exported model.npz, run by the runtime, gives the same numbers
+    assert results[".npz"]["confusion"] == c
+    assert results[".npz"]["ece"] == pytest.approx(r["ece"], abs=1e-4)
+
+
+def test_user_errors_are_one_line(tmp_path, capsys) -> None:
+    rc = main(["train", "--data", str(tmp_path / "missing.npz"), "--arch", "tiny",
+               "--seed", "0", "--out", str(tmp_path / "m.pt")])
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no such file" in err[0]
+
+
+def test_unit_mismatch_refused(tmp_path, capsys) -> None:
+    pairs = separable_pairs(n=600, seed=6)
+    save_pairs(tmp_path / "m.npz", pairs)
+    pairs.units = "deeplocnet-map-units"
+    save_pairs(tmp_path / "u.npz", pairs)
+    assert main(["train", "--data", str(tmp_path / "m.npz"), "--arch", "tiny", "--epochs", "1",
+                 "--seed", "0", "--out", str(tmp_path / "m.pt"), "--quiet"]) == 0
+    rc = main(["evaluate-classifier", "--model", str(tmp_path / "m.pt"),
+               "--data", str(tmp_path / "u.npz")])
+    assert rc == 2
+    assert "map-units" in capsys.readouterr().err
+    assert np.isfinite(pairs.de).all()
