@@ -83,9 +83,7 @@ def evaluate(fn: PLos, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
     dr_a = np.asarray(dr, dtype=np.float64).ravel()
     out = np.empty(de_a.size)
     for s in range(0, de_a.size, BATCH):
-        out[s : s + BATCH] = np.asarray(
-            fn(de_a[s : s + BATCH], dr_a[s : s + BATCH]), dtype=np.float64
-        )
+        out[s : s + BATCH] = np.asarray(fn(de_a[s : s + BATCH], dr_a[s : s + BATCH]), dtype=np.float64)
     return out
 
 
@@ -108,9 +106,7 @@ def make_axis(d_max: float, n: int, transform: str) -> NDArray[np.float64]:
     return axis
 
 
-def tabulate(
-    fn: PLos, de_axis: NDArray[np.float64], dr_axis: NDArray[np.float64]
-) -> NDArray[np.float64]:
+def tabulate(fn: PLos, de_axis: NDArray[np.float64], dr_axis: NDArray[np.float64]) -> NDArray[np.float64]:
     """p_LOS at every node, shape ``(len(de_axis), len(dr_axis))``, float64."""
     de, dr = np.meshgrid(de_axis, dr_axis, indexing="ij")
     return evaluate(fn, de, dr).reshape(de.shape)
@@ -153,12 +149,8 @@ def random_points(
     """``n`` points: half uniform in metres, half uniform in log1p (dense near 0)."""
     rng = np.random.default_rng(seed)
     h = n // 2
-    de = np.concatenate(
-        [rng.uniform(0, de_max, h), np.expm1(rng.uniform(0, np.log1p(de_max), n - h))]
-    )
-    dr = np.concatenate(
-        [rng.uniform(0, dr_max, h), np.expm1(rng.uniform(0, np.log1p(dr_max), n - h))]
-    )
+    de = np.concatenate([rng.uniform(0, de_max, h), np.expm1(rng.uniform(0, np.log1p(de_max), n - h))])
+    dr = np.concatenate([rng.uniform(0, dr_max, h), np.expm1(rng.uniform(0, np.log1p(dr_max), n - h))])
     return de, dr
 
 
@@ -189,18 +181,10 @@ def choose_grid(
     for transform in transforms:
         coarse: NDArray[np.float64] | None = None
         for n in sizes:
-            if (
-                best is not None
-                and best.max_error <= SAFETY * tolerance
-                and n >= best.p_los.shape[0]
-            ):
+            if best is not None and best.max_error <= SAFETY * tolerance and n >= best.p_los.shape[0]:
                 break  # this transform cannot beat the grid already found
             de_a, dr_a = make_axis(de_max, n, transform), make_axis(dr_max, n, transform)
-            table = (
-                coarse
-                if coarse is not None and coarse.shape == (n, n)
-                else tabulate(fn, de_a, dr_a)
-            )
+            table = coarse if coarse is not None and coarse.shape == (n, n) else tabulate(fn, de_a, dr_a)
             # the grid refined twice: its nodes are this grid's nodes, edge midpoints, cell centres
             de_f, dr_f = (
                 make_axis(de_max, 2 * n - 1, transform),
@@ -208,9 +192,7 @@ def choose_grid(
             )
             fine = tabulate(fn, de_f, dr_f)
             coarse = fine
-            g = _measure(
-                transform, de_a, dr_a, table, fn, (de_f, dr_f, fine), (de_r, dr_r, truth_r)
-            )
+            g = _measure(transform, de_a, dr_a, table, fn, (de_f, dr_f, fine), (de_r, dr_r, truth_r))
             if (
                 best is None
                 or g.max_error < best.max_error
@@ -240,9 +222,7 @@ def _measure(
     truth = np.concatenate([truth_f.ravel(), rand[2]])
     err = np.abs(interpolate(de_a, dr_a, p32, transform, de_all, dr_all) - truth)
     k = int(np.argmax(err))
-    return Grid(
-        transform, de_a, dr_a, p32, float(err[k]), (float(de_all[k]), float(dr_all[k])), err.size
-    )
+    return Grid(transform, de_a, dr_a, p32, float(err[k]), (float(de_all[k]), float(dr_all[k])), err.size)
 
 
 def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[str, Any]:
@@ -291,9 +271,7 @@ def write_lut(
     exceeds ``tolerance`` raises ``ValueError`` and nothing is written.
     """
     if not (de_max > 0 and dr_max > 0 and tolerance > 0):
-        raise ValueError(
-            f"de_max == {de_max}, dr_max == {dr_max}, tolerance == {tolerance}: must be > 0"
-        )
+        raise ValueError(f"de_max == {de_max}, dr_max == {dr_max}, tolerance == {tolerance}: must be > 0")
     fn, meta = as_predictor(source)
     g = choose_grid(
         fn,

@@ -72,7 +72,7 @@ def predict_proba(
     dr_a = np.asarray(dr, dtype=F32).ravel()
     x = np.stack(np.broadcast_arrays(de_a, dr_a), axis=1)
     if model.input_transform == "log1p":
-        x = np.log1p(x)
+        x = np.log1p(np.maximum(x, F32(0.0)))  # negative distances clamp to 0, as the runtime
     x = (x - model.input_offset) / model.input_scale
     last = len(model.weights) - 1
     for i, (w, b) in enumerate(zip(model.weights, model.biases, strict=True)):

@@ -115,9 +115,7 @@ def _torch_load(path: str) -> Any:
     try:
         import torch
     except ImportError:  # pragma: no cover - torch is in the export environment
-        raise ValueError(
-            f"{path}: reading a .pt checkpoint needs torch (pip install torch)"
-        ) from None
+        raise ValueError(f"{path}: reading a .pt checkpoint needs torch (pip install torch)") from None
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated zip, pickle of foreign classes, not a torch file...
@@ -130,9 +128,7 @@ def _torch_load(path: str) -> Any:
 def from_checkpoint(ckpt: Any, origin: str = "<dict>") -> ExportModel:
     """Validate a checkpoint dict (docs/FORMATS.md) and fold its temperature."""
     if not isinstance(ckpt, dict):
-        raise ValueError(
-            f"{origin}: holds a {type(ckpt).__name__}, not a deeplocnet checkpoint dict"
-        )
+        raise ValueError(f"{origin}: holds a {type(ckpt).__name__}, not a deeplocnet checkpoint dict")
     if ckpt.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(
             f"{origin}: format == {ckpt.get('format')!r}, expected {CHECKPOINT_FORMAT!r} "
@@ -187,9 +183,7 @@ def from_npz(path: str) -> ExportModel:
             raise ValueError(f"{path}: layer {i} is missing W{i} or b{i}")
         weights.append(np.asarray(arrays[f"W{i}"], dtype=F32))
         biases.append(np.asarray(arrays[f"b{i}"], dtype=F32))
-    layers = _layers(
-        meta.get("layers", [int(weights[0].shape[0])] + [w.shape[1] for w in weights]), path
-    )
+    layers = _layers(meta.get("layers", [int(weights[0].shape[0])] + [w.shape[1] for w in weights]), path)
     for i, (w, b) in enumerate(zip(weights, biases, strict=True)):
         if w.shape != (layers[i], layers[i + 1]) or b.shape != (layers[i + 1],):
             raise ValueError(f"{path}: W{i}{w.shape} b{i}{b.shape} do not match layers {layers}")
@@ -267,8 +261,7 @@ def _positive(value: Any, name: str, origin: str) -> float:
 def _check_input(meta: dict[str, Any], origin: str) -> None:
     if meta.get("input_transform") not in TRANSFORMS:
         raise ValueError(
-            f"{origin}: input_transform == {meta.get('input_transform')!r}, "
-            f"must be one of {TRANSFORMS}"
+            f"{origin}: input_transform == {meta.get('input_transform')!r}, must be one of {TRANSFORMS}"
         )
     for name in ("input_offset", "input_scale"):
         try:
@@ -281,18 +274,14 @@ def _check_input(meta: dict[str, Any], origin: str) -> None:
         raise ValueError(f"{origin}: input_scale == {meta['input_scale']!r}, must be > 0")
 
 
-def _meta(
-    ckpt: dict[str, Any], layers: list[int], temperature: float, origin: str
-) -> dict[str, Any]:
+def _meta(ckpt: dict[str, Any], layers: list[int], temperature: float, origin: str) -> dict[str, Any]:
     data = ckpt["training_data"]
     if (
         not isinstance(data, dict)
         or not isinstance(data.get("description"), str)
         or not isinstance(data.get("sha256"), str)
     ):
-        raise ValueError(
-            f"{origin}: training_data == {data!r}, must hold 'description' and 'sha256' strings"
-        )
+        raise ValueError(f"{origin}: training_data == {data!r}, must hold 'description' and 'sha256' strings")
     if not isinstance(ckpt["metrics"], dict):
         raise ValueError(f"{origin}: metrics == {ckpt['metrics']!r}, must be a dict")
     meta: dict[str, Any] = {

@@ -1,0 +1,79 @@
+"""Mobile extras: int8 weights (dynamic quantisation) and the ORT flatbuffer format.
+
+    quantize_int8("model.onnx", "model_int8.onnx")       # MatMulInteger, int8 weights
+    to_ort("model.onnx", "model.ort")                     # for onnxruntime-mobile
+    compare(fp32_probs, int8_probs)                       # max |dp|, decisions flipped
+
+Chaquopy (Python on Android) has no onnxruntime package, so the
+Python-on-Android path uses ``model.npz`` / ``lut.npz`` with numpy; these
+files are for apps that link ONNX Runtime (Java/Kotlin/C++) themselves.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def quantize_int8(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike[str]) -> None:
+    """``onnxruntime.quantization.quantize_dynamic`` with int8 weights; keeps metadata."""
+    import onnx
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    root = logging.getLogger()
+    level = root.level
+    root.setLevel(logging.ERROR)  # it logs a pre-processing hint on the root logger
+    try:
+        quantize_dynamic(os.fspath(onnx_path), os.fspath(out_path), weight_type=QuantType.QInt8)
+    finally:
+        root.setLevel(level)
+    src, dst = onnx.load(os.fspath(onnx_path)), onnx.load(os.fspath(out_path))
+    have = {p.key for p in dst.metadata_props}
+    for p in src.metadata_props:
+        if p.key not in have:
+            dst.metadata_props.add(key=p.key, value=p.value)
+    dst.metadata_props.add(key="quantization", value="dynamic int8 weights (QInt8)")
+    onnx.save_model(dst, os.fspath(out_path))
+
+
+def to_ort(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike[str]) -> str:
+    """Convert with ``python -m onnxruntime.tools.convert_onnx_models_to_ort``; return its log tail.
+
+    The converter names its output after the input; it runs in a temp folder
+    and only the ``.ort`` file is moved to ``out_path``.
+    """
+    with tempfile.TemporaryDirectory() as work:
+        src = os.path.join(work, "model.onnx")
+        shutil.copyfile(onnx_path, src)
+        cmd = [
+            sys.executable,
+            "-m",
+            "onnxruntime.tools.convert_onnx_models_to_ort",
+            src,
+            "--output_dir",
+            work,
+            "--optimization_style",
+            "Fixed",
+        ]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        produced = os.path.join(work, "model.ort")
+        if proc.returncode != 0 or not os.path.isfile(produced):
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
+            raise ValueError(f"ORT conversion of {onnx_path} failed: {tail[0][:200]}")
+        shutil.move(produced, os.fspath(out_path))
+        return proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
+
+
+def compare(ref: NDArray[np.float32], got: NDArray[np.float32]) -> dict[str, Any]:
+    """Accuracy change of a compressed model: max |dp_LOS| and the share of flipped decisions."""
+    dp = np.abs(got[:, 0].astype(np.float64) - ref[:, 0])
+    flipped = np.mean((got[:, 0] >= 0.5) != (ref[:, 0] >= 0.5))
+    return {"max_abs_dp": float(dp.max()), "mean_abs_dp": float(dp.mean()), "flipped": float(flipped)}

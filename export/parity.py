@@ -1,0 +1,191 @@
+"""Checks that every exported file computes what the network computes.
+
+    x = domain_inputs()                         # (100000, 2) over the LUT domain
+    ref = reference_probs(model, x)             # torch, as trained
+    rows = [check_npz(path, ref, x), check_onnx(path, ref, x), check_lut(path, model)]
+    all(r.ok for r in rows)
+
+Bounds: torch vs onnxruntime vs numpy within ``PARITY_TOL`` (1e-5) on every
+probability; the LUT within the tolerance stored in its ``meta`` (2e-3) at
+fresh random points and at every cell centre and edge midpoint; the
+``parameters`` in ``meta`` equal to the arrays' sizes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from deeplocnet.export import lut as lutmod
+from deeplocnet.export.npz import predict_proba
+from deeplocnet.export.source import ExportModel, from_npz
+from numpy.typing import NDArray
+
+PARITY_TOL = 1e-5
+N_PARITY = 100_000
+
+
+@dataclass
+class Check:
+    """One row of the export table."""
+
+    file: str
+    bytes: int
+    check: str
+    max_error: float | None
+    bound: float | None
+    ok: bool
+    note: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def domain_inputs(
+    n: int = N_PARITY,
+    de_max: float = lutmod.DE_MAX_M,
+    dr_max: float = lutmod.DR_MAX_M,
+    seed: int = 1,
+) -> NDArray[np.float32]:
+    """``(n, 2)`` float32 raw ``(de, dr)``: half uniform in metres, half log-uniform."""
+    de, dr = lutmod.random_points(de_max, dr_max, n, seed)
+    x: NDArray[np.float32] = np.stack([de, dr], axis=1).astype(np.float32)
+    return x
+
+
+def reference_probs(model: ExportModel, x: NDArray[np.float32]) -> NDArray[np.float32]:
+    """The torch module as trained (unfolded, logits / T) on ``x``."""
+    from deeplocnet.export.torch_model import reference_module, torch_predict
+
+    return torch_predict(reference_module(model), x)
+
+
+def _size(path: str | os.PathLike[str]) -> int:
+    return os.path.getsize(path) if os.path.exists(path) else 0
+
+
+def _name(path: str | os.PathLike[str], name: str | None) -> str:
+    return name or os.path.basename(os.fspath(path))
+
+
+def check_parameters(path: str | os.PathLike[str], name: str | None = None) -> Check:
+    """``meta.parameters`` == the sum of the W/b arrays' sizes, read back without pickle."""
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"]))
+        total = sum(int(z[k].size) for k in z.files if k != "meta")
+        layers = meta.get("layers", [])
+    from_layers = sum(a * b + b for a, b in zip(layers[:-1], layers[1:], strict=False))
+    ok = int(meta.get("parameters", -1)) == total == from_layers
+    note = f"meta {meta.get('parameters')} arrays {total} layers {from_layers}"
+    return Check(_name(path, name), _size(path), "parameters", 0.0 if ok else None, 0.0, ok, note)
+
+
+def check_npz(
+    path: str | os.PathLike[str],
+    ref: NDArray[np.float32],
+    x: NDArray[np.float32],
+    name: str | None = None,
+    bound: float | None = PARITY_TOL,
+    label: str = "numpy vs torch",
+) -> Check:
+    """The file as read back: this module's numpy forward and the runtime's reader vs ``ref``."""
+    from deeplocnet.runtime.classifier import Classifier
+
+    model = from_npz(os.fspath(path))
+    err_np = float(np.abs(predict_proba(model, x[:, 0], x[:, 1]) - ref).max())
+    err_rt = float(np.abs(Classifier.load(path).predict_proba(x[:, 0], x[:, 1]) - ref).max())
+    err = max(err_np, err_rt)
+    note = f"numpy {err_np:.2e}, runtime Classifier {err_rt:.2e}, {x.shape[0]} inputs"
+    return Check(_name(path, name), _size(path), label, err, bound, bound is None or err <= bound, note)
+
+
+def check_onnx(
+    path: str | os.PathLike[str],
+    ref: NDArray[np.float32],
+    x: NDArray[np.float32],
+    name: str | None = None,
+    bound: float | None = PARITY_TOL,
+    label: str = "onnxruntime vs torch",
+    full: bool = True,
+    ort_format: bool = False,
+) -> Check:
+    """Checker (full), signature, opset, metadata, and onnxruntime vs ``ref``."""
+    from deeplocnet.export.onnx_export import (
+        INPUT_NAME,
+        MIN_OPSET,
+        OUTPUT_NAME,
+        check_onnx_file,
+        onnx_predict,
+        session,
+    )
+
+    problems = []
+    if full:
+        proto = check_onnx_file(path)
+        g = proto.graph
+        opset = max((o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")), default=0)
+        if opset < MIN_OPSET:
+            problems.append(f"opset {opset} < {MIN_OPSET}")
+        if [i.name for i in g.input] != [INPUT_NAME] or [o.name for o in g.output] != [OUTPUT_NAME]:
+            problems.append("input/output names")
+        for v in list(g.input) + list(g.output):
+            t = v.type.tensor_type
+            dims = t.shape.dim
+            if t.elem_type != 1 or len(dims) != 2 or dims[0].HasField("dim_value") or dims[1].dim_value != 2:
+                problems.append(f"{v.name} is not float32 [batch, 2]")
+        props = {p.key for p in proto.metadata_props}
+        if "deeplocnet_meta" not in props or "parameters" not in props:
+            problems.append("metadata_props lack the meta")
+    sess = session(path, ort_format=ort_format)
+    got = onnx_predict(sess, x)
+    err = float(np.abs(got - ref).max())
+    # a batch of one: the dynamic dimension really is dynamic
+    got1 = onnx_predict(sess, x[:1])
+    err = max(err, float(np.abs(got1 - ref[:1]).max()))
+    what = "full checker ok" if full else "ORT format loads"
+    note = "; ".join(problems) or f"{what}, {x.shape[0]} inputs"
+    ok = (bound is None or err <= bound) and not problems
+    return Check(_name(path, name), _size(path), label, err, bound, ok, note)
+
+
+def check_lut(
+    path: str | os.PathLike[str],
+    model: ExportModel,
+    name: str | None = None,
+    n_random: int = N_PARITY,
+    seed: int = 7,
+) -> Check:
+    """The LUT against the network at fresh random points and every cell centre / edge midpoint.
+
+    Uses :func:`deeplocnet.export.lut.interpolate` (independent of the
+    runtime's arithmetic) and also the runtime's reader; both must be within
+    the ``tolerance`` the file states, and so must its stored ``max_error``.
+    """
+    from deeplocnet.runtime.classifier import Classifier
+
+    with np.load(path, allow_pickle=False) as z:
+        de_a, dr_a, table = z["de_axis"], z["dr_axis"], z["p_los"]
+        meta = json.loads(str(z["meta"]))
+    transform = meta["axis_transform"]
+    tol = float(meta.get("tolerance", lutmod.TOLERANCE))
+    de_r, dr_r = lutmod.random_points(float(de_a[-1]), float(dr_a[-1]), n_random, seed)
+    mid_de = lutmod.make_axis(float(de_a[-1]), 2 * de_a.size - 1, transform)
+    mid_dr = lutmod.make_axis(float(dr_a[-1]), 2 * dr_a.size - 1, transform)
+    mde, mdr = np.meshgrid(mid_de, mid_dr, indexing="ij")
+    de = np.concatenate([de_r, mde.ravel()])
+    dr = np.concatenate([dr_r, mdr.ravel()])
+    truth = lutmod.evaluate(lambda a, b: predict_proba(model, a, b)[:, 0], de, dr)
+    err_ref = float(np.abs(lutmod.interpolate(de_a, dr_a, table, transform, de, dr) - truth).max())
+    rt = Classifier.load(path).predict_proba(de, dr)[:, 0].astype(np.float64)
+    err_rt = float(np.abs(rt - truth).max())
+    err = max(err_ref, err_rt)
+    stated = float(meta.get("max_error", np.inf))
+    ok = err <= tol and stated <= tol
+    note = (
+        f"{table.shape[0]}x{table.shape[1]} {transform}, stated {stated:.2e}, "
+        f"runtime {err_rt:.2e}, {de.size} points"
+    )
+    return Check(_name(path, name), _size(path), "lut vs network", err, tol, ok, note)
