@@ -62,7 +62,7 @@ class Bridge:
 
     def __init__(self) -> None:
         self.config: Config | None = None
-        self.filter: ParticleFilter | None = None
+        self.filter: ParticleFilter | FastSLAM | None = None
         self.lines = 0
         self.errors = 0
         self.scans = 0
