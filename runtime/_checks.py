@@ -28,7 +28,10 @@ def positive_float(name: str, value: Any) -> float:
 
 def per_item(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
     """A positive scalar or a length-``n`` vector, as a float64 ``(n,)`` array."""
-    a = np.asarray(value, dtype=np.float64)
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be > 0, a scalar or {n} values") from None
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a <= 0):
@@ -37,7 +40,10 @@ def per_item(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
 
 
 def points(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    a = np.asarray(value, dtype=np.float64)
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be (M, 2) or (M, 3) coordinates") from None
     if a.ndim != 2 or a.shape[1] not in (2, 3) or a.shape[0] == 0:
         raise ValueError(f"{name} has shape {a.shape}, must be (M, 2) or (M, 3) with M >= 1")
     if not np.all(np.isfinite(a)):
@@ -46,7 +52,10 @@ def points(name: str, value: ArrayLike) -> NDArray[np.float64]:
 
 
 def vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
-    a = np.asarray(value, dtype=np.float64)
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be {dim} numbers") from None
     if a.shape != (dim,):
         raise ValueError(f"{name} has shape {a.shape}, must be ({dim},)")
     if not np.all(np.isfinite(a)):
@@ -55,8 +64,46 @@ def vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
 
 
 def mode(value: Any, has_classifier: bool) -> str:
-    if value not in MODES:
+    if not isinstance(value, str) or value not in MODES:
         raise ValueError(f"mode == {value!r}, must be one of {', '.join(MODES)}")
     if value != "nc" and not has_classifier:
         raise ValueError(f"mode == {value!r} needs a classifier (pass classifier=Classifier.load(...))")
     return str(value)
+
+
+def reading_vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+    """A length-``n`` float vector (NaN allowed: the caller decides what it means)."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be {n} numbers") from None
+    if a.shape != (n,):
+        raise ValueError(f"{name} has shape {a.shape}, must be ({n},), one per AP")
+    return a
+
+
+def non_negative_float(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be a number >= 0") from None
+    if not np.isfinite(v) or v < 0:
+        raise ValueError(f"{name} == {value!r}, must be finite and >= 0")
+    return v
+
+
+def fraction(name: str, value: Any) -> float:
+    """A number in (0, 1]."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be a number in (0, 1]") from None
+    if not 0.0 < v <= 1.0:
+        raise ValueError(f"{name} == {value!r}, must be in (0, 1]")
+    return v
+
+
+def per_ap(name: str, value: NDArray[np.float64], n: int) -> None:
+    """A model parameter that must be a scalar or one value per AP."""
+    if value.ndim > 1 or (value.ndim == 1 and value.shape[0] not in (1, n)):
+        raise ValueError(f"ranging.{name} has shape {value.shape}, must be a scalar or ({n},), one per AP")

@@ -61,7 +61,16 @@ class Classifier:
         self, de: NDArray[np.floating[Any]], dr: NDArray[np.floating[Any]],
         out: NDArray[np.float32] | None = None,
     ) -> NDArray[np.float32]:
+        """p_LOS for broadcastable ``de``, ``dr`` (metres); written into ``out`` if given."""
         raise NotImplementedError
+
+    def reserve(self, size: int) -> None:
+        """Size the scratch space for calls of up to ``size`` pairs (the filters call this)."""
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held: parameters or table, plus reserved scratch."""
+        return 0
 
     def predict_proba(self, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float32]:
         """``(n, 2)`` float32 ``[p_LOS, p_NLOS]`` for 1-D (or broadcastable) inputs."""
@@ -75,17 +84,32 @@ class Classifier:
 def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     if not os.path.isfile(path):
         raise ValueError(f"{path}: no such file")
+    if not zipfile.is_zipfile(path):
+        # np.load would happily return a bare .npy array or refuse a pickle with
+        # a message that does not name the file; say what is wrong instead
+        with open(path, "rb") as fh:
+            head = fh.read(6)
+        what = "a bare .npy array" if head == b"\x93NUMPY" else "truncated or not an .npz archive"
+        raise ValueError(f"{path}: not a readable .npz file ({what})")
+    arrays: dict[str, NDArray[Any]] = {}
+    k = "?"
     try:
         with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except ValueError as exc:  # object arrays need pickle: refuse them
-        raise ValueError(f"{path}: refused, holds pickled objects ({exc})") from None
-    except (zipfile.BadZipFile, EOFError, OSError) as exc:
-        raise ValueError(f"{path}: not a readable .npz file (truncated or foreign: {exc})") from None
+            for k in z.files:
+                arrays[k] = z[k]
+    except ValueError as exc:
+        if "pickle" in str(exc):  # object arrays need pickle: refuse them
+            raise ValueError(f"{path}: refused, entry {k!r} holds pickled objects") from None
+        raise ValueError(f"{path}: entry {k!r} is damaged ({exc})") from None
+    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
+        raise ValueError(f"{path}: not a readable .npz file (truncated or damaged: {exc})") from None
     if "meta" not in arrays:
         raise ValueError(f"{path}: no 'meta' entry, not a deeplocnet model file")
+    meta_arr = arrays.pop("meta")
+    if meta_arr.shape != () or meta_arr.dtype.kind != "U":
+        raise ValueError(f"{path}: meta must be a 0-d unicode string, got {meta_arr.dtype} {meta_arr.shape}")
     try:
-        meta = json.loads(str(arrays.pop("meta")))
+        meta = json.loads(str(meta_arr))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: meta is not valid JSON ({exc})") from None
     if not isinstance(meta, dict):
@@ -95,17 +119,41 @@ def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     return arrays, meta
 
 
+def _float_array(path: str, name: str, a: NDArray[Any]) -> NDArray[Any]:
+    """``a`` if it holds real floating-point numbers, all finite; else ValueError."""
+    if a.dtype.kind != "f":
+        raise ValueError(f"{path}: {name} has dtype {a.dtype}, must be floating point")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{path}: {name} holds non-finite values")
+    return a
+
+
+def _meta_pair(path: str, meta: dict[str, Any], key: str, default: list[float]) -> NDArray[np.float32]:
+    try:
+        v = np.asarray(meta.get(key, default), dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{path}: meta {key} == {meta.get(key)!r}, must be two numbers") from None
+    if v.shape != (2,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{path}: meta {key} == {meta.get(key)!r}, must be two finite numbers")
+    return v.astype(F32)
+
+
 def _transform(name: str, x: NDArray[np.float32]) -> NDArray[np.float32]:
     if name == "log1p":
-        np.log1p(np.maximum(x, 0.0, out=x), out=x)
+        np.log1p(np.fmax(x, 0.0, out=x), out=x)  # fmax: negatives (and NaN) clamp to 0
     return x
 
 
 class MLPClassifier(Classifier):
-    """Dense ReLU network with a softmax head, evaluated in float32 numpy."""
+    """Dense ReLU network with a softmax head, evaluated in float32 numpy.
+
+    Allocates per call (activations grow with the network): fine for
+    evaluation, too slow for a filter step; filters should use the LUT form.
+    """
 
     def __init__(self, arrays: dict[str, NDArray[Any]], meta: dict[str, Any], path: str = "") -> None:
-        n_layers = sum(1 for k in arrays if k.startswith("W"))
+        names = sorted(k for k in arrays if k[:1] in ("W", "b") and k[1:].isdigit())
+        n_layers = sum(1 for k in names if k[0] == "W")
         if n_layers == 0:
             raise ValueError(f"{path}: no weight arrays W0.. in an mlp file")
         self.weights: list[NDArray[np.float32]] = []
@@ -114,32 +162,37 @@ class MLPClassifier(Classifier):
         for i in range(n_layers):
             if f"W{i}" not in arrays or f"b{i}" not in arrays:
                 raise ValueError(f"{path}: layer {i} is missing W{i} or b{i}")
-            w, b = arrays[f"W{i}"], arrays[f"b{i}"]
+            w = _float_array(path, f"W{i}", arrays[f"W{i}"])
+            b = _float_array(path, f"b{i}", arrays[f"b{i}"])
             if w.ndim != 2 or w.shape[0] != fan_in or b.shape != (w.shape[1],):
                 raise ValueError(
                     f"{path}: layer {i} shapes W{w.shape} b{b.shape} do not chain from {fan_in} inputs"
                 )
-            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
-                raise ValueError(f"{path}: layer {i} holds non-finite weights")
             self.weights.append(w.astype(F32))
             self.biases.append(b.astype(F32))
             fan_in = w.shape[1]
+        if len(names) != 2 * n_layers:
+            raise ValueError(f"{path}: layer arrays {names} are not W0..W{n_layers - 1}, b0..b{n_layers - 1}")
         if fan_in != 2:
             raise ValueError(f"{path}: last layer has {fan_in} outputs, must be 2 (LOS, NLOS)")
         n_params = sum(w.size + b.size for w, b in zip(self.weights, self.biases, strict=True))
-        if "parameters" in meta and int(meta["parameters"]) != n_params:
-            raise ValueError(
-                f"{path}: meta parameters == {meta['parameters']}, arrays hold {n_params}"
-            )
+        if "parameters" in meta:
+            declared = meta["parameters"]
+            if isinstance(declared, bool) or not isinstance(declared, int) or declared != n_params:
+                raise ValueError(f"{path}: meta parameters == {declared!r}, arrays hold {n_params}")
         self.transform = str(meta.get("input_transform", "none"))
         if self.transform not in _TRANSFORMS:
             raise ValueError(f"{path}: input_transform == {self.transform!r}, must be one of {_TRANSFORMS}")
-        self.offset = np.asarray(meta.get("input_offset", [0.0, 0.0]), dtype=F32).reshape(2)
-        self.scale = np.asarray(meta.get("input_scale", [1.0, 1.0]), dtype=F32).reshape(2)
+        self.offset = _meta_pair(path, meta, "input_offset", [0.0, 0.0])
+        self.scale = _meta_pair(path, meta, "input_scale", [1.0, 1.0])
         if not np.all(self.scale > 0):
             raise ValueError(f"{path}: input_scale == {self.scale.tolist()}, must be > 0")
         self.meta = meta
         self.n_parameters = n_params
+
+    @property
+    def nbytes(self) -> int:
+        return sum(int(w.nbytes + b.nbytes) for w, b in zip(self.weights, self.biases, strict=True))
 
     def logits(self, x: NDArray[np.float32]) -> NDArray[np.float32]:
         """Raw network outputs for ``(n, 2)`` raw ``(de, dr)``."""
@@ -171,64 +224,84 @@ class MLPClassifier(Classifier):
 
 
 class LUTClassifier(Classifier):
-    """p_LOS by bilinear interpolation on a grid uniform in the transformed axis."""
+    """p_LOS by bilinear interpolation on a grid uniform in the transformed axis.
+
+    Inputs outside the grid clamp to its edge (negative or NaN distances
+    count as 0). Work buffers are reused for calls up to the size given to
+    :meth:`reserve` (the filters reserve (M, N) when built); larger calls
+    use temporaries, so the held memory never grows behind the caller's back.
+    Not thread-safe: one classifier per thread, or share it between filters
+    stepped from one thread.
+    """
 
     def __init__(self, arrays: dict[str, NDArray[Any]], meta: dict[str, Any], path: str = "") -> None:
         for k in ("de_axis", "dr_axis", "p_los"):
             if k not in arrays:
                 raise ValueError(f"{path}: lut file is missing {k}")
-        de_axis = arrays["de_axis"].astype(np.float64)
-        dr_axis = arrays["dr_axis"].astype(np.float64)
-        table = arrays["p_los"]
+        de_axis = _float_array(path, "de_axis", arrays["de_axis"]).astype(np.float64)
+        dr_axis = _float_array(path, "dr_axis", arrays["dr_axis"]).astype(np.float64)
         if de_axis.ndim != 1 or dr_axis.ndim != 1 or min(de_axis.size, dr_axis.size) < 2:
-            raise ValueError(f"{path}: axes must be 1-D with at least 2 nodes")
+            raise ValueError(f"{path}: axes must be 1-D with at least 2 nodes, got shapes "
+                             f"{de_axis.shape} and {dr_axis.shape}")
+        table = _float_array(path, "p_los", arrays["p_los"])
         if table.shape != (de_axis.size, dr_axis.size):
             raise ValueError(
                 f"{path}: p_los shape {table.shape} != (len(de_axis), len(dr_axis)) "
                 f"= ({de_axis.size}, {dr_axis.size})"
             )
-        if not np.all(np.isfinite(table)) or table.min() < 0 or table.max() > 1:
+        if table.size >= 2**24:  # flat node indices are formed exactly in float32
+            raise ValueError(f"{path}: p_los has {table.size} nodes, at most 2**24 - 1 supported")
+        if table.min() < 0 or table.max() > 1:
             raise ValueError(f"{path}: p_los holds values outside [0, 1]")
         self.transform = str(meta.get("axis_transform", "none"))
         if self.transform not in _TRANSFORMS:
             raise ValueError(f"{path}: axis_transform == {self.transform!r}, must be one of {_TRANSFORMS}")
         self.meta = meta
         self.table = np.ascontiguousarray(table, dtype=F32)
+        self._flat = self.table.ravel()
         self.de_axis, self.dr_axis = de_axis, dr_axis
         # cell lookup by arithmetic: u = (T(d) - T(d0)) / h, checked uniform here
-        self._axes = []
+        self._axes: list[tuple[np.float32, np.float32, int]] = []
         for name, axis in (("de_axis", de_axis), ("dr_axis", dr_axis)):
+            if axis[0] < 0:
+                raise ValueError(f"{path}: {name} starts at {axis[0]}, must start at >= 0 m")
             t = np.log1p(axis) if self.transform == "log1p" else axis
             step = np.diff(t)
             if np.any(step <= 0) or np.ptp(step) > 1e-6 * max(1.0, abs(float(step.mean()))):
                 raise ValueError(f"{path}: {name} is not uniform in the {self.transform} coordinate")
-            self._axes.append((F32(t[0]), F32(1.0 / step.mean()), axis.size))
+            self._axes.append((F32(t[0]), F32(1.0 / step.mean()), int(axis.size)))
         self._capacity = 0
         self._fbuf: list[NDArray[np.float32]] = []
-        self._ibuf: list[NDArray[np.intp]] = []
+        self._ibuf: NDArray[np.intp] = np.empty(0, dtype=np.intp)
 
-    def _workspace(self, shape: tuple[int, ...]) -> tuple[list[NDArray[np.float32]], list[NDArray[np.intp]]]:
-        # one flat buffer per role, grown only when a larger input arrives, so a
-        # filter calling with (k, N) for varying k allocates once
-        size = int(np.prod(shape))
+    def reserve(self, size: int) -> None:
         if size > self._capacity:
             self._fbuf = [np.empty(size, dtype=F32) for _ in range(4)]
-            self._ibuf = [np.empty(size, dtype=np.intp) for _ in range(2)]
+            self._ibuf = np.empty(size, dtype=np.intp)
             self._capacity = size
-        return ([b[:size].reshape(shape) for b in self._fbuf],
-                [b[:size].reshape(shape) for b in self._ibuf])
 
-    def _coord(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], i: NDArray[np.intp]) -> None:
+    @property
+    def nbytes(self) -> int:
+        return int(self.table.nbytes + sum(b.nbytes for b in self._fbuf) + self._ibuf.nbytes)
+
+    def _workspace(self, shape: tuple[int, ...]) -> tuple[list[NDArray[np.float32]], NDArray[np.intp]]:
+        size = int(np.prod(shape))
+        if size > self._capacity:  # beyond the reservation: temporaries, not kept
+            return [np.empty(shape, dtype=F32) for _ in range(4)], np.empty(shape, dtype=np.intp)
+        return [b[:size].reshape(shape) for b in self._fbuf], self._ibuf[:size].reshape(shape)
+
+    def _coord(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], lo: NDArray[np.float32]) -> None:
+        """``lo`` <- index of the cell's lower node (as a float), ``u`` <- position in the cell."""
         t0, inv_h, n = self._axes[axis]
-        np.maximum(d, 0.0, out=u)
+        np.fmax(d, F32(0.0), out=u)       # fmax, not maximum: NaN becomes 0 too
         if self.transform == "log1p":
             np.log1p(u, out=u)
         u -= t0
         u *= inv_h
-        np.clip(u, 0.0, n - 1, out=u)   # clamp outside the domain
-        i[...] = u                       # u >= 0, so truncation is floor
-        np.minimum(i, n - 2, out=i)      # the last node belongs to the last cell
-        u -= i
+        np.clip(u, F32(0.0), F32(n - 1), out=u)   # clamp outside the domain
+        np.floor(u, out=lo)
+        np.minimum(lo, F32(n - 2), out=lo)        # the last node belongs to the last cell
+        u -= lo
 
     def p_los(
         self, de: NDArray[np.floating[Any]], dr: NDArray[np.floating[Any]],
@@ -237,28 +310,30 @@ class LUTClassifier(Classifier):
         de = np.asarray(de)
         dr = np.asarray(dr)
         shape = np.broadcast_shapes(de.shape, dr.shape)
-        (fu, fv, a, b), (iu, iv) = self._workspace(shape)
-        self._coord(de, 0, fu, iu)
-        self._coord(dr, 1, fv, iv)
+        (fu, fv, a, b), node = self._workspace(shape)
+        self._coord(de, 0, fu, a)
+        self._coord(dr, 1, fv, b)
         n_dr = self.table.shape[1]
-        iu *= n_dr
-        iu += iv                          # flat index of the lower-left node
-        flat = self.table.ravel()
-        np.take(flat, iu, out=a)          # p00
-        iu += 1
-        np.take(flat, iu, out=b)          # p01
+        a *= F32(n_dr)
+        a += b
+        node[...] = a                     # flat index of the lower-left node (exact: < 2**24)
+        flat = self._flat
+        # mode="clip": indices are in range by construction, and "raise" buffers `out`
+        np.take(flat, node, out=a, mode="clip")          # p00
+        node += 1
+        np.take(flat, node, out=b, mode="clip")          # p01
         b -= a
         b *= fv
-        a += b                            # row lo interpolated along dr
-        iu += n_dr
-        np.take(flat, iu, out=b)          # p11
-        iu -= 1
+        a += b                                           # row lo interpolated along dr
+        node += n_dr
+        np.take(flat, node, out=b, mode="clip")          # p11
+        node -= 1
         if out is None:
             out = np.empty(shape, dtype=F32)
-        np.take(flat, iu, out=out)        # p10
+        np.take(flat, node, out=out, mode="clip")        # p10
         b -= out
         b *= fv
-        out += b                          # row hi interpolated along dr
+        out += b                                         # row hi interpolated along dr
         out -= a
         out *= fu
         out += a

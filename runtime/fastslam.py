@@ -13,8 +13,16 @@ Per heard AP j and particle n, with AP mean m and covariance P (the EKF):
 
 where r = sigma^2 (nc), the same for LOS pairs and no update for NLOS (hc),
 and sigma^2 / p_LOS for sc and mix (a reading suspected of NLOS moves the map
-less). Covariances are stored packed (the dim (dim+1)/2 distinct entries) in
-float32, which keeps 3000 particles x 45 APs in 3D well under 24 MiB.
+less; p_LOS is floored at 0.05, so r grows at most 20x). The importance weight
+uses S with r = sigma^2 and includes the Gaussian's ``-log S / 2`` (relative to
+sigma^2), so a particle is not rewarded for an uncertain map; pairs that hc
+(or the optional range gate) drops neither weigh nor update the map. S is
+floored at sigma^2 (float32 round-off in the rank-1 downdate of P must not
+make it smaller).
+
+Covariances are stored packed (the dim (dim+1)/2 distinct entries) in
+float32, which keeps 3000 particles x 45 APs in 3D under 24 MiB in all
+(about 18 MiB: state, the resampling copy, work buffers and the LUT scratch).
 """
 
 from __future__ import annotations
@@ -23,7 +31,7 @@ from typing import Any
 
 import numpy as np
 from deeplocnet.runtime import _checks
-from deeplocnet.runtime._base import F32, FilterBase
+from deeplocnet.runtime._base import F32, PARAMETERS_DOC, FilterBase
 from deeplocnet.runtime.measurement import pair_loglik
 from numpy.typing import ArrayLike, NDArray
 
@@ -47,7 +55,11 @@ def packed_index(dim: int) -> list[list[int]]:
 
 
 class FastSLAM(FilterBase):
-    __doc__ = __doc__
+    __doc__ = (
+        "FastSLAM 1.0 over a prior AP map: ``predict``, ``update``, ``estimate``, "
+        "``ap_estimates() -> (means, covs)``.\n" + PARAMETERS_DOC +
+        "    ap_std : prior std of each AP's position in metres, a scalar or ``(M,)``.\n"
+    )
     _n_pair_buffers = 6
 
     def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, **kwargs: Any) -> None:
@@ -85,65 +97,80 @@ class FastSLAM(FilterBase):
                 cov[:, a, b] += self._cov[self._pk[a][b]].astype(np.float64) @ w
         return mean, cov
 
-    def _measure(self, idx: NDArray[np.intp], dr64: NDArray[np.float64]) -> None:
+    def _reset_maps(self) -> None:
+        self._mu[...] = self.aps.T[:, :, None]
+        self._cov.fill(0.0)
+        for a in range(self.dim):
+            self._cov[self._pk[a][a]] = (self._initial_std**2)[:, None]
+
+    def _measure(self, idx: NDArray[np.intp], dr: NDArray[np.float32]) -> None:
         k, d, pk = idx.size, self.dim, self._pk
-        mu = np.take(self._mu, idx, axis=1, out=self._mu_w[:, :k], mode="clip")
-        cov = np.take(self._cov, idx, axis=1, out=self._cov_w[:, :k], mode="clip")
+        n_packed = len(self._cov)
+        # the heard APs' maps, gathered row by row into contiguous work rows
+        mu = self._mu_w[:, :k]
+        cov = self._cov_w[:, :k]
+        for a in range(d):
+            np.take(self._mu[a], idx, axis=0, out=mu[a], mode="clip")
+        for c in range(n_packed):
+            np.take(self._cov[c], idx, axis=0, out=cov[c], mode="clip")
         h_buf, ll_buf, s_buf, nu_buf, r_buf, u_buf = self._pair
-        h = self._distances(mu, k, h_buf, nu_buf)
+        tmp = ll_buf[:k]                                    # scratch until pair_loglik
+        h = self._distances([mu[a] for a in range(d)], k, h_buf, nu_buf)
         np.maximum(h, F32(MIN_RANGE_M), out=h)
         H, ph = self._dir[:, :k], self._ph[:, :k]
         for a in range(d):
-            np.subtract(mu[a], self._pos[a], out=H[a])
+            np.subtract(mu[a], self._pos32[a], out=H[a])
             H[a] /= h
         for a in range(d):                                  # P H^T
             np.multiply(cov[pk[a][0]], H[0], out=ph[a])
             for b in range(1, d):
-                ph[a] += cov[pk[a][b]] * H[b]
+                np.multiply(cov[pk[a][b]], H[b], out=tmp)
+                ph[a] += tmp
         s = s_buf[:k]
         np.multiply(ph[0], H[0], out=s)
         for a in range(1, d):
-            s += ph[a] * H[a]                               # H P H^T
-        dr = dr64.astype(F32)[:, None]
-        var = (self.measurement_std[idx] ** 2).astype(F32)[:, None]
+            np.multiply(ph[a], H[a], out=tmp)
+            s += tmp                                        # H P H^T
+        np.maximum(s, F32(0.0), out=s)                      # >= 0 in exact arithmetic
+        var = self._var32[idx][:, None]                     # (k, 1), floored
         s += var                                            # S
-        # importance weight: the mode's likelihood with the predicted variance S,
-        # plus -log(S / sigma^2) / 2 so particles whose map is uncertain are not favoured
+        # importance weight: the mode's likelihood with variance S, normalised
+        # relative to sigma^2 (pair_loglik's var_ref); dropped pairs give 0
         ll = pair_loglik(self.measurement, h, dr, s, ll_buf[:k],
-                         [r_buf[:k], nu_buf[:k], u_buf[:k]], self.rng)
-        p = r_buf[:k]                                       # p_LOS, left by pair_loglik
-        t = nu_buf[:k]
-        np.divide(s, var, out=t)
-        np.log(t, out=t)
-        t *= F32(-0.5)
-        ll += t
-        np.add.reduce(ll, axis=0, dtype=np.float64, out=self._ll)
-        # EKF update with r = sigma^2 / g, g = 1 (nc), LOS mask (hc), p_LOS (sc, mix)
+                         [r_buf[:k], nu_buf[:k], u_buf[:k]], self.rng, var_ref=var)
+        np.add.reduce(ll, axis=0, out=self._ll32)
+        tmp = ll_buf[:k]                                    # free again
+        p, mask, u = r_buf[:k], nu_buf[:k], u_buf[:k]       # p_LOS and the kept-pair mask
+        # EKF update with r = sigma^2 / g: g = 1 (nc), LOS mask (hc), p_LOS (sc, mix), 0 if dropped
         gain = p
-        if self.mode == "nc":
-            gain.fill(1.0)
-        elif self.mode == "hc":
-            np.greater_equal(p, F32(0.5), out=gain)
+        if self.mode in ("nc", "hc"):
+            np.copyto(gain, mask)
         else:
             np.maximum(p, F32(MIN_P_LOS), out=gain)
+            gain *= mask
         # 1 / S_r with S_r = HPH^T + sigma^2 / g; where g == 0 the update is skipped
         s -= var
-        np.divide(var, np.maximum(gain, F32(1e-12), out=t), out=t)
-        s += t
+        np.maximum(gain, F32(1e-12), out=u)
+        np.divide(var, u, out=u)
+        s += u
         np.reciprocal(s, out=s)
-        np.greater(gain, F32(0.0), out=t)
-        s *= t                                              # 0 where hc dropped the pair
-        nu = t
+        s *= mask                                           # 0 where the pair was dropped
+        nu = u
         np.subtract(dr, h, out=nu)                          # innovation
         nu *= s                                             # (dr - h) / S_r
-        for a in range(d):
-            mu[a] += ph[a] * nu                             # m += P H^T (dr - h) / S_r
+        for a in range(d):                                  # m += P H^T (dr - h) / S_r
+            np.multiply(ph[a], nu, out=tmp)
+            mu[a] += tmp
         for a in range(d):                                  # P -= (P H^T)(P H^T)^T / S_r
             for b in range(a, d):
-                cov[pk[a][b]] -= ph[a] * ph[b] * s
+                np.multiply(ph[a], ph[b], out=tmp)
+                tmp *= s
+                cov[pk[a][b]] -= tmp
             np.maximum(cov[pk[a][a]], F32(MIN_VARIANCE_M2), out=cov[pk[a][a]])
-        self._mu[:, idx] = mu
-        self._cov[:, idx] = cov
+        for a in range(d):
+            self._mu[a][idx] = mu[a]
+        for c in range(n_packed):
+            self._cov[c][idx] = cov[c]
 
     def _gather(self, idx: NDArray[np.intp]) -> None:
         super()._gather(idx)

@@ -14,7 +14,8 @@ and one principled mode beyond the paper,
 
 The Gaussian's normalising constant is a per-AP constant that cancels in the
 weights, so nc/hc/sc use the bare kernel; mix needs both densities normalised.
-Everything is computed in place in float32 work buffers.
+Everything is computed in place in float32 work buffers; the callers floor
+the variances (``MIN_VARIANCE_M2`` in _base) so the kernel stays finite.
 """
 
 from __future__ import annotations
@@ -44,13 +45,20 @@ class MeasurementConfig:
 def pair_loglik(
     cfg: MeasurementConfig, de: NDArray[np.float32], dr: NDArray[Any], var: NDArray[Any],
     out: NDArray[np.float32], work: list[NDArray[np.float32]], rng: np.random.Generator,
+    var_ref: NDArray[Any] | None = None,
 ) -> NDArray[np.float32]:
     """Log-likelihood of each pair into ``out`` (shape of ``de``).
 
     ``dr`` and ``var`` broadcast against ``de`` ((k, 1) for the PF, (k, N) for
     FastSLAM). ``work`` holds three float32 buffers of ``de``'s shape. The
-    LOS probability used is left in ``work[0]`` (hc/sc/mix) for callers that
-    weight their map updates by it.
+    LOS probability used is left in ``work[0]`` (hc/sc/mix) and the pair's
+    inclusion mask (1 kept, 0 dropped by hc or the range gate) in ``work[1]``
+    for callers that weight their map updates by them.
+
+    ``var_ref``: when ``var`` differs between particles (FastSLAM's innovation
+    variance), nc/hc/sc add the Gaussian's normaliser ``-log(var / var_ref) / 2``
+    so particles with an uncertain map are not favoured; mix always carries it.
+    Dropped pairs contribute exactly 0.
     """
     p, t, u = work[0], work[1], work[2]
     np.subtract(de, dr, out=out)
@@ -73,12 +81,24 @@ def pair_loglik(
         np.square(out, out=out)
         np.divide(out, var, out=out)
         out *= F32(-0.5)
-        if cfg.mode == "hc":
-            np.greater_equal(p, F32(0.5), out=t)        # 1 where LOS, 0 where dropped
-            out *= t
+        if var_ref is not None:
+            np.divide(var, var_ref, out=u)
+            np.log(u, out=u)
+            u *= F32(-0.5)
+            out += u
+    # the mask in t: heaviside(x, 1) is 1 for x >= 0, a float op (a bool
+    # comparison into a float buffer would allocate a full-size temporary)
+    if cfg.mode == "hc":
+        np.subtract(p, F32(0.5), out=t)
+        np.heaviside(t, F32(1.0), out=t)                # 1 where LOS (p_LOS >= 0.5), 0 dropped
+    else:
+        t.fill(1.0)
     if cfg.range_gate:
-        np.less_equal(de, F32(cfg.sensing_range), out=t)
-        out *= t
+        np.subtract(F32(cfg.sensing_range), de, out=u)
+        np.heaviside(u, F32(1.0), out=u)                # 1 where de <= R
+        t *= u
+    if cfg.mode == "hc" or cfg.range_gate:
+        out *= t  # safe: with floored variances every term above is finite
     return out
 
 
