@@ -84,16 +84,19 @@ def synthetic_session(
 
 
 def bench_bridge(n_particles: int = 1000, *, n_aps: int = 20, repeats: int = 3,
-                 duration_s: float = 600.0, scan_period_s: float = 5.0,
-                 mode: str = "nc", seed: int = 0) -> dict[str, Any]:
+                 duration_s: float = 600.0, scan_period_s: float = 5.0, algo: str = "pf",
+                 mode: str = "nc", model: str | None = None, seed: int = 0) -> dict[str, Any]:
     """Median wall time of ``Bridge.handle`` per scan line and per motion/step line.
 
-    A denser scan period than Android's (5 s) just gives more scans to take a median of;
-    the cost of a scan does not depend on how many motion lines came before it.
+    ``mode`` other than "nc" needs a classifier: ``model`` (a path to lut.npz or model.npz)
+    or the shipped default. A denser scan period than Android's (5 s) just gives more scans
+    to take a median of; the cost of a scan does not depend on how many motion lines came
+    before it. A scan hears the APs within 30 m (about 10 of 20 here).
     """
+    extra: dict[str, Any] = {"algo": algo} | ({"model": model} if model else {})
     lines, _, scan_idx = synthetic_session(
         n_aps=n_aps, duration_s=duration_s, scan_period_s=scan_period_s,
-        n_particles=n_particles, mode=mode, seed=seed)
+        n_particles=n_particles, mode=mode, seed=seed, **extra)
     scan_set = set(scan_idx)
     motion = json.dumps({"type": "motion", "t": 0.0, "dx": 0.4, "dy": 0.1})
     scan_t: list[float] = []
@@ -104,7 +107,10 @@ def bench_bridge(n_particles: int = 1000, *, n_aps: int = 20, repeats: int = 3,
     for _ in range(repeats):
         bridge = Bridge()
         t0 = time.perf_counter()
-        nbytes = json.loads(bridge.handle(lines[0]) or "{}")["nbytes"]
+        ok = json.loads(bridge.handle(lines[0]) or "{}")
+        if "error" in ok:
+            raise ValueError(ok["error"])
+        nbytes = ok["nbytes"]
         config_t.append(time.perf_counter() - t0)
         for k, line in enumerate(lines[1:], start=1):
             t0 = time.perf_counter()
@@ -116,7 +122,7 @@ def bench_bridge(n_particles: int = 1000, *, n_aps: int = 20, repeats: int = 3,
             bridge.handle(motion)
             motion_t.append(time.perf_counter() - t0)
     return {
-        "n_particles": n_particles, "n_aps": n_aps, "mode": mode,
+        "n_particles": n_particles, "n_aps": n_aps, "algo": algo, "mode": mode,
         "scan_ms": 1e3 * float(np.median(scan_t)),
         "scan_p90_ms": 1e3 * float(np.percentile(scan_t, 90)),
         "motion_us": 1e6 * float(np.median(motion_t)),
