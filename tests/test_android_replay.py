@@ -65,6 +65,22 @@ def test_trial1_sc_replay_if_a_default_model_ships(building: Path) -> None:
     _check_poses(res.answers, 12)
 
 
+@pytest.mark.parametrize("algo", ["pf", "fastslam"])
+def test_trial1_throttled_replay_with_a_classifier_file(building: Path, tmp_path: Path,
+                                                        algo: str) -> None:
+    """sc through a model file given in the config (a smooth test LUT, not a trained one)."""
+    axis = np.expm1(np.linspace(0.0, np.log1p(100.0), 33))
+    g_de, g_dr = np.meshgrid(axis, axis, indexing="ij")
+    p_los = (1.0 / (1.0 + np.exp(np.abs(g_dr - g_de) - 5.0))).astype(np.float32)
+    meta = {"schema": 1, "kind": "lut", "axis_transform": "log1p", "max_error": 0.0, "source": {}}
+    lut = tmp_path / "lut.npz"
+    np.savez(lut, de_axis=axis, dr_axis=axis, p_los=p_los, meta=np.array(json.dumps(meta)))
+    res = replay(trial_lines(building, every=4, motion_lines=10, mode="sc", algo=algo,
+                             model=str(lut), seed=1))
+    assert res.errors == []
+    _check_poses(res.answers, 12)
+
+
 def test_sim2_rmse_undoes_a_similarity() -> None:
     rng = np.random.default_rng(3)
     ref = rng.uniform(-10, 10, (30, 2))
