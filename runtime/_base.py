@@ -134,8 +134,9 @@ class FilterBase:
         self._pair = [np.empty((m, n), dtype=F32) for _ in range(self._n_pair_buffers)]
         self._resample_ws = ResampleWorkspace(n)
         self._idx = np.empty(n, dtype=np.intp)
-        if classifier is not None:
-            classifier.reserve(m * n)                # its LUT scratch, sized now, not mid-run
+        reserve = getattr(classifier, "reserve", None)
+        if callable(reserve):
+            reserve(m * n)                           # the LUT's scratch, sized now, not mid-run
         self.rejected_readings = 0
         self.n_used = 0                              # APs used by the last update
         self.ess = float(n)

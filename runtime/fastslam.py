@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 # smallest AP-particle range used for the Jacobian (the direction is undefined at 0)
 MIN_RANGE_M = 0.1
 # floor for covariance diagonals: the rank-1 downdate can round below zero in float32
-MIN_VARIANCE_M2 = 1e-4
+MIN_AP_VARIANCE_M2 = 1e-4
 # lowest p_LOS used to inflate r in sc/mix (caps the inflation at 20x)
 MIN_P_LOS = 0.05
 
@@ -96,6 +96,16 @@ class FastSLAM(FilterBase):
             for b in range(d):
                 cov[:, a, b] += self._cov[self._pk[a][b]].astype(np.float64) @ w
         return mean, cov
+
+    def particle_maps(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Every particle's AP map: means ``(N, M, dim)`` and covariances ``(N, M, dim, dim)`` (copies)."""
+        d, pk = self.dim, self._pk
+        means = np.ascontiguousarray(self._mu.transpose(2, 1, 0), dtype=np.float64)
+        covs = np.empty((self.n_particles, self.n_aps, d, d))
+        for a in range(d):
+            for b in range(d):
+                covs[:, :, a, b] = self._cov[pk[a][b]].T
+        return means, covs
 
     def _reset_maps(self) -> None:
         self._mu[...] = self.aps.T[:, :, None]
@@ -166,7 +176,7 @@ class FastSLAM(FilterBase):
                 np.multiply(ph[a], ph[b], out=tmp)
                 tmp *= s
                 cov[pk[a][b]] -= tmp
-            np.maximum(cov[pk[a][a]], F32(MIN_VARIANCE_M2), out=cov[pk[a][a]])
+            np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
         for a in range(d):
             self._mu[a][idx] = mu[a]
         for c in range(n_packed):

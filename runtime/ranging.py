@@ -80,6 +80,8 @@ class RangingModel:
             self.reference_loss_db = free_space_loss_db(self.reference_distance_m, self.frequency_mhz)
         else:
             self.reference_loss_db = np.asarray(reference_loss_db, dtype=np.float64)
+            if not np.all(np.isfinite(self.reference_loss_db)):
+                raise ValueError(f"reference_loss_db == {reference_loss_db!r}, must be finite")
 
     def distance(self, rssi_dbm: ArrayLike) -> NDArray[np.float64]:
         """Distance in metres implied by ``rssi_dbm`` (vectorised)."""

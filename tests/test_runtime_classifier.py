@@ -1,0 +1,269 @@
+"""Classifier loading (MLP and LUT), their arithmetic against independent references, and refusals."""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from deeplocnet.runtime import Classifier, LUTClassifier, MLPClassifier
+
+LAYERS = [2, 8, 6, 2]
+
+
+def mlp_arrays(seed: int = 5) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+    arrays: dict[str, Any] = {}
+    for i, (a, b) in enumerate(zip(LAYERS[:-1], LAYERS[1:], strict=True)):
+        arrays[f"W{i}"] = rng.normal(0, 0.8, (a, b)).astype(np.float32)
+        arrays[f"b{i}"] = rng.normal(0, 0.1, b).astype(np.float32)
+    return arrays
+
+
+def mlp_meta(arrays: dict[str, Any], **over: Any) -> dict[str, Any]:
+    meta = {
+        "schema": 1, "kind": "mlp", "arch": "tiny", "layers": LAYERS,
+        "parameters": int(sum(v.size for v in arrays.values())), "units": "m",
+        "input_transform": "log1p", "input_offset": [1.5, 2.0], "input_scale": [0.8, 1.2],
+        "temperature": 1.0,
+    }
+    meta.update(over)
+    return meta
+
+
+def save(path: Path, arrays: dict[str, Any], meta: dict[str, Any] | None) -> Path:
+    extra = {} if meta is None else {"meta": np.str_(json.dumps(meta))}
+    np.savez(path, **arrays, **extra)
+    return path
+
+
+def write_mlp(path: Path, **over: Any) -> Path:
+    arrays = mlp_arrays()
+    return save(path, arrays, mlp_meta(arrays, **over))
+
+
+def lut_axes(transform: str = "log1p") -> tuple[np.ndarray, np.ndarray]:
+    if transform == "log1p":
+        return np.expm1(np.linspace(0, np.log1p(60.0), 13)), np.expm1(np.linspace(0, np.log1p(200.0), 17))
+    return np.linspace(0, 60.0, 13), np.linspace(0, 200.0, 17)
+
+
+def write_lut(path: Path, transform: str = "log1p", **arrays_over: Any) -> Path:
+    de_axis, dr_axis = lut_axes(transform)
+    table = np.random.default_rng(3).random((de_axis.size, dr_axis.size)).astype(np.float32)
+    arrays = {"de_axis": de_axis, "dr_axis": dr_axis, "p_los": table}
+    arrays.update(arrays_over)
+    return save(path, arrays, {"schema": 1, "kind": "lut", "axis_transform": transform, "max_error": 0.0})
+
+
+# -- MLP ------------------------------------------------------------------------
+
+def reference_mlp(arrays: dict[str, Any], meta: dict[str, Any], x: np.ndarray) -> np.ndarray:
+    """An independent float64 forward pass: transform, normalise, ReLU layers, softmax."""
+    h = np.log1p(np.maximum(x.astype(np.float64), 0.0))
+    h = (h - np.array(meta["input_offset"])) / np.array(meta["input_scale"])
+    n = len(LAYERS) - 1
+    for i in range(n):
+        h = h @ arrays[f"W{i}"].astype(np.float64) + arrays[f"b{i}"].astype(np.float64)
+        if i < n - 1:
+            h = np.where(h > 0, h, 0.0)
+    e = np.exp(h - h.max(axis=1, keepdims=True))
+    return e / e.sum(axis=1, keepdims=True)
+
+
+def test_mlp_matches_independent_forward_pass(tmp_path: Path) -> None:
+    arrays = mlp_arrays()
+    meta = mlp_meta(arrays)
+    clf = Classifier.load(save(tmp_path / "model.npz", arrays, meta))
+    assert isinstance(clf, MLPClassifier)
+    assert clf.n_parameters == meta["parameters"]
+    rng = np.random.default_rng(1)
+    de, dr = rng.uniform(0, 50, 500), rng.uniform(0, 150, 500)
+    got = clf.predict_proba(de, dr)
+    ref = reference_mlp(arrays, meta, np.stack([de, dr], axis=1))
+    assert got.shape == (500, 2) and got.dtype == np.float32
+    np.testing.assert_allclose(got, ref, atol=2e-6)
+    np.testing.assert_allclose(got.sum(axis=1), 1.0, atol=1e-6)
+    assert ref[:, 0].std() > 0.05  # the net is not trivially constant
+
+
+def test_mlp_p_los_writes_into_out(tmp_path: Path) -> None:
+    clf = Classifier.load(write_mlp(tmp_path / "model.npz"))
+    de = np.full((3, 4), 5.0, dtype=np.float32)
+    dr = np.linspace(1, 40, 3, dtype=np.float32)[:, None]
+    out = np.empty((3, 4), dtype=np.float32)
+    res = clf.p_los(de, dr, out=out)
+    assert res is out
+    np.testing.assert_allclose(out[:, 0], clf.predict_proba(np.full(3, 5.0), dr.ravel())[:, 0], atol=1e-7)
+
+
+# -- LUT ------------------------------------------------------------------------
+
+def reference_bilinear(de_axis: np.ndarray, dr_axis: np.ndarray, table: np.ndarray,
+                       de: float, dr: float, transform: str = "log1p") -> float:
+    """Scalar bilinear interpolation in the transformed coordinate, cell found by search, clamped."""
+    def t(x: np.ndarray | float) -> np.ndarray:
+        return np.log1p(x) if transform == "log1p" else np.asarray(x, dtype=np.float64)
+    tu, tv = t(de_axis), t(dr_axis)
+    u = min(max(float(t(max(de, 0.0))), tu[0]), tu[-1])
+    v = min(max(float(t(max(dr, 0.0))), tv[0]), tv[-1])
+    i = min(int(np.searchsorted(tu, u, side="right")) - 1, len(tu) - 2)
+    j = min(int(np.searchsorted(tv, v, side="right")) - 1, len(tv) - 2)
+    a = (u - tu[i]) / (tu[i + 1] - tu[i])
+    b = (v - tv[j]) / (tv[j + 1] - tv[j])
+    t = table.astype(np.float64)
+    return float((1 - a) * (1 - b) * t[i, j] + (1 - a) * b * t[i, j + 1]
+                 + a * (1 - b) * t[i + 1, j] + a * b * t[i + 1, j + 1])
+
+
+def test_lut_exact_at_nodes(tmp_path: Path) -> None:
+    clf = Classifier.load(write_lut(tmp_path / "lut.npz"))
+    assert isinstance(clf, LUTClassifier)
+    de, dr = np.meshgrid(clf.de_axis, clf.dr_axis, indexing="ij")
+    got = clf.predict_proba(de.ravel(), dr.ravel())[:, 0].reshape(de.shape)
+    np.testing.assert_allclose(got, clf.table, atol=2e-6)
+
+
+@pytest.mark.parametrize("transform", ["log1p", "none"])
+def test_lut_bilinear_between_nodes_and_clamped(tmp_path: Path, transform: str) -> None:
+    clf = Classifier.load(write_lut(tmp_path / "lut.npz", transform=transform))
+    assert isinstance(clf, LUTClassifier)
+    rng = np.random.default_rng(2)
+    de = np.concatenate([rng.uniform(0, 60, 300), [-5.0, 0.0, 60.0, 500.0, 1e9]])
+    dr = np.concatenate([rng.uniform(0, 200, 300), [3.0, -1.0, 200.0, 1e4, 0.5]])
+    got = clf.predict_proba(de, dr)[:, 0]
+    ref = [reference_bilinear(clf.de_axis, clf.dr_axis, clf.table, a, b, transform)
+           for a, b in zip(de, dr, strict=True)]
+    np.testing.assert_allclose(got, ref, atol=1e-5)
+    # clamped: far outside equals the edge node
+    assert got[-2] == pytest.approx(float(clf.table[-1, -1]), abs=1e-6)
+
+
+def test_lut_linear_along_each_axis_in_transformed_coordinate(tmp_path: Path) -> None:
+    # a table that is linear in (log1p de, log1p dr) is reproduced exactly by bilinear interpolation
+    de_axis, dr_axis = lut_axes("log1p")
+    tu, tv = np.log1p(de_axis), np.log1p(dr_axis)
+    table = (0.1 + 0.3 * tu[:, None] / tu[-1] + 0.5 * tv[None, :] / tv[-1]).astype(np.float32)
+    clf = Classifier.load(write_lut(tmp_path / "lut.npz", p_los=table))
+    rng = np.random.default_rng(4)
+    de, dr = rng.uniform(0, 60, 200), rng.uniform(0, 200, 200)
+    exact = 0.1 + 0.3 * np.log1p(de) / tu[-1] + 0.5 * np.log1p(dr) / tv[-1]
+    np.testing.assert_allclose(clf.predict_proba(de, dr)[:, 0], exact, atol=2e-6)
+
+
+def test_lut_scratch_does_not_grow_beyond_reservation(tmp_path: Path) -> None:
+    clf = Classifier.load(write_lut(tmp_path / "lut.npz"))
+    held = clf.nbytes
+    clf.predict_proba(np.ones(100_000), np.ones(100_000))
+    assert clf.nbytes == held
+    clf.reserve(1000)
+    assert clf.nbytes == held + 1000 * (4 * 4 + np.dtype(np.intp).itemsize)
+
+
+# -- refusals -------------------------------------------------------------------
+
+def refuse(path: Path, fragment: str) -> None:
+    with pytest.raises(ValueError) as info:
+        Classifier.load(path)
+    msg = str(info.value)
+    assert str(path) in msg, msg
+    assert fragment in msg, msg
+
+
+def test_pickled_object_array_is_refused(tmp_path: Path) -> None:
+    arrays: dict[str, Any] = mlp_arrays()
+    meta = mlp_meta(arrays)
+    arrays["W1"] = np.array([{"evil": 1}, None], dtype=object)
+    refuse(save(tmp_path / "m.npz", arrays, meta), "pickled")
+
+
+def test_plain_pickle_and_bare_npy_are_refused(tmp_path: Path) -> None:
+    p = tmp_path / "model.npz"
+    p.write_bytes(pickle.dumps({"W0": np.zeros((2, 2))}))
+    refuse(p, "not a readable .npz")
+    q = tmp_path / "model.npy"
+    np.save(q, np.zeros(3))
+    refuse(q, ".npy")
+
+
+@pytest.mark.parametrize("keep", [0.2, 0.5, 0.9, 0.99])
+def test_truncated_file_is_refused(tmp_path: Path, keep: float) -> None:
+    full = write_mlp(tmp_path / "model.npz").read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(full[: int(len(full) * keep)])
+    refuse(cut, "")
+
+
+def test_damaged_member_is_refused(tmp_path: Path) -> None:
+    raw = bytearray(write_mlp(tmp_path / "model.npz").read_bytes())
+    raw[200:260] = b"\x00" * 60  # inside the first member's data: CRC or header breaks
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(bytes(raw))
+    refuse(bad, "")
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    refuse(tmp_path / "nope.npz", "no such file")
+
+
+def test_wrong_shapes_are_refused(tmp_path: Path) -> None:
+    arrays = mlp_arrays()
+    arrays["W1"] = np.zeros((7, 6), dtype=np.float32)  # does not chain from 8
+    refuse(save(tmp_path / "m.npz", arrays, mlp_meta(arrays)), "do not chain")
+    arrays = mlp_arrays()
+    arrays["b2"] = np.zeros(3, dtype=np.float32)
+    refuse(save(tmp_path / "m2.npz", arrays, mlp_meta(arrays)), "layer 2")
+    arrays = mlp_arrays()
+    del arrays["b1"]
+    refuse(save(tmp_path / "m3.npz", arrays, mlp_meta(arrays)), "missing")
+    refuse(write_lut(tmp_path / "l.npz", p_los=np.zeros((13, 16), dtype=np.float32)), "p_los shape")
+
+
+def test_parameter_count_mismatch_is_refused(tmp_path: Path) -> None:
+    arrays = mlp_arrays()
+    refuse(save(tmp_path / "m.npz", arrays, mlp_meta(arrays, parameters=1762)), "parameters == 1762")
+    refuse(save(tmp_path / "m2.npz", arrays, mlp_meta(arrays, parameters="lots")), "parameters")
+
+
+def test_non_uniform_lut_axis_is_refused(tmp_path: Path) -> None:
+    de_axis, _ = lut_axes("log1p")
+    bent = de_axis.copy()
+    bent[5] *= 1.05
+    refuse(write_lut(tmp_path / "l.npz", de_axis=bent), "de_axis is not uniform")
+    # uniform in metres is not uniform in log1p
+    refuse(write_lut(tmp_path / "l2.npz", dr_axis=np.linspace(0, 200.0, 17)), "dr_axis is not uniform")
+    dec = de_axis[::-1].copy()
+    refuse(write_lut(tmp_path / "l3.npz", de_axis=dec), "de_axis")
+
+
+def test_other_inconsistencies_are_refused(tmp_path: Path) -> None:
+    de_axis, dr_axis = lut_axes()
+    nan_axis = de_axis.copy()
+    nan_axis[3] = np.nan
+    refuse(write_lut(tmp_path / "a.npz", de_axis=nan_axis), "non-finite")
+    refuse(write_lut(tmp_path / "b.npz", p_los=np.full((13, 17), 1.5, dtype=np.float32)), "outside [0, 1]")
+    refuse(write_lut(tmp_path / "c.npz", p_los=np.full((13, 17), "x")), "dtype")
+    arrays = mlp_arrays()
+    arrays["W0"] = arrays["W0"].astype(np.int64)
+    refuse(save(tmp_path / "d.npz", arrays, mlp_meta(arrays)), "W0 has dtype")
+    arrays = mlp_arrays()
+    refuse(save(tmp_path / "e.npz", arrays, None), "no 'meta'")
+    refuse(save(tmp_path / "f.npz", arrays, mlp_meta(arrays, schema=2)), "schema")
+    refuse(save(tmp_path / "g.npz", arrays, mlp_meta(arrays, kind="svm")), "kind")
+    refuse(save(tmp_path / "h.npz", arrays, mlp_meta(arrays, input_scale=[1.0, 0.0])), "input_scale")
+    refuse(save(tmp_path / "i.npz", arrays, mlp_meta(arrays, input_offset=[1.0])), "input_offset")
+    refuse(save(tmp_path / "j.npz", arrays, mlp_meta(arrays, input_transform="sqrt")), "input_transform")
+    np.savez(tmp_path / "k.npz", **arrays, meta=np.str_("{not json"))
+    refuse(tmp_path / "k.npz", "JSON")
+
+
+def test_load_default_is_clear_when_nothing_is_shipped() -> None:
+    try:
+        clf = Classifier.load_default()
+    except FileNotFoundError as exc:
+        assert "no default model is shipped" in str(exc)
+    else:  # once the training issue ships one, it must be the fast LUT form
+        assert isinstance(clf, LUTClassifier)
