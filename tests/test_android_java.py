@@ -184,3 +184,22 @@ def test_java_refuses_a_foreign_file(java_classes: Path, tmp_path: Path) -> None
                          capture_output=True, text=True)
     assert res.returncode != 0
     assert "meta" in res.stderr
+
+
+def test_java_reads_the_exporters_files(java_classes: Path, files: dict[str, Any],
+                                        tmp_path: Path) -> None:
+    """Files written by ``deeplocnet.export`` (not by this test) read the same in Java."""
+    npz = pytest.importorskip("deeplocnet.export.npz")
+    lut = pytest.importorskip("deeplocnet.export.lut")
+    runtime = pytest.importorskip("deeplocnet.runtime")
+    model_path, fp16_path, lut_path = (tmp_path / n for n in ("m.npz", "m16.npz", "l.npz"))
+    npz.write_model_npz(files["dir"] / "model.npz", model_path, fp16_path=fp16_path,
+                        compressed=True)
+    lut.write_lut(model_path, lut_path, grid=65, strict=False)
+    de, dr = _inputs()
+    dr = dr * 10.0  # the exporter's LUT spans dr up to 1 km
+    paths = [model_path, fp16_path, lut_path]
+    out = _run_java(java_classes, paths, de, dr)
+    for k, path in enumerate(paths):
+        p = runtime.Classifier.load(path).predict_proba(de, dr)[:, 0].astype(np.float64)
+        np.testing.assert_allclose(out[:, k], p, atol=1e-5, rtol=0, err_msg=path.name)

@@ -154,8 +154,19 @@ public abstract class LosClassifier {
 
         @Override
         public double pLos(double de, double dr) {
-            double[] h = new double[width];
-            double[] next = new double[width];
+            return forward(de, dr, new double[width], new double[width]);
+        }
+
+        @Override
+        public void pLos(double[] de, double[] dr, double[] out) {
+            double[] a = new double[width]; // two work rows for the whole batch
+            double[] b = new double[width];
+            for (int k = 0; k < de.length; k++) {
+                out[k] = forward(de[k], dr[k], a, b);
+            }
+        }
+
+        private double forward(double de, double dr, double[] h, double[] next) {
             double x0 = log1p ? Math.log1p(Math.max(de, 0.0)) : de;
             double x1 = log1p ? Math.log1p(Math.max(dr, 0.0)) : dr;
             h[0] = (x0 - offset[0]) / scale[0];
