@@ -270,18 +270,30 @@ public abstract class LosClassifier {
             }
         }
         BufferedReader in = new BufferedReader(new InputStreamReader(System.in, StandardCharsets.UTF_8));
-        PrintStream out = new PrintStream(System.out, false, "UTF-8");
-        StringBuilder row = new StringBuilder();
+        java.util.ArrayList<double[]> pairs = new java.util.ArrayList<>();
         for (String line = in.readLine(); line != null; line = in.readLine()) {
             String[] f = line.trim().split("\\s+");
-            if (f.length < 2) {
-                continue;
+            if (f.length >= 2) {
+                pairs.add(new double[] {Double.parseDouble(f[0]), Double.parseDouble(f[1])});
             }
-            double de = Double.parseDouble(f[0]);
-            double dr = Double.parseDouble(f[1]);
+        }
+        int n = pairs.size();
+        double[] de = new double[n];
+        double[] dr = new double[n];
+        for (int k = 0; k < n; k++) {
+            de[k] = pairs.get(k)[0];
+            dr[k] = pairs.get(k)[1];
+        }
+        double[][] p = new double[clfs.length][n];
+        for (int c = 0; c < clfs.length; c++) {
+            clfs[c].pLos(de, dr, p[c]); // the batch path
+        }
+        PrintStream out = new PrintStream(System.out, false, "UTF-8");
+        StringBuilder row = new StringBuilder();
+        for (int k = 0; k < n; k++) {
             row.setLength(0);
-            for (LosClassifier c : clfs) {
-                row.append(String.format(Locale.ROOT, "%.9f ", c.pLos(de, dr)));
+            for (int c = 0; c < clfs.length; c++) {
+                row.append(String.format(Locale.ROOT, "%.9f ", p[c][k]));
             }
             out.println(row.toString().trim());
         }
