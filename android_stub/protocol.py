@@ -31,6 +31,8 @@ from dataclasses import dataclass
 from typing import Any
 
 ALGOS = ("pf", "fastslam")
+# one motion or step line moves at most this far: more is a unit or frame bug, not walking
+MAX_MOVE_M = 1000.0
 MODES = ("nc", "hc", "sc", "mix")
 # optional positive numbers in a config, with their meaning
 CONFIG_NUMBERS = {
@@ -151,13 +153,17 @@ def parse_line(line: str) -> Message:
     if kind == "config":
         return _config(obj)
     if kind == "motion":
-        return Motion(_req(obj, "t"), (_req(obj, "dx"), _req(obj, "dy"),
-                                       _req(obj, "dz", required=False, default=0.0)))
+        t = _req(obj, "t")
+        delta = (_req(obj, "dx"), _req(obj, "dy"), _req(obj, "dz", required=False, default=0.0))
+        if max(abs(d) for d in delta) > MAX_MOVE_M:
+            raise ProtocolError(f"motion ({delta}) moves more than {MAX_MOVE_M:g} m in one line")
+        return Motion(t, delta)
     if kind == "step":
+        t = _req(obj, "t")
         length = _req(obj, "length")
-        if length < 0:
-            raise ProtocolError(f"length == {obj['length']!r}, must be >= 0")
-        return Step(_req(obj, "t"), length, _req(obj, "heading_rad"))
+        if not 0 <= length <= MAX_MOVE_M:
+            raise ProtocolError(f"length == {obj['length']!r}, must be in 0..{MAX_MOVE_M:g} m")
+        return Step(t, length, _req(obj, "heading_rad"))
     if kind == "scan":
         return _scan(obj)
     if kind == "reset":

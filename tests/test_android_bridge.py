@@ -146,6 +146,7 @@ BAD_LINES = {
     "dx is a bool": '{"type":"motion","t":3,"dx":true,"dy":0}',
     "dy missing": '{"type":"motion","t":3,"dx":0.1}',
     "negative step": '{"type":"step","t":3,"length":-1,"heading_rad":0}',
+    "huge motion": '{"type":"motion","t":3,"dx":1e300,"dy":0}',
     "heading is null": '{"type":"step","t":3,"length":1,"heading_rad":null}',
     "results not a list": '{"type":"scan","t":3,"results":{"bssid":"x"}}',
     "level is a string": '{"type":"scan","t":3,"results":[{"bssid":"aa","level":"-60"}]}',
