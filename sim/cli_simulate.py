@@ -1,0 +1,111 @@
+"""``deeplocnet simulate``: a labelled (de, dr, LOS) dataset from PyLayers floor plans.
+
+    deeplocnet simulate --layout TA-Office.lay --ini TA-Office.ini --samples 100000 --seed 0 --out data.npz
+    deeplocnet simulate --layouts ../shared/data/layouts --samples 10000000 --dim 3 --out big.npz --json
+
+Progress goes to stderr; ``--json`` prints the report (samples/s, LOS share
+and exact-vs-Bresenham agreement per layout, skipped layouts) on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+from deeplocnet.sim.dataset import save_pairs
+from deeplocnet.sim.layout import Layout, LayoutError, load_layout, shared_layouts
+from deeplocnet.sim.propagation import PropagationParams
+from deeplocnet.sim.simulate import LABELS, SAMPLERS, simulate_dataset
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--layout", help="a PyLayers .lay file")
+    src.add_argument("--layouts", metavar="DIR", help="use every .lay/.ini pair in DIR")
+    parser.add_argument("--ini", help="the AP file for --layout (default: NAME.ini beside it)")
+    parser.add_argument("--samples", type=int, required=True, help="labelled pairs to write")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                        help="2: receivers at 1.2 m; 3: anywhere between floor and ceiling")
+    parser.add_argument("--out", required=True, help="output .npz")
+    parser.add_argument("--sampler", choices=SAMPLERS, default="uniform",
+                        help="receivers uniform over the plan, or the paper's random walks")
+    parser.add_argument("--labels", choices=LABELS, default="exact",
+                        help="exact 3D wall test, or the paper's Bresenham grid test")
+    parser.add_argument("--max-range", type=float, default=None, metavar="M",
+                        help="keep only pairs closer than M metres (default: every heard AP)")
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: 2)")
+    parser.add_argument("--doors-open", action="store_true",
+                        help="doors (transition segments) are openings for radio too")
+    d = PropagationParams()
+    parser.add_argument("--sigma", type=float, default=d.shadowing_sigma_db,
+                        help="shadowing sd, dB")
+    parser.add_argument("--sigma-nlos", type=float, default=None,
+                        help="shadowing sd for NLOS links, dB (default: --sigma)")
+    parser.add_argument("--exponent", type=float, default=d.path_loss_exponent,
+                        help="path-loss exponent")
+    parser.add_argument("--sensitivity", type=float, default=d.sensitivity_dbm,
+                        help="receiver floor, dBm")
+    parser.add_argument("--rician-k", type=float, default=d.rician_k_db, help="LOS K factor, dB")
+    parser.add_argument("--wall-scale", type=float, default=d.wall_loss_scale,
+                        help="multiply every wall loss")
+    parser.add_argument("--tx-power", type=float, default=None,
+                        help="override every AP's tx power, dBm")
+    parser.add_argument("--no-fading", action="store_true", help="no small-scale fading")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _layouts(args: argparse.Namespace) -> tuple[list[Layout], dict[str, str]]:
+    if args.layout:
+        return [load_layout(args.layout, args.ini, doors_open=args.doors_open)], {}
+    if args.ini:
+        raise ValueError("--ini goes with --layout, not --layouts")
+    out, bad = [], {}
+    for lay, ini in shared_layouts(args.layouts):
+        try:
+            out.append(load_layout(lay, ini, doors_open=args.doors_open))
+        except LayoutError as e:        # one broken file does not stop a folder run
+            bad[lay.stem] = str(e)
+    if not out:
+        raise ValueError(f"{args.layouts}: no readable layout (.lay with an .ini naming it)")
+    return out, bad
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.samples <= 0:
+        raise ValueError(f"--samples == {args.samples}, must be > 0")
+    out_dir = os.path.dirname(os.path.abspath(args.out))
+    if not os.path.isdir(out_dir):
+        raise OSError(f"{args.out}: folder {out_dir} does not exist")
+    params = PropagationParams(
+        shadowing_sigma_db=args.sigma, shadowing_sigma_nlos_db=args.sigma_nlos,
+        path_loss_exponent=args.exponent, sensitivity_dbm=args.sensitivity,
+        rician_k_db=args.rician_k, wall_loss_scale=args.wall_scale, tx_power_dbm=args.tx_power,
+        fading=not args.no_fading,
+    )
+    layouts, unreadable = _layouts(args)
+    pairs, report = simulate_dataset(
+        layouts, args.samples, seed=args.seed, params=params, dim=args.dim, sampler=args.sampler,
+        labels=args.labels, max_range_m=args.max_range, workers=args.workers,
+        progress=not args.no_progress,
+    )
+    skipped = dict(report["skipped"])  # type: ignore[call-overload]
+    skipped.update(unreadable)
+    report["skipped"] = skipped
+    save_pairs(args.out, pairs)
+    report["out"] = args.out
+    for name, why in skipped.items():
+        print(f"skipped {name}: {why}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(report, indent=None, sort_keys=True))
+    else:
+        print(f"wrote {report['samples']} pairs to {args.out} in {report['seconds']:.1f} s "
+              f"({report['samples_per_second']:.0f} pairs/s), LOS share {report['los_share']:.3f}",
+              file=sys.stderr)
+        for name, st in report["layouts"].items():  # type: ignore[attr-defined]
+            print(f"  {name:12s} LOS {st['los_share']:.3f}  heard {st['heard_share']:.3f}  "
+                  f"exact~Bresenham {st['agreement_exact_bresenham']:.3f}", file=sys.stderr)
+    return 0

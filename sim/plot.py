@@ -1,0 +1,148 @@
+"""Pictures of a layout: walls by slab, APs, one AP's RSSI heat map and LOS region (paper Fig. 5).
+
+    fig = plot_layout(lay, ap=0, resolution=0.2)                 # a matplotlib Figure
+    save_layout_png(lay, "layout.png", ap=0, noisy=True, seed=0)
+
+The heat map is the mean RSSI of the multi-wall model at receiver height
+(``noisy=True``: one scan with a correlated shadowing field and fading);
+cells below the sensitivity floor are left blank. The AP's exact LOS region
+is outlined and lightly hatched. matplotlib is imported inside the functions.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from deeplocnet.sim.layout import Layout
+from deeplocnet.sim.propagation import PropagationParams, Propagator
+from deeplocnet.sim.trajectory import rx_height_range
+
+__all__ = ["plot_layout", "save_layout_png", "rssi_map"]
+
+_SLAB_COLOURS = ["#4d4d4d", "#b5651d", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
+                 "#17becf", "#bcbd22", "#d62728"]
+
+
+def rssi_map(
+    lay: Layout, *, ap: int = 0, resolution: float = 0.2, z: float | None = None,
+    params: PropagationParams | None = None, noisy: bool = False, seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(xs, ys, rssi (ny, nx) dBm with NaN = not heard, los (ny, nx)) on a grid at height z."""
+    if not 0 <= ap < lay.n_aps:
+        raise ValueError(f"ap == {ap!r}, {lay.name} has {lay.n_aps} AP(s)")
+    if not resolution > 0:
+        raise ValueError(f"resolution == {resolution!r}, must be > 0")
+    (x0, y0), (x1, y1) = lay.bbox
+    # Keep the picture to at most ~250k cells.
+    res = max(resolution, float(np.sqrt((x1 - x0) * (y1 - y0) / 250_000)))
+    xs = np.arange(x0 + res / 2, x1, res)
+    ys = np.arange(y0 + res / 2, y1, res)
+    h = rx_height_range(lay, dim=2, z=z)[0]
+    gx, gy = np.meshgrid(xs, ys)
+    rx = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, h)])
+    prop = Propagator(lay, params)
+    links = prop.links(rx)
+    if noisy:
+        rng = np.random.default_rng(seed)
+        rssi = prop.finish(links, rng, prop.shadowing_field(rng)(rx))
+    else:
+        p = prop.params
+        m = links.mean_rssi_dbm
+        rssi = np.where(m >= p.sensitivity_dbm, m, np.nan)
+    shape = gx.shape
+    return xs, ys, rssi[:, ap].reshape(shape), links.los[:, ap].reshape(shape)
+
+
+def plot_layout(
+    lay: Layout, *, ap: int = 0, resolution: float = 0.2, params: PropagationParams | None = None,
+    noisy: bool = False, seed: int = 0, heatmap: bool = True, ax: Any = None,
+) -> Any:
+    """Draw ``lay`` (walls by slab, APs, RSSI of AP ``ap``, its LOS region); returns the Figure."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    (x0, y0), (x1, y1) = lay.bbox
+    if ax is None:
+        w, h = x1 - x0, y1 - y0
+        width = 11.0
+        fig, ax = plt.subplots(figsize=(width, max(3.5, min(9.0, width * h / max(w, 1e-6) + 1.2))))
+    else:
+        fig = ax.figure
+    handles = []
+    if heatmap and lay.n_aps:
+        xs, ys, rssi, los = rssi_map(lay, ap=ap, resolution=resolution, params=params, noisy=noisy,
+                                     seed=seed)
+        res = xs[1] - xs[0] if xs.size > 1 else resolution
+        ext = (xs[0] - res / 2, xs[-1] + res / 2, ys[0] - res / 2, ys[-1] + res / 2)
+        finite = rssi[np.isfinite(rssi)]
+        lo, hi = (np.percentile(finite, [1, 99.5]) if finite.size else (-100.0, -30.0))
+        im = ax.imshow(rssi, origin="lower", extent=ext, cmap="viridis", interpolation="nearest",
+                       aspect="equal", vmin=lo, vmax=hi)
+        fig.colorbar(im, ax=ax, shrink=0.85, label=f"RSSI of {lay.ap_names[ap]} (dBm)")
+        if los.any():
+            # LOS cells: a translucent white veil with a hatch, outlined in white.
+            ax.contourf(xs, ys, los.astype(float), levels=[0.5, 1.5], colors=["white"],
+                        alpha=0.35, hatches=["//"])
+            if not los.all():
+                ax.contour(xs, ys, los.astype(float), levels=[0.5], colors="white",
+                           linewidths=1.0)
+        handles.append(Patch(facecolor="white", edgecolor="grey", hatch="//", alpha=0.6,
+                             label=f"LOS region of {lay.ap_names[ap]} (exact test)"))
+    names = sorted(set(lay.slab[lay.blocks].tolist()))
+    for k, name in enumerate(names):
+        m = (lay.slab == name) & lay.blocks & ~lay.is_door
+        col = _SLAB_COLOURS[k % len(_SLAB_COLOURS)]
+        mats = "+".join(lay.slabs[name].materials)
+        loss = float(lay.slab_loss_db(name, float(lay.ap_freq_mhz[0]) if lay.n_aps else 2437.0))
+        if m.any():
+            ax.add_collection(LineCollection(lay.seg_xy[m], colors=col, linewidths=2.5))
+        handles.append(Line2D([], [], color=col, lw=2.5, label=f"{name} ({mats}, {loss:.1f} dB)"))
+    doors = lay.is_door & lay.blocks
+    if doors.any():
+        ax.add_collection(LineCollection(lay.seg_xy[doors], colors="#ff7f0e", linewidths=2.5,
+                                         linestyles="dashed"))
+        handles.append(Line2D([], [], color="#ff7f0e", lw=2.5, ls="--", label="door (walkable)"))
+    if lay.is_opening.any():
+        ax.add_collection(LineCollection(lay.seg_xy[lay.is_opening], colors="#aaaaaa",
+                                         linewidths=1.0, linestyles="dotted"))
+        handles.append(Line2D([], [], color="#aaaaaa", lw=1, ls=":", label="opening (AIR)"))
+    if lay.n_aps:
+        ax.scatter(lay.ap_pos[:, 0], lay.ap_pos[:, 1], marker="^", s=90, c="red",
+                   edgecolors="black", zorder=5)
+        for k, (p, n) in enumerate(zip(lay.ap_pos, lay.ap_names, strict=True)):
+            ax.annotate(n, p[:2], xytext=(4, 4), textcoords="offset points", fontsize=8,
+                        color="black" if k != ap else "red", weight="bold" if k == ap else None,
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.7, "lw": 0})
+        handles.append(Line2D([], [], marker="^", color="red", mec="black", ls="", label="AP"))
+    allx = np.concatenate([[x0, x1], lay.ap_pos[:, 0]]) if lay.n_aps else np.array([x0, x1])
+    ally = np.concatenate([[y0, y1], lay.ap_pos[:, 1]]) if lay.n_aps else np.array([y0, y1])
+    pad = 0.03 * max(float(np.ptp(allx)), float(np.ptp(ally)), 1.0)
+    ax.set_xlim(allx.min() - pad, allx.max() + pad)
+    ax.set_ylim(ally.min() - pad, ally.max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    kind = "one scan" if noisy else "mean"
+    ax.set_title(f"{lay.name}: walls by slab, APs, {kind} RSSI and LOS region"
+                 + (f" of {lay.ap_names[ap]}" if lay.n_aps else ""))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.18, 1.0), fontsize=8,
+              frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def save_layout_png(lay: Layout, path: str | os.PathLike[str], *, dpi: int = 120,
+                    **kwargs: Any) -> None:
+    """``plot_layout`` to a PNG file at ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig = plot_layout(lay, **kwargs)
+    fig.savefig(os.fspath(path), dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
