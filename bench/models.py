@@ -1,0 +1,213 @@
+"""Classifier files for benchmarking: the shipped default, or a network-D stand-in.
+
+    src = classifier_files(tmpdir)       # ClassifierFiles(model=..., lut=..., origin=...)
+    mlp = Classifier.load(src.model); lut = Classifier.load(src.lut)
+    sess = ort_session(src.arrays, threads=1)       # onnxruntime, spinning off
+    mod = torch_module(src.arrays)                  # torch, inference only
+
+The cost of network D does not depend on its weights, so until the trained
+default ships (``runtime/models/default_model.npz`` + ``default_lut.npz``) the
+benchmark builds network D (layers 2-10-20-50-100-200-1000-200-100-50-20-10-2)
+with seeded random weights, writes it as ``model.npz`` (docs/FORMATS.md,
+schema 1) and tabulates a 256 x 256 LUT uniform in log1p from it.
+ONNX is written with ``onnx.helper`` straight from the arrays and torch is
+built from them, so the three backends run the same network. torch, onnx and
+onnxruntime are imported only inside the functions that need them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+NETWORK_D = [2, 10, 20, 50, 100, 200, 1000, 200, 100, 50, 20, 10, 2]
+LUT_NODES = 256
+LUT_MAX_M = 200.0       # ranges beyond this clamp to the last node (RSSI ~ -86 dBm at 2.4 GHz)
+INPUT_OFFSET = [2.0, 2.0]   # log1p metres: the stand-in's normalisation, roughly centred
+INPUT_SCALE = [1.0, 1.0]
+
+
+@dataclass(frozen=True)
+class ClassifierFiles:
+    model: Path                       # model.npz (MLP)
+    lut: Path                         # lut.npz
+    origin: str                       # "shipped default" or "random network D"
+    arrays: dict[str, NDArray[Any]]   # W*, b* float32 and meta (dict), for ONNX / torch
+
+
+def n_parameters(layers: list[int]) -> int:
+    """True weight + bias count of a dense network (NOTES erratum 1: D has 454,202)."""
+    return sum(a * b + b for a, b in zip(layers[:-1], layers[1:], strict=True))
+
+
+def random_network(layers: list[int] = NETWORK_D, seed: int = 0) -> dict[str, Any]:
+    """He-initialised float32 weights ``W{i}`` ``(in, out)``, ``b{i}``, and a ``meta`` dict."""
+    rng = np.random.default_rng(seed)
+    arrays: dict[str, Any] = {}
+    for i, (a, b) in enumerate(zip(layers[:-1], layers[1:], strict=True)):
+        arrays[f"W{i}"] = (rng.standard_normal((a, b)) * np.sqrt(2.0 / a)).astype(np.float32)
+        arrays[f"b{i}"] = (0.01 * rng.standard_normal(b)).astype(np.float32)
+    arrays["meta"] = {
+        "schema": 1, "kind": "mlp", "arch": "D", "layers": list(layers),
+        "parameters": n_parameters(layers), "units": "m", "input_transform": "log1p",
+        "input_offset": INPUT_OFFSET, "input_scale": INPUT_SCALE, "temperature": 1.0,
+        "training_data": {"description": "none: random weights for benchmarking", "sha256": ""},
+        "metrics": {}, "version": "bench",
+    }
+    return arrays
+
+
+def write_model(arrays: dict[str, Any], path: Path) -> Path:
+    """Write ``model.npz`` (schema 1); ``meta`` becomes a 0-d unicode array."""
+    out = {k: v for k, v in arrays.items() if k != "meta"}
+    np.savez(path, meta=np.array(json.dumps(arrays["meta"])), **out)
+    return path
+
+
+def write_lut(model_path: Path, path: Path, nodes: int = LUT_NODES, d_max: float = LUT_MAX_M) -> Path:
+    """Tabulate p_LOS of ``model_path`` on ``nodes x nodes`` nodes uniform in log1p."""
+    from deeplocnet.runtime import Classifier
+
+    clf = Classifier.load(model_path)
+    axis = np.expm1(np.linspace(0.0, np.log1p(d_max), nodes))
+    axis[0] = 0.0
+    de, dr = np.meshgrid(axis, axis, indexing="ij")
+    p = clf.p_los(de.astype(np.float32), dr.astype(np.float32))
+    meta = {"schema": 1, "kind": "lut", "axis_transform": "log1p", "max_error": None,
+            "source": clf.meta}
+    np.savez(path, de_axis=axis, dr_axis=axis.copy(), p_los=p.astype(np.float32),
+             meta=np.array(json.dumps(meta)))
+    return path
+
+
+def _shipped() -> tuple[Path, Path] | None:
+    try:
+        root = resources.files("deeplocnet.runtime").joinpath("models")
+        model = Path(str(root.joinpath("default_model.npz")))
+        lut = Path(str(root.joinpath("default_lut.npz")))
+    except (ModuleNotFoundError, TypeError):
+        return None
+    return (model, lut) if model.is_file() and lut.is_file() else None
+
+
+def classifier_files(workdir: str | os.PathLike[str], prefer_shipped: bool = True) -> ClassifierFiles:
+    """The shipped default if both files exist (and load), else network D with random weights."""
+    from deeplocnet.runtime import Classifier
+    from deeplocnet.runtime.classifier import MLPClassifier
+
+    shipped = _shipped() if prefer_shipped else None
+    if shipped is not None:
+        try:
+            mlp = Classifier.load(shipped[0])
+            Classifier.load(shipped[1])
+        except ValueError:
+            shipped = None
+        else:
+            if isinstance(mlp, MLPClassifier):
+                arrays: dict[str, Any] = {f"W{i}": w for i, w in enumerate(mlp.weights)}
+                arrays.update({f"b{i}": b for i, b in enumerate(mlp.biases)})
+                arrays["meta"] = mlp.meta
+                arch = mlp.meta.get("arch", "?")
+                return ClassifierFiles(shipped[0], shipped[1], f"shipped default (arch {arch})", arrays)
+    work = Path(workdir)
+    arrays = random_network()
+    model = write_model(arrays, work / "model.npz")
+    lut = write_lut(model, work / "lut.npz")
+    return ClassifierFiles(model, lut, "random network D (weights do not change the cost)", arrays)
+
+
+def _layers_of(arrays: dict[str, Any]) -> list[tuple[NDArray[Any], NDArray[Any]]]:
+    n = sum(1 for k in arrays if k.startswith("W"))
+    return [(np.asarray(arrays[f"W{i}"], np.float32), np.asarray(arrays[f"b{i}"], np.float32))
+            for i in range(n)]
+
+
+def onnx_bytes(arrays: dict[str, Any], opset: int = 17) -> bytes:
+    """The network as ONNX: ``input`` float32 [batch, 2] -> ``probs`` [batch, 2]."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    meta = arrays["meta"]
+    inits = [
+        numpy_helper.from_array(np.zeros(1, np.float32), "zero"),
+        numpy_helper.from_array(np.ones(1, np.float32), "one"),
+        numpy_helper.from_array(np.asarray(meta.get("input_offset", [0, 0]), np.float32), "offset"),
+        numpy_helper.from_array(np.asarray(meta.get("input_scale", [1, 1]), np.float32), "scale"),
+    ]
+    nodes = []
+    h = "input"
+    if meta.get("input_transform", "none") == "log1p":
+        nodes += [helper.make_node("Max", [h, "zero"], ["t0"]),
+                  helper.make_node("Add", ["t0", "one"], ["t1"]),
+                  helper.make_node("Log", ["t1"], ["t2"])]
+        h = "t2"
+    nodes += [helper.make_node("Sub", [h, "offset"], ["t3"]),
+              helper.make_node("Div", ["t3", "scale"], ["x0"])]
+    h = "x0"
+    layers = _layers_of(arrays)
+    for i, (w, b) in enumerate(layers):
+        inits += [numpy_helper.from_array(w, f"W{i}"), numpy_helper.from_array(b, f"b{i}")]
+        nodes += [helper.make_node("MatMul", [h, f"W{i}"], [f"m{i}"]),
+                  helper.make_node("Add", [f"m{i}", f"b{i}"], [f"a{i}"])]
+        h = f"a{i}"
+        if i < len(layers) - 1:
+            nodes.append(helper.make_node("Relu", [h], [f"r{i}"]))
+            h = f"r{i}"
+    nodes.append(helper.make_node("Softmax", [h], ["probs"], axis=1))
+    graph = helper.make_graph(
+        nodes, "deeplocnet_bench", [helper.make_tensor_value_info("input", TensorProto.FLOAT, ["batch", 2])],
+        [helper.make_tensor_value_info("probs", TensorProto.FLOAT, ["batch", 2])], inits,
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", opset)])
+    model.ir_version = 8
+    onnx.checker.check_model(model)
+    return bytes(model.SerializeToString())
+
+
+def ort_session(arrays: dict[str, Any], threads: int) -> Any:
+    """An onnxruntime CPU session with ``threads`` intra-op threads and spinning off."""
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    so.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    so.add_session_config_entry("session.inter_op.allow_spinning", "0")
+    return ort.InferenceSession(onnx_bytes(arrays), so, providers=["CPUExecutionProvider"])
+
+
+def torch_module(arrays: dict[str, Any]) -> Any:
+    """A torch module computing ``probs`` from raw ``(batch, 2)`` float32 input."""
+    import torch
+    from torch import nn
+
+    meta = arrays["meta"]
+    layers = _layers_of(arrays)
+    mods: list[nn.Module] = []
+    for i, (w, b) in enumerate(layers):
+        lin = nn.Linear(w.shape[0], w.shape[1])
+        with torch.no_grad():
+            lin.weight.copy_(torch.from_numpy(w.T.copy()))
+            lin.bias.copy_(torch.from_numpy(b))
+        mods.append(lin)
+        if i < len(layers) - 1:
+            mods.append(nn.ReLU())
+    net = nn.Sequential(*mods)
+    log1p = meta.get("input_transform", "none") == "log1p"
+    offset = torch.tensor(meta.get("input_offset", [0.0, 0.0]), dtype=torch.float32)
+    scale = torch.tensor(meta.get("input_scale", [1.0, 1.0]), dtype=torch.float32)
+
+    class Probs(nn.Module):
+        def forward(self, x: Any) -> Any:
+            if log1p:
+                x = torch.log1p(torch.clamp(x, min=0.0))
+            return torch.softmax(net((x - offset) / scale), dim=1)
+
+    return Probs().eval()

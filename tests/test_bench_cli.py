@@ -1,0 +1,76 @@
+"""`deeplocnet bench --quick --json`: the report's schema, on a small subset of ids."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+from deeplocnet.bench.report import table
+from deeplocnet.bench.runner import HEADLINE, SCHEMA, catalogue
+
+from deeplocnet import cli
+
+SUBSET = "memory.pf,classifier.lut.b64,paper.pair_call,pf.sc.2d.n1000,ref.pf.sc.2d.n1000,import.numpy"
+
+
+@pytest.fixture(scope="module")
+def report() -> dict[str, Any]:
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        status = cli.main(["bench", "--quick", "--json", "--only", SUBSET])
+    assert status == 0
+    return json.loads(out.getvalue())
+
+
+def test_report_schema(report: dict[str, Any]) -> None:
+    assert report["schema"] == SCHEMA
+    assert report["quick"] is True and report["threads"] == 1
+    for key, kind in (("machine", dict), ("classifier", dict), ("results", list), ("headline", dict),
+                      ("notes", list), ("skipped", list), ("budgets", list), ("check", dict)):
+        assert isinstance(report[key], kind), key
+    assert report["machine"]["env"]["OPENBLAS_NUM_THREADS"] == "1"
+    assert report["classifier"]["layers"][0] == 2 and report["classifier"]["parameters"] > 0
+    assert set(report["headline"]) == set(HEADLINE)
+
+
+def test_rows(report: dict[str, Any]) -> None:
+    known = set(catalogue())
+    rows = report["results"]
+    assert rows
+    for r in rows:
+        assert r["id"] in known and r["group"] and r["label"]
+        assert any(r["id"].startswith(p) for p in SUBSET.split(","))
+        if "skipped" in r:
+            continue
+        if "value" in r:
+            assert r["unit"] == "MiB" and r["bytes"] >= 0
+        else:
+            assert 0 < r["median_ms"] <= r["p90_ms"] and r["runs"] >= 1
+    by_id = {r["id"]: r for r in rows}
+    pf = by_id["pf.sc.2d.n1000.m9"]
+    assert pf["x_ref"] > 0 and pf["x_paper"] > 0
+
+
+def test_budget_verdicts(report: dict[str, Any]) -> None:
+    for v in report["budgets"]:
+        assert set(v) >= {"id", "metric", "max", "margin", "kind", "limit", "measured", "status", "gating"}
+        assert not v["gating"]          # no --check: nothing gates
+        if v["measured"] is None:
+            assert v["status"] == "missing"
+    assert report["check"]["passed"] is None
+
+
+def test_table_renders(report: dict[str, Any]) -> None:
+    text = table(report)
+    assert "pf.sc.2d.n1000.m9" in text and "x paper" in text
+    assert "not measured" in text       # budgets outside the subset still show
+
+
+def test_check_fails_on_missing_memory_rows(capsys: pytest.CaptureFixture[str]) -> None:
+    status = cli.main(["bench", "--quick", "--check", "memory", "--only", "import.numpy"])
+    assert status == 1
+    assert "not measured" in capsys.readouterr().err

@@ -1,0 +1,50 @@
+"""The benchmark's classifier stand-ins compute the same network in every backend."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from deeplocnet.bench import models
+from deeplocnet.runtime import Classifier
+
+
+@pytest.fixture(scope="module")
+def arrays() -> dict:
+    return models.random_network()
+
+
+def test_network_d_has_its_true_size(arrays: dict) -> None:
+    assert models.n_parameters(models.NETWORK_D) == 454_202     # NOTES erratum 1
+    assert arrays["meta"]["parameters"] == sum(v.size for k, v in arrays.items() if k != "meta")
+
+
+def test_model_and_lut_files_load(arrays: dict, tmp_path: Path) -> None:
+    model = models.write_model(arrays, tmp_path / "model.npz")
+    lut = models.write_lut(model, tmp_path / "lut.npz", nodes=16)
+    mlp, tab = Classifier.load(model), Classifier.load(lut)
+    axis = tab.de_axis.astype(np.float32)
+    de, dr = np.meshgrid(axis, axis, indexing="ij")
+    np.testing.assert_allclose(tab.p_los(de, dr), mlp.p_los(de, dr), atol=1e-6)   # exact at the nodes
+
+
+def _inputs() -> np.ndarray:
+    return (np.random.default_rng(3).random((64, 2)) * 40).astype(np.float32)
+
+
+def test_onnx_matches_numpy(arrays: dict, tmp_path: Path) -> None:
+    pytest.importorskip("onnxruntime")
+    mlp = Classifier.load(models.write_model(arrays, tmp_path / "model.npz"))
+    x = _inputs()
+    (probs,) = models.ort_session(arrays, threads=1).run(["probs"], {"input": x})
+    np.testing.assert_allclose(probs[:, 0], mlp.p_los(x[:, 0], x[:, 1]), atol=1e-4)
+
+
+def test_torch_matches_numpy(arrays: dict, tmp_path: Path) -> None:
+    torch = pytest.importorskip("torch")
+    mlp = Classifier.load(models.write_model(arrays, tmp_path / "model.npz"))
+    x = _inputs()
+    with torch.inference_mode():
+        probs = models.torch_module(arrays)(torch.from_numpy(x)).numpy()
+    np.testing.assert_allclose(probs[:, 0], mlp.p_los(x[:, 0], x[:, 1]), atol=1e-4)
