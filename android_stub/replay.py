@@ -141,16 +141,28 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--mode", default="nc")
     p.add_argument("--n-particles", type=int, default=1000)
     p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--rotation-rad", type=float, default=0.0,
+                   help="rotation of the odometry into the AP frame")
+    p.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"),
+                   help="start in the AP frame (default: uniform over the building)")
+    p.add_argument("--measurement-std", type=float, default=None)
     args = p.parse_args(argv)
+    extra: dict[str, Any] = {"odom_rotation_rad": args.rotation_rad}
+    if args.start:
+        extra.update(initial_position=list(args.start), initial_std=3.0)
+    if args.measurement_std:
+        extra["measurement_std"] = args.measurement_std
     rows = []
     for every in args.every:
         runs = [summary(args.building, args.trial, every, args.motion_lines, mode=args.mode,
-                        n_particles=args.n_particles, seed=s) for s in range(args.seeds)]
+                        n_particles=args.n_particles, seed=s, **extra)
+                for s in range(args.seeds)]
         row = dict(runs[0])
         row["rmse_m"] = float(np.median([r["rmse_m"] for r in runs]))
         row["rmse_m_per_seed"] = [round(r["rmse_m"], 3) for r in runs]
         rows.append(row)
-    json.dump({"trial": args.trial, "mode": args.mode, "results": rows}, sys.stdout, indent=1)
+    json.dump({"trial": args.trial, "mode": args.mode, **extra, "results": rows}, sys.stdout,
+              indent=1)
     print()
     return 0
 
