@@ -1,0 +1,88 @@
+"""``deeplocnet demo``: the Office 2D grid on the shipped model, a table and a trajectory PNG.
+
+    deeplocnet demo [--trials 50] [--particles 3000] [--jobs 2] [--out deeplocnet-demo.png] [--json]
+
+PF and FastSLAM x NC / HC / SC on the paper's Office floor plan (shipped with
+the package, so this runs offline), the paper's Table III parameters, and the
+paper's Table II numbers beside ours. Without the shipped classifier, NC still
+runs and HC/SC fail with one line (exit status 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from typing import Any
+
+from deeplocnet.sim.experiments import grid_cells, run_grid, summarise
+from deeplocnet.sim.localize import LocalizeConfig
+from deeplocnet.sim.localize_models import resolve_classifier
+from deeplocnet.sim.localize_office import office_files
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--trials", type=int, default=50, help="trials per cell (default 50, as the paper)")
+    parser.add_argument("--particles", type=int, default=3000, help="particles (default 3000, the paper's)")
+    parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the trials (default 1)")
+    parser.add_argument("--model", default=None,
+                        help="classifier file instead of the shipped one (model.npz / lut.npz)")
+    parser.add_argument("--out", default="deeplocnet-demo.png",
+                        help="trajectory PNG (default ./deeplocnet-demo.png)")
+    parser.add_argument("--json", action="store_true", help="print the results as one JSON object")
+
+
+def _table(summary: dict[str, dict[str, Any]]) -> str:
+    rows = ["| 2D Office | ours: mean RMSE (m) | median | paper (m) | NC / this |",
+            "|---|---|---|---|---|"]
+    for label, s in summary.items():
+        r = s["rmse_m"]
+        nc = summary.get(label.rsplit("-", 1)[0] + "-NC", {}).get("rmse_m", {}).get("mean")
+        gain = f"{nc / r['mean']:.1f}x" if nc and s["mode"] != "nc" else "-"
+        rows.append(f"| {label.split(' ', 1)[1]} | {r['mean']:.2f} | {r['median']:.2f} | "
+                    f"{s['paper_rmse_m']:.2f} | {gain} |")
+    return "\n".join(rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.trials < 1 or args.particles < 1 or args.jobs < 1:
+        raise ValueError(f"--trials {args.trials}, --particles {args.particles}, --jobs {args.jobs}: "
+                         "each must be >= 1")
+    t0 = time.perf_counter()
+    layout, ini = office_files()
+    modes: tuple[str, ...] = ("nc", "hc", "sc")
+    missing: str | None = None
+    try:
+        _, clf_text = resolve_classifier(args.model, needed=True)
+    except ValueError as exc:
+        missing = str(exc).splitlines()[0]
+        modes, clf_text = ("nc",), "none"
+    cfg = LocalizeConfig.from_preset("paper", n_particles=args.particles, dim=2)
+    cells = grid_cells((2,), ("pf", "fastslam"), modes)
+    runs = run_grid(layout, ini, cfg, cells, trials=args.trials, seed=args.seed, model=args.model,
+                    jobs=args.jobs)
+    summary = summarise(runs)
+    from deeplocnet.sim.layout import load_layout
+    from deeplocnet.sim.plots_experiments import trajectory_plot
+
+    png = trajectory_plot(load_layout(layout, ini), runs, args.out, dim=2)
+    wall = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps({"cells": summary, "classifier": clf_text, "trials": args.trials,
+                          "particles": args.particles, "seed": args.seed, "plot": os.path.abspath(png),
+                          "wall_time_s": round(wall, 1), "missing": missing}, indent=1))
+    else:
+        print(f"DeepLocNet demo: Office, 2D, paper's Table III parameters, {args.trials} trials per cell, "
+              f"{args.particles} particles, seed {args.seed}")
+        print(f"classifier: {clf_text}\n")
+        print(_table(summary))
+        print(f"\npaper: Table II of Dhanjal et al. (IROS 2019), 50 trials. Trajectories of trial 0: {png}")
+        print(f"{len(cells)} cells x {args.trials} trials in {wall:.1f} s on {args.jobs} processes. "
+              "Full grid (2D/3D, 50 trials): deeplocnet experiments; see docs/RESULTS.md.")
+    if missing:
+        print(f"deeplocnet demo: error: hc/sc not run: {missing}", file=sys.stderr)
+        return 1
+    return 0

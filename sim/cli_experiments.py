@@ -1,0 +1,103 @@
+"""``deeplocnet experiments``: the paper's Table II grid with plots, written to ``--out``.
+
+    deeplocnet experiments --layout TA-Office.lay --ini TA-Office.ini [--trials 50] \\
+        [--out docs/results] [--modes nc,hc,sc,mix] [--dims 2,3] [--jobs 2] [--json]
+
+Writes ``table2.md`` (ours beside the paper), ``table2.json`` (every
+per-trial RMSE and the config), ``box_{2d,3d}.png`` (RMSE over trials, the
+paper's Fig. 8), ``errors_{2d,3d}.png`` (error per waypoint of trial 0,
+Fig. 9), ``traj_2d.png``, ``traj_3d_top.png`` and ``traj_3d.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from typing import Any
+
+from deeplocnet.sim.cli_localize import add_common, build_config
+from deeplocnet.sim.experiments import grid_cells, markdown_table, run_grid, summarise
+from deeplocnet.sim.layout import load_layout
+from deeplocnet.sim.localize import ALGOS, MODES, make_world
+from deeplocnet.sim.localize_models import resolve_classifier
+
+
+def _csv(text: str, allowed: tuple[Any, ...], name: str, cast: Any = str) -> tuple[Any, ...]:
+    try:
+        items = tuple(cast(t.strip()) for t in text.split(",") if t.strip())
+    except ValueError:
+        raise ValueError(f"{name} == {text!r}, must be a comma list of {allowed}") from None
+    bad = [i for i in items if i not in allowed]
+    if bad or not items:
+        raise ValueError(f"{name} == {text!r}: {bad or 'empty'} not in {allowed}")
+    return items
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--layout", required=True, help="PyLayers .lay floor plan")
+    parser.add_argument("--ini", required=True, help="PyLayers .ini with the access points")
+    parser.add_argument("--trials", type=int, default=50, help="trials per cell (default 50)")
+    parser.add_argument("--out", default="docs/results", help="output folder (default docs/results)")
+    parser.add_argument("--dims", default="2,3", help="comma list of 2, 3 (default both)")
+    parser.add_argument("--algos", default="pf,fastslam", help="comma list (default pf,fastslam)")
+    parser.add_argument("--modes", default="nc,hc,sc,mix",
+                        help="comma list of nc, hc, sc, mix (default all four)")
+    parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    add_common(parser)
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+
+
+def write_plots(layout: str, ini: str, runs: dict[Any, Any], summary: dict[str, Any], out: str,
+                dims: tuple[int, ...]) -> list[str]:
+    from deeplocnet.sim import plots_experiments as P
+
+    lay = load_layout(layout, ini)
+    files = []
+    for d in dims:
+        files.append(P.box_plot(summary, os.path.join(out, f"box_{d}d.png"), dim=d))
+        files.append(P.error_plot(runs, os.path.join(out, f"errors_{d}d.png"), dim=d))
+    if 2 in dims:
+        files.append(P.trajectory_plot(lay, runs, os.path.join(out, "traj_2d.png"), dim=2))
+    if 3 in dims:
+        files.append(P.trajectory_plot(lay, runs, os.path.join(out, "traj_3d_top.png"), dim=3))
+        algo = "fastslam" if any(k[1] == "fastslam" for k in runs) else "pf"
+        files.append(P.trajectory_plot_3d(lay, runs, os.path.join(out, "traj_3d.png"), algo=algo))
+    return files
+
+
+def run(args: argparse.Namespace) -> int:
+    dims = _csv(args.dims, (2, 3), "--dims", int)
+    algos = _csv(args.algos, ALGOS, "--algos")
+    modes = _csv(args.modes, MODES, "--modes")
+    if args.trials < 1:
+        raise ValueError(f"--trials == {args.trials}, must be >= 1")
+    cfg = build_config(args)
+    cells = grid_cells(dims, algos, modes)
+    _, clf_text = resolve_classifier(args.model, needed=any(m != "nc" for m in modes))
+    world = make_world(args.layout, args.ini, cfg)
+    t0 = time.perf_counter()
+    runs = run_grid(args.layout, args.ini, cfg, cells, trials=args.trials, seed=args.seed,
+                    model=args.model, jobs=args.jobs)
+    wall = time.perf_counter() - t0
+    summary = summarise(runs)
+    table = markdown_table(summary, n_trials=args.trials)
+    os.makedirs(args.out, exist_ok=True)
+    config = {**cfg.to_json(), "layout": args.layout, "ini": args.ini, "trials": args.trials,
+              "seed": args.seed, "classifier": clf_text, "jobs": args.jobs,
+              "crlb_sigma_db": world.effective_sigma_db, "wall_time_s": round(wall, 1)}
+    with open(os.path.join(args.out, "table2.md"), "w") as fh:
+        fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}, {cfg.n_particles} particles, "
+                 f"seed {args.seed}, {wall:.0f} s on {args.jobs} processes.\n")
+    with open(os.path.join(args.out, "table2.json"), "w") as fh:
+        json.dump({"config": config, "cells": summary}, fh, indent=1)
+    files = [] if args.no_plots else write_plots(args.layout, args.ini, runs, summary, args.out, dims)
+    if args.json:
+        print(json.dumps({"config": config, "cells": summary, "files": files}, indent=1))
+    else:
+        print(table)
+        print(f"\nclassifier: {clf_text}; {len(cells)} cells x {args.trials} trials in {wall:.1f} s; "
+              f"wrote {args.out}/table2.md, table2.json" + (f" and {len(files)} PNGs" if files else ""))
+    return 0
