@@ -1,0 +1,53 @@
+"""Markdown table rows from ``evaluate-classifier --json`` outputs (for docs/MODEL.md).
+
+    python -m deeplocnet.train.report "LLO D=llo_D.eval.json" "random D=rnd_D.eval.json"
+
+Columns: label, arch, true parameters, float32 bytes, n, accuracy, balanced
+accuracy, ROC AUC, ECE, LOS share and the numpy time for 60,000 pairs (when
+the evaluation ran with ``--time-inference``). Only formats numbers; every
+value comes from the JSON files given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+HEADER = ("| row | arch | true params | float32 bytes | n | accuracy | balanced acc. | ROC AUC "
+          "| ECE | LOS share | numpy ms / 60k |\n"
+          "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+
+
+def _f(v: Any, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def row(label: str, r: dict[str, Any]) -> str:
+    params = r.get("parameters")
+    t = r.get("seconds_per_60000")
+    return (f"| {label} | {r.get('arch')} | {_f(params, ',')} | "
+            f"{_f(None if params is None else 4 * params, ',')} | {r['n']:,} | "
+            f"{_f(r['accuracy'], '.4f')} | {_f(r['balanced_accuracy'], '.4f')} | "
+            f"{_f(r['roc_auc'], '.4f')} | {_f(r['ece'], '.4f')} | {_f(r['los_share'], '.3f')} | "
+            f"{_f(None if t is None else 1e3 * t, '.1f')} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m deeplocnet.train.report")
+    ap.add_argument("items", nargs="+", help="LABEL=FILE.json pairs")
+    args = ap.parse_args(argv)
+    print(HEADER)
+    for item in args.items:
+        label, sep, path = item.partition("=")
+        if not sep:
+            print(f"report: error: {item!r} is not LABEL=FILE.json", file=sys.stderr)
+            return 2
+        with open(path) as f:
+            print(row(label, json.load(f)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
