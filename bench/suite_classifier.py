@@ -68,7 +68,9 @@ def _callers(ctx: Context, backend: str) -> Callable[[np.ndarray, np.ndarray], C
 
 def _plan(ctx: Context, batch: int, backend: str) -> Plan:
     if batch >= 10_000 and backend != "lut":   # network D on 60k pairs: about a second in numpy
-        return Plan(warmup=1, min_runs=2 if ctx.quick else 5, max_runs=5, min_time=0.0, max_time=3.0)
+        if ctx.quick:   # one run; the backend is already warm from the smaller batches
+            return Plan(warmup=0, min_runs=1, max_runs=1, min_time=0.0, max_time=60.0)
+        return Plan(warmup=1, min_runs=5, max_runs=5, min_time=0.0, max_time=3.0)
     return ctx.plan
 
 
