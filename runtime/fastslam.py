@@ -32,7 +32,9 @@ from typing import Any
 import numpy as np
 from deeplocnet.runtime import _checks
 from deeplocnet.runtime._base import F32, PARAMETERS_DOC, FilterBase
+from deeplocnet.runtime.classifier import Classifier
 from deeplocnet.runtime.measurement import pair_loglik
+from deeplocnet.runtime.ranging import RangingModel
 from numpy.typing import ArrayLike, NDArray
 
 # smallest AP-particle range used for the Jacobian (the direction is undefined at 0)
@@ -62,8 +64,23 @@ class FastSLAM(FilterBase):
     )
     _n_pair_buffers = 6
 
-    def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, **kwargs: Any) -> None:
-        super().__init__(aps, **kwargs)
+    def __init__(
+        self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, n_particles: int = 3000, mode: str = "nc",
+        classifier: Classifier | None = None, sensing_range: float = 15.0,
+        ranging: RangingModel | None = None, measurement_std: ArrayLike = 3.0,
+        motion_std: ArrayLike = 0.5, bounds: ArrayLike | None = None,
+        initial_position: ArrayLike | None = None, initial_std: float = 0.0,
+        resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
+        range_gate: bool = False, seed: int | np.random.Generator | None = None,
+    ) -> None:
+        _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0])  # before any allocation
+        super().__init__(
+            aps, n_particles=n_particles, mode=mode, classifier=classifier, sensing_range=sensing_range,
+            ranging=ranging, measurement_std=measurement_std, motion_std=motion_std, bounds=bounds,
+            initial_position=initial_position, initial_std=initial_std,
+            resample_threshold=resample_threshold, recovery_fraction=recovery_fraction,
+            range_gate=range_gate, seed=seed,
+        )
         d, m, n = self.dim, self.n_aps, self.n_particles
         self._pk = packed_index(d)
         n_packed = d * (d + 1) // 2

@@ -267,3 +267,23 @@ def test_load_default_is_clear_when_nothing_is_shipped() -> None:
         assert "no default model is shipped" in str(exc)
     else:  # once the training issue ships one, it must be the fast LUT form
         assert isinstance(clf, LUTClassifier)
+
+
+def test_reads_what_export_writes(tmp_path: Path) -> None:
+    """Integration: a LUT written by ``deeplocnet.export`` loads here and honours its measured error."""
+    try:
+        from deeplocnet.export.lut import write_lut
+    except Exception as exc:  # the export tools are optional beside the runtime
+        pytest.skip(f"deeplocnet.export not importable: {exc}")
+
+    def fn(de: np.ndarray, dr: np.ndarray) -> np.ndarray:
+        return np.asarray(1 / (1 + np.exp(6 * (np.log1p(dr) - np.log1p(de)) - 3)))
+
+    meta = write_lut(fn, tmp_path / "lut.npz", source_meta={"schema": 1, "kind": "mlp", "arch": "tiny"},
+                     grid=65, axis_transform="log1p", strict=False)
+    clf = Classifier.load(tmp_path / "lut.npz")
+    assert isinstance(clf, LUTClassifier)
+    rng = np.random.default_rng(5)
+    de, dr = rng.uniform(0, 50, 2000), rng.uniform(0, 150, 2000)
+    err = np.abs(clf.predict_proba(de, dr)[:, 0] - fn(de, dr)).max()
+    assert err <= float(meta["max_error"]) + 1e-5
