@@ -41,9 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="doors (transition segments) are openings for radio too")
     d = PropagationParams()
     parser.add_argument("--sigma", type=float, default=d.shadowing_sigma_db,
-                        help="shadowing sd, dB")
-    parser.add_argument("--sigma-nlos", type=float, default=None,
-                        help="shadowing sd for NLOS links, dB (default: --sigma)")
+                        help=f"shadowing sd of LOS links, dB (default {d.shadowing_sigma_db})")
+    parser.add_argument("--sigma-nlos", type=float, default=d.shadowing_sigma_nlos_db,
+                        help=f"shadowing sd of NLOS links, dB (default {d.shadowing_sigma_nlos_db})")
     parser.add_argument("--exponent", type=float, default=d.path_loss_exponent,
                         help="path-loss exponent")
     parser.add_argument("--sensitivity", type=float, default=d.sensitivity_dbm,

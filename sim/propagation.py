@@ -21,8 +21,10 @@ Shadowing is spatially correlated with Gudmundson's exponential autocorrelation
 field per AP (random Fourier features of that kernel; fixed for a trial,
 sampled anywhere, the same value when a place is revisited) and
 ``Ar1Shadowing`` is Gudmundson's AR(1) recursion along a path. Without one,
-each call draws independent shadowing. Defaults: sigma 4 dB (indoor spread
-3-8 dB: WINNER II A1 gives 3 dB LOS / 4-6 dB NLOS, 3GPP InH 3 / 8 dB),
+each call draws independent shadowing. Defaults: sigma 3 dB for LOS links
+and 4 dB for NLOS links (the wall losses are explicit, so this is the residual
+spread; WINNER II A1 indoor office gives 3 dB LOS and 4 dB room-to-corridor
+NLOS, 3GPP InH 3 / 8 dB; indoor spreads are 3-8 dB),
 d_corr 4 m (WINNER II A1: 3 m LOS, 4 m NLOS), K = 6 dB (3GPP InH LOS ~7 dB),
 M = 4 fading samples averaged per scan, sensitivity -95 dBm.
 
@@ -59,8 +61,8 @@ class PropagationParams:
     wall_loss_scale: float = 1.0             # multiplies every wall loss (sensitivity studies)
     floor_loss_db: float = mat.COST231_FLOOR_LOSS_DB   # L_f per floor plate
     floor_loss_b: float = mat.COST231_FLOOR_B
-    shadowing_sigma_db: float = 4.0          # log-normal spread (LOS, and NLOS unless set below)
-    shadowing_sigma_nlos_db: float | None = None
+    shadowing_sigma_db: float = 3.0          # log-normal spread of LOS links (and NLOS when None below)
+    shadowing_sigma_nlos_db: float | None = 4.0   # NLOS links; None = shadowing_sigma_db
     decorrelation_distance_m: float = 4.0    # Gudmundson d_corr, correlation 1/e at this distance
     shadowing_features: int = 64             # random Fourier features per AP in ShadowingField
     fading: bool = True                      # small-scale fading on/off
