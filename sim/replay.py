@@ -13,12 +13,15 @@ x, y, z per row. The three frames differ.
 
 How the frames are tied together without the ground truth: the robot moves
 by the odometry increments, rotated into the AP frame. That rotation and the
-start are found from WiFi alone - each distinct scan gives a coarse fix (the
+start are found from WiFi alone - each fresh scan gives a coarse fix (the
 RSSI-weighted centroid of the APs heard) and a rigid (SE(2)) Umeyama fit of
-the odometry at those rows onto the fixes gives heading and start. A row
-identical to the one before is the phone's cached scan, not a new reading:
-it is not fed to the filter again (``new_scans_only``), else a stale scan
-pins the estimate for the rows it repeats.
+the odometry at those rows onto the fixes gives heading and start.
+
+Stale readings: a phone's scan list repeats cached entries. A reading equal
+to that AP's previous reading is not a new measurement and is not fed again
+(``fresh_only``); in trial 1 only 5 of 48 rows carry fresh readings and one
+of those (row 19) is entirely a cached copy of row 7, so 4 scans are used.
+Feeding the stale rows would pin the estimate where the last scan was.
 
 Geometry: the filter runs in 3D with z pinned at ``height_m`` (motion std
 ~0 on z), so ranges to APs one floor up or down are 3D distances while the
@@ -36,8 +39,8 @@ import numpy as np
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ReplayConfig", "ReplayResult", "Trial", "ate", "load_trial", "new_scan_rows",
-           "replay", "umeyama", "wifi_fixes"]
+__all__ = ["ReplayConfig", "ReplayResult", "Trial", "ate", "fresh_readings", "initial_pose",
+           "load_trial", "new_scan_rows", "replay", "umeyama", "wifi_fixes"]
 
 # z is pinned: a motion std this small keeps the cloud on the robot's floor
 PINNED_Z_STD_M = 1e-3
@@ -183,6 +186,22 @@ def new_scan_rows(rssi: NDArray[np.float64]) -> NDArray[np.bool_]:
     return new & heard.any(axis=1)
 
 
+def fresh_readings(rssi: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """True where an AP is heard with a value different from its previous reading.
+
+    A phone's scan list carries cached entries: an AP whose dBm is exactly
+    what it was at its last reading is taken as the old measurement, not a
+    new one (half-dB readings rarely repeat by chance).
+    """
+    fresh = np.zeros(rssi.shape, dtype=bool)
+    last = np.full(rssi.shape[1], np.nan)
+    for i, row in enumerate(rssi):
+        heard = ~np.isnan(row)
+        fresh[i] = heard & ~(row == last)
+        last = np.where(heard, row, last)
+    return fresh
+
+
 def wifi_fixes(rssi: NDArray[np.float64], ap_xy: NDArray[np.float64], *,
                power: float = 1.0) -> NDArray[np.float64]:
     """RSSI-weighted AP centroid per row, weights ``(10^(dBm/10))^power``; NaN rows stay NaN."""
@@ -209,7 +228,8 @@ class ReplayConfig:
     frequency_mhz: float = 2437.0
     height_m: float = 0.0             # robot's z in the AP frame
     initial_std_m: float = 3.0        # spread around the WiFi-derived start
-    new_scans_only: bool = True       # skip rows that repeat the previous scan
+    fresh_only: bool = True           # feed only readings that changed since the AP's last one
+    bounds_pad_m: float = 5.0         # particles stay within the APs' box padded by this
     fix_power: float = 1.0            # centroid weight exponent for the initial fixes
 
     def __post_init__(self) -> None:
@@ -220,7 +240,8 @@ class ReplayConfig:
         if self.n_particles <= 0:
             raise ValueError(f"n_particles == {self.n_particles!r}, must be > 0")
         for name in ("motion_std_m", "measurement_std_m", "ap_std_m", "sensing_range_m",
-                     "path_loss_exponent", "frequency_mhz", "initial_std_m", "fix_power"):
+                     "path_loss_exponent", "frequency_mhz", "initial_std_m", "fix_power",
+                     "bounds_pad_m"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and > 0")
@@ -259,10 +280,11 @@ class ReplayResult:
 
 def initial_pose(trial: Trial, cfg: ReplayConfig) -> tuple[float, NDArray[np.float64], NDArray[np.bool_]]:
     """Heading and start of the odometry in the AP frame, from WiFi fixes only (SE(2) Umeyama)."""
-    rows = new_scan_rows(trial.rssi)
+    rssi = _fed(trial, cfg)
+    rows = ~np.all(np.isnan(rssi), axis=1)
     if rows.sum() < 2:
-        raise ValueError(f"only {int(rows.sum())} distinct scans: cannot place the odometry in the AP frame")
-    fixes = wifi_fixes(trial.rssi[rows], trial.ap_pos[:, :2], power=cfg.fix_power)
+        raise ValueError(f"only {int(rows.sum())} fresh scans: cannot place the odometry in the AP frame")
+    fixes = wifi_fixes(rssi[rows], trial.ap_pos[:, :2], power=cfg.fix_power)
     odo = trial.odom[rows, :2]
     if float(np.ptp(odo, axis=0).max()) < 1e-6:
         raise ValueError("odometry does not move between the distinct scans: heading is unobservable")
@@ -272,15 +294,23 @@ def initial_pose(trial: Trial, cfg: ReplayConfig) -> tuple[float, NDArray[np.flo
     return heading, start, rows
 
 
+def _fed(trial: Trial, cfg: ReplayConfig) -> NDArray[np.float64]:
+    """The readings the filter sees: fresh ones only (``fresh_only``), else whole new rows."""
+    if cfg.fresh_only:
+        return np.where(fresh_readings(trial.rssi), trial.rssi, np.nan)
+    return np.where(new_scan_rows(trial.rssi)[:, None], trial.rssi, np.nan)
+
+
 def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = None,
            seed: int = 0) -> ReplayResult:
     """Run the filter over every row: predict by the rotated odometry step, update on new scans."""
-    heading, start, new_rows = initial_pose(trial, cfg)
+    heading, start, use = initial_pose(trial, cfg)
+    rssi = _fed(trial, cfg)
     c, s = np.cos(heading), np.sin(heading)
     rot = np.array([[c, -s], [s, c]])
     steps = np.diff(trial.odom[:, :2], axis=0) @ rot.T              # (T-1, 2) in the AP frame
     aps = trial.ap_pos
-    pad = cfg.sensing_range_m
+    pad = cfg.bounds_pad_m
     bounds = np.array([[aps[:, 0].min() - pad, aps[:, 1].min() - pad, cfg.height_m - 0.01],
                        [aps[:, 0].max() + pad, aps[:, 1].max() + pad, cfg.height_m + 0.01]])
     ranging = RangingModel(tx_power_dbm=cfg.tx_power_dbm, path_loss_exponent=cfg.path_loss_exponent,
@@ -295,13 +325,12 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
     # z stays within height +- 1 cm: the filters clip particles to the bounds
     filt: ParticleFilter | FastSLAM = (FastSLAM(aps, ap_std=cfg.ap_std_m, **kw) if cfg.algo == "fastslam"
                             else ParticleFilter(aps, **kw))
-    use = new_rows if cfg.new_scans_only else ~np.all(np.isnan(trial.rssi), axis=1)
     traj = np.empty((trial.rssi.shape[0], 2))
     for i in range(trial.rssi.shape[0]):
         if i > 0:
             filt.predict([steps[i - 1, 0], steps[i - 1, 1], 0.0])
         if use[i]:
-            filt.update(trial.rssi[i])
+            filt.update(rssi[i])
         traj[i] = filt.estimate()[0][:2]
     odo_ap = trial.odom[:, :2] @ rot.T + (start - rot @ trial.odom[0, :2])
     res = ReplayResult(traj, odo_ap, use, heading, start, cfg)

@@ -1,0 +1,95 @@
+"""The localize / experiments / replay / demo commands end to end (small, seeded)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from deeplocnet.cli import main
+
+
+@pytest.fixture(scope="module")
+def office(shared_data: Path) -> list[str]:
+    d = shared_data / "layouts"
+    return ["--layout", str(d / "TA-Office.lay"), "--ini", str(d / "TA-Office.ini")]
+
+
+def test_localize_json_schema(office: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["localize", *office, "--algo", "fastslam", "--mode", "sc", "--dim", "2", "--trials", "2",
+               "--seed", "5", "--particles", "200", "--model", "ratio-rule", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["rmse_m"]) == {"mean", "median", "std", "per_trial"}
+    assert len(out["rmse_m"]["per_trial"]) == 2
+    assert out["crlb_m"] > 0 and out["rmse_over_crlb"] > 0
+    assert set(out["ap_error_m"]) == {"prior", "final"}
+    cfg = out["config"]
+    for key in ("preset", "algo", "mode", "dim", "n_particles", "step_m", "motion_std_max_m",
+                "measurement_std_range_m", "sensing_range_m", "ap_noise_max_m", "known_start",
+                "scan_every", "seed", "trials", "classifier", "layout", "ini", "crlb_sigma_db"):
+        assert key in cfg, key
+    assert cfg["n_particles"] == 200 and cfg["preset"] == "paper" and cfg["seed"] == 5
+    assert out["paper_rmse_m"] == pytest.approx(1.8169)
+
+
+def test_localize_pf_has_no_ap_error_and_plots(office: list[str], tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    png = tmp_path / "t.png"
+    rc = main(["localize", *office, "--algo", "pf", "--mode", "nc", "--trials", "1", "--particles", "100",
+               "--preset", "realistic", "--json", "--plot", str(png)])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert "ap_error_m" not in out and out["config"]["known_start"] is False
+    assert png.stat().st_size > 10_000
+
+
+def test_user_errors_are_one_line(office: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["localize", "--layout", "/nonexistent.lay", "--ini", "/nonexistent.ini", "--trials", "1",
+               "--mode", "nc"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "nonexistent" in err
+    rc = main(["localize", *office, "--mode", "sc", "--model", "/no/such/lut.npz", "--trials", "1"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+
+
+def test_experiments_writes_table_and_plots(office: list[str], tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["experiments", *office, "--trials", "2", "--particles", "150", "--dims", "2,3",
+               "--modes", "nc,sc", "--jobs", "2", "--model", "ratio-rule", "--out", str(tmp_path)])
+    assert rc == 0
+    table = (tmp_path / "table2.md").read_text()
+    assert "| 3D FS-SC |" in table and "3.32" in table       # the paper's number beside ours
+    data = json.loads((tmp_path / "table2.json").read_text())
+    assert len(data["cells"]) == 8
+    for name in ("box_2d", "box_3d", "errors_2d", "errors_3d", "traj_2d", "traj_3d", "traj_3d_top"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 5_000, name
+    assert "2D PF-SC" in capsys.readouterr().out
+
+
+def test_replay_cli(shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d = shared_data / "name-building"
+    t = d / "trial1"
+    rc = main(["replay", "--aps", str(d / "aps.csv"), "--wifi", str(t / "wifi.csv"),
+               "--odom", str(t / "odom.csv"), "--ground-truth", str(t / "ground_truth.csv"),
+               "--algo", "pf", "--mode", "nc", "--particles", "500", "--seed", "1", "--json",
+               "--plot", str(tmp_path / "r.png")])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["trajectory"]) == 48 and all(len(p) == 2 for p in out["trajectory"])
+    assert out["ate_m"] > 0 and out["odometry_ate_m"] > 0
+    assert (tmp_path / "r.png").is_file()
+
+
+def test_demo_small(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    png = tmp_path / "demo.png"
+    rc = main(["demo", "--trials", "2", "--particles", "150", "--jobs", "1", "--model", "ratio-rule",
+               "--out", str(png)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    for row in ("PF-NC", "PF-HC", "PF-SC", "FS-NC", "FS-HC", "FS-SC"):
+        assert f"| {row} |" in text
+    assert "1.59" in text and "6.92" in text                  # paper's numbers beside ours
+    assert png.stat().st_size > 10_000
