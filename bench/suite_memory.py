@@ -17,7 +17,8 @@ Per configuration (ids as in suite_filters, e.g. ``fs.sc.3d.n3000.m45``):
   which allocates its temporaries afresh every step);
 - ``rss_growth``: resident-set growth over 1000 steps, without tracemalloc
   (the operating system's view; not deterministic, never gated by
-  ``--check memory``); in quick mode only for the RSS_QUICK configurations.
+  ``--check memory``); only for the RSS_CONFIGS (1000 steps of 10,000
+  particles x 45 APs would take minutes).
 
 numpy reports its buffers to tracemalloc, so all but ``rss_growth`` are
 deterministic for a given numpy. Each configuration gets a freshly loaded
@@ -40,7 +41,7 @@ QUICK = [("fs", 3000, 45, 3, "sc"), ("pf", 3000, 20, 2, "sc"), ("fs", 3000, 20, 
 FULL = QUICK + [("pf", 10_000, 45, 3, "sc"), ("fs", 10_000, 45, 3, "sc")]
 REF_METRICS = ("nbytes", "construct_peak", "peak")
 RSS_STEPS = 1000
-RSS_QUICK = ("pf.sc.2d.n3000.m20", "fs.sc.2d.n3000.m20")   # quick mode: RSS on these only
+RSS_CONFIGS = ("pf.sc.2d.n3000.m20", "fs.sc.2d.n3000.m20")   # 1000 steps each: these two only
 
 
 def configs(quick: bool) -> list[tuple[str, int, int, int, str]]:
@@ -103,7 +104,7 @@ def _traced(kind: str, n: int, m: int, dim: int, mode: str, ctx: Context) -> dic
     finally:
         tracemalloc.stop()
     cid = config_id(kind, n, m, dim, mode)
-    if ctx.rss and ctx.wanted(f"memory.{cid}.rss_growth", kind="rss") and (cid in RSS_QUICK or not ctx.quick):
+    if ctx.rss and cid in RSS_CONFIGS and ctx.wanted(f"memory.{cid}.rss_growth", kind="rss"):
         for i in range(10):
             step(f, i)
         r0 = rss_bytes()

@@ -1,0 +1,50 @@
+"""The baselines and candidates compute what they claim (no timing here)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from deeplocnet.bench import models
+from deeplocnet.bench.candidates import ColumnLUT, PooledNormals
+from deeplocnet.bench.reference import ReferenceFilter
+from deeplocnet.bench.scenario import make_scenario
+from deeplocnet.runtime import Classifier
+
+
+@pytest.fixture(scope="module")
+def lut(tmp_path_factory: pytest.TempPathFactory) -> Classifier:
+    d = Path(tmp_path_factory.mktemp("lut"))
+    model = models.write_model(models.random_network(), d / "model.npz")
+    return Classifier.load(models.write_lut(model, d / "lut.npz", nodes=64))
+
+
+def test_column_lut_equals_bilinear(lut: Classifier, rng: np.random.Generator) -> None:
+    de = (rng.random((7, 500)) * 300).astype(np.float32)       # past the grid's end too
+    dr = (rng.random((7, 1)) * 300).astype(np.float32)
+    np.testing.assert_allclose(ColumnLUT(lut).p_los(de, dr), lut.p_los(de, dr), atol=1e-6)
+
+
+def test_pooled_normals_are_standard() -> None:
+    g = PooledNormals(seed=1)
+    out = np.empty((20, 3000), dtype=np.float32)
+    g.standard_normal(out=out, dtype=np.float32)
+    assert abs(float(out.mean())) < 0.02 and abs(float(out.std()) - 1.0) < 0.02
+    assert g.standard_normal(3).shape == (3,)                 # small requests drawn as usual
+
+
+@pytest.mark.parametrize("slam", [False, True])
+def test_reference_filter_tracks_the_walk(lut: Classifier, slam: bool) -> None:
+    sc = make_scenario(n_aps=12, dim=2, n_steps=30, seed=4)
+    ref = ReferenceFilter(sc.aps, n_particles=1500, mode="sc", classifier=lut, slam=slam,
+                          initial_position=sc.start, seed=0)
+    pos = sc.start.copy()
+    for i in range(30):
+        delta, rssi = sc.step(i)
+        pos += delta
+        ref.predict(delta)
+        ref.update(rssi)
+    assert np.all(np.isfinite(ref.estimate()))
+    # dead reckoning alone keeps it near the truth; the scans must not throw it away
+    assert np.linalg.norm(ref.estimate() - pos) < 10.0
