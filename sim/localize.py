@@ -72,7 +72,7 @@ class LocalizeConfig:
     heading_bias_deg: float = 0.0             # odometry heading bias per step, ~ U(-b, b) per trial
     scale_error: float = 0.0                  # odometry scale ~ 1 + N(0, this^2) per trial
     filter_motion_std_m: float | None = None  # None: the odometry's own std (paper)
-    shadowing_sigma_db: float = 4.0
+    shadowing_sigma_db: float | None = None   # None: the simulator's default (LOS; NLOS its own)
     range_gate: bool = False                  # Algorithm 1's de <= R gate on particles
 
     def __post_init__(self) -> None:
@@ -88,7 +88,7 @@ class LocalizeConfig:
             raise ValueError(f"n_particles == {self.n_particles!r}, must be an integer > 0")
         if not (isinstance(self.scan_every, int) and self.scan_every >= 1):
             raise ValueError(f"scan_every == {self.scan_every!r}, must be an integer >= 1")
-        for name in ("step_m", "motion_std_max_m", "sensing_range_m", "shadowing_sigma_db"):
+        for name in ("step_m", "motion_std_max_m", "sensing_range_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and > 0")
@@ -101,9 +101,10 @@ class LocalizeConfig:
         if not (0 < lo <= hi and math.isfinite(hi)):
             raise ValueError(
                 f"measurement_std_range_m == {self.measurement_std_range_m!r}, need 0 < lo <= hi")
-        f = self.filter_motion_std_m
-        if f is not None and not (math.isfinite(f) and f > 0):
-            raise ValueError(f"filter_motion_std_m == {f!r}, must be > 0 or None")
+        for name in ("filter_motion_std_m", "shadowing_sigma_db"):
+            f = getattr(self, name)
+            if f is not None and not (math.isfinite(f) and f > 0):
+                raise ValueError(f"{name} == {f!r}, must be > 0 or None")
 
     @staticmethod
     def preset_values(name: str) -> dict[str, Any]:
@@ -170,7 +171,9 @@ def make_world(layout_path: str | os.PathLike[str], ini_path: str | os.PathLike[
     lay = load_layout(os.fspath(layout_path), os.fspath(ini_path))
     if lay.n_aps < 1:
         raise ValueError(f"{ini_path}: no access points switched on")
-    params = PropagationParams(shadowing_sigma_db=cfg.shadowing_sigma_db)
+    params = PropagationParams()
+    if cfg.shadowing_sigma_db is not None:
+        params = params.replace(shadowing_sigma_db=cfg.shadowing_sigma_db)
     prop = Propagator(lay, params)
     grid = WalkGrid(lay, z_range=rx_height_range(lay, dim=cfg.dim))
     d = cfg.dim

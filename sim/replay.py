@@ -257,6 +257,8 @@ class ReplayResult:
     config: ReplayConfig
     ate_m: float | None = None
     odometry_ate_m: float | None = None
+    ate_se2_m: float | None = None           # rigid alignment (no scale), a stricter check
+    odometry_ate_se2_m: float | None = None
     aligned: NDArray[np.float64] | None = None          # trajectory aligned to ground truth
     odometry_aligned: NDArray[np.float64] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
@@ -273,6 +275,8 @@ class ReplayResult:
         if self.ate_m is not None:
             out["ate_m"] = round(self.ate_m, 4)
             out["odometry_ate_m"] = round(float(self.odometry_ate_m or 0.0), 4)
+            out["ate_se2_m"] = round(float(self.ate_se2_m or 0.0), 4)
+            out["odometry_ate_se2_m"] = round(float(self.odometry_ate_se2_m or 0.0), 4)
             out["alignment"] = "Sim(2) Umeyama, estimate onto ground truth, all rows"
         out.update(self.extra)
         return out
@@ -338,6 +342,8 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
         gt = trial.ground_truth[:, :2]
         res.ate_m, res.aligned = ate(traj, gt)
         res.odometry_ate_m, res.odometry_aligned = ate(trial.odom[:, :2], gt)
+        res.ate_se2_m = ate(traj, gt, with_scale=False)[0]
+        res.odometry_ate_se2_m = ate(trial.odom[:, :2], gt, with_scale=False)[0]
     if isinstance(filt, FastSLAM):
         ap_mean, _ = filt.ap_estimates()
         res.extra["ap_shift_m"] = round(float(np.mean(np.linalg.norm(ap_mean[:, :2] - aps[:, :2],

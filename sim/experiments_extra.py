@@ -1,0 +1,126 @@
+"""Supplementary tables for docs/RESULTS.md: replay over modes and seeds, noise-reading study.
+
+    python -m deeplocnet.sim.experiments_extra replay --data ../shared/data/name-building \\
+        [--seeds 10] [--model default] [--out docs/results]
+    python -m deeplocnet.sim.experiments_extra sz-study --layout L.lay --ini L.ini \\
+        [--trials 30] [--model default] [--out docs/results]
+
+``replay``: trial 1 through PF and FastSLAM in every mode, ATE mean and std
+over seeds (Sim(2) and SE(2) alignment) beside odometry alone, plus a
+ranging-model sensitivity (FSPL from 0 dBm, as the paper, vs 15 / 20 dBm).
+``sz-study``: the three readings of the paper's measurement noise (Table III
+std in [10, 100] m; the authors' code, std in [10, 100] map units = [2.5, 25]
+m; Algorithm 1's variance in [10, 100] m^2) on the 2D Office grid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from typing import Any
+
+import numpy as np
+from deeplocnet.sim.experiments import grid_cells, run_grid, summarise
+from deeplocnet.sim.localize import LocalizeConfig
+from deeplocnet.sim.localize_models import resolve_classifier
+from deeplocnet.sim.replay import ReplayConfig, load_trial, replay
+
+# label -> per-AP likelihood std range (m); "variance" is approximated by the std of its ends
+SZ_READINGS: dict[str, tuple[float, float]] = {
+    "std U[10, 100] m (Table III as printed)": (10.0, 100.0),
+    "std U[2.5, 25] m (authors' code: [10, 100] map units)": (2.5, 25.0),
+    "var U[10, 100] m^2 (Algorithm 1: sz is a variance)": (10.0**0.5, 10.0),
+}
+
+
+def replay_table(data_dir: str, *, seeds: int, model: str | None) -> dict[str, Any]:
+    d = data_dir
+    trial = load_trial(os.path.join(d, "aps.csv"), os.path.join(d, "trial1", "wifi.csv"),
+                       os.path.join(d, "trial1", "odom.csv"), os.path.join(d, "trial1", "ground_truth.csv"))
+    clf, text = resolve_classifier(model, needed=True)
+    rows: list[dict[str, Any]] = []
+    odo: dict[str, float] = {}
+    for tx in (0.0, 15.0, 20.0):
+        for algo in ("pf", "fastslam"):
+            for mode in ("nc", "hc", "sc", "mix"):
+                cfg = ReplayConfig(algo=algo, mode=mode, tx_power_dbm=tx)
+                res = [replay(trial, cfg, classifier=clf, seed=s) for s in range(seeds)]
+                sim2 = np.array([r.ate_m for r in res], dtype=float)
+                se2 = np.array([r.ate_se2_m for r in res], dtype=float)
+                odo = {"sim2": float(res[0].odometry_ate_m or 0.0),
+                       "se2": float(res[0].odometry_ate_se2_m or 0.0)}
+                rows.append({"tx_power_dbm": tx, "algo": algo, "mode": mode,
+                             "ate_sim2_mean": float(sim2.mean()), "ate_sim2_std": float(sim2.std()),
+                             "ate_se2_mean": float(se2.mean()), "ate_se2_std": float(se2.std())})
+    return {"classifier": text, "seeds": seeds, "odometry_ate_m": odo, "rows": rows,
+            "config": ReplayConfig().__dict__}
+
+
+def replay_markdown(t: dict[str, Any]) -> str:
+    o = t["odometry_ate_m"]
+    lines = [f"Odometry alone: ATE {o['sim2']:.2f} m (Sim(2)), {o['se2']:.2f} m (SE(2)). "
+             f"Mean +- std over {t['seeds']} seeds; classifier: {t['classifier']}.", "",
+             "| ranging P_tx | cell | ATE Sim(2) (m) | ATE SE(2) (m) |", "|---|---|---|---|"]
+    for r in t["rows"]:
+        name = f"{'FS' if r['algo'] == 'fastslam' else 'PF'}-{r['mode'].upper()}"
+        lines.append(f"| {r['tx_power_dbm']:.0f} dBm | {name} | {r['ate_sim2_mean']:.2f} +- "
+                     f"{r['ate_sim2_std']:.2f} | {r['ate_se2_mean']:.2f} +- {r['ate_se2_std']:.2f} |")
+    return "\n".join(lines)
+
+
+def sz_study(layout: str, ini: str, *, trials: int, model: str | None, seed: int) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for label, rng in SZ_READINGS.items():
+        cfg = LocalizeConfig.from_preset("paper", measurement_std_range_m=rng)
+        runs = run_grid(layout, ini, cfg, grid_cells((2,), ("pf", "fastslam"), ("nc", "hc", "sc")),
+                        trials=trials, seed=seed, model=model, jobs=2)
+        out[label] = {k: v["rmse_m"]["mean"] for k, v in summarise(runs).items()}
+    return out
+
+
+def sz_markdown(s: dict[str, Any], trials: int) -> str:
+    cols = list(next(iter(s.values())))
+    lines = ["| measurement noise reading | " + " | ".join(c.split(" ", 1)[1] for c in cols) + " |",
+             "|---|" + "---|" * len(cols)]
+    for label, row in s.items():
+        lines.append(f"| {label} | " + " | ".join(f"{row[c]:.2f}" for c in cols) + " |")
+    lines.append(f"\nMean RMSE (m), 2D Office, {trials} paired trials, paper preset otherwise.")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m deeplocnet.sim.experiments_extra")
+    sub = p.add_subparsers(dest="what", required=True)
+    r = sub.add_parser("replay")
+    r.add_argument("--data", required=True, help="the name-building folder")
+    r.add_argument("--seeds", type=int, default=10)
+    s = sub.add_parser("sz-study")
+    s.add_argument("--layout", required=True)
+    s.add_argument("--ini", required=True)
+    s.add_argument("--trials", type=int, default=30)
+    s.add_argument("--seed", type=int, default=1)
+    for q in (r, s):
+        q.add_argument("--model", default=None)
+        q.add_argument("--out", default="docs/results")
+    args = p.parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
+    if args.what == "replay":
+        t = replay_table(args.data, seeds=args.seeds, model=args.model)
+        md = replay_markdown(t)
+        name = "replay_trial1"
+    else:
+        t = sz_study(args.layout, args.ini, trials=args.trials, model=args.model, seed=args.seed)
+        md = sz_markdown(t, args.trials)
+        name = "sz_study"
+    with open(os.path.join(args.out, f"{name}.json"), "w") as fh:
+        json.dump(t, fh, indent=1)
+    with open(os.path.join(args.out, f"{name}.md"), "w") as fh:
+        fh.write(md + "\n")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
