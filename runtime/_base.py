@@ -136,7 +136,7 @@ class FilterBase:
         self._idx = np.empty(n, dtype=np.intp)
         reserve = getattr(classifier, "reserve", None)
         if callable(reserve):
-            reserve(m * n)                           # the LUT's scratch, sized now, not mid-run
+            reserve(m * n, m)                        # the LUT's scratch, sized now, not mid-run
         self.rejected_readings = 0
         self.n_used = 0                              # APs used by the last update
         self.ess = float(n)

@@ -64,8 +64,8 @@ class Classifier:
         """p_LOS for broadcastable ``de``, ``dr`` (metres); written into ``out`` if given."""
         raise NotImplementedError
 
-    def reserve(self, size: int) -> None:
-        """Size the scratch space for calls of up to ``size`` pairs (the filters call this)."""
+    def reserve(self, size: int, rows: int = 0) -> None:
+        """Size scratch for calls of up to ``size`` pairs in ``rows`` AP rows (the filters call this)."""
 
     @property
     def nbytes(self) -> int:
@@ -273,16 +273,27 @@ class LUTClassifier(Classifier):
         self._capacity = 0
         self._fbuf: list[NDArray[np.float32]] = []
         self._ibuf: NDArray[np.intp] = np.empty(0, dtype=np.intp)
+        # the per-AP path (see _p_los_rows): the table with dr rows contiguous, and per-row buffers
+        self._table_t = np.ascontiguousarray(self.table.T)
+        self._col = np.empty((0, de_axis.size), dtype=F32)
+        self._slope = np.empty((0, de_axis.size), dtype=F32)
+        self._row_offset = np.empty((0, 1), dtype=F32)
 
-    def reserve(self, size: int) -> None:
+    def reserve(self, size: int, rows: int = 0) -> None:
         if size > self._capacity:
             self._fbuf = [np.empty(size, dtype=F32) for _ in range(4)]
             self._ibuf = np.empty(size, dtype=np.intp)
             self._capacity = size
+        n_de = self.table.shape[0]
+        if rows > self._col.shape[0] and rows * n_de < 2**24:
+            self._col = np.empty((rows, n_de), dtype=F32)
+            self._slope = np.empty((rows, n_de), dtype=F32)
+            self._row_offset = (np.arange(rows) * n_de).astype(F32)[:, None]
 
     @property
     def nbytes(self) -> int:
-        return int(self.table.nbytes + sum(b.nbytes for b in self._fbuf) + self._ibuf.nbytes)
+        return int(self.table.nbytes + self._table_t.nbytes + sum(b.nbytes for b in self._fbuf)
+                   + self._ibuf.nbytes + self._col.nbytes + self._slope.nbytes + self._row_offset.nbytes)
 
     def _workspace(self, shape: tuple[int, ...]) -> tuple[list[NDArray[np.float32]], NDArray[np.intp]]:
         size = int(np.prod(shape))
@@ -309,6 +320,9 @@ class LUTClassifier(Classifier):
     ) -> NDArray[np.float32]:
         de = np.asarray(de)
         dr = np.asarray(dr)
+        if (de.ndim == 2 and dr.shape == (de.shape[0], 1) and de.size <= self._capacity
+                and de.shape[0] <= self._col.shape[0]):
+            return self._p_los_rows(de, dr, out)
         shape = np.broadcast_shapes(de.shape, dr.shape)
         (fu, fv, a, b), node = self._workspace(shape)
         self._coord(de, 0, fu, a)
@@ -337,4 +351,49 @@ class LUTClassifier(Classifier):
         out -= a
         out *= fu
         out += a
+        return out
+
+    def _p_los_rows(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None,
+                    ) -> NDArray[np.float32]:
+        """The filters' case: ``de`` (k, N) against one ``dr`` per row, (k, 1).
+
+        Bilinear interpolation is separable: interpolate the table along dr
+        once per row (k x n_de values: ``col``, and its forward difference
+        along de, ``slope``), then each pair is one linear interpolation
+        along de: ``col[i] + u * slope[i]``. Same value as the general path
+        (to float32 rounding) with two gathers per pair instead of four and
+        no (k, N) work on dr.
+        """
+        k = de.shape[0]
+        n_de, n_dr = self.table.shape
+        # along dr, per row: (k, 1) values, small temporaries
+        t0, inv_h, _ = self._axes[1]
+        v = np.fmax(dr.astype(F32).reshape(k), F32(0.0))
+        if self.transform == "log1p":
+            np.log1p(v, out=v)
+        v -= t0
+        v *= inv_h
+        np.clip(v, F32(0.0), F32(n_dr - 1), out=v)
+        lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
+        v -= lo_v
+        iv = lo_v.astype(np.intp)
+        col, slope = self._col[:k], self._slope[:k]
+        np.take(self._table_t, iv, axis=0, out=col, mode="clip")       # T[:, j]
+        np.take(self._table_t, iv + 1, axis=0, out=slope, mode="clip")  # T[:, j + 1]
+        slope -= col
+        slope *= v[:, None]
+        col += slope                                                    # table at dr, per row
+        np.subtract(col[:, 1:], col[:, :-1], out=slope[:, :-1])
+        slope[:, -1] = 0.0
+        # along de, per pair
+        (fu, lo, g, _), node = self._workspace(de.shape)
+        self._coord(de, 0, fu, lo)
+        lo += self._row_offset[:k]                                      # row j starts at j * n_de
+        node[...] = lo
+        if out is None:
+            out = np.empty(de.shape, dtype=F32)
+        np.take(col.reshape(-1), node, out=out, mode="clip")
+        np.take(slope.reshape(-1), node, out=g, mode="clip")
+        g *= fu
+        out += g
         return out

@@ -287,3 +287,19 @@ def test_reads_what_export_writes(tmp_path: Path) -> None:
     de, dr = rng.uniform(0, 50, 2000), rng.uniform(0, 150, 2000)
     err = np.abs(clf.predict_proba(de, dr)[:, 0] - fn(de, dr)).max()
     assert err <= float(meta["max_error"]) + 1e-5
+
+
+def test_lut_per_row_path_matches_general_path(tmp_path: Path) -> None:
+    """The filters call p_los with de (k, N) and dr (k, 1): a separable fast path; same numbers."""
+    clf = Classifier.load(write_lut(tmp_path / "lut.npz"))
+    assert isinstance(clf, LUTClassifier)
+    clf.reserve(6 * 500, 6)
+    rng = np.random.default_rng(6)
+    de = (rng.random((6, 500)) * 80).astype(np.float32)        # beyond the grid too: clamped
+    dr = np.array([[0.0], [0.3], [5.0], [77.7], [200.0], [950.0]], dtype=np.float32)
+    fast = clf.p_los(de, dr).copy()
+    general = clf.p_los(de, np.ascontiguousarray(np.broadcast_to(dr, de.shape)))
+    np.testing.assert_allclose(fast, general, atol=1e-6)
+    ref = [[reference_bilinear(clf.de_axis, clf.dr_axis, clf.table, float(a), float(dr[j, 0]))
+            for a in de[j, :50]] for j in range(6)]
+    np.testing.assert_allclose(fast[:, :50], ref, atol=1e-5)
