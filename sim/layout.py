@@ -166,7 +166,7 @@ def _literal(path: str, section: str, key: str, raw: str) -> Any:
     try:
         return ast.literal_eval(raw.strip())
     except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
-        raise LayoutError(f"{path}: [{section}] {key} = {raw.strip()!r}: not a Python literal") from None
+        raise _bad(path, section, key, raw.strip(), "not a Python literal") from None
 
 
 def _bad(path: str, section: str, key: str, value: Any, why: str) -> LayoutError:
