@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     s = summarise(runs)[cell.label]
     out: dict[str, Any] = {
         "rmse_m": s["rmse_m"], "crlb_m": s["crlb_m"], "rmse_over_crlb": s["rmse_over_crlb"],
+        "pcrlb_m": s["pcrlb_m"], "rmse_over_pcrlb": s["rmse_over_pcrlb"],
         "paper_rmse_m": s["paper_rmse_m"], "n_heard_mean": s["n_heard_mean"],
         "config": {**cfg.to_json(), "layout": args.layout, "ini": args.ini, "trials": args.trials,
                    "seed": args.seed, "classifier": clf_text, "crlb_sigma_db": world.effective_sigma_db,
@@ -86,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{cell.label}, {args.trials} trials ({cfg.preset} preset, {cfg.n_particles} particles): "
               f"RMSE mean {r['mean']:.2f} m, median {r['median']:.2f}, std {r['std']:.2f}{paper}")
         print(f"CRLB (mean over waypoints) {s['crlb_m']:.2f} m, RMSE/CRLB {s['rmse_over_crlb']:.2f}; "
-              f"classifier: {clf_text}")
+              f"posterior CRLB {s['pcrlb_m']:.2f} m, RMSE/PCRLB {s['rmse_over_pcrlb']:.1f}")
+        print(f"classifier: {clf_text}")
         if "ap_error_m" in s:
             ap = s["ap_error_m"]
             print(f"AP error: prior {ap['prior']:.2f} m -> final {ap['final']:.2f} m")

@@ -2,6 +2,8 @@
 
     bound = rss_crlb(points, aps, sigma_db=4.0, path_loss_exponent=2.0,
                      heard=mask)        # (T,) metres: sqrt(trace(F^-1)) per point
+    pbound = posterior_crlb(path, aps, sigma_db=4.0, heard=mask,
+                            motion_std=[0.3, 0.3])   # (T,) with the motion model (a filter's bound)
 
 The model (Patwari et al., "Relative location estimation in wireless sensor
 networks", IEEE TSP 2003): RSSI_i = P_i - 10 n log10(d_i) + sigma_dB X_i with
@@ -22,6 +24,16 @@ fewer independent directions than dimensions F is singular and the bound is
 per-scan bound for an unbiased estimator that knows the walls; a filter with
 a motion prior can do better than it, and a filter that ignores wall loss
 (a bias, not a variance) can do far worse.
+
+``posterior_crlb`` is the bound for a *filter* (Tichavsky et al. 1998, the
+posterior CRLB): with a random-walk motion model x_t = x_{t-1} + u_t + w_t,
+w_t ~ N(0, Q), the information recursion is
+
+    J_t = (J_{t-1}^{-1} + Q)^{-1} + F_t,     bound_t = sqrt(trace(J_t^{-1}))
+
+(F_t evaluated on the true path), computed in covariance form
+P_t = P' (I + F_t P')^{-1}, P' = P_{t-1} + Q, which stays finite when F_t is
+singular or the start is known exactly (P_0 = 0).
 """
 
 from __future__ import annotations
@@ -31,7 +43,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["fisher_information", "rss_crlb", "shadowing_b"]
+__all__ = ["fisher_information", "posterior_crlb", "rss_crlb", "shadowing_b"]
 
 # below this, F's smallest eigenvalue relative to its largest counts as singular
 _RCOND = 1e-9
@@ -91,4 +103,34 @@ def rss_crlb(
     out = np.full(f.shape[0], np.inf)
     if np.any(ok):
         out[ok] = np.sqrt(np.sum(1.0 / eig[ok], axis=1))   # trace(F^-1) = sum of 1/eigenvalues
+    return out
+
+
+def posterior_crlb(
+    points: ArrayLike, aps: ArrayLike, *, sigma_db: float, motion_std: ArrayLike,
+    path_loss_exponent: float = 2.0, heard: ArrayLike | None = None,
+    sensing_range: float | None = None, initial_std: float = 0.0, scan: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    """Posterior CRLB (metres) along a path ``(T, dim)``: per-waypoint RSS information + motion.
+
+    ``motion_std`` is the per-axis std of the motion noise per step (scalar or
+    ``(dim,)``); ``initial_std`` the start's std (0 = known start); ``scan``
+    ``(T,)`` bool marks the waypoints with a scan (default: all).
+    """
+    x = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    t_len, dim = x.shape
+    q = np.broadcast_to(np.asarray(motion_std, dtype=np.float64), (dim,)) ** 2
+    if not (np.all(np.isfinite(q)) and np.all(q >= 0)) or not (initial_std >= 0):
+        raise ValueError(f"motion_std == {motion_std!r} and initial_std == {initial_std!r} must be >= 0")
+    f = fisher_information(x, aps, sigma_db=sigma_db, path_loss_exponent=path_loss_exponent,
+                           heard=heard, sensing_range=sensing_range)
+    use = np.ones(t_len, dtype=bool) if scan is None else np.asarray(scan, dtype=bool)
+    eye = np.eye(dim)
+    cov = np.eye(dim) * float(initial_std) ** 2
+    out = np.empty(t_len)
+    for t in range(t_len):
+        pred = cov + np.diag(q) if t > 0 else cov
+        cov = pred @ np.linalg.inv(eye + f[t] @ pred) if use[t] else pred
+        cov = 0.5 * (cov + cov.T)
+        out[t] = math.sqrt(max(float(np.trace(cov)), 0.0))
     return out

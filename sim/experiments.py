@@ -83,7 +83,7 @@ def _task(args: tuple[Cell, int, int, bool]) -> tuple[Cell, int, dict[str, Any]]
 
 
 def _pack(res: TrialResult, keep: bool) -> dict[str, Any]:
-    out: dict[str, Any] = {"rmse_m": res.rmse_m, "crlb_m": res.crlb_m,
+    out: dict[str, Any] = {"rmse_m": res.rmse_m, "crlb_m": res.crlb_m, "pcrlb_m": res.pcrlb_m,
                            "crlb_finite_share": res.crlb_finite_share,
                            "n_heard_mean": res.n_heard_mean,
                            "ap_error_prior_m": res.ap_error_prior_m,
@@ -163,6 +163,8 @@ def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]]) -> dict[st
                        "per_trial": [round(float(v), 4) for v in rmse]},
             "crlb_m": float(crlb[fin].mean()) if fin.any() else math.inf,
             "rmse_over_crlb": float(np.mean(rmse[fin] / crlb[fin])) if fin.any() else math.nan,
+            "pcrlb_m": float(np.mean([r["pcrlb_m"] for r in rows])),
+            "rmse_over_pcrlb": float(np.mean([r["rmse_m"] / max(r["pcrlb_m"], 1e-9) for r in rows])),
             "paper_rmse_m": PAPER_TABLE2.get(key),
             "n_heard_mean": float(np.mean([r["n_heard_mean"] for r in rows])),
         }
@@ -184,7 +186,7 @@ def _fmt(v: float | None, nd: int = 2) -> str:
 def markdown_table(summary: dict[str, dict[str, Any]], *, n_trials: int | None = None) -> str:
     """Ours (mean, median, std) beside the paper's mean, RMSE/CRLB, and SC's gain over NC."""
     head = ("| cell | ours mean | median | std | paper | ours / paper | NC / this | CRLB | RMSE/CRLB |"
-            " AP err prior -> final |\n|---|---|---|---|---|---|---|---|---|---|")
+            " PCRLB | RMSE/PCRLB | AP err prior -> final |\n" + "|---" * 12 + "|")
     lines = [head]
     for label, s in summary.items():
         r = s["rmse_m"]
@@ -197,7 +199,8 @@ def markdown_table(summary: dict[str, dict[str, Any]], *, n_trials: int | None =
         lines.append(
             f"| {label} | **{_fmt(r['mean'])}** | {_fmt(r['median'])} | {_fmt(r['std'])} | "
             f"{_fmt(paper)} | {_fmt(r['mean'] / paper) if paper else '-'} | {gain} | "
-            f"{_fmt(s['crlb_m'])} | {_fmt(s['rmse_over_crlb'])} | {ap_txt} |"
+            f"{_fmt(s['crlb_m'])} | {_fmt(s['rmse_over_crlb'])} | {_fmt(s['pcrlb_m'])} | "
+            f"{_fmt(s['rmse_over_pcrlb'], 1)} | {ap_txt} |"
         )
     if n_trials is not None:
         lines.append(f"\nRMSE in metres over {n_trials} trials per cell "

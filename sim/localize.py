@@ -14,7 +14,10 @@ One trial (everything drawn from generators seeded by ``(seed, trial)``):
 3. odometry: the true step plus N(0, motion_std^2) per axis (``paper``), or a
    drifting odometry - heading random walk and bias, scale error (``realistic``);
 4. the filter: ``predict(odometry step)``, ``update(scan)`` at the waypoints
-   that get a scan (all, or every ``scan_every``), estimate = weighted mean.
+   that get a scan (all, or every ``scan_every``), estimate = weighted mean;
+5. bounds on the true path: the static RSS CRLB per waypoint (``crlb_m``) and
+   the posterior CRLB with the odometry's white noise (``pcrlb_m``), both
+   with the simulator's LOS spread (shadowing and fading), see ``crlb``.
 
 The world of a trial (walk, RSSI, odometry, per-AP std, AP prior) depends on
 ``(seed, trial, dim, preset)`` only, not on the algorithm or mode, so every
@@ -37,7 +40,7 @@ from typing import Any
 
 import numpy as np
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
-from deeplocnet.sim.crlb import rss_crlb
+from deeplocnet.sim.crlb import posterior_crlb, rss_crlb
 from deeplocnet.sim.layout import Layout, load_layout
 from deeplocnet.sim.propagation import PropagationParams, Propagator, fading_gain_db
 from deeplocnet.sim.trajectory import WalkGrid, random_walk, rx_height_range
@@ -255,6 +258,7 @@ class TrialResult:
     truth: NDArray[np.float64]                # (T, dim)
     crlb_m: float                             # mean of the finite per-waypoint bounds
     crlb_finite_share: float                  # waypoints where the bound is finite
+    pcrlb_m: float                            # mean posterior CRLB (RSS + the motion model)
     n_heard_mean: float
     ap_error_prior_m: float | None = None     # FastSLAM: mean AP position error
     ap_error_final_m: float | None = None
@@ -299,10 +303,16 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
     bound = rss_crlb(tw.path, world.ap_true, sigma_db=world.effective_sigma_db,
                      path_loss_exponent=world.propagator.params.path_loss_exponent, heard=heard)
     finite = np.isfinite(bound)
+    # a uniform start over the bounds has std (hi - lo) / sqrt(12) per axis
+    start_std = 0.0 if cfg.known_start else float(np.sqrt(np.mean(np.ptp(world.bounds, axis=0) ** 2 / 12)))
+    pbound = posterior_crlb(tw.path, world.ap_true, sigma_db=world.effective_sigma_db,
+                            path_loss_exponent=world.propagator.params.path_loss_exponent, heard=heard,
+                            motion_std=tw.odo_std, initial_std=start_std, scan=tw.scan_rows)
     res = TrialResult(
         rmse_m=float(np.sqrt(np.mean(err**2))), errors_m=err, estimate=est, truth=tw.path,
         crlb_m=float(bound[finite].mean()) if finite.any() else float("inf"),
-        crlb_finite_share=float(finite.mean()), n_heard_mean=float(heard.sum(axis=1).mean()),
+        crlb_finite_share=float(finite.mean()), pcrlb_m=float(pbound.mean()),
+        n_heard_mean=float(heard.sum(axis=1).mean()),
     )
     if isinstance(filt, FastSLAM):
         ap_mean, _ = filt.ap_estimates()

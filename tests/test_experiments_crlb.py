@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from deeplocnet.sim.crlb import fisher_information, rss_crlb, shadowing_b
+from deeplocnet.sim.crlb import fisher_information, posterior_crlb, rss_crlb, shadowing_b
 
 
 def test_three_ap_hand_computed() -> None:
@@ -60,3 +60,17 @@ def test_three_dimensional_matches_loop() -> None:
             u = (x[t] - m) / np.linalg.norm(x[t] - m)
             ref += b * np.outer(u, u) / np.sum((x[t] - m) ** 2)
         np.testing.assert_allclose(got[t], ref, rtol=1e-10)
+
+
+def test_posterior_bound_limits() -> None:
+    aps = np.array([[10.0, 0.0], [0.0, 10.0], [-10.0, 0.0]])
+    pts = np.zeros((6, 2))
+    # no motion information at all (huge noise): the static bound at every step
+    loose = posterior_crlb(pts, aps, sigma_db=4.0, motion_std=1e5, initial_std=1e5)
+    np.testing.assert_allclose(loose, rss_crlb(pts, aps, sigma_db=4.0), rtol=1e-6)
+    # known start: 0 at first, growing, always below the static bound
+    tight = posterior_crlb(pts, aps, sigma_db=4.0, motion_std=0.5)
+    assert tight[0] == 0.0 and np.all(np.diff(tight) > 0) and np.all(tight < loose)
+    # without scans it is the random walk's own spread: sqrt(t * dim) * std
+    walk = posterior_crlb(pts, aps, sigma_db=4.0, motion_std=0.5, scan=np.zeros(6, dtype=bool))
+    np.testing.assert_allclose(walk, 0.5 * np.sqrt(2.0 * np.arange(6)), rtol=1e-12)
