@@ -208,7 +208,8 @@ def random_walk(
 ) -> NDArray[np.float64]:
     """Waypoints (T, 3) of a random walk from ``start`` to ``goal`` (random when None).
 
-    ``step`` m per waypoint (the last one shorter); ``noise`` is the sideways
+    ``step`` m (horizontal) per waypoint, shorter only at the goal and where the
+    walker has to hug the grid path round a corner; ``noise`` is the sideways
     spread as a fraction of ``step``; ``z_step`` the height change sd (m) per
     step in 3D. ``min_length`` (default 4 steps) is the shortest grid path
     accepted for a random goal when the reachable area allows it. A given
@@ -293,7 +294,19 @@ def random_walk(
     s = 0.0
     out = [pos.copy()]
     (bx0, by0), (bx1, by1) = lay.bbox
-    while s < total - 1e-9 and len(out) <= max_steps:
+    def toward(frm: NDArray[np.float64], to: NDArray[np.float64]) -> NDArray[np.float64]:
+        """At most ``step`` (horizontally) from ``frm`` along the line to ``to`` (rows)."""
+        v = to[..., :2] - frm[..., :2]
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
+        f = np.minimum(1.0, step / np.maximum(n, 1e-12))
+        out3: NDArray[np.float64] = frm + f * (to - frm)
+        return out3
+
+    # Invariant: ``pos`` is in plain sight of its anchor ``at(s)`` on the polyline, so
+    # moving back toward the anchor is always possible; any part of a free step is free.
+    while len(out) <= max_steps:
+        if s >= total - 1e-9 and np.linalg.norm(pos[:2] - gp[:2]) <= 1e-9:
+            break
         s_next = min(s + step, total)
         anchor = at(s_next)
         za = pos[2]
@@ -302,19 +315,19 @@ def random_walk(
         off = rng.standard_normal((tries, 2)) * scales[:, None]
         if last:
             off[:] = 0.0   # the walk ends on the goal
-        cand_xy = anchor[None, :] + off
-        cand_xy[:, 0] = np.clip(cand_xy[:, 0], bx0, bx1)
-        cand_xy[:, 1] = np.clip(cand_xy[:, 1], by0, by1)
+        tgt_xy = anchor[None, :] + off
+        tgt_xy[:, 0] = np.clip(tgt_xy[:, 0], bx0, bx1)
+        tgt_xy[:, 1] = np.clip(tgt_xy[:, 1], by0, by1)
         if dim == 3:
             cz = za + rng.standard_normal(tries) * z_step
             cz = np.where(cz < zr[0], 2 * zr[0] - cz, cz)      # reflect at the bounds
             cz = np.clip(np.where(cz > zr[1], 2 * zr[1] - cz, cz), *zr)
-            if last:
+            if last and np.linalg.norm(pos[:2] - gp[:2]) <= step:
                 cz[:] = gp[2]
         else:
             cz = np.full(tries, zr[0])
-        cand = np.column_stack([cand_xy, cz])
-        anc3 = np.column_stack([np.repeat(anchor[None], tries, 0), cz])
+        cand = toward(np.repeat(pos[None], tries, 0), np.column_stack([tgt_xy, cz]))
+        anc3 = np.column_stack([np.repeat(anchor[None], tries, 0), cand[:, 2]])
         ok = grid.free(np.vstack([np.repeat(pos[None], tries, 0), anc3]), np.vstack([cand, cand]))
         ok = ok[:tries] & ok[tries:]
         if ok.any():
@@ -323,12 +336,13 @@ def random_walk(
         else:
             # Fall back to the polyline: the farthest vertex or point ahead in plain sight.
             ahead = [s_next] + [float(c) for c in cum[::-1] if s < c < s_next]
-            pts = np.array([[*at(a), za] for a in ahead])
+            pts = np.array([[*at(x), za] for x in ahead])
             vis = grid.free(np.repeat(pos[None], len(ahead), 0), pts)
             if vis.any():
-                pos, s = pts[int(np.argmax(vis))], ahead[int(np.argmax(vis))]
+                k = int(np.argmax(vis))
+                pos, s = toward(pos, pts[k]), ahead[k]
             else:
-                pos = np.array([*at(s), za])   # back onto the polyline, in sight by construction
+                pos = toward(pos, np.array([*at(s), za]))   # back toward the anchor
         out.append(pos.copy())
     return np.asarray(out)
 
