@@ -8,8 +8,10 @@
         pf.predict(delta)
         pf.update(rssi)
         mean, cov = pf.estimate()
+    pf.reset(initial_position=None)                  # start again (the bridge's reset)
 
-Shapes: ``aps`` is ``(M, dim)`` with dim 2 or 3; a reading vector is ``(M,)``
+``FastSLAM(prior_aps, ap_std=..., <same arguments>)`` also refines the AP map
+(``ap_estimates()``). Shapes: ``aps`` is ``(M, dim)`` with dim 2 or 3; a reading vector is ``(M,)``
 in the same order. Units: metres, dBm, MHz. Probabilities are
 ``[p_LOS, p_NLOS]``.
 """

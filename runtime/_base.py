@@ -50,6 +50,8 @@ F32 = np.float32
 MIN_VALID_DBM = -150.0
 # floor for every variance used in a likelihood (1 mm std): keeps dz^2 / var finite in float32
 MIN_VARIANCE_M2 = 1e-6
+# ceiling on ranged distances (100 km): a tiny path-loss exponent must not turn -149 dBm into inf
+MAX_RANGE_M = 1e5
 
 PARAMETERS_DOC = """
     Parameters
@@ -187,7 +189,8 @@ class FilterBase:
     # -- public API -----------------------------------------------------------
     @property
     def particles(self) -> NDArray[np.float64]:
-        """Particle positions, ``(N, dim)`` (a read-only view)."""
+        """Particle positions, ``(N, dim)``: a read-only view, valid until the next update
+        (resampling swaps buffers); copy it to keep it."""
         view = self._pos.T.view()
         view.flags.writeable = False
         return view
@@ -258,7 +261,7 @@ class FilterBase:
             return 0
         # range only usable readings (a placeholder elsewhere: no overflow from absurd values)
         dr = self.ranging.distance(np.where(valid, r, -60.0))
-        dr = np.broadcast_to(dr, r.shape)[idx]
+        dr = np.minimum(np.broadcast_to(dr, r.shape)[idx], MAX_RANGE_M)
         self._measure(idx, dr.astype(F32)[:, None])
         self._ll[...] = self._ll32                   # cast by assignment: no temporary
         self.logw += self._ll

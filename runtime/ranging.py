@@ -89,7 +89,8 @@ class RangingModel:
         exponent = (self.tx_power_dbm - self.reference_loss_db - rssi) / (
             10.0 * self.path_loss_exponent
         )
-        d: NDArray[np.float64] = self.reference_distance_m * np.power(10.0, exponent)
+        with np.errstate(over="ignore"):  # absurd readings give inf metres: the honest answer
+            d: NDArray[np.float64] = self.reference_distance_m * np.power(10.0, exponent)
         return np.maximum(d, self.min_distance_m)
 
     def rssi(self, distance_m: ArrayLike) -> NDArray[np.float64]:

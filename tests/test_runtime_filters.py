@@ -295,3 +295,12 @@ def test_3d_filters_run(lut: Classifier) -> None:
         mean, cov = f.estimate()
         assert mean.shape == (3,) and cov.shape == (3, 3)
         assert np.linalg.norm(mean - truth) < 2.0
+
+
+def test_tiny_path_loss_exponent_stays_finite() -> None:
+    # n = 0.01 maps -140 dBm to 10^1000 m: the filter clamps the range and carries on
+    rm = RangingModel(path_loss_exponent=0.01)
+    for cls in FILTERS:
+        f = cls(APS, n_particles=200, ranging=rm, seed=7)
+        assert f.update([-140.0, -60.0, -149.0]) == 3
+        assert f.n_recoveries == 0 and np.all(np.isfinite(f.estimate()[0]))

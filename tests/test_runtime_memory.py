@@ -74,6 +74,9 @@ def test_2000_steps_do_not_grow_memory(cls: type[ParticleFilter], tmp_path: Path
     assert transient < 3000 * 20 * 4
     assert f.n_resamples > resamples and f.rejected_readings > 0
     assert np.all(np.isfinite(f.estimate()[0]))
+    if isinstance(f, FastSLAM):  # 2000 float32 rank-1 downdates later, every AP covariance is still PSD
+        means, covs = f.particle_maps()
+        assert np.isfinite(means).all() and np.linalg.eigvalsh(covs).min() > 0
 
 
 def test_fastslam_3d_45_aps_construction_budget(tmp_path: Path) -> None:
