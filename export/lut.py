@@ -54,6 +54,8 @@ class Grid:
     max_error: float
     error_at: tuple[float, float]
     n_points: int
+    # (de nodes, dr nodes, p_LOS) of the twice-refined grid, while choosing
+    refined: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = None
 
 
 def as_predictor(source: Any) -> tuple[PLos, dict[str, Any]]:
@@ -65,12 +67,22 @@ def as_predictor(source: Any) -> tuple[PLos, dict[str, Any]]:
             return p[:, 0] if p.ndim == 2 else p
 
         return fn, {}
-    from deeplocnet.export.npz import predict_proba
-
     model = load_source(source)
+    try:  # torch's matmul is about twice numpy's here; both agree to ~1e-6
+        import torch
+        from deeplocnet.export.torch_model import folded_module
+    except ImportError:  # pragma: no cover - numpy alone works, just slower
+        from deeplocnet.export.npz import predict_proba
 
-    def fn_model(de: NDArray[np.float64], dr: NDArray[np.float64]) -> NDArray[Any]:
-        return predict_proba(model, de, dr)[:, 0]
+        def fn_model(de: NDArray[np.float64], dr: NDArray[np.float64]) -> NDArray[Any]:
+            return predict_proba(model, de, dr)[:, 0]
+    else:
+        module = folded_module(model)
+
+        def fn_model(de: NDArray[np.float64], dr: NDArray[np.float64]) -> NDArray[Any]:
+            x = torch.from_numpy(np.stack([de, dr], axis=1).astype(np.float32))
+            with torch.inference_mode():
+                return module(x)[:, 0].numpy()
 
     meta = dict(model.meta)
     meta["parameters"] = model.parameters
@@ -160,48 +172,98 @@ def choose_grid(
     de_max: float = DE_MAX_M,
     dr_max: float = DR_MAX_M,
     tolerance: float = TOLERANCE,
-    grid: int | None = None,
+    grid: int | tuple[int, int] | None = None,
     axis_transform: str | None = None,
     n_random: int = N_RANDOM,
     seed: int = 0,
 ) -> Grid:
-    """The smallest grid (over ``GRID_SIZES`` and both transforms) within the bound.
+    """The smallest grid (fewest nodes) within ``SAFETY * tolerance``.
 
-    With ``grid`` and/or ``axis_transform`` fixed, only those are tried. If no
-    candidate is within ``SAFETY * tolerance`` the most accurate one is
-    returned; the caller compares ``max_error`` against the bound.
+    Square ``2^k + 1`` grids are tried in increasing size for each transform;
+    a candidate is measured on the random points first (cheap) and only then
+    on its twice-refined grid. The first square grid that passes is shrunk
+    along either axis where it can be, for free: every coarser ladder grid's
+    nodes and refined nodes are a subset of the ones already evaluated.
+    With ``grid`` (``N`` or ``(n_de, n_dr)``) and/or ``axis_transform``
+    fixed, only those are tried. If nothing passes, the most accurate grid
+    is returned; the caller compares its ``max_error`` with the bound.
     """
-    sizes = (grid,) if grid is not None else GRID_SIZES
-    if min(sizes) < 2:
-        raise ValueError(f"--lut-grid == {grid}, must be >= 2")
+    if grid is not None:
+        shape = (grid, grid) if isinstance(grid, int) else (int(grid[0]), int(grid[1]))
+        if min(shape) < 2:
+            raise ValueError(f"--lut-grid == {grid}, must be >= 2")
     transforms = (axis_transform,) if axis_transform else ("log1p", "none")
-    de_r, dr_r = random_points(de_max, dr_max, n_random, seed)
-    truth_r = evaluate(fn, de_r, dr_r)
+    target = SAFETY * tolerance
+    rand = random_points(de_max, dr_max, n_random, seed)
+    rand = (*rand, evaluate(fn, *rand))
     best: Grid | None = None
     for transform in transforms:
-        coarse: NDArray[np.float64] | None = None
-        for n in sizes:
-            if best is not None and best.max_error <= SAFETY * tolerance and n >= best.p_los.shape[0]:
+        if grid is not None:
+            g = _full(fn, transform, de_max, dr_max, shape, rand)
+            best = g if best is None or g.max_error < best.max_error else best
+            continue
+        nodes: NDArray[np.float64] | None = None  # the previous level's refined table
+        for n in GRID_SIZES:
+            if best is not None and best.max_error <= target and n * n >= best.p_los.size:
                 break  # this transform cannot beat the grid already found
             de_a, dr_a = make_axis(de_max, n, transform), make_axis(dr_max, n, transform)
-            table = coarse if coarse is not None and coarse.shape == (n, n) else tabulate(fn, de_a, dr_a)
-            # the grid refined twice: its nodes are this grid's nodes, edge midpoints, cell centres
-            de_f, dr_f = (
-                make_axis(de_max, 2 * n - 1, transform),
-                make_axis(dr_max, 2 * n - 1, transform),
-            )
-            fine = tabulate(fn, de_f, dr_f)
-            coarse = fine
-            g = _measure(transform, de_a, dr_a, table, fn, (de_f, dr_f, fine), (de_r, dr_r, truth_r))
-            if (
-                best is None
-                or g.max_error < best.max_error
-                and (best.max_error > SAFETY * tolerance or n < best.p_los.shape[0])
-            ):
-                best = g
-            if g.max_error <= SAFETY * tolerance:
+            table = nodes if nodes is not None and nodes.shape == (n, n) else None
+            if table is None:
+                table = tabulate(fn, de_a, dr_a)
+            quick = _measure(transform, de_a, dr_a, table, None, rand)
+            if quick.max_error > target and n != GRID_SIZES[-1]:
+                nodes = None
+                continue  # fails on the random points already: no need to refine
+            g = _full(fn, transform, de_max, dr_max, (n, n), rand, table)
+            if g.max_error <= target:
+                g = _shrink(g, target, rand)
+                if best is None or best.max_error > target or g.p_los.size < best.p_los.size:
+                    best = g
                 break
+            if best is None or best.max_error > target and g.max_error < best.max_error:
+                best = g
+            nodes = g.refined[2] if g.refined is not None else None
     assert best is not None
+    best.refined = None  # drop the big evaluation cache
+    return best
+
+
+def _full(
+    fn: PLos,
+    transform: str,
+    de_max: float,
+    dr_max: float,
+    shape: tuple[int, int],
+    rand: tuple[NDArray[np.float64], ...],
+    table: NDArray[np.float64] | None = None,
+) -> Grid:
+    """Tabulate (unless given) and measure at the twice-refined nodes and ``rand``."""
+    de_a, dr_a = make_axis(de_max, shape[0], transform), make_axis(dr_max, shape[1], transform)
+    if table is None:
+        table = tabulate(fn, de_a, dr_a)
+    # the grid refined twice: its nodes are this grid's nodes, edge midpoints, cell centres
+    de_f = make_axis(de_max, 2 * shape[0] - 1, transform)
+    dr_f = make_axis(dr_max, 2 * shape[1] - 1, transform)
+    fine = (de_f, dr_f, tabulate(fn, de_f, dr_f))
+    return _measure(transform, de_a, dr_a, table, fine, rand)
+
+
+def _shrink(g: Grid, target: float, rand: tuple[NDArray[np.float64], ...]) -> Grid:
+    """The ladder sub-grid of ``g`` with the fewest nodes still within ``target``."""
+    assert g.refined is not None
+    de_f, dr_f, fine = g.refined
+    n_de, n_dr = g.p_los.shape
+    best = g
+    for a in [n for n in GRID_SIZES if n <= n_de and (n_de - 1) % (n - 1) == 0]:
+        for b in [n for n in GRID_SIZES if n <= n_dr and (n_dr - 1) % (n - 1) == 0]:
+            if a * b >= best.p_los.size:
+                continue
+            sa, sb = (n_de - 1) // (a - 1), (n_dr - 1) // (b - 1)
+            sub = (de_f[::sa], dr_f[::sb], fine[::sa, ::sb])  # the sub-grid's refined nodes
+            de_a, dr_a = make_axis(de_f[-1], a, g.axis_transform), make_axis(dr_f[-1], b, g.axis_transform)
+            c = _measure(g.axis_transform, de_a, dr_a, fine[:: 2 * sa, :: 2 * sb], sub, rand)
+            if c.max_error <= target:
+                best = c
     return best
 
 
@@ -210,19 +272,21 @@ def _measure(
     de_a: NDArray[np.float64],
     dr_a: NDArray[np.float64],
     table: NDArray[np.float64],
-    fn: PLos,
-    fine: tuple[NDArray[np.float64], ...],
+    fine: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None,
     rand: tuple[NDArray[np.float64], ...],
 ) -> Grid:
+    """Max |LUT - network| over ``rand`` and, if given, the refined nodes ``fine``."""
     p32 = table.astype(np.float32)  # measure the table as stored
-    de_f, dr_f, truth_f = fine
-    mde, mdr = np.meshgrid(de_f, dr_f, indexing="ij")
-    de_all = np.concatenate([mde.ravel(), rand[0]])
-    dr_all = np.concatenate([mdr.ravel(), rand[1]])
-    truth = np.concatenate([truth_f.ravel(), rand[2]])
+    de_all, dr_all, truth = rand
+    if fine is not None:
+        mde, mdr = np.meshgrid(fine[0], fine[1], indexing="ij")
+        de_all = np.concatenate([mde.ravel(), de_all])
+        dr_all = np.concatenate([mdr.ravel(), dr_all])
+        truth = np.concatenate([fine[2].ravel(), truth])
     err = np.abs(interpolate(de_a, dr_a, p32, transform, de_all, dr_all) - truth)
     k = int(np.argmax(err))
-    return Grid(transform, de_a, dr_a, p32, float(err[k]), (float(de_all[k]), float(dr_all[k])), err.size)
+    at = (float(de_all[k]), float(dr_all[k]))
+    return Grid(transform, de_a, dr_a, p32, float(err[k]), at, int(err.size), fine)
 
 
 def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[str, Any]:
@@ -257,7 +321,7 @@ def write_lut(
     de_max: float = DE_MAX_M,
     dr_max: float = DR_MAX_M,
     tolerance: float = TOLERANCE,
-    grid: int | None = None,
+    grid: int | tuple[int, int] | None = None,
     axis_transform: str | None = None,
     source_meta: dict[str, Any] | None = None,
     seed: int = 0,

@@ -158,7 +158,7 @@ def check_lut(
     n_random: int = N_PARITY,
     seed: int = 7,
 ) -> Check:
-    """The LUT against the network at fresh random points and every cell centre / edge midpoint.
+    """The LUT against the network at fresh random points and every cell centre.
 
     Uses :func:`deeplocnet.export.lut.interpolate` (independent of the
     runtime's arithmetic) and also the runtime's reader; both must be within
@@ -172,12 +172,14 @@ def check_lut(
     transform = meta["axis_transform"]
     tol = float(meta.get("tolerance", lutmod.TOLERANCE))
     de_r, dr_r = lutmod.random_points(float(de_a[-1]), float(dr_a[-1]), n_random, seed)
-    mid_de = lutmod.make_axis(float(de_a[-1]), 2 * de_a.size - 1, transform)
-    mid_dr = lutmod.make_axis(float(dr_a[-1]), 2 * dr_a.size - 1, transform)
-    mde, mdr = np.meshgrid(mid_de, mid_dr, indexing="ij")
+    # every cell centre (the export measured nodes, edge midpoints and other random points)
+    u = [lutmod.forward(transform, a) for a in (de_a, dr_a)]
+    c_de, c_dr = (lutmod.inverse(transform, 0.5 * (t[1:] + t[:-1])) for t in u)
+    mde, mdr = np.meshgrid(c_de, c_dr, indexing="ij")
     de = np.concatenate([de_r, mde.ravel()])
     dr = np.concatenate([dr_r, mdr.ravel()])
-    truth = lutmod.evaluate(lambda a, b: predict_proba(model, a, b)[:, 0], de, dr)
+    fn, _ = lutmod.as_predictor(model)
+    truth = lutmod.evaluate(fn, de, dr)
     err_ref = float(np.abs(lutmod.interpolate(de_a, dr_a, table, transform, de, dr) - truth).max())
     rt = Classifier.load(path).predict_proba(de, dr)[:, 0].astype(np.float64)
     err_rt = float(np.abs(rt - truth).max())

@@ -1,0 +1,152 @@
+"""Parity of the exported files on a small random network: torch vs onnxruntime vs
+numpy on 100,000 inputs, the LUT against its bound, and the runtime round trip."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import onnx
+import pytest
+from deeplocnet.export import lut, parity, write_lut, write_model_npz
+from deeplocnet.export.onnx_export import onnx_predict, write_onnx
+from deeplocnet.export.source import load_source
+from deeplocnet.export.testing import random_checkpoint
+from deeplocnet.runtime.classifier import Classifier
+
+LAYERS = [2, 16, 8, 2]
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export")
+    model = load_source(random_checkpoint(LAYERS, seed=5, sharpness=2.0, temperature=1.7))
+    write_model_npz(model, out / "model.npz")
+    write_onnx(model, out / "model.onnx")
+    lut_meta = write_lut(model, out / "lut.npz")
+    x = parity.domain_inputs()
+    return {"out": out, "model": model, "x": x, "ref": parity.reference_probs(model, x),
+            "lut_meta": lut_meta}
+
+
+def test_three_implementations_agree_on_100k_inputs(exported) -> None:
+    x, ref = exported["x"], exported["ref"]
+    assert x.shape == (100_000, 2) and x[:, 0].max() <= 60 and x[:, 1].max() <= 1000
+    ort = onnx_predict(exported["out"] / "model.onnx", x)
+    npy = Classifier.load(exported["out"] / "model.npz").predict_proba(x[:, 0], x[:, 1])
+    assert np.abs(ort - ref).max() <= 1e-5
+    assert np.abs(npy - ref).max() <= 1e-5
+    assert np.abs(ort - npy).max() <= 1e-5
+    assert ref.min() < 0.05 and ref.max() > 0.95  # the net is not constant: the test bites
+
+
+def test_parity_rows_pass(exported) -> None:
+    out, x, ref = exported["out"], exported["x"], exported["ref"]
+    rows = [
+        parity.check_parameters(out / "model.npz"),
+        parity.check_npz(out / "model.npz", ref, x),
+        parity.check_onnx(out / "model.onnx", ref, x),
+        parity.check_lut(out / "lut.npz", exported["model"]),
+    ]
+    assert all(r.ok for r in rows), [r.as_dict() for r in rows]
+    assert rows[0].note == "meta 202 arrays 202 layers 202"
+
+
+def test_parity_detects_a_wrong_file(exported, tmp_path) -> None:
+    other = load_source(random_checkpoint(LAYERS, seed=6, sharpness=4.0))
+    write_model_npz(other, tmp_path / "other.npz")
+    row = parity.check_npz(tmp_path / "other.npz", exported["ref"], exported["x"])
+    assert not row.ok and row.max_error > 1e-3
+
+
+def test_onnx_signature_opset_and_metadata(exported) -> None:
+    proto = onnx.load(exported["out"] / "model.onnx")
+    onnx.checker.check_model(proto, full_check=True)
+    assert max(o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")) >= 17
+    (inp,), (outp,) = proto.graph.input, proto.graph.output
+    assert (inp.name, outp.name) == ("input", "probs")
+    for v in (inp, outp):
+        t = v.type.tensor_type
+        assert t.elem_type == onnx.TensorProto.FLOAT
+        assert t.shape.dim[0].dim_param == "batch" and t.shape.dim[1].dim_value == 2
+    props = {p.key: p.value for p in proto.metadata_props}
+    meta = exported["model"].meta
+    assert json.loads(props["deeplocnet_meta"]) == meta
+    assert int(props["parameters"]) == 202 and props["input_transform"] == "log1p"
+    assert json.loads(props["input_offset"]) == meta["input_offset"]
+    ops = {n.op_type for n in proto.graph.node}
+    assert "Log" in ops and "Softmax" in ops  # transform and softmax inside the graph
+
+
+@pytest.mark.parametrize("batch", [1, 7, 1000])
+def test_onnx_batch_is_dynamic(exported, batch: int) -> None:
+    x, ref = exported["x"][:batch], exported["ref"][:batch]
+    got = onnx_predict(exported["out"] / "model.onnx", x)
+    assert got.shape == (batch, 2) and np.abs(got - ref).max() <= 1e-5
+
+
+def test_lut_file_layout_and_bound(exported) -> None:
+    with np.load(exported["out"] / "lut.npz", allow_pickle=False) as z:
+        de_a, dr_a, table = z["de_axis"], z["dr_axis"], z["p_los"]
+        meta = json.loads(str(z["meta"]))
+    assert de_a.dtype == dr_a.dtype == np.float64 and table.dtype == np.float32
+    assert table.shape == (de_a.size, dr_a.size) and de_a[0] == dr_a[0] == 0.0
+    assert de_a[-1] == 60.0 and dr_a[-1] == 1000.0
+    t = lut.forward(meta["axis_transform"], dr_a)
+    assert np.ptp(np.diff(t)) < 1e-9  # uniform in the transformed coordinate
+    assert meta["schema"] == 1 and meta["kind"] == "lut"
+    assert meta["max_error"] <= 2e-3 and meta["tolerance"] == 2e-3
+    assert meta["source"]["parameters"] == 202
+    assert table.size < 513 * 513  # the chooser did not just take the biggest grid
+
+
+def test_lut_vs_network_at_fresh_points_and_cell_centres(exported) -> None:
+    model = exported["model"]
+    clf = Classifier.load(exported["out"] / "lut.npz")
+    with np.load(exported["out"] / "lut.npz", allow_pickle=False) as z:
+        de_a, dr_a, transform = z["de_axis"], z["dr_axis"], json.loads(str(z["meta"]))["axis_transform"]
+    u, v = lut.forward(transform, de_a), lut.forward(transform, dr_a)
+    cde = lut.inverse(transform, (u[1:] + u[:-1]) / 2)
+    cdr = lut.inverse(transform, (v[1:] + v[:-1]) / 2)
+    mde, mdr = np.meshgrid(cde, cdr, indexing="ij")
+    de_r, dr_r = lut.random_points(60.0, 1000.0, 100_000, seed=99)
+    de, dr = np.concatenate([mde.ravel(), de_r]), np.concatenate([mdr.ravel(), dr_r])
+    truth = parity.reference_probs(model, np.stack([de, dr], 1).astype(np.float32))[:, 0]
+    assert np.abs(clf.predict_proba(de, dr)[:, 0] - truth).max() <= 2e-3
+
+
+def test_reference_bilinear_is_exact_on_bilinear_functions(rng: np.random.Generator) -> None:
+    for transform in ("log1p", "none"):
+        de_a, dr_a = lut.make_axis(60.0, 9, transform), lut.make_axis(1000.0, 5, transform)
+        u, v = np.meshgrid(lut.forward(transform, de_a), lut.forward(transform, dr_a), indexing="ij")
+        table = 0.1 + 0.02 * u + 0.03 * v + 0.004 * u * v
+        de, dr = rng.uniform(0, 60, 500), rng.uniform(0, 1000, 500)
+        fu, fv = lut.forward(transform, de), lut.forward(transform, dr)
+        want = 0.1 + 0.02 * fu + 0.03 * fv + 0.004 * fu * fv
+        np.testing.assert_allclose(lut.interpolate(de_a, dr_a, table, transform, de, dr), want,
+                                   rtol=1e-12)
+        # clamped outside: below 0 and beyond the last node take the edge values
+        out = lut.interpolate(de_a, dr_a, table, transform, [-5.0, 500.0], [-1.0, 1e6])
+        np.testing.assert_allclose(out, [table[0, 0], table[-1, -1]])
+
+
+def test_runtime_lut_reader_matches_reference(exported, rng: np.random.Generator) -> None:
+    path = exported["out"] / "lut.npz"
+    with np.load(path, allow_pickle=False) as z:
+        de_a, dr_a, table = z["de_axis"], z["dr_axis"], z["p_los"]
+        transform = json.loads(str(z["meta"]))["axis_transform"]
+    de, dr = rng.uniform(-1, 70, 20_000), rng.uniform(-1, 1200, 20_000)  # outside too
+    ours = lut.interpolate(de_a, dr_a, table, transform, de, dr)
+    theirs = Classifier.load(path).predict_proba(de, dr)[:, 0]
+    assert np.abs(ours - theirs).max() <= 1e-4  # the runtime computes cells in float32
+
+
+def test_write_lut_accepts_a_function_and_fails_loudly(tmp_path) -> None:
+    def p(de, dr):  # a smooth closed form, bilinear error is easy to bound
+        return 1.0 / (1.0 + np.exp((np.log1p(dr) - np.log1p(de) - 0.5) * 2.0))
+
+    meta = write_lut(p, tmp_path / "f.npz", source_meta={"arch": "closed-form"})
+    assert meta["max_error"] <= 2e-3 and meta["source"] == {"arch": "closed-form"}
+    with pytest.raises(ValueError, match="max error"):
+        write_lut(p, tmp_path / "g.npz", grid=3, tolerance=1e-6)
+    assert not (tmp_path / "g.npz").exists() and not list(tmp_path.glob(".*"))
