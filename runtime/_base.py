@@ -11,8 +11,8 @@ memory traffic; weights and positions stay float64.
 Memory: every buffer is allocated in the constructor (the classifier's LUT
 scratch too, through ``Classifier.reserve``); ``predict`` and ``update``
 write into them and allocate only ``(k,)``-sized index arrays and numpy's
-small cast buffers. ``estimate`` and ``ap_estimates`` allocate their results
-and ``(dim, N)`` temporaries (they are not on the per-particle hot path).
+small cast buffers; ``estimate`` allocates only its two small results.
+``ap_estimates`` and ``particle_maps`` allocate (they are for inspection).
 
 Behaviour notes (choices the paper leaves open):
 
@@ -273,11 +273,19 @@ class FilterBase:
         return self.n_used
 
     def estimate(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Weighted mean ``(dim,)`` and covariance ``(dim, dim)`` of the position."""
-        mean = self._pos @ self.w
-        centred = self._pos - mean[:, None]
-        cov = (centred * self.w) @ centred.T
-        return mean, 0.5 * (cov + cov.T)
+        """Weighted mean ``(dim,)`` and covariance ``(dim, dim)`` of the position.
+
+        Allocates only the two small results: the centred, sqrt-weighted cloud
+        goes into the motion-noise buffer (scratch between predicts), so
+        ``cov = X X^T`` is symmetric positive semi-definite by construction.
+        """
+        mean: NDArray[np.float64] = self._pos @ self.w
+        x, root_w = self._noise, self._ll                # both pure scratch outside predict/update
+        np.subtract(self._pos, mean[:, None], out=x)
+        np.sqrt(self.w, out=root_w)
+        x *= root_w
+        cov: NDArray[np.float64] = x @ x.T
+        return mean, cov
 
     # -- internals --------------------------------------------------------------
     def _measure(self, idx: NDArray[np.intp], dr: NDArray[np.float32]) -> None:

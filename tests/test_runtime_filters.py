@@ -304,3 +304,17 @@ def test_tiny_path_loss_exponent_stays_finite() -> None:
         f = cls(APS, n_particles=200, ranging=rm, seed=7)
         assert f.update([-140.0, -60.0, -149.0]) == 3
         assert f.n_recoveries == 0 and np.all(np.isfinite(f.estimate()[0]))
+
+
+@pytest.mark.parametrize("cls", FILTERS)
+def test_estimate_is_the_weighted_mean_and_covariance(cls: type[ParticleFilter]) -> None:
+    f = cls(np.array([[0.0, 0.0, 0.0], [9.0, 1.0, 2.0], [3.0, 8.0, 1.0]]), n_particles=500, seed=8,
+            resample_threshold=1e-9)
+    f.update([-55.0, -60.0, -58.0])
+    mean, cov = f.estimate()
+    x, w = f.particles.copy(), f.w.copy()
+    np.testing.assert_allclose(mean, np.average(x, axis=0, weights=w), rtol=1e-12)
+    np.testing.assert_allclose(cov, np.cov(x.T, aweights=w, bias=True), rtol=1e-9, atol=1e-9)
+    again = f.estimate()                                  # no state was disturbed
+    np.testing.assert_array_equal(again[0], mean)
+    np.testing.assert_array_equal(f.w, w)

@@ -63,6 +63,7 @@ def test_2000_steps_do_not_grow_memory(cls: type[ParticleFilter], tmp_path: Path
         for t in range(warm, warm + n_steps):
             f.predict(steps[t])
             f.update(scans[t])
+            f.estimate()
         end, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
