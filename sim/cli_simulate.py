@@ -54,6 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tx-power", type=float, default=None,
                         help="override every AP's tx power, dBm")
     parser.add_argument("--no-fading", action="store_true", help="no small-scale fading")
+    parser.add_argument("--agreement-pairs", type=int, default=20_000, metavar="N",
+                        help="pairs per layout for the exact-vs-Bresenham agreement (0: skip)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -90,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     pairs, report = simulate_dataset(
         layouts, args.samples, seed=args.seed, params=params, dim=args.dim, sampler=args.sampler,
         labels=args.labels, max_range_m=args.max_range, workers=args.workers,
-        progress=not args.no_progress,
+        progress=not args.no_progress, agreement_pairs=args.agreement_pairs,
     )
     skipped = dict(report["skipped"])  # type: ignore[call-overload]
     skipped.update(unreadable)
@@ -107,5 +109,6 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         for name, st in report["layouts"].items():  # type: ignore[attr-defined]
             print(f"  {name:12s} LOS {st['los_share']:.3f}  heard {st['heard_share']:.3f}  "
-                  f"exact~Bresenham {st['agreement_exact_bresenham']:.3f}", file=sys.stderr)
+                  f"exact~Bresenham {st.get('agreement_exact_bresenham', float('nan')):.3f}",
+                  file=sys.stderr)
     return 0

@@ -32,7 +32,7 @@ __all__ = ["OccupancyGrid", "los_exact", "label_agreement"]
 class OccupancyGrid:
     """Walls that stand at height ``z`` rasterised onto square cells of ``resolution`` m.
 
-    Plans over 4 million cells get coarser cells (``res`` holds the one used).
+    Plans over a million cells get coarser cells (``res`` holds the one used).
     """
 
     def __init__(self, lay: Layout, *, resolution: float = 0.25, z: float | None = None) -> None:
@@ -41,8 +41,8 @@ class OccupancyGrid:
         self.res = float(resolution)
         (x0, y0), (x1, y1) = lay.bbox
         cells = (x1 - x0) * (y1 - y0) / self.res**2
-        if cells > 4_000_000:   # big outdoor plans: keep the grid (and the lines) bounded
-            self.res = math.sqrt((x1 - x0) * (y1 - y0) / 4_000_000)
+        if cells > 1_000_000:   # big outdoor plans: keep the grid (and the lines) bounded
+            self.res = math.sqrt((x1 - x0) * (y1 - y0) / 1_000_000)
         self.z = float(lay.levels[0, 0] + 1.2 if z is None else z)
         # One cell of margin all round, so APs just outside the plan still map to a cell.
         self.origin = np.array([x0, y0]) - self.res
@@ -64,12 +64,14 @@ class OccupancyGrid:
         j = np.clip(np.floor(p[..., 1]).astype(np.int64), 0, self.ny - 1)
         return i, j
 
-    def los_pairs(self, a: ArrayLike, b: ArrayLike, *, chunk: int = 8192) -> NDArray[np.bool_]:
+    def los_pairs(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.bool_]:
         """(n,) Bresenham LOS for rows a[i] <-> b[i] (points (n, 2 or 3))."""
         ai, aj = self.cells(a)
         bi, bj = self.cells(b)
         ai, aj, bi, bj = (np.atleast_1d(v) for v in (ai, aj, bi, bj))
         out = np.ones(ai.shape[0], dtype=bool)
+        longest = int(np.max(np.maximum(np.abs(bi - ai), np.abs(bj - aj)), initial=1))
+        chunk = max(1, (1 << 21) // max(longest, 1))     # about 2M cells looked up at a time
         for s in range(0, ai.shape[0], chunk):
             sl = slice(s, s + chunk)
             di, dj = bi[sl] - ai[sl], bj[sl] - aj[sl]

@@ -254,10 +254,11 @@ def simulate_dataset(
             "los_share": float(sum(c.los.sum() for c in cs) / max(n, 1)),
             "heard_share": float(sum(c.heard_links for c in cs) / max(sum(c.drawn_links for c in cs), 1)),
         }
-        rng = np.random.default_rng(seeds[len(jobs) + li])
-        n_rx = max(1, agreement_pairs // lay.n_aps)
-        rx = random_positions(lay, n_rx, rng, dim=dim)
-        per_layout[lay.name]["agreement_exact_bresenham"] = label_agreement(lay, rx)["agreement"]
+        if agreement_pairs > 0:
+            rng = np.random.default_rng(seeds[len(jobs) + li])
+            rx = random_positions(lay, max(1, agreement_pairs // lay.n_aps), rng, dim=dim)
+            per_layout[lay.name]["agreement_exact_bresenham"] = \
+                label_agreement(lay, rx)["agreement"]
     report: dict[str, object] = {
         "samples": len(pairs), "seconds": seconds, "samples_per_second": len(pairs) / seconds,
         "workers": workers, "dim": dim, "sampler": sampler, "labels": labels,
