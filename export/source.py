@@ -300,6 +300,8 @@ def _meta(ckpt: dict[str, Any], layers: list[int], temperature: float, origin: s
         "version": __version__,
         "trained_with_version": str(ckpt["version"]),
     }
+    if ckpt.get("paper_units") is not None:  # Table I's "parameters" (a unit count), for reports
+        meta["paper_units"] = int(ckpt["paper_units"])
     _check_input(meta, origin)
     meta["input_offset"] = [float(x) for x in meta["input_offset"]]
     meta["input_scale"] = [float(x) for x in meta["input_scale"]]
