@@ -273,11 +273,11 @@ class LUTClassifier(Classifier):
         self._capacity = 0
         self._fbuf: list[NDArray[np.float32]] = []
         self._ibuf: NDArray[np.intp] = np.empty(0, dtype=np.intp)
-        # the per-AP path (see _p_los_rows): the table with dr rows contiguous, and per-row buffers
-        self._table_t = np.ascontiguousarray(self.table.T)
-        self._col = np.empty((0, de_axis.size), dtype=F32)
-        self._slope = np.empty((0, de_axis.size), dtype=F32)
-        self._row_offset = np.empty((0, 1), dtype=F32)
+        # the per-AP path (see _p_los_rows): per-row buffers, sized by reserve(rows=...)
+        self._rows = 0
+        self._col = np.empty(0, dtype=F32)
+        self._slope = np.empty(0, dtype=F32)
+        self._row_index = np.empty((0, 1), dtype=F32)
 
     def reserve(self, size: int, rows: int = 0) -> None:
         if size > self._capacity:
@@ -285,15 +285,16 @@ class LUTClassifier(Classifier):
             self._ibuf = np.empty(size, dtype=np.intp)
             self._capacity = size
         n_de = self.table.shape[0]
-        if rows > self._col.shape[0] and rows * n_de < 2**24:
-            self._col = np.empty((rows, n_de), dtype=F32)
-            self._slope = np.empty((rows, n_de), dtype=F32)
-            self._row_offset = (np.arange(rows) * n_de).astype(F32)[:, None]
+        if rows > self._rows and rows * n_de < 2**24:
+            self._col = np.empty(rows * n_de, dtype=F32)
+            self._slope = np.empty(rows * n_de, dtype=F32)
+            self._row_index = np.arange(rows, dtype=F32)[:, None]
+            self._rows = rows
 
     @property
     def nbytes(self) -> int:
-        return int(self.table.nbytes + self._table_t.nbytes + sum(b.nbytes for b in self._fbuf)
-                   + self._ibuf.nbytes + self._col.nbytes + self._slope.nbytes + self._row_offset.nbytes)
+        return int(self.table.nbytes + sum(b.nbytes for b in self._fbuf) + self._ibuf.nbytes
+                   + self._col.nbytes + self._slope.nbytes + self._row_index.nbytes)
 
     def _workspace(self, shape: tuple[int, ...]) -> tuple[list[NDArray[np.float32]], NDArray[np.intp]]:
         size = int(np.prod(shape))
@@ -321,7 +322,7 @@ class LUTClassifier(Classifier):
         de = np.asarray(de)
         dr = np.asarray(dr)
         if (de.ndim == 2 and dr.shape == (de.shape[0], 1) and de.size <= self._capacity
-                and de.shape[0] <= self._col.shape[0]):
+                and de.shape[0] <= self._rows):
             return self._p_los_rows(de, dr, out)
         shape = np.broadcast_shapes(de.shape, dr.shape)
         (fu, fv, a, b), node = self._workspace(shape)
@@ -358,15 +359,15 @@ class LUTClassifier(Classifier):
         """The filters' case: ``de`` (k, N) against one ``dr`` per row, (k, 1).
 
         Bilinear interpolation is separable: interpolate the table along dr
-        once per row (k x n_de values: ``col``, and its forward difference
+        once per row (n_de x k values: ``col``, and its forward difference
         along de, ``slope``), then each pair is one linear interpolation
         along de: ``col[i] + u * slope[i]``. Same value as the general path
-        (to float32 rounding) with two gathers per pair instead of four and
-        no (k, N) work on dr.
+        (the same operations in the same order) with two gathers per pair
+        instead of four and no (k, N) work on dr.
         """
         k = de.shape[0]
         n_de, n_dr = self.table.shape
-        # along dr, per row: (k, 1) values, small temporaries
+        # along dr, per row: (k,) values, small temporaries
         t0, inv_h, _ = self._axes[1]
         v = np.fmax(dr.astype(F32).reshape(k), F32(0.0))
         if self.transform == "log1p":
@@ -377,18 +378,20 @@ class LUTClassifier(Classifier):
         lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
         v -= lo_v
         iv = lo_v.astype(np.intp)
-        col, slope = self._col[:k], self._slope[:k]
-        np.take(self._table_t, iv, axis=0, out=col, mode="clip")       # T[:, j]
-        np.take(self._table_t, iv + 1, axis=0, out=slope, mode="clip")  # T[:, j + 1]
+        col = self._col[: n_de * k].reshape(n_de, k)       # column j: the table at row j's dr
+        slope = self._slope[: n_de * k].reshape(n_de, k)
+        np.take(self.table, iv, axis=1, out=col, mode="clip")        # T[:, j]
+        np.take(self.table, iv + 1, axis=1, out=slope, mode="clip")  # T[:, j + 1]
         slope -= col
-        slope *= v[:, None]
-        col += slope                                                    # table at dr, per row
-        np.subtract(col[:, 1:], col[:, :-1], out=slope[:, :-1])
-        slope[:, -1] = 0.0
-        # along de, per pair
+        slope *= v
+        col += slope
+        np.subtract(col[1:], col[:-1], out=slope[:-1])
+        slope[-1] = 0.0
+        # along de, per pair: flat index i * k + j into col and slope
         (fu, lo, g, _), node = self._workspace(de.shape)
         self._coord(de, 0, fu, lo)
-        lo += self._row_offset[:k]                                      # row j starts at j * n_de
+        lo *= F32(k)
+        lo += self._row_index[:k]
         node[...] = lo
         if out is None:
             out = np.empty(de.shape, dtype=F32)
