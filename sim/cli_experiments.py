@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
                     model=args.model, jobs=args.jobs)
     wall = time.perf_counter() - t0
     summary = summarise(runs)
-    table = markdown_table(summary, n_trials=args.trials)
+    table = markdown_table(summary, n_trials=args.trials, with_paper=cfg.preset == "paper")
     os.makedirs(args.out, exist_ok=True)
     config = {**cfg.to_json(), "layout": args.layout, "ini": args.ini, "trials": args.trials,
               "seed": args.seed, "classifier": clf_text, "jobs": args.jobs,

@@ -183,14 +183,18 @@ def _fmt(v: float | None, nd: int = 2) -> str:
     return f"{v:.{nd}f}"
 
 
-def markdown_table(summary: dict[str, dict[str, Any]], *, n_trials: int | None = None) -> str:
-    """Ours (mean, median, std) beside the paper's mean, RMSE/CRLB, and SC's gain over NC."""
+def markdown_table(summary: dict[str, dict[str, Any]], *, n_trials: int | None = None,
+                   with_paper: bool = True) -> str:
+    """Ours (mean, median, std) beside the paper's mean, RMSE/CRLB, and SC's gain over NC.
+
+    ``with_paper`` False blanks the paper's columns (another preset is not its setting).
+    """
     head = ("| cell | ours mean | median | std | paper | ours / paper | NC / this | CRLB | RMSE/CRLB |"
             " PCRLB | RMSE/PCRLB | AP err prior -> final |\n" + "|---" * 12 + "|")
     lines = [head]
     for label, s in summary.items():
         r = s["rmse_m"]
-        paper = s["paper_rmse_m"]
+        paper = s["paper_rmse_m"] if with_paper else None
         nc_label = label.rsplit("-", 1)[0] + "-NC"
         nc = summary.get(nc_label, {}).get("rmse_m", {}).get("mean")
         gain = f"{nc / r['mean']:.1f}x" if nc is not None and s["mode"] != "nc" else "-"

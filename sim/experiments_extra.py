@@ -55,7 +55,25 @@ def replay_table(data_dir: str, *, seeds: int, model: str | None) -> dict[str, A
                              "ate_sim2_mean": float(sim2.mean()), "ate_sim2_std": float(sim2.std()),
                              "ate_se2_mean": float(se2.mean()), "ate_se2_std": float(se2.std())})
     return {"classifier": text, "seeds": seeds, "odometry_ate_m": odo, "rows": rows,
-            "config": ReplayConfig().__dict__}
+            "config": ReplayConfig().__dict__, "trial": trial, "clf": clf}
+
+
+def replay_figure(t: dict[str, Any], path: str) -> str:
+    """Ground truth, odometry and FS-NC / FS-SC / FS-MIX (seed 0), each Sim(2)-aligned."""
+    from deeplocnet.sim.plots_experiments import replay_plot
+
+    trial, clf = t["trial"], t["clf"]
+    lines: dict[str, np.ndarray] = {}
+    odo = None
+    for mode in ("nc", "sc", "mix"):
+        res = replay(trial, ReplayConfig(algo="fastslam", mode=mode), classifier=clf, seed=0)
+        assert res.aligned is not None
+        lines[f"FS-{mode.upper()} (ATE {res.ate_m:.2f} m)"] = res.aligned
+        odo = res
+    assert odo is not None and odo.odometry_aligned is not None
+    lines[f"odometry (ATE {odo.odometry_ate_m:.2f} m)"] = odo.odometry_aligned
+    return replay_plot(lines, trial.ground_truth[:, :2], path,
+                       title="NAME trial 1, Sim(2)-aligned onto AMCL ground truth (seed 0)")
 
 
 def replay_markdown(t: dict[str, Any]) -> str:
@@ -108,6 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     os.makedirs(args.out, exist_ok=True)
     if args.what == "replay":
         t = replay_table(args.data, seeds=args.seeds, model=args.model)
+        replay_figure(t, os.path.join(args.out, "replay_trial1.png"))
+        t.pop("trial")
+        t.pop("clf")
         md = replay_markdown(t)
         name = "replay_trial1"
     else:

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Regenerates every number and figure in docs/RESULTS.md (about 4 minutes on 2 cores).
+# Run from the repo root:  bash docs/results/make_results.sh      (MODEL=path.npz to override)
+set -euo pipefail
+L=../shared/data/layouts
+D=../shared/data/name-building
+M=${MODEL:-default}
+OUT=docs/results
+OFFICE=(--layout "$L/TA-Office.lay" --ini "$L/TA-Office.ini")
+
+# Table II grid, paper preset (Table III parameters), 50 trials, 3000 particles, + the mix mode
+deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --out "$OUT"
+# the realistic preset: unknown start, drifting odometry, a scan every 5 steps, AP prior within 0.8 m
+deeplocnet experiments "${OFFICE[@]}" --preset realistic --dims 2 --trials 50 --seed 1 --model "$M" \
+    --out "$OUT/realistic"
+# the three readings of the paper's measurement noise
+python -m deeplocnet.sim.experiments_extra sz-study "${OFFICE[@]}" --trials 30 --model "$M" --out "$OUT"
+# real trial 1: every mode, 10 seeds, three ranging models; figure
+python -m deeplocnet.sim.experiments_extra replay --data "$D" --seeds 10 --model "$M" --out "$OUT"
+deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/trial1/odom.csv" \
+    --ground-truth "$D/trial1/ground_truth.csv" --algo fastslam --mode sc --seed 0 --model "$M" \
+    --json > "$OUT/replay_trial1_fs_sc.json"
+# the demo, as a user runs it
+start=$(date +%s.%N)
+deeplocnet demo --model "$M" --out "$OUT/demo.png" > "$OUT/demo.txt" 2>/dev/null || echo "demo exit status $?" >> "$OUT/demo.txt"
+echo "wall time of 'deeplocnet demo' (process start to exit): $(echo "$(date +%s.%N) - $start" | bc) s" >> "$OUT/demo.txt"
