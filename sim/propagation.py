@@ -233,16 +233,37 @@ class Propagator:
         return int(self.ap.shape[0])
 
     def _hits(self, rx: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """(N, K, W) blocking-wall crossings, AP -> receiver."""
+        """(N, K, W) blocking-wall crossings, AP -> receiver (the kernel of ``geometry``).
+
+        Temporaries are reused in place (this is the hot loop of dataset
+        generation), and the height test is skipped for AP-wall pairs whose
+        wall spans every height the ray can have.
+        """
         r = rx[:, None, :] - self.ap[None, :, :]                               # (N, K, 3)
         rxx, ryy = r[..., 0:1], r[..., 1:2]
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / (rxx * self.sy - ryy * self.sx)
-            t = self.t_num * inv
-            u = (self.dx * ryy - self.dy * rxx) * inv
-            hit = (t > 1e-9) & (t < 1.0 - 1e-9) & (u >= 0.0) & (u <= 1.0)
-            z = self.ap[None, :, 2:3] + t * r[..., 2:3]
-            hit &= (z >= self.seg_z[:, 0]) & (z <= self.seg_z[:, 1])
+            inv = rxx * self.sy
+            tmp = ryy * self.sx
+            inv -= tmp
+            np.divide(1.0, inv, out=inv)                 # 1 / cross(r, s); inf when parallel
+            t = self.t_num * inv                         # along the ray (0 at the AP)
+            u = np.multiply(self.dx, ryy, out=tmp)       # along the wall
+            u -= self.dy * rxx
+            u *= inv
+            hit = t > 1e-9
+            hit &= t < 1.0 - 1e-9
+            hit &= u >= 0.0
+            hit &= u <= 1.0
+            zr = rx[:, 2]
+            lo = np.minimum(self.ap[:, 2], zr.min())[:, None]                     # (K, 1)
+            hi = np.maximum(self.ap[:, 2], zr.max())[:, None]
+            need_z = (self.seg_z[:, 0] > lo) | (self.seg_z[:, 1] < hi)            # (K, W)
+            if need_z.any():
+                z = t
+                z *= r[..., 2:3]
+                z += self.ap[None, :, 2:3]
+                ok = (z >= self.seg_z[:, 0]) & (z <= self.seg_z[:, 1])
+                hit &= ok | ~need_z
         out: NDArray[np.bool_] = hit
         return out
 
@@ -267,7 +288,8 @@ class Propagator:
         n_floors = np.zeros((n, k), dtype=np.int64)
         for z0, z1 in self.plates:
             n_floors += (lo < z1) & (hi > z0)
-        floor = mat.floor_loss_db(n_floors, per_floor_db=p.floor_loss_db, b=p.floor_loss_b)
+        floor = (mat.floor_loss_db(n_floors, per_floor_db=p.floor_loss_db, b=p.floor_loss_b)
+                 if len(self.plates) else 0.0)
         dd = np.maximum(d, p.min_distance_m)
         mean = (self.tx - self.pl0 - 10.0 * p.path_loss_exponent
                 * np.log10(dd / p.reference_distance_m) - wall_loss - floor)
