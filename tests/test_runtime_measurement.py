@@ -164,7 +164,8 @@ def test_hc_all_nlos_leaves_weights_alone() -> None:
 
 def fastslam_loop(particles: NDArray[Any], w_prev: NDArray[Any], means: NDArray[Any], covs: NDArray[Any],
                   rssi: NDArray[Any], std: NDArray[Any], rm: RangingModel, mode: str,
-                  dn: NDArray[Any] | None) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any]]:
+                  dn: NDArray[Any] | None, gate: bool = False,
+                  ) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any]]:
     """FastSLAM 1.0, one particle and one AP at a time, float64: weights and EKF updates."""
     means, covs = means.copy(), covs.copy()
     heard = [j for j in range(means.shape[1]) if valid(float(rssi[j]))]
@@ -178,15 +179,21 @@ def fastslam_loop(particles: NDArray[Any], w_prev: NDArray[Any], means: NDArray[
             H = (mu - x) / h
             S = float(H @ P @ H) + var
             p = p_los_ref(h, dr)
-            if mode == "hc" and p < 0.5:
+            if (mode == "hc" and p < 0.5) or (gate and h > R):
                 continue                                    # dropped: no weight, no map update
-            if mode == "sc":
-                assert dn is not None
-                dz = p * abs(dr - h) + (1 - p) * abs(dr - dn[jj, i])
+            if mode == "mix":                               # normalised densities, S as the LOS variance
+                pc = min(max(p, 1e-6), 1 - 1e-6)
+                g = math.exp(-((dr - h) ** 2) / (2 * S)) / math.sqrt(S)
+                z = (math.log(dr / max(h, 0.05)) - 0.7) / 0.6
+                logw[i] += math.log(pc * g + (1 - pc) * math.exp(-0.5 * z * z) / (0.6 * dr))
             else:
-                dz = abs(dr - h)
-            logw[i] += -dz * dz / (2 * S) - 0.5 * math.log(S / var)
-            r = var / max(p, 0.05) if mode == "sc" else var
+                if mode == "sc":
+                    assert dn is not None
+                    dz = p * abs(dr - h) + (1 - p) * abs(dr - dn[jj, i])
+                else:
+                    dz = abs(dr - h)
+                logw[i] += -dz * dz / (2 * S) - 0.5 * math.log(S / var)
+            r = var / max(p, 0.05) if mode in ("sc", "mix") else var
             S_r = float(H @ P @ H) + r
             K = P @ H / S_r
             means[i, j] = mu + K * (dr - h)
@@ -195,15 +202,18 @@ def fastslam_loop(particles: NDArray[Any], w_prev: NDArray[Any], means: NDArray[
     return w / w.sum(), means, covs
 
 
-@pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("mode", ["nc", "hc", "sc"])
-def test_fastslam_update_matches_per_particle_ekf_loop(dim: int, mode: str) -> None:
+@pytest.mark.parametrize("dim, mode, gate", [
+    (2, "nc", False), (2, "hc", False), (2, "sc", False), (2, "mix", False),
+    (3, "nc", False), (3, "hc", False), (3, "sc", False), (3, "mix", False),
+    (2, "nc", True), (2, "hc", True), (3, "nc", True),
+])
+def test_fastslam_update_matches_per_particle_ekf_loop(dim: int, mode: str, gate: bool) -> None:
     n, m = 30, 6
     sc = scenario(dim, n, m, seed=20 + dim)
     clf = AnalyticClassifier() if mode != "nc" else None
     fs = FastSLAM(sc["aps"] + 1.5, ap_std=np.linspace(1.0, 3.0, m), n_particles=n, mode=mode,
                   classifier=clf, ranging=sc["rm"], measurement_std=sc["std"], sensing_range=R,
-                  resample_threshold=1e-9, seed=3)
+                  resample_threshold=1e-9, seed=3, range_gate=gate)
     fs.update(sc["rssi"] + 2.0)        # maps and weights differ between particles from here
     w_prev, particles = fs.w.copy(), fs.particles.copy()
     means, covs = fs.particle_maps()
@@ -214,11 +224,11 @@ def test_fastslam_update_matches_per_particle_ekf_loop(dim: int, mode: str) -> N
         dn = R + SIGMA_N * z.astype(np.float64)
     fs.update(sc["rssi"])
     w_ref, mu_ref, cov_ref = fastslam_loop(particles, w_prev, means, covs, sc["rssi"], sc["std"],
-                                           sc["rm"], mode, dn)
+                                           sc["rm"], mode, dn, gate)
     got_mu, got_cov = fs.particle_maps()
     np.testing.assert_allclose(fs.w, w_ref, rtol=5e-4, atol=1e-6 * w_ref.max())
     np.testing.assert_allclose(got_mu, mu_ref, atol=2e-4)
     np.testing.assert_allclose(got_cov, cov_ref, atol=2e-4)
     assert np.max(np.abs(mu_ref - means)) > 1e-2      # the maps moved
-    if mode == "hc":                                   # some pairs were dropped and left alone
+    if mode == "hc" or gate:                           # some pairs were dropped and left alone
         assert np.any(np.all(np.isclose(mu_ref, means), axis=2)[:, heard])
