@@ -95,15 +95,25 @@ def plot_layout(
                            linewidths=1.0)
         handles.append(Patch(facecolor="white", edgecolor="grey", hatch="//", alpha=0.6,
                              label=f"LOS region of {lay.ap_names[ap]} (exact test)"))
-    names = sorted(set(lay.slab[lay.blocks].tolist()))
+    # Walls standing at the map's height are drawn solid; others (another storey,
+    # a low partition under it) thin and faint.
+    h = rx_height_range(lay, dim=2)[0]
+    stand = (lay.seg_z[:, 0] <= h) & (lay.seg_z[:, 1] >= h)
+    names = sorted(set(lay.slab[lay.blocks & ~lay.is_door].tolist()))
     for k, name in enumerate(names):
         m = (lay.slab == name) & lay.blocks & ~lay.is_door
         col = _SLAB_COLOURS[k % len(_SLAB_COLOURS)]
         mats = "+".join(lay.slabs[name].materials)
         loss = float(lay.slab_loss_db(name, float(lay.ap_freq_mhz[0]) if lay.n_aps else 2437.0))
-        if m.any():
-            ax.add_collection(LineCollection(lay.seg_xy[m], colors=col, linewidths=2.5))
+        if (m & stand).any():
+            ax.add_collection(LineCollection(lay.seg_xy[m & stand], colors=col, linewidths=2.5))
+        if (m & ~stand).any():
+            ax.add_collection(LineCollection(lay.seg_xy[m & ~stand], colors=col, linewidths=1.0,
+                                             alpha=0.35))
         handles.append(Line2D([], [], color=col, lw=2.5, label=f"{name} ({mats}, {loss:.1f} dB)"))
+    if (lay.blocks & ~lay.is_door & ~stand).any():
+        handles.append(Line2D([], [], color="grey", lw=1.0, alpha=0.35,
+                              label=f"wall not at {h:.1f} m (other storey or lower)"))
     doors = lay.is_door & lay.blocks
     if doors.any():
         ax.add_collection(LineCollection(lay.seg_xy[doors], colors="#ff7f0e", linewidths=2.5,
