@@ -60,7 +60,9 @@ PARAMETERS_DOC = """
     n_particles : N, > 0.
     mode : "nc" (no classifier), "hc" (drop NLOS), "sc" (the paper's soft
         mix), or "mix" (mixture likelihood); all but "nc" need ``classifier``.
-    classifier : a :class:`Classifier`, ideally the LUT form.
+    classifier : a :class:`Classifier`. Use the LUT form: its cost per step does
+        not grow with the network, and its scratch is reserved here, while
+        an ``MLPClassifier`` allocates activations on every update.
     sensing_range : R in metres (the sc mode's dn ~ N(R, 3^2); default bounds).
     ranging : the :class:`RangingModel` turning dBm into metres; its
         parameters may be scalars or one per AP (``(M,)``).
@@ -137,7 +139,7 @@ class FilterBase:
         self._resample_ws = ResampleWorkspace(n)
         self._idx = np.empty(n, dtype=np.intp)
         reserve = getattr(classifier, "reserve", None)
-        if callable(reserve):
+        if callable(reserve) and self.mode != "nc":  # nc never calls the classifier
             reserve(m * n, m)                        # the LUT's scratch, sized now, not mid-run
         self.rejected_readings = 0
         self.n_used = 0                              # APs used by the last update
@@ -203,7 +205,8 @@ class FilterBase:
         several filters share one classifier: count it once yourself).
         """
         own = sum(int(a.nbytes) for a in self._arrays()) + self._resample_ws.nbytes
-        scratch = int(getattr(self.classifier, "nbytes", 0)) if self.classifier is not None else 0
+        used = self.classifier is not None and self.mode != "nc"
+        scratch = int(getattr(self.classifier, "nbytes", 0)) if used else 0
         return own + scratch
 
     def _arrays(self) -> list[NDArray[Any]]:

@@ -18,7 +18,10 @@ uses S with r = sigma^2 and includes the Gaussian's ``-log S / 2`` (relative to
 sigma^2), so a particle is not rewarded for an uncertain map; pairs that hc
 (or the optional range gate) drops neither weigh nor update the map. S is
 floored at sigma^2 (float32 round-off in the rank-1 downdate of P must not
-make it smaller).
+make it smaller). (The first version added the ``-log S / 2`` term also for
+pairs hc had dropped, and a second time in mix, whose LOS density already
+carries it; tests/test_runtime_measurement.py now checks weights and maps
+against a per-particle loop.)
 
 Covariances are stored packed (the dim (dim+1)/2 distinct entries) in
 float32, which keeps 3000 particles x 45 APs in 3D under 24 MiB in all
