@@ -63,7 +63,7 @@ def test_vectorised_per_ap_parameters() -> None:
     assert rm.distance(np.tile(r, (3, 1))).shape == (3, 4)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(x=st.floats(min_value=-120.0, max_value=-20.0),
        n=st.floats(min_value=1.5, max_value=4.5),
        f=st.floats(min_value=2400.0, max_value=6000.0),
@@ -77,7 +77,7 @@ def test_rssi_of_distance_is_identity(x: float, n: float, f: float, tx: float) -
         assert d == rm.min_distance_m
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(d=st.floats(min_value=0.0, max_value=5000.0),
        n=st.floats(min_value=1.5, max_value=4.5),
        f=st.floats(min_value=2400.0, max_value=6000.0))
