@@ -4,13 +4,16 @@
         [--seeds 10] [--model default] [--out docs/results]
     python -m deeplocnet.sim.experiments_extra sz-study --layout L.lay --ini L.ini \\
         [--trials 30] [--model default] [--out docs/results]
+    python -m deeplocnet.sim.experiments_extra paired --table docs/results/table2.json --a mix --b sc
 
 ``replay``: trial 1 through PF and FastSLAM in every mode, ATE mean and std
 over seeds (Sim(2) and SE(2) alignment) beside odometry alone, plus a
 ranging-model sensitivity (FSPL from 0 dBm, as the paper, vs 15 / 20 dBm).
-``sz-study``: the three readings of the paper's measurement noise (Table III
-std in [10, 100] m; the authors' code, std in [10, 100] map units = [2.5, 25]
-m; Algorithm 1's variance in [10, 100] m^2) on the 2D Office grid.
+``paired``: one mode against another on the same trials (from table2.json),
+mean difference with a bootstrap 95 % interval. ``sz-study``: the three
+readings of the paper's measurement noise (Table III: std in [10, 100] m;
+the authors' code: std in [10, 100] map units = [2.5, 25] m; Algorithm 1:
+a variance in [10, 100] m^2) on the 2D Office grid.
 """
 
 from __future__ import annotations
@@ -108,6 +111,50 @@ def sz_markdown(s: dict[str, Any], trials: int) -> str:
     return "\n".join(lines)
 
 
+def paired(cells: dict[str, dict[str, Any]], a: str, b: str, *, seed: int = 0,
+           n_boot: int = 10000) -> list[dict[str, Any]]:
+    """Mode ``a`` vs ``b`` on the same trials, per (dim, algo): mean difference, 95 % bootstrap CI."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for label, s in cells.items():
+        if s["mode"] != a:
+            continue
+        other = cells.get(label.rsplit("-", 1)[0] + "-" + b.upper())
+        if other is None:
+            continue
+        x = np.asarray(s["rmse_m"]["per_trial"])
+        y = np.asarray(other["rmse_m"]["per_trial"])
+        d = x - y
+        boots = d[rng.integers(0, d.size, (n_boot, d.size))].mean(axis=1)
+        lo, hi = np.percentile(boots, [2.5, 97.5])
+        out.append({"cell": label.rsplit("-", 1)[0], "a": a, "b": b, "mean_a": float(x.mean()),
+                    "mean_b": float(y.mean()), "mean_diff": float(d.mean()), "ci95": [float(lo), float(hi)],
+                    "a_better_share": float(np.mean(d < 0)), "n": int(d.size)})
+    return out
+
+
+def paired_markdown(rows: list[dict[str, Any]]) -> str:
+    a, b = rows[0]["a"].upper(), rows[0]["b"].upper()
+    lines = [f"| cell | {a} mean | {b} mean | {a} - {b} (95 % CI) | trials where {a} < {b} |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        lo, hi = r["ci95"]
+        lines.append(f"| {r['cell']} | {r['mean_a']:.2f} | {r['mean_b']:.2f} | {r['mean_diff']:+.2f} "
+                     f"({lo:+.2f}, {hi:+.2f}) | {100 * r['a_better_share']:.0f} % of {r['n']} |")
+    return "\n".join(lines)
+
+
+def splice(doc: str, blocks: dict[str, str]) -> str:
+    """Replace each ``<!-- BEGIN name -->...<!-- END name -->`` block of ``doc`` by ``blocks[name]``."""
+    for name, text in blocks.items():
+        begin, end = f"<!-- BEGIN {name} -->", f"<!-- END {name} -->"
+        i, j = doc.find(begin), doc.find(end)
+        if i < 0 or j < i:
+            raise ValueError(f"no {begin} ... {end} block in the document")
+        doc = doc[: i + len(begin)] + "\n" + text.strip() + "\n" + doc[j:]
+    return doc
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m deeplocnet.sim.experiments_extra")
     sub = p.add_subparsers(dest="what", required=True)
@@ -119,11 +166,32 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--ini", required=True)
     s.add_argument("--trials", type=int, default=30)
     s.add_argument("--seed", type=int, default=1)
-    for q in (r, s):
+    k = sub.add_parser("splice", help="refresh the generated tables inside docs/RESULTS.md")
+    k.add_argument("--doc", default="docs/RESULTS.md")
+    c = sub.add_parser("paired")
+    c.add_argument("--table", required=True, help="table2.json written by 'deeplocnet experiments'")
+    c.add_argument("--a", default="mix")
+    c.add_argument("--b", default="sc")
+    for q in (r, s, c, k):
         q.add_argument("--model", default=None)
         q.add_argument("--out", default="docs/results")
     args = p.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
+    if args.what == "splice":
+        names = {"table2": "table2.md", "realistic": "realistic/table2.md", "sz": "sz_study.md",
+                 "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
+                 "demo": "demo.txt"}
+        blocks = {}
+        for key, rel in names.items():
+            with open(os.path.join(args.out, rel)) as fh:
+                text = fh.read()
+            blocks[key] = f"```\n{text.strip()}\n```" if key == "demo" else text
+        with open(args.doc) as fh:
+            doc = fh.read()
+        with open(args.doc, "w") as fh:
+            fh.write(splice(doc, {k: v for k, v in blocks.items() if f"<!-- BEGIN {k} -->" in doc}))
+        print(f"refreshed {args.doc}")
+        return 0
     if args.what == "replay":
         t = replay_table(args.data, seeds=args.seeds, model=args.model)
         replay_figure(t, os.path.join(args.out, "replay_trial1.png"))
@@ -131,6 +199,14 @@ def main(argv: list[str] | None = None) -> int:
         t.pop("clf")
         md = replay_markdown(t)
         name = "replay_trial1"
+    elif args.what == "paired":
+        with open(args.table) as fh:
+            rows = paired(json.load(fh)["cells"], args.a, args.b)
+        if not rows:
+            raise SystemExit(f"no {args.a} / {args.b} pairs in {args.table}")
+        t = {"rows": rows}
+        md = paired_markdown(rows)
+        name = f"paired_{args.a}_vs_{args.b}"
     else:
         t = sz_study(args.layout, args.ini, trials=args.trials, model=args.model, seed=args.seed)
         md = sz_markdown(t, args.trials)

@@ -24,3 +24,8 @@ deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/tria
 start=$(date +%s.%N)
 deeplocnet demo --model "$M" --out "$OUT/demo.png" > "$OUT/demo.txt" 2>/dev/null || echo "demo exit status $?" >> "$OUT/demo.txt"
 echo "wall time of 'deeplocnet demo' (process start to exit): $(echo "$(date +%s.%N) - $start" | bc) s" >> "$OUT/demo.txt"
+# paired comparisons on the same 50 trials
+python -m deeplocnet.sim.experiments_extra paired --table "$OUT/table2.json" --a mix --b sc --out "$OUT"
+python -m deeplocnet.sim.experiments_extra paired --table "$OUT/table2.json" --a hc --b sc --out "$OUT"
+# and paste the tables into docs/RESULTS.md (between its BEGIN/END markers)
+python -m deeplocnet.sim.experiments_extra splice --doc docs/RESULTS.md --out "$OUT"
