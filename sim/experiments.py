@@ -144,7 +144,8 @@ def _progress(total: int, on: bool) -> Any:
         from tqdm import tqdm
     except ImportError:  # tqdm is optional: run silently without it
         return _NoBar()
-    return tqdm(total=total, file=sys.stderr, unit="trial", dynamic_ncols=True, leave=False)
+    # disable=None: a bar on a terminal, nothing when stderr is a file or a pipe
+    return tqdm(total=total, file=sys.stderr, unit="trial", dynamic_ncols=True, leave=False, disable=None)
 
 
 # -- summaries ------------------------------------------------------------------------

@@ -93,3 +93,14 @@ def test_demo_small(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         assert f"| {row} |" in text
     assert "1.59" in text and "6.92" in text                  # paper's numbers beside ours
     assert png.stat().st_size > 10_000
+
+
+def test_demo_without_a_classifier_runs_nc_and_fails_one_line(tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["demo", "--trials", "1", "--particles", "100", "--jobs", "1", "--model",
+               str(tmp_path / "missing_lut.npz"), "--out", str(tmp_path / "d.png")])
+    out, err = capsys.readouterr()
+    assert rc == 1
+    assert "| PF-NC |" in out and "| FS-NC |" in out and "| PF-SC |" not in out
+    lines = [ln for ln in err.strip().splitlines() if "error" in ln]
+    assert len(lines) == 1 and "hc/sc not run" in lines[0]
