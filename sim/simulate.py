@@ -16,8 +16,9 @@ of its layout (``propagation.Propagator``); every heard AP (and, with
     los       exact 3D label (or the paper's Bresenham label, ``labels="bresenham"``)
 
 Uniform receivers draw independent shadowing per link (their positions are
-independent, so correlation would not show); walks use one correlated
-``ShadowingField`` per walk. Work is split into fixed chunks, each with its
+independent, so correlation would not show); walks see a correlated
+``ShadowingField`` along each walk (one field per batch, each walk at its own
+random far-away offset, so walks are unrelated). Work is split into fixed chunks, each with its
 own child of ``SeedSequence(seed)``, so the result depends on the seed, not
 on the number of workers.
 """
@@ -112,9 +113,14 @@ def _chunk(
                 walks.append(w)
                 n_wp += len(w)
             rx = np.vstack(walks)
-            scans = [prop.scan(w, rng, shadowing=prop.shadowing_field(rng)) for w in walks]
-            rssi = np.vstack([s[0] for s in scans])
-            los = np.vstack([s[1] for s in scans])
+            # One stationary field for the batch, sampled at each walk's points shifted by
+            # its own random offset (km away): correlated along a walk, unrelated between walks.
+            shift = np.repeat(rng.uniform(-1e5, 1e5, (len(walks), 3)),
+                              [len(w) for w in walks], axis=0)
+            field = prop.shadowing_field(rng)
+            links = prop.links(rx)
+            rssi = prop.finish(links, rng, field(rx + shift))
+            los = links.los
         if occ is not None:
             los = occ.los(rx, lay.ap_pos)
         diff = rx[:, None, :] - lay.ap_pos[None, :, :]
