@@ -71,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
         "paper_rmse_m": s["paper_rmse_m"], "n_heard_mean": s["n_heard_mean"],
         "config": {**cfg.to_json(), "layout": args.layout, "ini": args.ini, "trials": args.trials,
                    "seed": args.seed, "classifier": clf_text, "crlb_sigma_db": world.effective_sigma_db,
-                   "ranging": repr(world.ranging), "measurement_std_use":
+                   "ranging": repr(world.ranging),
+                   "propagation": {k: v for k, v in vars(world.propagator.params).items()},
+                   "measurement_std_use":
                    "std of the filter's range likelihood, per AP; no noise added to the ranges"},
     }
     if "ap_error_m" in s:

@@ -75,8 +75,9 @@ def replay_figure(t: dict[str, Any], path: str) -> str:
         odo = res
     assert odo is not None and odo.odometry_aligned is not None
     lines[f"odometry (ATE {odo.odometry_ate_m:.2f} m)"] = odo.odometry_aligned
-    return replay_plot(lines, trial.ground_truth[:, :2], path,
-                       title="NAME trial 1, Sim(2)-aligned onto AMCL ground truth (seed 0)")
+    out: str = replay_plot(lines, trial.ground_truth[:, :2], path,
+                           title="NAME trial 1, Sim(2)-aligned onto AMCL ground truth (seed 0)")
+    return out
 
 
 def replay_markdown(t: dict[str, Any]) -> str:

@@ -235,7 +235,7 @@ def draw_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int) -> T
             steps[:, 2] *= scale
     odometry = steps + noise
     lo, hi = cfg.measurement_std_range_m
-    meas_std = rng.uniform(lo, hi, m)
+    meas_std = np.asarray(rng.uniform(lo, hi, m), dtype=np.float64)
     if cfg.ap_noise_ball_m > 0:                     # uniform in a ball of that radius
         u = rng.standard_normal((m, d))
         u /= np.linalg.norm(u, axis=1, keepdims=True)

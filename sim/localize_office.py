@@ -22,8 +22,8 @@ from pathlib import Path
 
 __all__ = ["office_files", "office_bytes"]
 
-# name -> (zlib + base64 content, sha256 of the original file)
-_FILES: dict[str, tuple[str, str]] = {
+# name -> zlib + base64 content; _SHA256: name -> sha256 of the original file
+_FILES: dict[str, str] = {
     "TA-Office.lay": (
     "eNqtWk1vGzcQve+v2JsSVFksyeHHBsjBcB3AgBEHqm+CECj22lYrS4a0TpAU/u8luR+k42E7BJqDkX3mPA5n3nBmJS83u9v9"
     "qrjdHx7WXfmhvF4fuuJbezhu9jv7yCpRdD8eW/vf/VN3s98fimL5uN/suuOqeKeFxd8IU3Ew81JWNTdvLco9qiutmnnJ6qpp"
