@@ -1,24 +1,24 @@
 """Optimisation candidates for the runtime, measured without editing it.
 
-    python -m deeplocnet.bench.candidates            # table: step time with each candidate
+    python -m deeplocnet.bench.candidates            # table: runtime vs candidate, same run
     python -m deeplocnet.bench.candidates --json
 
-The profile (``python -m deeplocnet.bench.profile pf``) puts two lines on top
-of every sc step: the per-pair NLOS draw ``rng.standard_normal(out=t)``
-(k x N float32 normals) and ``LUTClassifier.p_los``, whose ``dr`` coordinate
-is computed on the broadcast (k, N) shape although ``dr`` has one value per
-AP. Each candidate is plugged in through the filters' public parameters:
+The profile (``python -m deeplocnet.bench.profile pf``) puts one line on top
+of every sc step: the per-pair NLOS draw ``rng.standard_normal(out=t)`` in
+``pair_loglik`` (k x N float32 normals, about 9 ns each: 0.55 ms of a
+3000 x 20 step), then the LUT (already on its per-AP-row path). Candidates:
 
-- ``ColumnLUT`` (a ``Classifier``): interpolate the table along ``dr`` once
-  per AP (k rows of n_de nodes), then one linear interpolation along ``de``
-  per pair: 2 gathers instead of 4, no (k, N) work on ``dr``. Bilinear
-  interpolation is separable, so the result is the same to float32 rounding.
 - ``PooledNormals`` (a ``Generator``): large float32 ``standard_normal``
   requests are served from a pool drawn once (4 x the request), at a random
-  offset: a copy instead of a draw. (Drawing ``dn`` once per AP and scan
-  instead, shared by all particles, costs k draws and also removes noise from
-  the weights that says nothing about the particle; that changes the model,
-  so it is the runtime owner's call. It is not measured here.)
+  offset: a copy instead of a draw. Plugged into a filter by swapping its
+  ``rng`` between steps, the variants' steps interleaved (order rotating)
+  so the shared machine's load and the caches hit both alike. (Drawing
+  ``dn`` once per AP and scan instead, shared by all particles, costs k
+  draws and also removes noise from the weights that says nothing about the
+  particle; that changes the model, so it is the runtime owner's call and
+  is not measured here.)
+- ``tiled``: the runtime's general LUT path over a few AP rows at a time
+  (about 16k pairs), a proxy for tiling a step so its buffers stay in L2.
 """
 
 from __future__ import annotations
@@ -29,67 +29,12 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from functools import partial
 from typing import Any
 
 import numpy as np
-from deeplocnet.bench.timing import Plan, time_calls
-from numpy.typing import NDArray
 
 F32 = np.float32
 POOL_MIN = 4096       # requests smaller than this are drawn as usual
-
-
-class ColumnLUT:
-    """p_LOS from a loaded ``LUTClassifier``, interpolating along ``dr`` per distinct ``dr`` row."""
-
-    def __init__(self, lut: Any) -> None:
-        self.lut, self.meta = lut, lut.meta
-        self.table = np.ascontiguousarray(lut.table, dtype=F32)
-        self.log = lut.transform == "log1p"
-        tr = np.log1p if self.log else (lambda a: a)
-        self.t0 = [float(tr(lut.de_axis[0])), float(tr(lut.dr_axis[0]))]
-        self.inv = [1.0 / float(np.diff(tr(ax)).mean()) for ax in (lut.de_axis, lut.dr_axis)]
-
-    def _rows(self, dr: NDArray[Any]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Per distinct dr: the table interpolated along dr (k, n_de) and its slope along de."""
-        n_de, n_dr = self.table.shape
-        v = np.fmax(np.asarray(dr, dtype=np.float64).ravel(), 0.0)
-        v = (np.log1p(v) if self.log else v) - self.t0[1]
-        v = np.clip(v * self.inv[1], 0.0, n_dr - 1)
-        iv = np.minimum(np.floor(v), n_dr - 2).astype(np.intp)
-        fv = (v - iv).astype(F32)[:, None]
-        col = self.table[:, iv].T * (1 - fv) + self.table[:, iv + 1].T * fv      # (k, n_de)
-        slope = np.zeros_like(col)
-        slope[:, :-1] = col[:, 1:] - col[:, :-1]
-        return np.ascontiguousarray(col), slope
-
-    def p_los(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None = None) -> Any:
-        de, dr = np.asarray(de), np.asarray(dr)
-        if de.ndim != 2 or dr.shape != (de.shape[0], 1):
-            return self.lut.p_los(de, dr, out=out)        # only the filters' (k, N) x (k, 1) case
-        n_de = self.table.shape[0]
-        col, slope = self._rows(dr)
-        u = np.fmax(de, F32(0.0), dtype=F32)
-        if self.log:
-            np.log1p(u, out=u)
-        u -= F32(self.t0[0])
-        u *= F32(self.inv[0])
-        np.clip(u, F32(0.0), F32(n_de - 1), out=u)
-        lo = np.floor(u)
-        np.minimum(lo, F32(n_de - 2), out=lo)
-        u -= lo
-        lo += (np.arange(de.shape[0], dtype=F32) * F32(n_de))[:, None]     # row offset per AP
-        node = lo.astype(np.intp)
-        out = np.empty(de.shape, F32) if out is None else out
-        np.take(col.ravel(), node, out=out, mode="clip")
-        g = np.take(slope.ravel(), node, mode="clip")
-        g *= u
-        out += g
-        return out
-
-    def predict_proba(self, de: Any, dr: Any) -> Any:
-        return self.lut.predict_proba(de, dr)
 
 
 class PooledNormals(np.random.Generator):
@@ -109,64 +54,76 @@ class PooledNormals(np.random.Generator):
         return out
 
 
-def _filter(kind: str, sc: Any, n: int, clf: Any, rng: np.random.Generator | None) -> Any:
-    from deeplocnet.bench.suite_filters import make_filter
+def interleaved(calls: dict[str, Callable[[int], Any]], rounds: int, warmup: int = 5) -> dict[str, float]:
+    """Median ms per variant, one call of each in turn, so a change of load hits all alike.
 
-    f = make_filter(kind, sc, n, "sc", clf)
-    if rng is not None:
-        f.rng = rng          # the filters draw everything from self.rng
-    return f
-
-
-def _stepper(kind: str, sc: Any, n: int, clf: Any, gen: np.random.Generator | None) -> Callable[[int], None]:
-    f = _filter(kind, sc, n, clf, gen)
-
-    def step(i: int) -> None:
-        delta, rssi = sc.step(i)
-        f.predict(delta)
-        f.update(rssi)
-    return step
-
-
-def interleaved(steps: dict[str, Callable[[int], None]], rounds: int, warmup: int = 5) -> dict[str, float]:
-    """Median ms per variant, one step of each in turn, so a load change hits all alike."""
-    samples: dict[str, list[int]] = {k: [] for k in steps}
-    for i in range(warmup + rounds):
-        for name, step in steps.items():
+    Each call gets its own index (a filter step its own scan) and the order
+    rotates every round, so no variant always follows the same one.
+    """
+    samples: dict[str, list[int]] = {k: [] for k in calls}
+    names = list(calls)
+    for r in range(warmup + rounds):
+        order = names[r % len(names):] + names[:r % len(names)]     # rotate: no variant always goes last
+        for j, name in enumerate(order):
             t0 = time.perf_counter_ns()
-            step(i)
-            if i >= warmup:
+            calls[name](r * len(names) + j)                          # a fresh scan for every call
+            if r >= warmup:
                 samples[name].append(time.perf_counter_ns() - t0)
     return {k: float(np.median(v)) / 1e6 for k, v in samples.items()}
 
 
-def run(
-    configs: list[tuple[str, int, int, int]], lut: Any, plan: Plan, rounds: int = 60,
-) -> list[dict[str, Any]]:
-    from deeplocnet.bench.scenario import make_scenario
+def _row(rid: str, what: str, times: dict[str, float], name: str, **extra: Any) -> dict[str, Any]:
+    return {"id": rid, "what": what, "runtime_ms": times["runtime"], "candidate_ms": times[name],
+            "speedup": times["runtime"] / times[name], **extra}
 
+
+def lut_rows(lut: Any, m: int, n: int, rounds: int) -> list[dict[str, Any]]:
+    """The LUT's general path on (m, n) x (m, 1) in one call vs in tiles of AP rows."""
+    rng = np.random.default_rng(5)
+    de = (rng.random((m, n)) * 40).astype(F32)
+    dr = np.broadcast_to((rng.random((m, 1)) * 40).astype(F32), (m, n))     # general path
+    out = np.empty_like(de)
+    rows_per_tile = max(1, 16_384 // n)
+
+    def tiled(_i: int) -> None:
+        for j in range(0, m, rows_per_tile):
+            s = slice(j, j + rows_per_tile)
+            lut.p_los(de[s], dr[s], out=out[s])
+    times = interleaved({"runtime": lambda _i: lut.p_los(de, dr, out=out), "tiled": tiled}, rounds)
+    return [_row(f"lut.m{m}.n{n}.tiled", f"p_los on {m} x {n}, tiles of {rows_per_tile} AP rows",
+                 times, "tiled")]
+
+
+def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> list[dict[str, Any]]:
+    """One filter, its generator swapped between steps: the same buffers for every variant."""
+    from deeplocnet.bench.scenario import make_scenario
+    from deeplocnet.bench.suite_filters import make_filter
+
+    sc = make_scenario(m, dim)
+    f = make_filter(kind, sc, n, "sc", lut)
+    plain, pooled = f.rng, PooledNormals(seed=1)
+    gens = {"runtime": plain, "PooledNormals": pooled}
+
+    def variant(name: str) -> Callable[[int], None]:
+        gen = gens[name]
+
+        def step(i: int) -> None:
+            f.rng = gen
+            delta, rssi = sc.step(i)
+            f.predict(delta)
+            f.update(rssi)
+        return step
+    times = interleaved({name: variant(name) for name in gens}, rounds)
+    cid = f"{kind}.sc.{dim}d.n{n}.m{m}"
+    return [_row(f"step.{cid}.PooledNormals", f"{cid} step with PooledNormals", times, "PooledNormals")]
+
+
+def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100) -> list[dict[str, Any]]:
     rows = []
-    col = ColumnLUT(lut)
+    for m, n in ((20, 3000), (20, 10_000)):
+        rows += lut_rows(lut, m, n, rounds)
     for kind, n, m, dim in configs:
-        sc = make_scenario(m, dim)
-        rng = np.random.default_rng(5)
-        de = (rng.random((m, n)) * 40).astype(F32)
-        dr = (rng.random((m, 1)) * 40).astype(F32)
-        base = lut.p_los(de, dr).copy()
-        err = float(np.abs(col.p_los(de, dr) - base).max())
-        cid = f"{kind}.sc.{dim}d.n{n}.m{m}"
-        out = np.empty_like(de)
-        t_lut = time_calls(partial(lut.p_los, de, dr, out=out), plan).median_ms
-        t_col = time_calls(partial(col.p_los, de, dr, out=out), plan).median_ms
-        rows.append({"id": f"lut.{cid}", "what": f"p_los on {m} x {n}", "runtime_ms": t_lut,
-                     "candidate_ms": t_col, "speedup": t_lut / t_col, "max_abs_diff": err})
-        variants = {"runtime": (lut, None), "ColumnLUT": (col, None), "PooledNormals": (lut, PooledNormals()),
-                    "both": (col, PooledNormals())}
-        times = interleaved({k: _stepper(kind, sc, n, *v) for k, v in variants.items()}, rounds)
-        for name in ("ColumnLUT", "PooledNormals", "both"):
-            rows.append({"id": f"step.{cid}.{name}", "what": f"{cid} step with {name}",
-                         "runtime_ms": times["runtime"], "candidate_ms": times[name],
-                         "speedup": times["runtime"] / times[name]})
+        rows += step_rows(kind, n, m, dim, lut, rounds)
     return rows
 
 
@@ -174,14 +131,13 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m deeplocnet.bench.candidates",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true")
-    p.add_argument("--rounds", type=int, default=60, help="timed steps per variant (interleaved)")
+    p.add_argument("--rounds", type=int, default=100, help="timed calls per variant (interleaved)")
     args = p.parse_args(argv)
     from deeplocnet.bench.context import Context
 
     ctx = Context(quick=False, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-cand-"))
     configs = [("pf", 3000, 20, 2), ("fs", 3000, 20, 2), ("pf", 3000, 45, 3), ("fs", 3000, 45, 3)]
-    rows = run(configs, ctx.lut, Plan(warmup=5, min_runs=30, max_runs=300, min_time=0.5, max_time=2.0),
-               rounds=args.rounds)
+    rows = run(configs, ctx.lut, rounds=args.rounds)
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0

@@ -77,10 +77,12 @@ def main(argv: list[str] | None = None) -> int:
     lp.print_stats(stream=buf, output_unit=1e-6, stripzeros=True)
     for line in buf.getvalue().splitlines():
         cols = line.split()
-        is_row = len(cols) > 5 and cols[0].isdigit() and cols[1].isdigit()
-        if not is_row or float(cols[4]) >= args.min_share:
-            if not line.startswith(("Timer unit", "File:")) and line.strip() and not set(line) <= {"="}:
+        if cols[:1] and cols[0].isdigit():          # a source line: keep hit lines above the share
+            hit = len(cols) > 5 and cols[1].isdigit()
+            if hit and float(cols[4]) >= args.min_share:
                 print(line[:160])
+        elif line.startswith(("Total time", "Function")):
+            print(line)
     return 0
 
 

@@ -1,6 +1,7 @@
-"""Render a report as one plain-text table (``--json`` prints the report itself).
+"""Render a report: one plain-text table (the CLI), or Markdown tables (docs).
 
     print(table(report))
+    python -m deeplocnet.bench.report report.json    # Markdown, for docs/BENCHMARKS.md
 
 Columns: group, id, median, p90, runs, x ref (how many times faster than the
 plain-numpy reference), x paper (than the paper's per-pair design,
@@ -18,6 +19,10 @@ HEADERS = ("group", "id", "median", "p90", "runs", "x ref", "x paper", "budget")
 def _ms(v: float | None) -> str:
     if v is None:
         return "-"
+    if v >= 10_000:
+        return f"{v / 1e3:.0f} s"
+    if v >= 1000:
+        return f"{v / 1e3:.1f} s"
     if v >= 100:
         return f"{v:.0f} ms"
     if v >= 1:
@@ -72,3 +77,61 @@ def table(report: dict[str, Any]) -> str:
 
     lines = [fmt(HEADERS), fmt(tuple("-" * w for w in widths)), *(fmt(r) for r in body)]
     return "\n".join(line.rstrip() for line in lines)
+
+
+def _md(header: list[str], rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def markdown(report: dict[str, Any]) -> str:
+    """The report as Markdown tables (classifier, filters, memory, start-up, budgets) for docs/."""
+    rows = {r["id"]: r for r in report["results"]}
+
+    def t(bid: str) -> str:
+        r = rows.get(bid)
+        if r is None:
+            return ""
+        if "skipped" in r:
+            return "skipped"
+        return f"{_ms(r['median_ms'])} ({_ms(r.get('p90_ms'))})"
+
+    parts = []
+    from deeplocnet.bench.suite_classifier import BACKENDS, BATCHES
+
+    parts.append("Classifier, median (p90) per call:\n\n" + _md(
+        ["backend"] + [f"batch {n:,}" for n in BATCHES],
+        [[label] + [t(f"classifier.{b}.b{n}") for n in BATCHES] for b, label in BACKENDS.items()]
+        + [["paper: network D, one call per pair", t("paper.pair_call"), "", ""]]))
+    for kind, name in (("pf", "ParticleFilter"), ("fs", "FastSLAM")):
+        body = []
+        for r in report["results"]:
+            if r.get("group") != "filter" or r.get("kind") != kind or r.get("mode") != "sc" or "skipped" in r:
+                continue
+            cfg = f"{r['dim']}d.n{r['particles']}.m{r['aps']}"
+            body.append([f"{r['dim']}D", f"{r['particles']:,}", str(r["aps"]),
+                         t(f"{kind}.nc.{cfg}"), t(f"{kind}.hc.{cfg}"), t(r["id"]), t(f"ref.{r['id']}"),
+                         _ratio(r.get("x_ref")), _ms(r.get("paper_ms")), _ratio(r.get("x_paper"))])
+        parts.append(f"{name} step (predict + update), median (p90):\n\n" + _md(
+            ["dim", "particles", "APs", "nc", "hc", "sc", "reference sc", "x ref", "paper sc (extrap.)",
+             "x paper"], body))
+    mem = [[r["id"].removeprefix("memory."), f"{r['value']:.3f}"] for r in report["results"]
+           if r.get("group") == "memory" and "value" in r]
+    parts.append("Memory, MiB (tracemalloc; rss_growth from the OS):\n\n" + _md(["row", "MiB"], mem))
+    start = [[r["label"], t(r["id"])] for r in report["results"] if r.get("group") in ("startup", "bridge")]
+    parts.append("Start-up and app bridge:\n\n" + _md(["what", "median (p90)"], start))
+    budgets = [[v["id"], v["metric"], f"{v['max']:g}", f"{v['margin']:.0%}",
+                "-" if v["measured"] is None else f"{v['measured']:.3g}", v["status"]]
+               for v in report.get("budgets", [])]
+    parts.append("Budgets (bench/budgets.toml):\n\n" + _md(
+        ["id", "metric", "max", "margin", "measured", "status"], budgets))
+    return "\n\n".join(parts) + "\n"
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    with open(sys.argv[1], encoding="utf-8") as fh:
+        print(markdown(json.load(fh)), end="")

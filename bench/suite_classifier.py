@@ -3,7 +3,10 @@
     run(ctx)      # appends rows classifier.<backend>.b<batch> and paper.pair_call
 
 60,000 pairs is one filter step of 3000 particles x 20 APs. Inputs are raw
-metres, uniform in [0, 40) for ``de`` and ``dr``. onnxruntime runs with
+metres, uniform in [0, 40) for ``de`` and ``dr``; ``lut_rows`` is the call
+the filters make, ``de`` (k APs, N particles) against one ``dr`` per AP
+(20 x 3000 for 60,000 pairs). The LUT's scratch is reserved first, as the
+filters do. onnxruntime runs with
 spinning off (a phone app must not burn a core waiting); torch uses
 ``--threads`` intra-op threads. Missing torch / onnxruntime skip their rows
 with a note; the runtime itself never imports them.
@@ -19,8 +22,10 @@ from deeplocnet.bench.context import Context
 from deeplocnet.bench.timing import Plan, time_calls
 
 BATCHES = (1, 64, 60_000)
+ROWS = {1: 1, 64: 4, 60_000: 20}   # lut_rows: the filters' (k APs, N particles) x (k, 1) call
 BACKENDS = {
-    "lut": "LUT (numpy, bilinear)",
+    "lut": "LUT (numpy, bilinear), 1-D pairs",
+    "lut_rows": "LUT, filter call (k, N) x (k, 1)",
     "mlp": "numpy MLP (network D)",
     "ort1": "onnxruntime, 1 intra-op thread",
     "ort2": "onnxruntime, 2 intra-op threads",
@@ -34,8 +39,15 @@ def ids() -> list[str]:
 
 def _callers(ctx: Context, backend: str) -> Callable[[np.ndarray, np.ndarray], Callable[[], Any]]:
     """A factory: inputs (de, dr) -> a zero-argument call to time."""
-    if backend == "lut":
+    if backend.startswith("lut"):
+        reserve = getattr(ctx.lut, "reserve", None)   # scratch sized up front, as the filters do
+
         def lut_call(de: np.ndarray, dr: np.ndarray) -> Callable[[], Any]:
+            if backend == "lut_rows":
+                k = ROWS[de.size]
+                de, dr = de.reshape(k, -1), dr[:k, None]
+            if callable(reserve):
+                reserve(de.size, de.shape[0] if de.ndim == 2 else 0)
             out = np.empty_like(de)
             return lambda: ctx.lut.p_los(de, dr, out=out)
         return lut_call
@@ -67,7 +79,7 @@ def _callers(ctx: Context, backend: str) -> Callable[[np.ndarray, np.ndarray], C
 
 
 def _plan(ctx: Context, batch: int, backend: str) -> Plan:
-    if batch >= 10_000 and backend != "lut":   # network D on 60k pairs: about a second in numpy
+    if batch >= 10_000 and not backend.startswith("lut"):   # network D on 60k pairs: about a second in numpy
         if ctx.quick:   # one run; the backend is already warm from the smaller batches
             return Plan(warmup=0, min_runs=1, max_runs=1, min_time=0.0, max_time=60.0)
         return Plan(warmup=1, min_runs=5, max_runs=5, min_time=0.0, max_time=3.0)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from deeplocnet.bench import models
-from deeplocnet.bench.candidates import ColumnLUT, PooledNormals
+from deeplocnet.bench.candidates import PooledNormals
 from deeplocnet.bench.reference import ReferenceFilter
 from deeplocnet.bench.scenario import make_scenario
 from deeplocnet.runtime import Classifier
@@ -18,12 +18,6 @@ def lut(tmp_path_factory: pytest.TempPathFactory) -> Classifier:
     d = Path(tmp_path_factory.mktemp("lut"))
     model = models.write_model(models.random_network(), d / "model.npz")
     return Classifier.load(models.write_lut(model, d / "lut.npz", nodes=64))
-
-
-def test_column_lut_equals_bilinear(lut: Classifier, rng: np.random.Generator) -> None:
-    de = (rng.random((7, 500)) * 300).astype(np.float32)       # past the grid's end too
-    dr = (rng.random((7, 1)) * 300).astype(np.float32)
-    np.testing.assert_allclose(ColumnLUT(lut).p_los(de, dr), lut.p_los(de, dr), atol=1e-6)
 
 
 def test_pooled_normals_are_standard() -> None:
