@@ -12,11 +12,12 @@ coordinate inside a cell and clamped outside the grid.
 Domain: ``de`` in [0, 60] m (four times the paper's 15 m sensing range, so
 building-scale distances are covered) and ``dr`` in [0, 1000] m (free-space
 range of a -100 dBm reading at 0 dBm and 2.4 GHz is about 977 m; no phone
-reports weaker). The grid is the smallest ``2^k + 1`` nodes per axis whose
-max error against the network is below ``safety * tolerance``; the error is
+reports weaker). The grid is the one with the fewest nodes among the
+``2^k + 1``-per-axis ladder (``n_de`` and ``n_dr`` may differ) whose max
+error against the network is below ``SAFETY * tolerance``. The error is
 measured at every node of the grid refined twice (which holds every cell
-centre and edge midpoint) and at random points uniform in metres and in the
-transformed coordinate.
+centre and edge midpoint) and at 100,000 random points, half uniform in
+metres and half uniform in log1p.
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ DE_MAX_M = 60.0
 DR_MAX_M = 1000.0
 TOLERANCE = 2e-3
 SAFETY = 0.8  # choose a grid at 80 % of the bound, so other random points stay under it
-GRID_SIZES = (17, 33, 65, 129, 257, 513, 1025)  # each refines the previous by 2
+# each refines the previous by 2; 2049 (16 MB) is a last resort, tried only if 1025 fails
+GRID_SIZES = (17, 33, 65, 129, 257, 513, 1025, 2049)
 N_RANDOM = 100_000
 BATCH = 32_768  # rows per forward pass: keeps network D's activations near 130 MB
 
@@ -277,16 +279,20 @@ def _measure(
 ) -> Grid:
     """Max |LUT - network| over ``rand`` and, if given, the refined nodes ``fine``."""
     p32 = table.astype(np.float32)  # measure the table as stored
-    de_all, dr_all, truth = rand
-    if fine is not None:
-        mde, mdr = np.meshgrid(fine[0], fine[1], indexing="ij")
-        de_all = np.concatenate([mde.ravel(), de_all])
-        dr_all = np.concatenate([mdr.ravel(), dr_all])
-        truth = np.concatenate([fine[2].ravel(), truth])
-    err = np.abs(interpolate(de_a, dr_a, p32, transform, de_all, dr_all) - truth)
-    k = int(np.argmax(err))
-    at = (float(de_all[k]), float(dr_all[k]))
-    return Grid(transform, de_a, dr_a, p32, float(err[k]), at, int(err.size), fine)
+    best, at, count = -1.0, (0.0, 0.0), 0
+    parts: list[tuple[NDArray[np.float64], ...]] = [rand]
+    if fine is not None:  # row blocks of the refined grid: bounded memory at 4097^2 nodes
+        step = max(1, 2_000_000 // fine[1].size)
+        for r in range(0, fine[0].size, step):
+            mde, mdr = np.meshgrid(fine[0][r : r + step], fine[1], indexing="ij")
+            parts.append((mde.ravel(), mdr.ravel(), fine[2][r : r + step].ravel()))
+    for de_p, dr_p, truth in parts:
+        err = np.abs(interpolate(de_a, dr_a, p32, transform, de_p, dr_p) - truth)
+        k = int(np.argmax(err))
+        count += err.size
+        if err[k] > best:
+            best, at = float(err[k]), (float(de_p[k]), float(dr_p[k]))
+    return Grid(transform, de_a, dr_a, p32, best, at, count, fine)
 
 
 def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[str, Any]:
