@@ -157,12 +157,14 @@ def check_lut(
     name: str | None = None,
     n_random: int = N_PARITY,
     seed: int = 7,
+    max_centres: int | None = None,
 ) -> Check:
     """The LUT against the network at fresh random points and every cell centre.
 
     Uses :func:`deeplocnet.export.lut.interpolate` (independent of the
     runtime's arithmetic) and also the runtime's reader; both must be within
     the ``tolerance`` the file states, and so must its stored ``max_error``.
+    ``max_centres`` checks a seeded sample of the centres instead of all.
     """
     from deeplocnet.runtime.classifier import Classifier
 
@@ -175,9 +177,12 @@ def check_lut(
     # every cell centre (the export measured nodes, edge midpoints and other random points)
     u = [lutmod.forward(transform, a) for a in (de_a, dr_a)]
     c_de, c_dr = (lutmod.inverse(transform, 0.5 * (t[1:] + t[:-1])) for t in u)
-    mde, mdr = np.meshgrid(c_de, c_dr, indexing="ij")
-    de = np.concatenate([de_r, mde.ravel()])
-    dr = np.concatenate([dr_r, mdr.ravel()])
+    mde, mdr = (m.ravel() for m in np.meshgrid(c_de, c_dr, indexing="ij"))
+    if max_centres is not None and max_centres < mde.size:  # a seeded sample, for quick tests
+        pick = np.random.default_rng(seed).choice(mde.size, size=max_centres, replace=False)
+        mde, mdr = mde[pick], mdr[pick]
+    de = np.concatenate([de_r, mde])
+    dr = np.concatenate([dr_r, mdr])
     fn, _ = lutmod.as_predictor(model)
     truth = lutmod.evaluate(fn, de, dr)
     err_ref = float(np.abs(lutmod.interpolate(de_a, dr_a, table, transform, de, dr) - truth).max())

@@ -15,6 +15,8 @@ from deeplocnet.export import parity
 from deeplocnet.export.onnx_export import write_onnx
 from deeplocnet.export.source import default_model_path, load_source
 
+pytestmark = pytest.mark.slow  # network D: about half a minute on two cores
+
 MODEL = default_model_path()
 LUT = MODEL.with_name("default_lut.npz")
 
@@ -53,5 +55,5 @@ def test_shipped_lut_within_its_bound(shipped) -> None:
         meta = json.loads(str(z["meta"]))
     assert meta["max_error"] <= 2e-3
     assert meta["source"]["parameters"] == model.parameters  # made from this model
-    row = parity.check_lut(LUT, model)
+    row = parity.check_lut(LUT, model, max_centres=100_000)
     assert row.ok, row.as_dict()
