@@ -36,6 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--path-loss-exponent", type=float, default=d.path_loss_exponent)
     parser.add_argument("--bounds-pad", type=float, default=d.bounds_pad_m,
                         help="particles stay within the APs' box padded by this (m)")
+    parser.add_argument("--start", default=None, help="known start 'x,y' in the AP frame (m)")
+    parser.add_argument("--heading", type=float, default=None,
+                        help="known rotation from the odometry frame to the AP frame (deg)")
     parser.add_argument("--all-readings", action="store_true",
                         help="feed every row's readings, cached repeats included")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -44,11 +47,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     trial = load_trial(args.aps, args.wifi, args.odom, args.ground_truth)
+    start = None
+    if args.start is not None:
+        try:
+            x, y = (float(v) for v in args.start.split(","))
+        except ValueError:
+            raise ValueError(f"--start == {args.start!r}, must be 'x,y' in metres") from None
+        start = (x, y)
     cfg = ReplayConfig(
         algo=args.algo, mode=args.mode, n_particles=args.particles, motion_std_m=args.motion_std,
         measurement_std_m=args.measurement_std, ap_std_m=args.ap_std, tx_power_dbm=args.tx_power,
         path_loss_exponent=args.path_loss_exponent, bounds_pad_m=args.bounds_pad,
-        fresh_only=not args.all_readings,
+        fresh_only=not args.all_readings, start_xy=start, heading_deg=args.heading,
     )
     clf, clf_text = resolve_classifier(args.model, needed=args.mode != "nc")
     res = replay(trial, cfg, classifier=clf, seed=args.seed)
@@ -72,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out))
     else:
         print(f"{trial.rssi.shape[0]} rows, {int(res.used_rows.sum())} with fresh readings; "
-              f"initial heading {out['initial_heading_deg']:.1f} deg from WiFi fixes; classifier: {clf_text}")
+              f"initial heading {out['initial_heading_deg']:.1f} deg "
+              f"({'given' if args.heading is not None else 'from WiFi fixes'}); classifier: {clf_text}")
         if res.ate_m is not None:
             print(f"ATE after Sim(2) alignment: {res.ate_m:.2f} m "
                   f"(odometry alone: {res.odometry_ate_m:.2f} m)")

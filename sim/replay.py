@@ -31,6 +31,7 @@ estimate stays on the robot's floor; the reported trajectory is (x, y).
 from __future__ import annotations
 
 import csv
+import math
 import os
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -231,6 +232,8 @@ class ReplayConfig:
     fresh_only: bool = True           # feed only readings that changed since the AP's last one
     bounds_pad_m: float = 5.0         # particles stay within the APs' box padded by this
     fix_power: float = 1.0            # centroid weight exponent for the initial fixes
+    start_xy: tuple[float, float] | None = None    # known start in the AP frame (else from WiFi)
+    heading_deg: float | None = None  # known odometry-to-AP-frame rotation (else from WiFi)
 
     def __post_init__(self) -> None:
         if self.algo not in ("pf", "fastslam"):
@@ -245,6 +248,10 @@ class ReplayConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and > 0")
+        if self.start_xy is not None and (len(self.start_xy) != 2 or not np.all(np.isfinite(self.start_xy))):
+            raise ValueError(f"start_xy == {self.start_xy!r}, must be two finite numbers (m)")
+        if self.heading_deg is not None and not np.isfinite(self.heading_deg):
+            raise ValueError(f"heading_deg == {self.heading_deg!r}, must be finite")
 
 
 @dataclass
@@ -283,18 +290,28 @@ class ReplayResult:
 
 
 def initial_pose(trial: Trial, cfg: ReplayConfig) -> tuple[float, NDArray[np.float64], NDArray[np.bool_]]:
-    """Heading and start of the odometry in the AP frame, from WiFi fixes only (SE(2) Umeyama)."""
+    """Heading and start of the odometry in the AP frame: given, or from WiFi fixes (SE(2) Umeyama)."""
     rssi = _fed(trial, cfg)
     rows = ~np.all(np.isnan(rssi), axis=1)
+    if cfg.start_xy is not None and cfg.heading_deg is not None:
+        return math.radians(cfg.heading_deg), np.asarray(cfg.start_xy, dtype=np.float64), rows
     if rows.sum() < 2:
         raise ValueError(f"only {int(rows.sum())} fresh scans: cannot place the odometry in the AP frame")
     fixes = wifi_fixes(rssi[rows], trial.ap_pos[:, :2], power=cfg.fix_power)
     odo = trial.odom[rows, :2]
     if float(np.ptp(odo, axis=0).max()) < 1e-6:
         raise ValueError("odometry does not move between the distinct scans: heading is unobservable")
-    _, rot, t = umeyama(odo, fixes, with_scale=False)
-    heading = float(np.arctan2(rot[1, 0], rot[0, 0]))
+    if cfg.heading_deg is not None:               # heading known: fit the offset only
+        heading = math.radians(cfg.heading_deg)
+        c, s = math.cos(heading), math.sin(heading)
+        rot = np.array([[c, -s], [s, c]])
+        t = np.mean(fixes - odo @ rot.T, axis=0)
+    else:
+        _, rot, t = umeyama(odo, fixes, with_scale=False)
+        heading = float(np.arctan2(rot[1, 0], rot[0, 0]))
     start = rot @ trial.odom[0, :2] + t
+    if cfg.start_xy is not None:
+        start = np.asarray(cfg.start_xy, dtype=np.float64)
     return heading, start, rows
 
 
