@@ -318,3 +318,42 @@ def test_estimate_is_the_weighted_mean_and_covariance(cls: type[ParticleFilter])
     again = f.estimate()                                  # no state was disturbed
     np.testing.assert_array_equal(again[0], mean)
     np.testing.assert_array_equal(f.w, w)
+
+
+@pytest.mark.parametrize("mode", ["nc", "hc", "sc", "mix"])
+def test_fastslam_with_a_certain_map_weighs_like_the_particle_filter(mode: str, lut: Classifier) -> None:
+    """Two implementations, one model: with ap_std -> 0 FastSLAM's weights are the PF's."""
+    rng = np.random.default_rng(9)
+    aps = rng.uniform(0, 30, (8, 2))
+    rssi = RangingModel().rssi(np.linalg.norm(aps - [12.0, 14.0], axis=1)) + rng.normal(0, 3, 8)
+    rssi[2] = np.nan
+    kw: dict[str, Any] = dict(n_particles=2000, mode=mode, classifier=lut if mode != "nc" else None,
+                              measurement_std=rng.uniform(2, 5, 8), resample_threshold=1e-9, seed=10)
+    pf = ParticleFilter(aps, **kw)
+    fs = FastSLAM(aps, ap_std=1e-4, **kw)
+    np.testing.assert_array_equal(pf.particles, fs.particles)   # same generator, same draws
+    for _ in range(2):
+        pf.update(rssi)
+        fs.update(rssi)
+    np.testing.assert_allclose(fs.w, pf.w, rtol=1e-4, atol=1e-9)
+    assert pf.w.max() > 10 / 2000                               # and the weights are informative
+
+
+def test_predict_moves_by_delta_with_the_stated_noise() -> None:
+    pf = ParticleFilter(APS, n_particles=20000, motion_std=[0.3, 0.6], initial_position=[5.0, 5.0],
+                        bounds=[[-100, -100], [100, 100]], seed=11)
+    pf.predict([1.0, -2.0])
+    x = pf.particles
+    np.testing.assert_allclose(x.mean(axis=0), [6.0, 3.0], atol=5 * 0.6 / np.sqrt(20000))
+    np.testing.assert_allclose(x.std(axis=0), [0.3, 0.6], rtol=0.03)
+    pf.predict([0.0, 0.0], motion_std=[2.0, 2.0])                # per-call override
+    np.testing.assert_allclose(pf.particles.std(axis=0), np.sqrt([0.09 + 4, 0.36 + 4]), rtol=0.03)
+
+
+def test_uniform_start_over_given_bounds() -> None:
+    b = [[-5.0, 2.0, 0.0], [15.0, 4.0, 3.0]]
+    f = FastSLAM(np.array([[0.0, 3.0, 1.0], [10.0, 3.0, 2.0]]), bounds=b, n_particles=20000, seed=12)
+    x = f.particles
+    assert np.all(x >= b[0]) and np.all(x <= b[1])
+    np.testing.assert_allclose(x.mean(axis=0), np.mean(b, axis=0), atol=0.2)
+    np.testing.assert_allclose(x.std(axis=0), (np.array(b[1]) - b[0]) / np.sqrt(12), rtol=0.03)
