@@ -10,11 +10,11 @@ Per configuration (ids as in suite_filters, e.g. ``fs.sc.3d.n3000.m45``):
   (adds what the first step allocates for good: the LUT's work buffers);
 - ``step_peak``: the most a steady-state step allocates on top of that
   (temporaries), max over 20 steps;
-- ``step_growth``: traced bytes gained over 100 steady-state steps (a leak
+- ``step_growth``: traced bytes gained over 50 steady-state steps (a leak
   shows here);
 - ``peak``: tracemalloc peak from construction through 20 steps: the most
   the filter ever needs (the one figure comparable with the reference,
-  which allocates its temporaries afresh every step);
+  which allocates its temporaries afresh every step; 5 steps for it);
 - ``rss_growth``: resident-set growth over 1000 steps, without tracemalloc
   (the operating system's view; not deterministic, never gated by
   ``--check memory``); only for the RSS_CONFIGS (1000 steps of 10,000
@@ -41,6 +41,8 @@ QUICK = [("fs", 3000, 45, 3, "sc"), ("pf", 3000, 20, 2, "sc"), ("fs", 3000, 20, 
 FULL = QUICK + [("pf", 10_000, 45, 3, "sc"), ("fs", 10_000, 45, 3, "sc")]
 REF_METRICS = ("nbytes", "construct_peak", "peak")
 RSS_STEPS = 1000
+REF_STEPS = 5
+GROWTH_STEPS = 50
 RSS_CONFIGS = ("pf.sc.2d.n3000.m20", "fs.sc.2d.n3000.m20")   # 1000 steps each: these two only
 
 
@@ -98,7 +100,7 @@ def _traced(kind: str, n: int, m: int, dim: int, mode: str, ctx: Context) -> dic
         out["step_peak"] = peak
         out["peak"] = overall - base
         before = tracemalloc.get_traced_memory()[0]
-        for i in range(21, 121):
+        for i in range(21, 21 + GROWTH_STEPS):
             step(f, i)
         out["step_growth"] = tracemalloc.get_traced_memory()[0] - before
     finally:
@@ -124,7 +126,7 @@ def _reference(kind: str, n: int, m: int, dim: int, mode: str, ctx: Context) -> 
         tracemalloc.reset_peak()
         f = make_reference(kind, sc, n, mode, _fresh_lut(ctx))
         construct = tracemalloc.get_traced_memory()[1] - base
-        for i in range(20):
+        for i in range(REF_STEPS):          # its temporaries are the same every step
             delta, rssi = sc.step(i)
             f.predict(delta)
             f.update(rssi)

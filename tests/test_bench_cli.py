@@ -11,7 +11,8 @@ from deeplocnet.bench.runner import HEADLINE, SCHEMA, catalogue
 
 from deeplocnet import cli
 
-SUBSET = "memory.pf,classifier.lut.b64,paper.pair_call,pf.sc.2d.n1000,ref.pf.sc.2d.n1000,import.numpy"
+SUBSET = ",".join(["memory.pf.sc.2d.n3000.m20.peak", "classifier.lut.b64", "paper.pair_call",
+                   "pf.sc.2d.n1000", "ref.pf.sc.2d.n1000", "import.numpy"])
 
 
 @pytest.fixture(scope="module")
