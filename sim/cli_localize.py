@@ -31,6 +31,8 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scan-every", type=int, default=None,
                         help="a scan at every k-th waypoint (paper 1, realistic 5)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the trials (default 1)")
+    parser.add_argument("--measurement-std", default=None, metavar="LO,HI",
+                        help="per-AP likelihood std range in m, uniform (paper 2.5,25; realistic 5,5)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,6 +54,13 @@ def build_config(args: argparse.Namespace, **fixed: Any) -> LocalizeConfig:
         over["n_particles"] = args.particles
     if args.scan_every is not None:
         over["scan_every"] = args.scan_every
+    if getattr(args, "measurement_std", None) is not None:
+        try:
+            lo, hi = (float(v) for v in args.measurement_std.split(","))
+        except ValueError:
+            raise ValueError(
+                f"--measurement-std == {args.measurement_std!r}, must be 'LO,HI' in metres") from None
+        over["measurement_std_range_m"] = (lo, hi)
     return LocalizeConfig.from_preset(args.preset, **over)
 
 

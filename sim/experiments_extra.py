@@ -181,9 +181,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.what == "splice":
         names = {"table2": "table2.md", "realistic": "realistic/table2.md", "sz": "sz_study.md",
                  "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
-                 "demo": "demo.txt"}
+                 "demo": "demo.txt", "physical": "physical/table2.md",
+                 "physical_mix": "physical/paired_mix_vs_sc.md"}
         blocks = {}
         for key, rel in names.items():
+            if not os.path.isfile(os.path.join(args.out, rel)):
+                continue
             with open(os.path.join(args.out, rel)) as fh:
                 text = fh.read()
             blocks[key] = f"```\n{text.strip()}\n```" if key == "demo" else text
