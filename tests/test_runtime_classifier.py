@@ -90,6 +90,18 @@ def test_mlp_matches_independent_forward_pass(tmp_path: Path) -> None:
     assert ref[:, 0].std() > 0.05  # the net is not trivially constant
 
 
+def test_mlp_fp16_file_loads(tmp_path: Path) -> None:
+    """model_fp16.npz: the same schema with float16 weights, evaluated in float32."""
+    arrays = mlp_arrays()
+    meta = mlp_meta(arrays)
+    half = {k: v.astype(np.float16) for k, v in arrays.items()}
+    clf = Classifier.load(save(tmp_path / "model_fp16.npz", half, meta))
+    rng = np.random.default_rng(7)
+    de, dr = rng.uniform(0, 50, 200), rng.uniform(0, 150, 200)
+    ref = reference_mlp({k: v.astype(np.float32) for k, v in half.items()}, meta, np.stack([de, dr], axis=1))
+    np.testing.assert_allclose(clf.predict_proba(de, dr), ref, atol=2e-6)
+
+
 def test_mlp_p_los_writes_into_out(tmp_path: Path) -> None:
     clf = Classifier.load(write_mlp(tmp_path / "model.npz"))
     de = np.full((3, 4), 5.0, dtype=np.float32)

@@ -185,6 +185,8 @@ def test_invalid_readings_are_skipped_and_counted(cls: type[ParticleFilter]) -> 
     assert f.update([-55.0, 12.0, np.nan]) == 1                  # one valid, one rejected
     assert f.rejected_readings == 7 and f.n_used == 1
     assert not np.array_equal(f.w, w0)
+    assert f.update([None, -50.0, None]) == 1                    # None (from JSON null) = not heard
+    assert f.rejected_readings == 7
 
 
 # -- never NaN ----------------------------------------------------------------------
