@@ -13,7 +13,10 @@ and one principled mode beyond the paper,
          q: log(dr / de) ~ N(nlos_log_bias, nlos_log_std^2)  (walls only add loss)
 
 The Gaussian's normalising constant is a per-AP constant that cancels in the
-weights, so nc/hc/sc use the bare kernel; mix needs both densities normalised.
+weights, so the PF's nc/hc/sc use the bare kernel; FastSLAM's variance S
+differs between particles, so it passes ``var_ref`` and gets the
+``-log(S / sigma^2) / 2`` term too; mix needs both densities normalised.
+hc and the optional range gate drop a pair by giving it exactly 0.
 Everything is computed in place in float32 work buffers; the callers floor
 the variances (``MIN_VARIANCE_M2`` in _base) so the kernel stays finite.
 """
