@@ -47,6 +47,17 @@ def _table(summary: dict[str, dict[str, Any]]) -> str:
     return "\n".join(rows)
 
 
+def _plot(layout: str, ini: str, runs: dict[Any, Any], out: str) -> str:
+    """The trajectory PNG, or a note when matplotlib (the ``sim`` extra) is not installed."""
+    try:
+        from deeplocnet.sim.plots_experiments import trajectory_plot
+    except ImportError:
+        return "(no PNG: matplotlib is not installed; pip install 'deeplocnet[sim]')"
+    from deeplocnet.sim.layout import load_layout
+
+    return trajectory_plot(load_layout(layout, ini), runs, out, dim=2)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.trials < 1 or args.particles < 1 or args.jobs < 1:
         raise ValueError(f"--trials {args.trials}, --particles {args.particles}, --jobs {args.jobs}: "
@@ -65,14 +76,12 @@ def run(args: argparse.Namespace) -> int:
     runs = run_grid(layout, ini, cfg, cells, trials=args.trials, seed=args.seed, model=args.model,
                     jobs=args.jobs)
     summary = summarise(runs)
-    from deeplocnet.sim.layout import load_layout
-    from deeplocnet.sim.plots_experiments import trajectory_plot
-
-    png = trajectory_plot(load_layout(layout, ini), runs, args.out, dim=2)
+    png = _plot(layout, ini, runs, args.out)
     wall = time.perf_counter() - t0
     if args.json:
+        plot = os.path.abspath(png) if png.endswith(".png") else png
         print(json.dumps({"cells": summary, "classifier": clf_text, "trials": args.trials,
-                          "particles": args.particles, "seed": args.seed, "plot": os.path.abspath(png),
+                          "particles": args.particles, "seed": args.seed, "plot": plot,
                           "wall_time_s": round(wall, 1), "missing": missing}, indent=1))
     else:
         print(f"DeepLocNet demo: Office, 2D, paper's Table III parameters, {args.trials} trials per cell, "
