@@ -25,7 +25,7 @@ against a per-particle loop.)
 
 Covariances are stored packed (the dim (dim+1)/2 distinct entries) in
 float32, which keeps 3000 particles x 45 APs in 3D under 24 MiB in all
-(about 18 MiB: state, the resampling copy, work buffers and the LUT scratch).
+(about 19 MiB: state, the resampling copy, work buffers and the LUT scratch).
 """
 
 from __future__ import annotations
