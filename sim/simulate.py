@@ -13,7 +13,8 @@ of its layout (``propagation.Propagator``); every heard AP (and, with
     rssi_dbm  simulated reading (whole dBm)
     dr        distance from rssi_dbm through ``runtime.RangingModel`` with the
               AP's tx power and frequency and the model's exponent (FSPL by default)
-    los       exact 3D label (or the paper's Bresenham label, ``labels="bresenham"``)
+    los       exact 3D label (or the paper's Bresenham label, ``labels="bresenham"``:
+              plan-view grid for dim 2, voxels for dim 3)
 
 Uniform receivers draw independent shadowing per link (their positions are
 independent, so correlation would not show); walks see a correlated
@@ -90,7 +91,7 @@ def _chunk(
     sampler: str, labels: str, max_range_m: float | None,
 ) -> _Chunk:
     prop = Propagator(lay, params)
-    occ = OccupancyGrid(lay) if labels == "bresenham" else None
+    occ = OccupancyGrid(lay, dim=dim) if labels == "bresenham" else None
     grid = WalkGrid(lay, z_range=rx_height_range(lay, dim=dim)) if sampler == "walk" else None
     goals = (random_positions(lay, 8, rng, dim=dim) if sampler == "walk" else None)
     k = lay.n_aps
@@ -211,7 +212,8 @@ def simulate_dataset(
 
     Returns the pairs (layout by layout, in chunk order) and a report: time,
     samples per second, per-layout pairs, LOS share, heard share,
-    exact-vs-Bresenham agreement (on ``agreement_pairs`` fresh receivers x
+    exact-vs-Bresenham agreement (Bresenham on a grid of the data's ``dim``;
+    on ``agreement_pairs`` fresh receivers x
     APs per layout) and the layouts skipped with their reasons.
     """
     _check(dim, sampler, labels, max_range_m)
@@ -264,7 +266,7 @@ def simulate_dataset(
             rng = np.random.default_rng(seeds[len(jobs) + li])
             rx = random_positions(lay, max(1, agreement_pairs // lay.n_aps), rng, dim=dim)
             per_layout[lay.name]["agreement_exact_bresenham"] = \
-                label_agreement(lay, rx)["agreement"]
+                label_agreement(lay, rx, dim=dim)["agreement"]
     report: dict[str, object] = {
         "samples": len(pairs), "seconds": seconds, "samples_per_second": len(pairs) / seconds,
         "workers": workers, "dim": dim, "sampler": sampler, "labels": labels,

@@ -83,6 +83,14 @@ def test_exact_and_bresenham_agree_mostly(layouts: dict[str, Layout]) -> None:
         lay = layouts[name]
         stats = label_agreement(lay, random_positions(lay, 1500, rng))
         assert stats["agreement"] > 0.95, (name, stats)
+    # Voxels: 3D data in a two-storey plan agree far better than with the plan view.
+    bib = layouts["11Dbibli"]
+    rx3 = random_positions(bib, 1500, rng, dim=3)
+    plan, vox = (label_agreement(bib, rx3, dim=d)["agreement"] for d in (2, 3))
+    assert vox > 0.95 and vox > plan + 0.1
+    g3 = OccupancyGrid(bib, dim=3)
+    assert g3.los_pairs([[3.0, 2.0, 1.2]], [[3.0, 5.0, 1.2]]).tolist() == [True]
+    assert g3.los_pairs([[3.0, 2.0, 1.2]], [[3.0, 2.0, 5.0]]).tolist() == [False]   # the floor
     # A ray straight through a wall is blocked on the grid too; along a free line it is not.
     office = layouts["TA-Office"]
     g = OccupancyGrid(office)
