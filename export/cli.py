@@ -122,12 +122,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--lut-tol, --de-max and --dr-max must be > 0")
     if args.opset < 17:
         raise ValueError(f"--opset == {args.opset}, must be >= 17")
-    check_out_dir(args.out_dir)
     src = resolve_source(args.checkpoint)
 
     from deeplocnet.export.source import load_source
 
-    model = load_source(src)
+    model = load_source(src)  # before touching --out-dir: a bad source creates nothing
+    check_out_dir(args.out_dir)
     temps: dict[str, str] = {}
     try:
         report = _export(model, src, formats, args, temps)

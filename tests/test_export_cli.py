@@ -120,7 +120,7 @@ def test_bad_checkpoints(kind: str, checkpoint: Path, tmp_path: Path, capsys) ->
     code, stdout, err = _run(capsys, "--checkpoint", str(bad), "--out-dir", str(out))
     line = _error_line(err)
     assert code == 2 and str(bad) in line and stdout == ""
-    assert not out.exists() or list(out.iterdir()) == []
+    assert not out.exists()
 
 
 def test_unknown_format_names_it(checkpoint: Path, tmp_path: Path, capsys) -> None:
