@@ -27,6 +27,7 @@ What the shared files really hold, and how it is read:
 * ``'transition': True`` segments (TA-Office's doors) keep their slab for
   radio but are passable for walking; ``doors_open=True`` makes every door an
   opening for radio too.
+* ``name`` is the ``.lay`` stem, or ``LAY:INI`` when the AP file has another stem.
 * APs listed with ``'on': False`` are dropped. When every AP lies far outside
   the plan and swapping x and y puts them all near it (defdiff,
   defsthdiff), the swap is applied and recorded in ``notes``.
@@ -463,6 +464,8 @@ def _load_aps(lay: Layout, ini: str, fix_swapped: bool) -> None:
         freq.append(f)
         names.append(str(v.get("name", f"AP{key}")))
     lay.ini_path = ini
+    if Path(ini).stem != lay.name:   # one plan, several AP files: keep the names apart
+        lay.name = f"{lay.name}:{Path(ini).stem}"
     if not pos:
         lay.notes.append("no APs switched on")
         return
