@@ -17,6 +17,11 @@ of every sc step: the per-pair NLOS draw ``rng.standard_normal(out=t)`` in
   draws and also removes noise from the weights that says nothing about the
   particle; that changes the model, so it is the runtime owner's call and
   is not measured here.)
+- ``greater_equal``: the hc / range-gate mask as ``np.greater_equal(p,
+  0.5, out=t)`` into the float32 buffer instead of ``subtract`` +
+  ``heaviside`` (heaviside has no SIMD loop; the comparison casts through
+  numpy's 8192-element buffer, about 9 KiB traced, not a full-size
+  temporary). Same values.
 - ``tiled``: the runtime's general LUT path over a few AP rows at a time
   (about 16k pairs), a proxy for tiling a step so its buffers stay in L2.
 """
@@ -94,6 +99,21 @@ def lut_rows(lut: Any, m: int, n: int, rounds: int) -> list[dict[str, Any]]:
                  times, "tiled")]
 
 
+def mask_rows(m: int, n: int, rounds: int) -> list[dict[str, Any]]:
+    """The LOS mask: subtract + heaviside (the runtime) vs greater_equal into the float buffer."""
+    p = np.random.default_rng(7).random((m, n)).astype(F32)
+    t = np.empty_like(p)
+
+    def heaviside(_i: int) -> None:
+        np.subtract(p, F32(0.5), out=t)
+        np.heaviside(t, F32(1.0), out=t)
+    same = bool(np.array_equal((heaviside(0), t.copy())[1], np.greater_equal(p, F32(0.5)).astype(F32)))
+    times = interleaved({"runtime": heaviside,
+                         "greater_equal": lambda _i: np.greater_equal(p, F32(0.5), out=t)}, rounds)
+    return [_row(f"mask.m{m}.n{n}.greater_equal", f"hc mask on {m} x {n}", times, "greater_equal",
+                 same_values=same)]
+
+
 def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> list[dict[str, Any]]:
     """One filter, its generator swapped between steps: the same buffers for every variant."""
     from deeplocnet.bench.scenario import make_scenario
@@ -122,6 +142,7 @@ def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100) -
     rows = []
     for m, n in ((20, 3000), (20, 10_000)):
         rows += lut_rows(lut, m, n, rounds)
+    rows += mask_rows(20, 3000, rounds)
     for kind, n, m, dim in configs:
         rows += step_rows(kind, n, m, dim, lut, rounds)
     return rows
@@ -143,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"{'id':40} {'runtime':>10} {'candidate':>10} {'speed-up':>9}")
     for r in rows:
-        extra = f"  max |diff| {r['max_abs_diff']:.1e}" if "max_abs_diff" in r else ""
+        extra = f"  same values: {r['same_values']}" if "same_values" in r else ""
         print(f"{r['id']:40} {r['runtime_ms']:8.3f}ms {r['candidate_ms']:8.3f}ms {r['speedup']:8.2f}x{extra}")
     return 0
 
