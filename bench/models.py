@@ -5,11 +5,12 @@
     sess = ort_session(src.arrays, threads=1)       # onnxruntime, spinning off
     mod = torch_module(src.arrays)                  # torch, inference only
 
-The cost of network D does not depend on its weights, so until the trained
-default ships (``runtime/models/default_model.npz`` + ``default_lut.npz``) the
-benchmark builds network D (layers 2-10-20-50-100-200-1000-200-100-50-20-10-2)
-with seeded random weights, writes it as ``model.npz`` (docs/FORMATS.md,
-schema 1) and tabulates a 256 x 256 LUT uniform in log1p from it.
+The cost of network D does not depend on its weights, so unless the trained
+default (``runtime/models/default_model.npz``) is network D the benchmark
+builds network D (layers 2-10-20-50-100-200-1000-200-100-50-20-10-2) with
+seeded random weights and writes it as ``model.npz`` (docs/FORMATS.md,
+schema 1). The LUT is the shipped ``default_lut.npz`` when it loads, else a
+256 x 256 table uniform in log1p tabulated from the network.
 ONNX is written with ``onnx.helper`` straight from the arrays and torch is
 built from them, so the three backends run the same network. torch, onnx and
 onnxruntime are imported only inside the functions that need them.
@@ -38,7 +39,7 @@ INPUT_SCALE = [1.0, 1.0]
 class ClassifierFiles:
     model: Path                       # model.npz (MLP)
     lut: Path                         # lut.npz
-    origin: str                       # "shipped default" or "random network D"
+    origin: str                       # where the network and the LUT came from
     arrays: dict[str, NDArray[Any]]   # W*, b* float32 and meta (dict), for ONNX / torch
 
 
@@ -97,30 +98,41 @@ def _shipped() -> tuple[Path, Path] | None:
     return (model, lut) if model.is_file() and lut.is_file() else None
 
 
-def classifier_files(workdir: str | os.PathLike[str], prefer_shipped: bool = True) -> ClassifierFiles:
-    """The shipped default if both files exist (and load), else network D with random weights."""
+def _loads(path: Path) -> Any:
     from deeplocnet.runtime import Classifier
+
+    try:
+        return Classifier.load(path)
+    except ValueError:
+        return None
+
+
+def classifier_files(workdir: str | os.PathLike[str], prefer_shipped: bool = True) -> ClassifierFiles:
+    """Network D (the shipped default if it is D, else random weights) and a LUT (shipped, else tabulated).
+
+    The network rows (numpy MLP, onnxruntime, torch, the paper's design) must
+    be network D whatever ships; the LUT rows and the filters use the shipped
+    table when there is one, as a phone would.
+    """
     from deeplocnet.runtime.classifier import MLPClassifier
 
-    shipped = _shipped() if prefer_shipped else None
-    if shipped is not None:
-        try:
-            mlp = Classifier.load(shipped[0])
-            Classifier.load(shipped[1])
-        except ValueError:
-            shipped = None
-        else:
-            if isinstance(mlp, MLPClassifier):
-                arrays: dict[str, Any] = {f"W{i}": w for i, w in enumerate(mlp.weights)}
-                arrays.update({f"b{i}": b for i, b in enumerate(mlp.biases)})
-                arrays["meta"] = mlp.meta
-                arch = mlp.meta.get("arch", "?")
-                return ClassifierFiles(shipped[0], shipped[1], f"shipped default (arch {arch})", arrays)
     work = Path(workdir)
-    arrays = random_network()
-    model = write_model(arrays, work / "model.npz")
+    shipped = _shipped() if prefer_shipped else None
+    mlp = _loads(shipped[0]) if shipped else None
+    lut_ok = shipped is not None and _loads(shipped[1]) is not None
+    if isinstance(mlp, MLPClassifier) and list(mlp.meta.get("layers", [])) == NETWORK_D and shipped:
+        arrays: dict[str, Any] = {f"W{i}": w for i, w in enumerate(mlp.weights)}
+        arrays.update({f"b{i}": b for i, b in enumerate(mlp.biases)})
+        arrays["meta"] = mlp.meta
+        model, origin = shipped[0], "shipped default network D"
+    else:
+        arrays = random_network()
+        model = write_model(arrays, work / "model.npz")
+        origin = "network D with random weights (weights do not change the cost)"
+    if lut_ok and shipped:
+        return ClassifierFiles(model, shipped[1], f"{origin}; LUT: shipped default_lut.npz", arrays)
     lut = write_lut(model, work / "lut.npz")
-    return ClassifierFiles(model, lut, "random network D (weights do not change the cost)", arrays)
+    return ClassifierFiles(model, lut, f"{origin}; LUT: {LUT_NODES} x {LUT_NODES} tabulated from it", arrays)
 
 
 def _layers_of(arrays: dict[str, Any]) -> list[tuple[NDArray[Any], NDArray[Any]]]:

@@ -48,3 +48,22 @@ def test_torch_matches_numpy(arrays: dict, tmp_path: Path) -> None:
     with torch.inference_mode():
         probs = models.torch_module(arrays)(torch.from_numpy(x)).numpy()
     np.testing.assert_allclose(probs[:, 0], mlp.p_los(x[:, 0], x[:, 1]), atol=1e-4)
+
+
+def test_shipped_files_are_preferred(arrays: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    model = models.write_model(arrays, tmp_path / "default_model.npz")
+    lut = models.write_lut(model, tmp_path / "default_lut.npz", nodes=8)
+    monkeypatch.setattr(models, "_shipped", lambda: (model, lut))
+    files = models.classifier_files(tmp_path / "work")
+    assert files.model == model and files.lut == lut and files.origin.startswith("shipped default network D")
+
+
+def test_shipped_small_network_is_not_the_baseline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    tiny = models.random_network([2, 8, 2])
+    model = models.write_model(tiny, tmp_path / "default_model.npz")
+    lut = models.write_lut(model, tmp_path / "default_lut.npz", nodes=8)
+    monkeypatch.setattr(models, "_shipped", lambda: (model, lut))
+    (tmp_path / "work").mkdir()
+    files = models.classifier_files(tmp_path / "work")
+    assert files.lut == lut                                   # the phone's table
+    assert files.arrays["meta"]["layers"] == models.NETWORK_D  # but network D for the network rows
