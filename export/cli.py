@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fp16", action="store_true", help="also write model_fp16.npz")
     p.add_argument("--int8", action="store_true", help="also write model_int8.onnx (dynamic int8)")
     p.add_argument("--ort", action="store_true", help="also write model.ort (ORT format)")
+    p.add_argument(
+        "--data", metavar="PATH", help="labelled pairs (data.npz): report each file's accuracy change"
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     return p
 
@@ -232,6 +235,12 @@ def _export(
         extras["lut"] = {
             k: meta[k] for k in ("shape", "axis_transform", "max_error", "tolerance", "de_max", "dr_max")
         }
+    if args.data:
+        from deeplocnet.export.accuracy import file_accuracies
+
+        _log(f"accuracy on {args.data}")
+        files = {NAMES[k]: v for k, v in temps.items()}
+        extras["accuracy"] = file_accuracies(model, files, args.data)
     return {
         "ok": all(r.ok for r in rows),
         "source": src,
@@ -264,6 +273,8 @@ def table(report: dict[str, Any]) -> str:
     ]
     widths = [max(len(r[i]) for r in rows) for i in range(len(head) - 1)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r[:-1], widths, strict=False)) + "  " + r[-1] for r in rows]
+    for name, a in report.get("accuracy", {}).items():
+        lines.append(f"accuracy {name}: {a['accuracy']:.4f} ({a['change']:+.4f} vs torch)")
     verdict = "all checks passed" if report["ok"] else "CHECKS FAILED: no files written"
     lines.append(
         f"{report['arch']} ({report['parameters']} parameters) from {report['source']}: "

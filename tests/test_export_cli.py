@@ -80,6 +80,33 @@ def test_round_trip_through_the_runtime(checkpoint: Path, tmp_path: Path, capsys
             np.testing.assert_array_equal(a[k], b[k])
 
 
+def _pairs(path: Path, n: int = 3000) -> Path:
+    from deeplocnet.sim.dataset import LabelledPairs, save_pairs
+
+    rng = np.random.default_rng(0)
+    de = rng.uniform(0.5, 30, n)
+    los = rng.random(n) < 0.5
+    dr = de * np.where(los, 1.0, rng.uniform(1.5, 6.0, n)) * rng.lognormal(0, 0.2, n)
+    nan3 = np.full((n, 3), np.nan)
+    save_pairs(path, LabelledPairs(de=de, dr=dr, los=los, rssi_dbm=np.zeros(n),
+                                   layout=np.array(["synthetic"] * n), rx=nan3, ap=nan3,
+                                   ap_index=np.zeros(n, dtype=np.int64)))
+    return path
+
+
+def test_accuracy_change_on_labelled_pairs(checkpoint: Path, tmp_path: Path, capsys) -> None:
+    data = _pairs(tmp_path / "pairs.npz")
+    code, stdout, _ = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(tmp_path / "o"),
+                           "--formats", "onnx,npz", "--int8", "--fp16", "--data", str(data),
+                           "--json")
+    assert code == 0
+    acc = json.loads(stdout)["accuracy"]
+    assert set(acc) == {"torch", "model.npz", "model.onnx", "model_int8.onnx", "model_fp16.npz"}
+    assert acc["torch"]["pairs"] == 3000 and 0.0 <= acc["torch"]["accuracy"] <= 1.0
+    assert acc["model.npz"]["change"] == 0.0 and acc["model.onnx"]["change"] == 0.0
+    assert abs(acc["model_int8.onnx"]["change"]) < 0.05
+
+
 def test_default_model_missing_says_so(tmp_path: Path, capsys, monkeypatch) -> None:
     monkeypatch.setattr(source, "default_model_path", lambda: tmp_path / "nope" / "default_model.npz")
     code, _, err = _run(capsys, "--out-dir", str(tmp_path / "o"))
