@@ -17,7 +17,7 @@ import sys
 import time
 from typing import Any
 
-from deeplocnet.sim.experiments import grid_cells, run_grid, summarise
+from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.sim.localize import LocalizeConfig
 from deeplocnet.sim.localize_models import resolve_classifier
 from deeplocnet.sim.localize_office import office_files
@@ -80,9 +80,9 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     if args.json:
         plot = os.path.abspath(png) if png.endswith(".png") else png
-        print(json.dumps({"cells": summary, "classifier": clf_text, "trials": args.trials,
+        print(json.dumps(json_clean({"cells": summary, "classifier": clf_text, "trials": args.trials,
                           "particles": args.particles, "seed": args.seed, "plot": plot,
-                          "wall_time_s": round(wall, 1), "missing": missing}, indent=1))
+                          "wall_time_s": round(wall, 1), "missing": missing}), indent=1))
     else:
         print(f"DeepLocNet demo: Office, 2D, paper's Table III parameters, {args.trials} trials per cell, "
               f"{args.particles} particles, seed {args.seed}")

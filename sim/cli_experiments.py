@@ -18,7 +18,7 @@ import time
 from typing import Any
 
 from deeplocnet.sim.cli_localize import add_common, build_config
-from deeplocnet.sim.experiments import grid_cells, markdown_table, run_grid, summarise
+from deeplocnet.sim.experiments import grid_cells, json_clean, markdown_table, run_grid, summarise
 from deeplocnet.sim.layout import load_layout
 from deeplocnet.sim.localize import ALGOS, MODES, make_world
 from deeplocnet.sim.localize_models import resolve_classifier
@@ -92,10 +92,10 @@ def run(args: argparse.Namespace) -> int:
         fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}, {cfg.n_particles} particles, "
                  f"seed {args.seed}, {wall:.0f} s on {args.jobs} processes.\n")
     with open(os.path.join(args.out, "table2.json"), "w") as fh:
-        json.dump({"config": config, "cells": summary}, fh, indent=1)
+        json.dump(json_clean({"config": config, "cells": summary}), fh, indent=1)
     files = [] if args.no_plots else write_plots(args.layout, args.ini, runs, summary, args.out, dims)
     if args.json:
-        print(json.dumps({"config": config, "cells": summary, "files": files}, indent=1))
+        print(json.dumps(json_clean({"config": config, "cells": summary, "files": files}), indent=1))
     else:
         print(table)
         print(f"\nclassifier: {clf_text}; {len(cells)} cells x {args.trials} trials in {wall:.1f} s; "

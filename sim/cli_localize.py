@@ -15,7 +15,7 @@ import json
 import sys
 from typing import Any
 
-from deeplocnet.sim.experiments import Cell, run_grid, summarise
+from deeplocnet.sim.experiments import Cell, json_clean, run_grid, summarise
 from deeplocnet.sim.localize import ALGOS, MODES, PRESETS, LocalizeConfig, make_world
 from deeplocnet.sim.localize_models import resolve_classifier
 
@@ -31,6 +31,9 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scan-every", type=int, default=None,
                         help="a scan at every k-th waypoint (paper 1, realistic 5)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the trials (default 1)")
+    parser.add_argument("--odometry-noise", action="store_true",
+                        help="paper preset: also add the motion noise to the step fed "
+                             "(the authors feed the true one)")
     parser.add_argument("--measurement-std", default=None, metavar="LO,HI",
                         help="per-AP likelihood std range in m, uniform (paper 2.5,25; realistic 5,5)")
 
@@ -54,6 +57,8 @@ def build_config(args: argparse.Namespace, **fixed: Any) -> LocalizeConfig:
         over["n_particles"] = args.particles
     if args.scan_every is not None:
         over["scan_every"] = args.scan_every
+    if getattr(args, "odometry_noise", False):
+        over["odometry_noise"] = True
     if getattr(args, "measurement_std", None) is not None:
         try:
             lo, hi = (float(v) for v in args.measurement_std.split(","))
@@ -91,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         from deeplocnet.sim.plots_experiments import trajectory_plot
         out["plot"] = trajectory_plot(world.layout, runs, args.plot, dim=args.dim)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(json_clean(out), indent=2))
     else:
         r = s["rmse_m"]
         paper = f", paper {s['paper_rmse_m']:.2f} m" if s["paper_rmse_m"] else ""

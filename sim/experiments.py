@@ -25,7 +25,7 @@ from deeplocnet.runtime import Classifier
 from deeplocnet.sim.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
 from deeplocnet.sim.localize_models import resolve_classifier
 
-__all__ = ["PAPER_TABLE2", "Cell", "grid_cells", "markdown_table", "run_grid", "summarise"]
+__all__ = ["PAPER_TABLE2", "Cell", "grid_cells", "json_clean", "markdown_table", "run_grid", "summarise"]
 
 # Table II of the paper, metres (their single-trial caption notwithstanding: means of 50 trials)
 PAPER_TABLE2: dict[tuple[int, str, str], float] = {
@@ -149,6 +149,17 @@ def _progress(total: int, on: bool) -> Any:
 
 
 # -- summaries ------------------------------------------------------------------------
+def json_clean(obj: Any) -> Any:
+    """``obj`` with NaN / inf floats as None, so ``json.dumps`` writes valid JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_clean(v) for v in obj]
+    return obj
+
+
 def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]]) -> dict[str, dict[str, Any]]:
     """Per cell: RMSE mean / median / std / per-trial, CRLB, ratio, paper's number, AP errors."""
     out: dict[str, dict[str, Any]] = {}
@@ -165,7 +176,9 @@ def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]]) -> dict[st
             "crlb_m": float(crlb[fin].mean()) if fin.any() else math.inf,
             "rmse_over_crlb": float(np.mean(rmse[fin] / crlb[fin])) if fin.any() else math.nan,
             "pcrlb_m": float(np.mean([r["pcrlb_m"] for r in rows])),
-            "rmse_over_pcrlb": float(np.mean([r["rmse_m"] / max(r["pcrlb_m"], 1e-9) for r in rows])),
+            # undefined when the bound is 0 (exact odometry from a known start)
+            "rmse_over_pcrlb": (float(np.mean([r["rmse_m"] / r["pcrlb_m"] for r in rows]))
+                                if all(r["pcrlb_m"] > 0 for r in rows) else math.nan),
             "paper_rmse_m": PAPER_TABLE2.get(key),
             "n_heard_mean": float(np.mean([r["n_heard_mean"] for r in rows])),
         }
@@ -177,7 +190,7 @@ def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]]) -> dict[st
 
 
 def _fmt(v: float | None, nd: int = 2) -> str:
-    if v is None:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
         return "-"
     if not math.isfinite(v):
         return "inf"

@@ -25,7 +25,7 @@ import sys
 from typing import Any
 
 import numpy as np
-from deeplocnet.sim.experiments import grid_cells, run_grid, summarise
+from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.sim.localize import LocalizeConfig
 from deeplocnet.sim.localize_models import resolve_classifier
 from deeplocnet.sim.replay import ReplayConfig, load_trial, replay
@@ -182,7 +182,9 @@ def main(argv: list[str] | None = None) -> int:
         names = {"table2": "table2.md", "realistic": "realistic/table2.md", "sz": "sz_study.md",
                  "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
                  "demo": "demo.txt", "physical": "physical/table2.md",
-                 "physical_mix": "physical/paired_mix_vs_sc.md"}
+                 "physical_mix": "physical/paired_mix_vs_sc.md",
+                 "odometry_noise": "odometry_noise/table2.md",
+                 "odometry_noise_mix": "odometry_noise/paired_mix_vs_sc.md"}
         blocks = {}
         for key, rel in names.items():
             if not os.path.isfile(os.path.join(args.out, rel)):
@@ -216,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         md = sz_markdown(t, args.trials)
         name = "sz_study"
     with open(os.path.join(args.out, f"{name}.json"), "w") as fh:
-        json.dump(t, fh, indent=1)
+        json.dump(json_clean(t), fh, indent=1)
     with open(os.path.join(args.out, f"{name}.md"), "w") as fh:
         fh.write(md + "\n")
     print(md)

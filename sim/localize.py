@@ -11,13 +11,16 @@ One trial (everything drawn from generators seeded by ``(seed, trial)``):
 2. RSSI at every waypoint from the simulator (walls, floors, spatially
    correlated shadowing, fading, 1 dB quantisation); an AP farther than the
    sensing range is not heard (NaN), as in the paper;
-3. odometry: the true step plus N(0, motion_std^2) per axis (``paper``), or a
-   drifting odometry - heading random walk and bias, scale error (``realistic``);
+3. odometry: the true step, the filter diffusing its particles by N(0, s^2)
+   per axis, s = rand() x 0.8 m (``paper``: what the authors' code does;
+   ``odometry_noise`` also adds one such draw to the step fed), or a drifting
+   odometry - white noise, heading random walk and bias, scale error (``realistic``);
 4. the filter: ``predict(odometry step)``, ``update(scan)`` at the waypoints
    that get a scan (all, or every ``scan_every``), estimate = weighted mean;
 5. bounds on the true path: the static RSS CRLB per waypoint (``crlb_m``) and
-   the posterior CRLB with the odometry's white noise (``pcrlb_m``), both
-   with the simulator's LOS spread (shadowing and fading), see ``crlb``.
+   the posterior CRLB with the odometry's white noise (``pcrlb_m``; 0 when the
+   true step is fed: exact odometry from a known start), both with the
+   simulator's LOS spread (shadowing and fading), see ``crlb``.
 
 The world of a trial (walk, RSSI, odometry, per-AP std, AP prior) depends on
 ``(seed, trial, dim, preset)`` only, not on the algorithm or mode, so every
@@ -70,6 +73,7 @@ class LocalizeConfig:
     ap_noise_max_m: float = 10.0              # FastSLAM prior: per-axis std ~ U(0, 1) * this
     ap_noise_ball_m: float = 0.0              # realistic: prior error uniform in a ball of this radius
     known_start: bool = True
+    odometry_noise: bool = False              # False: feed the true step (the authors' code)
     scan_every: int = 1                       # a scan at every k-th waypoint (and at the first)
     heading_drift_deg: float = 0.0            # odometry heading random walk, std per step
     heading_bias_deg: float = 0.0             # odometry heading bias per step, ~ U(-b, b) per trial
@@ -116,7 +120,7 @@ class LocalizeConfig:
             return {"preset": "paper"}
         if name == "realistic":
             return {
-                "preset": "realistic", "known_start": False, "scan_every": 5,
+                "preset": "realistic", "known_start": False, "scan_every": 5, "odometry_noise": True,
                 "heading_drift_deg": 2.0, "heading_bias_deg": 1.0, "scale_error": 0.05,
                 "motion_std_max_m": 0.3, "filter_motion_std_m": 0.5,
                 "measurement_std_range_m": (5.0, 5.0), "ap_noise_max_m": 0.0,
@@ -233,7 +237,8 @@ def draw_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int) -> T
         steps[:, 1] = scale * (s * x + c * y)
         if d == 3:
             steps[:, 2] *= scale
-    odometry = steps + noise
+    # the draws above are made either way, so the walk and RSSI do not depend on this flag
+    odometry = steps + noise if cfg.odometry_noise else steps
     lo, hi = cfg.measurement_std_range_m
     meas_std = np.asarray(rng.uniform(lo, hi, m), dtype=np.float64)
     if cfg.ap_noise_ball_m > 0:                     # uniform in a ball of that radius
@@ -258,7 +263,7 @@ class TrialResult:
     truth: NDArray[np.float64]                # (T, dim)
     crlb_m: float                             # mean of the finite per-waypoint bounds
     crlb_finite_share: float                  # waypoints where the bound is finite
-    pcrlb_m: float                            # mean posterior CRLB (RSS + the motion model)
+    pcrlb_m: float                            # mean posterior CRLB (RSS + the odometry's noise)
     n_heard_mean: float
     ap_error_prior_m: float | None = None     # FastSLAM: mean AP position error
     ap_error_final_m: float | None = None
@@ -307,7 +312,9 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
     start_std = 0.0 if cfg.known_start else float(np.sqrt(np.mean(np.ptp(world.bounds, axis=0) ** 2 / 12)))
     pbound = posterior_crlb(tw.path, world.ap_true, sigma_db=world.effective_sigma_db,
                             path_loss_exponent=world.propagator.params.path_loss_exponent, heard=heard,
-                            motion_std=tw.odo_std, initial_std=start_std, scan=tw.scan_rows)
+                            # the odometry's own error: none when the true step is fed (bound 0)
+                            motion_std=tw.odo_std if cfg.odometry_noise else 0.0,
+                            initial_std=start_std, scan=tw.scan_rows)
     res = TrialResult(
         rmse_m=float(np.sqrt(np.mean(err**2))), errors_m=err, estimate=est, truth=tw.path,
         crlb_m=float(bound[finite].mean()) if finite.any() else float("inf"),

@@ -23,7 +23,7 @@ def test_localize_json_schema(office: list[str], capsys: pytest.CaptureFixture[s
     out = json.loads(capsys.readouterr().out)
     assert set(out["rmse_m"]) == {"mean", "median", "std", "per_trial"}
     assert len(out["rmse_m"]["per_trial"]) == 2
-    assert out["rmse_m"]["mean"] < 2.5            # measured 1.31 m on these two seeded walks
+    assert out["rmse_m"]["mean"] < 3.0            # measured 1.86 m on these two seeded walks
     assert out["crlb_m"] > 0 and out["rmse_over_crlb"] > 0
     assert set(out["ap_error_m"]) == {"prior", "final"}
     cfg = out["config"]

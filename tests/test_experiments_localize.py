@@ -24,7 +24,7 @@ def test_seeded_short_run_is_accurate(office: tuple[str, str]) -> None:
     sc = [run_trial(world, cfg, trial=k, seed=3, classifier=clf).rmse_m for k in range(6)]
     nc = [run_trial(world, cfg.with_(mode="nc"), trial=k, seed=3, classifier=None).rmse_m
           for k in range(6)]
-    # measured 1.28 m (SC) and 3.36 m (NC) on these six walks
+    # measured 0.97 m (SC) and 5.74 m (NC) on these six walks
     assert np.mean(sc) < 2.0
     assert np.mean(nc) > 1.8 * np.mean(sc)
     again = run_trial(world, cfg, trial=0, seed=3, classifier=clf).rmse_m

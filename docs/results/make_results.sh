@@ -13,9 +13,12 @@ deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --out "$
 # the realistic preset: unknown start, drifting odometry, a scan every 5 steps, AP prior within 0.8 m
 deeplocnet experiments "${OFFICE[@]}" --preset realistic --dims 2 --trials 50 --seed 1 --model "$M" \
     --out "$OUT/realistic"
-# the paper's grid with a physical likelihood std (4 m, about the simulator's LOS ranging spread)
-deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --measurement-std 4,4 --no-plots \
-    --out "$OUT/physical"
+# the same with odometry noise added to the step fed (the authors feed the true step)
+deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise --no-plots \
+    --out "$OUT/odometry_noise"
+# and with a physical likelihood std (4 m, about the simulator's LOS ranging spread)
+deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise --measurement-std 4,4 \
+    --no-plots --out "$OUT/physical"
 # the three readings of the paper's measurement noise
 python -m deeplocnet.sim.experiments_extra sz-study "${OFFICE[@]}" --trials 30 --model "$M" --out "$OUT"
 # real trial 1: every mode, 10 seeds, three ranging models; figure
@@ -30,6 +33,8 @@ echo "wall time of 'deeplocnet demo' (process start to exit): $(echo "$(date +%s
 # paired comparisons on the same 50 trials
 python -m deeplocnet.sim.experiments_extra paired --table "$OUT/table2.json" --a mix --b sc --out "$OUT"
 python -m deeplocnet.sim.experiments_extra paired --table "$OUT/table2.json" --a hc --b sc --out "$OUT"
+python -m deeplocnet.sim.experiments_extra paired --table "$OUT/odometry_noise/table2.json" --a mix --b sc \
+    --out "$OUT/odometry_noise"
 python -m deeplocnet.sim.experiments_extra paired --table "$OUT/physical/table2.json" --a mix --b sc \
     --out "$OUT/physical"
 # and paste the tables into docs/RESULTS.md (between its BEGIN/END markers)
