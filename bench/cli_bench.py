@@ -98,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
         print(table(report))
         for note in report["notes"] + report["skipped"]:
             print(f"note: {note}", file=sys.stderr)
-        print(f"classifier: {report['classifier']['origin']}; machine: {report['machine']['cpu']}, "
+        origin = (report["classifier"] or {}).get("origin", "none used")
+        print(f"classifier: {origin}; machine: {report['machine']['cpu']}, "
               f"{report['machine']['usable_cores']} cores, threads {report['threads']}; "
               f"{report['duration_s']} s", file=sys.stderr)
     for v in bad:

@@ -3,6 +3,7 @@
     report = run_all(quick=True, threads=1, scope="memory", only=())
     report["results"]     # rows, see context.py
     report["headline"]    # the numbers docs/BENCHMARKS.md quotes, with the ratios
+    report["classifier"]  # where network D and the LUT came from (None if no suite needed one)
 
 Order matters a little: memory first (fresh heap, for the resident-set
 figure), then the classifiers (the paper's per-pair cost feeds the filter
@@ -84,9 +85,12 @@ def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, .
         ctx = Context(quick=quick, threads=threads, workdir=tmp, only=only, scope=scope)
         for suite in (suite_memory, suite_classifier, suite_filters, suite_startup):
             suite.run(ctx)
-        files = ctx.files
-        layers = files.arrays["meta"].get("layers", [])
-        lut_nodes = list(ctx.lut.table.shape)
+        classifier: dict[str, Any] | None = None
+        if "files" in ctx.__dict__:          # built only if a suite needed a classifier
+            layers = ctx.files.arrays["meta"].get("layers", [])
+            classifier = {"origin": ctx.files.origin, "layers": layers,
+                          "parameters": n_parameters(layers) if layers else None,
+                          "lut_nodes": list(ctx.lut.table.shape)}
     info["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     by_id = {r["id"]: r for r in ctx.rows}
     headline = {k: by_id.get(i, {}).get(f) for k, (i, f) in HEADLINE.items()}
@@ -106,8 +110,6 @@ def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, .
         "schema": SCHEMA, "quick": quick, "threads": threads, "scope": scope, "only": list(only),
         "started_utc": started, "duration_s": round(time.perf_counter() - start, 2),
         "argv": sys.argv[1:], "machine": info,
-        "classifier": {"origin": files.origin, "layers": layers,
-                       "parameters": n_parameters(layers) if layers else None,
-                       "lut_nodes": lut_nodes},
+        "classifier": classifier,
         "results": ctx.rows, "headline": headline, "notes": notes, "skipped": skipped,
     }

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -75,3 +76,17 @@ def test_check_fails_on_missing_memory_rows(capsys: pytest.CaptureFixture[str]) 
     status = cli.main(["bench", "--quick", "--check", "memory", "--only", "import.numpy"])
     assert status == 1
     assert "not measured" in capsys.readouterr().err
+
+
+def test_check_fails_beyond_the_margin(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    budget = tmp_path / "budgets.toml"
+    budget.write_text('schema = 1\n[[budget]]\nid = "import.numpy"\nmetric = "median_ms"\nmax = 0.001\n'
+                      'margin = 0.5\nkind = "timing"\nwhy = "test"\n', encoding="utf-8")
+    args = ["bench", "--quick", "--only", "import.numpy", "--budgets", str(budget), "--json"]
+    assert cli.main([*args, "--check", "memory"]) == 0       # a timing budget does not gate --check memory
+    capsys.readouterr()
+    assert cli.main([*args, "--check", "timing"]) == 1
+    out = capsys.readouterr()
+    report = json.loads(out.out)
+    assert report["check"] == {"scope": "timing", "passed": False, "failed": ["import.numpy"]}
+    assert "budget import.numpy median_ms" in out.err
