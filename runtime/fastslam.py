@@ -18,7 +18,10 @@ uses S with r = sigma^2 and includes the Gaussian's ``-log S / 2`` (relative to
 sigma^2), so a particle is not rewarded for an uncertain map; pairs that hc
 (or the optional range gate) drops neither weigh nor update the map. S is
 floored at sigma^2 (float32 round-off in the rank-1 downdate of P must not
-make it smaller). (The first version added the ``-log S / 2`` term also for
+make it smaller); after the downdate the diagonal is floored and every
+off-diagonal clipped to ``sqrt(P_aa P_bb)`` (float32 cancellation must not
+leave P indefinite), and AP means are kept inside the walking bounds widened
+to the prior map's 5-sigma box. (The first version added the ``-log S / 2`` term also for
 pairs hc had dropped, and a second time in mix, whose LOS density already
 carries it; tests/test_runtime_measurement.py now checks weights and maps
 against a per-particle loop.)
@@ -100,10 +103,16 @@ class FastSLAM(FilterBase):
         self._dir = np.empty((d, m, n), dtype=F32)      # H, one row per axis
         self._ph = np.empty((d, m, n), dtype=F32)       # P H^T
         self._initial_std = std
+        # AP means stay inside the walking bounds and the prior map's 5-sigma box: with extreme
+        # settings (a 10 km prior std and a 1 cm ranging std, say) the linearised update of an
+        # ill-conditioned P can throw a mean arbitrarily far, and float32 squares overflow at 1e19
+        pad = 5.0 * float(std.max())
+        self._map_lo = np.minimum(self.bounds[0], self.aps.min(axis=0) - pad).astype(F32)
+        self._map_hi = np.maximum(self.bounds[1], self.aps.max(axis=0) + pad).astype(F32)
 
     def _arrays(self) -> list[NDArray[Any]]:
         return [*super()._arrays(), self._mu, self._cov, self._mu_w, self._cov_w,
-                self._dir, self._ph]
+                self._dir, self._ph, self._initial_std, self._map_lo, self._map_hi]
 
     def ap_estimates(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Weighted AP means ``(M, dim)`` and covariances ``(M, dim, dim)`` over particles."""
@@ -191,12 +200,23 @@ class FastSLAM(FilterBase):
         for a in range(d):                                  # m += P H^T (dr - h) / S_r
             np.multiply(ph[a], nu, out=tmp)
             mu[a] += tmp
+            np.clip(mu[a], self._map_lo[a], self._map_hi[a], out=mu[a])
         for a in range(d):                                  # P -= (P H^T)(P H^T)^T / S_r
             for b in range(a, d):
                 np.multiply(ph[a], ph[b], out=tmp)
                 tmp *= s
                 cov[pk[a][b]] -= tmp
             np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
+        # keep |P_ab| <= sqrt(P_aa P_bb) (Cauchy-Schwarz, which a covariance obeys): float32
+        # cancellation in the downdate, with a prior variance many orders above sigma^2, can
+        # otherwise leave P indefinite and the next updates amplify it without bound
+        for a in range(d):
+            for b in range(a + 1, d):
+                np.multiply(cov[pk[a][a]], cov[pk[b][b]], out=tmp)
+                np.sqrt(tmp, out=tmp)
+                np.minimum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
+                np.negative(tmp, out=tmp)
+                np.maximum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
         for a in range(d):
             self._mu[a][idx] = mu[a]
         for c in range(n_packed):

@@ -359,3 +359,23 @@ def test_uniform_start_over_given_bounds() -> None:
     assert np.all(x >= b[0]) and np.all(x <= b[1])
     np.testing.assert_allclose(x.mean(axis=0), np.mean(b, axis=0), atol=0.2)
     np.testing.assert_allclose(x.std(axis=0), (np.array(b[1]) - b[0]) / np.sqrt(12), rtol=0.03)
+
+
+@pytest.mark.filterwarnings("error")
+@pytest.mark.parametrize("dim", [2, 3])
+def test_fastslam_extreme_prior_stays_finite(dim: int) -> None:
+    """A 10 km prior std against a 1 cm ranging std: float32 cancellation territory (found by fuzzing)."""
+    rng = np.random.default_rng(13)
+    aps = rng.uniform(-50, 50, (4, dim))
+    fs = FastSLAM(aps, ap_std=1e4, n_particles=100, measurement_std=0.01, motion_std=100.0, seed=13)
+    for _ in range(40):
+        fs.predict(rng.normal(0, 1, dim))
+        fs.update(rng.uniform(-100, -20, 4))
+        mean, cov = fs.estimate()
+        assert np.isfinite(mean).all() and np.isfinite(cov).all()
+    means, covs = fs.particle_maps()
+    assert np.isfinite(means).all() and np.isfinite(covs).all()
+    lo, hi = fs.bounds
+    assert np.all(means >= np.minimum(lo, aps.min(axis=0) - 5e4) - 1)
+    diag = np.diagonal(covs, axis1=2, axis2=3)
+    assert np.all(np.abs(covs) <= np.sqrt(diag[..., :, None] * diag[..., None, :]) * (1 + 1e-5))
