@@ -93,7 +93,16 @@ def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, .
                           "lut_nodes": list(ctx.lut.table.shape)}
     info["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     by_id = {r["id"]: r for r in ctx.rows}
-    headline = {k: by_id.get(i, {}).get(f) for k, (i, f) in HEADLINE.items()}
+    headline: dict[str, Any] = {k: by_id.get(i, {}).get(f) for k, (i, f) in HEADLINE.items()}
+    # the paper's network batched over a whole step (60,000 pairs = 3000 x 20), fastest backend measured
+    batched = [(by_id[f"classifier.{b}.b60000"]["median_ms"], b) for b in ("mlp", "ort1", "ort2", "torch")
+               if "median_ms" in by_id.get(f"classifier.{b}.b60000", {})]
+    best = min(batched) if batched else (None, None)
+    headline["paper_batched_ms"], headline["paper_batched_backend"] = best
+    for kind in ("pf", "fs"):
+        step = headline[f"{kind}_step_ms"]
+        ok = step and headline["paper_batched_ms"]
+        headline[f"{kind}_x_paper_batched"] = headline["paper_batched_ms"] / step if ok else None
     notes = [
         "timings: median and p90 of single runs after warm-up; the machine is shared, so read the "
         "ratios against the same-run baselines (x_ref, x_paper) rather than absolute times",

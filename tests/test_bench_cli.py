@@ -36,7 +36,7 @@ def test_report_schema(report: dict[str, Any]) -> None:
         assert isinstance(report[key], kind), key
     assert report["machine"]["env"]["OPENBLAS_NUM_THREADS"] == "1"
     assert report["classifier"]["layers"][0] == 2 and report["classifier"]["parameters"] > 0
-    assert set(report["headline"]) == set(HEADLINE)
+    assert set(report["headline"]) >= set(HEADLINE)
 
 
 def test_rows(report: dict[str, Any]) -> None:
