@@ -379,3 +379,34 @@ def test_fastslam_extreme_prior_stays_finite(dim: int) -> None:
     assert np.all(means >= np.minimum(lo, aps.min(axis=0) - 5e4) - 1)
     diag = np.diagonal(covs, axis1=2, axis2=3)
     assert np.all(np.abs(covs) <= np.sqrt(diag[..., :, None] * diag[..., None, :]) * (1 + 1e-5))
+
+
+@pytest.mark.filterwarnings("error")
+def test_seeded_fuzz_never_nan_never_warns(lut: Classifier) -> None:
+    """Random filters (dims, modes, absurd stds and scales) fed absurd readings and steps."""
+    odd = np.array([np.nan, np.inf, -np.inf, 0.0, 1e300, -1e300, -149.999, -150.0, -1e-300, -1e-9,
+                    -30.0, -60.0, -90.0, -120.0, 5e-324, -5e-324])
+    for trial in range(80):
+        rng = np.random.default_rng(1000 + trial)
+        dim, m, n = int(rng.integers(2, 4)), int(rng.integers(1, 8)), int(rng.integers(1, 200))
+        mode = str(rng.choice(["nc", "hc", "sc", "mix"]))
+        kw: dict[str, Any] = dict(
+            n_particles=n, mode=mode, classifier=lut if mode != "nc" else None,
+            measurement_std=float(rng.choice([1e-9, 0.01, 3.0, 1e6])),
+            motion_std=float(rng.choice([1e-9, 0.5, 100.0])), seed=trial, range_gate=bool(rng.integers(2)),
+            initial_position=None if rng.random() < 0.5 else rng.uniform(-10, 10, dim))
+        aps = rng.uniform(-50, 50, (m, dim)) * float(rng.choice([1e-3, 1.0, 100.0]))
+        f = (FastSLAM(aps, ap_std=float(rng.choice([1e-9, 1.0, 1e4])), **kw) if trial % 2
+             else ParticleFilter(aps, **kw))
+        for _ in range(15):
+            if rng.random() < 0.5:
+                f.predict(float(rng.choice([0.0, 1.0, 1e6, 1e300])) * rng.normal(size=dim))
+            f.update(rng.choice(odd, m) if rng.random() < 0.5 else rng.uniform(-100, -20, m))
+            if rng.random() < 0.05:
+                f.reset(None if rng.random() < 0.5 else np.zeros(dim))
+            mean, cov = f.estimate()
+            assert np.isfinite(mean).all() and np.isfinite(cov).all(), trial
+            assert f.w.sum() == pytest.approx(1.0), trial
+        if isinstance(f, FastSLAM):
+            am, ac = f.ap_estimates()
+            assert np.isfinite(am).all() and np.isfinite(ac).all(), trial
