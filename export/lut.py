@@ -101,11 +101,11 @@ def evaluate(fn: PLos, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
     return out
 
 
-def forward(transform: str, d: NDArray[np.float64]) -> NDArray[np.float64]:
+def forward(transform: str, d: ArrayLike) -> NDArray[np.float64]:
     return np.log1p(d) if transform == "log1p" else np.asarray(d, dtype=np.float64)
 
 
-def inverse(transform: str, u: NDArray[np.float64]) -> NDArray[np.float64]:
+def inverse(transform: str, u: ArrayLike) -> NDArray[np.float64]:
     return np.expm1(u) if transform == "log1p" else np.asarray(u, dtype=np.float64)
 
 
@@ -196,8 +196,8 @@ def choose_grid(
             raise ValueError(f"--lut-grid == {grid}, must be >= 2")
     transforms = (axis_transform,) if axis_transform else ("log1p", "none")
     target = SAFETY * tolerance
-    rand = random_points(de_max, dr_max, n_random, seed)
-    rand = (*rand, evaluate(fn, *rand))
+    pts = random_points(de_max, dr_max, n_random, seed)
+    rand = (*pts, evaluate(fn, *pts))
     best: Grid | None = None
     for transform in transforms:
         if grid is not None:

@@ -31,6 +31,9 @@ def _sequential(layers: list[int]) -> nn.Sequential:
 class ProbabilityModel(nn.Module):
     """transform -> (x - offset) / scale -> MLP -> / temperature -> softmax."""
 
+    offset: torch.Tensor
+    scale: torch.Tensor
+
     def __init__(
         self,
         net: nn.Sequential,
