@@ -101,8 +101,13 @@ def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
         if "pickle" in str(exc):  # object arrays need pickle: refuse them
             raise ValueError(f"{path}: refused, entry {k!r} holds pickled objects") from None
         raise ValueError(f"{path}: entry {k!r} is damaged ({exc})") from None
-    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
-        raise ValueError(f"{path}: not a readable .npz file (truncated or damaged: {exc})") from None
+    except Exception as exc:  # zipfile and zlib fail in many ways on damaged bytes; all mean the same
+        raise ValueError(
+            f"{path}: not a readable .npz file (truncated or damaged: {type(exc).__name__}: {exc})"
+        ) from None
+    for name, value in arrays.items():
+        if not isinstance(value, np.ndarray):  # a member whose name lost its .npy: raw bytes
+            raise ValueError(f"{path}: entry {name!r} is not an array (damaged archive?)")
     if "meta" not in arrays:
         raise ValueError(f"{path}: no 'meta' entry, not a deeplocnet model file")
     meta_arr = arrays.pop("meta")

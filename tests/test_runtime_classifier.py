@@ -315,3 +315,33 @@ def test_lut_per_row_path_matches_general_path(tmp_path: Path) -> None:
     ref = [[reference_bilinear(clf.de_axis, clf.dr_axis, clf.table, float(a), float(dr[j, 0]))
             for a in de[j, :50]] for j in range(6)]
     np.testing.assert_allclose(fast[:, :50], ref, atol=1e-5)
+
+
+@pytest.mark.parametrize("kind", ["mlp", "lut"])
+def test_damaged_bytes_always_raise_value_error(tmp_path: Path, kind: str) -> None:
+    """Seeded corruption (flipped bytes, truncation, zeroed runs): ValueError naming the file, or a
+    file that still loads and answers; never another exception type (found by fuzzing)."""
+    src = write_mlp(tmp_path / "m.npz") if kind == "mlp" else write_lut(tmp_path / "l.npz")
+    raw = src.read_bytes()
+    rng = np.random.default_rng(0)
+    bad = tmp_path / "x.npz"
+    refused = 0
+    for t in range(300):
+        b = bytearray(raw)
+        if t % 3 == 0:
+            for _ in range(int(rng.integers(1, 8))):
+                b[int(rng.integers(len(b)))] = int(rng.integers(256))
+        elif t % 3 == 1:
+            b = b[: int(rng.integers(len(b)))]
+        else:
+            i = int(rng.integers(len(b)))
+            b[i:i + 16] = bytes(16)
+        bad.write_bytes(bytes(b))
+        try:
+            clf = Classifier.load(bad)
+        except ValueError as exc:
+            assert str(bad) in str(exc)
+            refused += 1
+        else:
+            assert clf.predict_proba([1.0, 5.0], [2.0, 50.0]).shape == (2, 2)
+    assert refused > 250
