@@ -150,3 +150,15 @@ def test_write_lut_accepts_a_function_and_fails_loudly(tmp_path) -> None:
     with pytest.raises(ValueError, match="max error"):
         write_lut(p, tmp_path / "g.npz", grid=3, tolerance=1e-6)
     assert not (tmp_path / "g.npz").exists() and not list(tmp_path.glob(".*"))
+
+
+def test_identity_transform_model_exports_too(tmp_path) -> None:
+    model = load_source(random_checkpoint(LAYERS, seed=8, transform="none", sharpness=2.0))
+    write_onnx(model, tmp_path / "m.onnx", opset=17)
+    write_model_npz(model, tmp_path / "m.npz")
+    x = parity.domain_inputs()
+    ref = parity.reference_probs(model, x)
+    assert parity.check_onnx(tmp_path / "m.onnx", ref, x).ok
+    assert parity.check_npz(tmp_path / "m.npz", ref, x).ok
+    ops = {n.op_type for n in onnx.load(tmp_path / "m.onnx").graph.node}
+    assert "Log" not in ops and "Sub" in ops and "Div" in ops
