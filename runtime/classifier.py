@@ -47,7 +47,10 @@ class Classifier:
 
     @staticmethod
     def load_default() -> Classifier:
-        """The shipped trained model, in its lookup-table form."""
+        """The shipped trained model, in its lookup-table form.
+
+        Raises ``FileNotFoundError`` (an ``OSError``) while none is shipped.
+        """
         ref = resources.files("deeplocnet.runtime").joinpath("models/default_lut.npz")
         with resources.as_file(ref) as p:
             if not p.is_file():
@@ -55,7 +58,10 @@ class Classifier:
                     f"no default model is shipped at {p}; build one with "
                     "'deeplocnet build-default-model' or pass Classifier.load(path)"
                 )
-            return Classifier.load(p)
+            clf = Classifier.load(p)
+        if not isinstance(clf, LUTClassifier):
+            raise ValueError(f"{p}: the shipped default must be a lut file, found a {type(clf).__name__}")
+        return clf
 
     def p_los(
         self, de: NDArray[np.floating[Any]], dr: NDArray[np.floating[Any]],
