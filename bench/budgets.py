@@ -5,7 +5,8 @@
     bad = failures(verdicts)                 # gating verdicts that fail or are missing
 
 A budget names a benchmark row (``id``), the field it limits (``metric``:
-``median_ms`` for timings, ``value`` for memory in MiB), the limit ``max``
+``cpu_median_ms`` or ``median_ms`` (wall) for timings, ``value`` for memory
+in MiB), the limit ``max``
 (inclusive) and a noise ``margin``: the row fails only when it exceeds
 ``max * (1 + margin)``, and is marked ``over`` when above ``max`` but inside
 the margin. ``kind`` is ``timing`` or ``memory`` (deterministic);
@@ -27,7 +28,7 @@ from typing import Any
 
 PATH = Path(__file__).with_name("budgets.toml")
 KINDS = ("timing", "memory")
-METRICS = {"timing": ("median_ms", "p90_ms"), "memory": ("value",)}
+METRICS = {"timing": ("median_ms", "p90_ms", "cpu_median_ms", "cpu_p90_ms"), "memory": ("value",)}
 
 
 @dataclass(frozen=True)

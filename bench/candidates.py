@@ -60,7 +60,7 @@ class PooledNormals(np.random.Generator):
 
 
 def interleaved(calls: dict[str, Callable[[int], Any]], rounds: int, warmup: int = 5) -> dict[str, float]:
-    """Median ms per variant, one call of each in turn, so a change of load hits all alike.
+    """Median CPU ms per variant, one call of each in turn, so a change of load hits all alike.
 
     Each call gets its own index (a filter step its own scan) and the order
     rotates every round, so no variant always follows the same one.
@@ -70,10 +70,10 @@ def interleaved(calls: dict[str, Callable[[int], Any]], rounds: int, warmup: int
     for r in range(warmup + rounds):
         order = names[r % len(names):] + names[:r % len(names)]     # rotate: no variant always goes last
         for j, name in enumerate(order):
-            t0 = time.perf_counter_ns()
+            t0 = time.thread_time_ns()                               # CPU time: see timing.py
             calls[name](r * len(names) + j)                          # a fresh scan for every call
             if r >= warmup:
-                samples[name].append(time.perf_counter_ns() - t0)
+                samples[name].append(time.thread_time_ns() - t0)
     return {k: float(np.median(v)) / 1e6 for k, v in samples.items()}
 
 

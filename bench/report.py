@@ -3,8 +3,9 @@
     print(table(report))
     python -m deeplocnet.bench.report report.json    # Markdown, for docs/BENCHMARKS.md
 
-Columns: group, id, median, p90, runs, x ref (how many times faster than the
-plain-numpy reference), x paper (than the paper's per-pair design,
+Columns: group, id, median and p90 (wall time), cpu med (median CPU time of
+the calling thread), runs, x ref (how many times cheaper than the plain-numpy
+reference, in CPU time), x paper (than the paper's per-pair design,
 extrapolated), budget (limit and verdict, when the row has one). Memory rows
 show MiB in the median column.
 """
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
-HEADERS = ("group", "id", "median", "p90", "runs", "x ref", "x paper", "budget")
+HEADERS = ("group", "id", "median", "p90", "cpu med", "runs", "x ref", "x paper", "budget")
 
 
 def _ms(v: float | None) -> str:
@@ -40,7 +41,8 @@ def _budget(verdicts: list[dict[str, Any]]) -> str:
     parts = []
     for v in verdicts:
         unit = "MiB" if v["kind"] == "memory" else "ms"
-        metric = "" if v["metric"] in ("median_ms", "value") else f"{v['metric']} "
+        names = {"median_ms": "wall ", "value": "", "cpu_median_ms": "cpu "}
+        metric = names.get(v["metric"], f"{v['metric']} ")
         margin = f" +{v['margin'] * 100:.0f}%" if v["margin"] else ""
         gate = "" if v["gating"] else " (not gating)"
         parts.append(f"{metric}<= {v['max']:g} {unit}{margin}: {v['status']}{gate}")
@@ -49,13 +51,14 @@ def _budget(verdicts: list[dict[str, Any]]) -> str:
 
 def cells(row: dict[str, Any], verdicts: list[dict[str, Any]]) -> tuple[str, ...]:
     if "skipped" in row:
-        return (row["group"], row["id"], "skipped", "", "", "", "", row["skipped"])
+        return (row["group"], row["id"], "skipped", "", "", "", "", "", row["skipped"])
     if "value" in row:
-        median, p90, runs = f"{row['value']:.3f} {row['unit']}", "", ""
+        median, p90, cpu, runs = f"{row['value']:.3f} {row['unit']}", "", "", ""
     else:
         median, p90, runs = _ms(row.get("median_ms")), _ms(row.get("p90_ms")), str(row.get("runs", ""))
+        cpu = _ms(row["cpu_median_ms"]) if "cpu_median_ms" in row else ""
     x_ref = row.get("x_ref", row.get("x_runtime"))
-    return (row["group"], row["id"], median, p90, runs, _ratio(x_ref), _ratio(row.get("x_paper")),
+    return (row["group"], row["id"], median, p90, cpu, runs, _ratio(x_ref), _ratio(row.get("x_paper")),
             _budget(verdicts))
 
 
@@ -67,9 +70,9 @@ def table(report: dict[str, Any]) -> str:
     measured = {r["id"] for r in report["results"]}
     for bid, vs in by_id.items():          # budgets with nothing measured still show
         if bid not in measured:
-            body.append(("budget", bid, "not measured", "", "", "", "", _budget(vs)))
+            body.append(("budget", bid, "not measured", "", "", "", "", "", _budget(vs)))
     widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(HEADERS)]
-    right = {2, 3, 4, 5, 6}
+    right = {2, 3, 4, 5, 6, 7}
 
     def fmt(r: tuple[str, ...]) -> str:
         pairs = enumerate(zip(r, widths, strict=True))

@@ -30,13 +30,17 @@ THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VE
                "NUMEXPR_NUM_THREADS")
 HEADLINE = {
     "pf_step_ms": ("pf.sc.2d.n3000.m20", "median_ms"),
+    "pf_step_cpu_ms": ("pf.sc.2d.n3000.m20", "cpu_median_ms"),
     "fs_step_ms": ("fs.sc.2d.n3000.m20", "median_ms"),
+    "fs_step_cpu_ms": ("fs.sc.2d.n3000.m20", "cpu_median_ms"),
     "pf_x_ref": ("pf.sc.2d.n3000.m20", "x_ref"),
     "fs_x_ref": ("fs.sc.2d.n3000.m20", "x_ref"),
     "pf_x_paper": ("pf.sc.2d.n3000.m20", "x_paper"),
     "fs_x_paper": ("fs.sc.2d.n3000.m20", "x_paper"),
     "paper_step_ms": ("pf.sc.2d.n3000.m20", "paper_ms"),
     "lut_60k_ms": ("classifier.lut.b60000", "median_ms"),
+    "lut_60k_cpu_ms": ("classifier.lut.b60000", "cpu_median_ms"),
+    "lut_rows_60k_cpu_ms": ("classifier.lut_rows.b60000", "cpu_median_ms"),
     "mlp_60k_ms": ("classifier.mlp.b60000", "median_ms"),
     "import_ms": ("import.runtime", "median_ms"),
     "fs_3d_45_construct_mib": ("memory.fs.sc.3d.n3000.m45.construct_peak", "value"),
@@ -94,18 +98,19 @@ def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, .
     info["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     by_id = {r["id"]: r for r in ctx.rows}
     headline: dict[str, Any] = {k: by_id.get(i, {}).get(f) for k, (i, f) in HEADLINE.items()}
-    # the paper's network batched over a whole step (60,000 pairs = 3000 x 20), fastest backend measured
-    batched = [(by_id[f"classifier.{b}.b60000"]["median_ms"], b) for b in ("mlp", "ort1", "ort2", "torch")
-               if "median_ms" in by_id.get(f"classifier.{b}.b60000", {})]
-    best = min(batched) if batched else (None, None)
-    headline["paper_batched_ms"], headline["paper_batched_backend"] = best
+    # the paper's network batched over a whole step (60,000 pairs = 3000 x 20): the cheapest
+    # single-threaded backend, in CPU time like the filter rows
+    batched = [(by_id[f"classifier.{b}.b60000"]["cpu_median_ms"], b) for b in ("mlp", "ort1", "torch")
+               if "cpu_median_ms" in by_id.get(f"classifier.{b}.b60000", {})]
+    best = min(batched) if batched and threads == 1 else (None, None)
+    headline["paper_batched_cpu_ms"], headline["paper_batched_backend"] = best
     for kind in ("pf", "fs"):
-        step = headline[f"{kind}_step_ms"]
-        ok = step and headline["paper_batched_ms"]
-        headline[f"{kind}_x_paper_batched"] = headline["paper_batched_ms"] / step if ok else None
+        step, paper = headline[f"{kind}_step_cpu_ms"], headline["paper_batched_cpu_ms"]
+        headline[f"{kind}_x_paper_batched"] = paper / step if step and paper else None
     notes = [
-        "timings: median and p90 of single runs after warm-up; the machine is shared, so read the "
-        "ratios against the same-run baselines (x_ref, x_paper) rather than absolute times",
+        "timings: median and p90 of single runs after warm-up, wall time and the calling thread's CPU "
+        "time; the machine is shared (preemption inflates wall time), so budgets and ratios use CPU "
+        "time, and the ratios against the same-run baselines (x_ref, x_paper) are the robust figures",
         "x_paper: the paper's design, network D called once per particle-AP pair, extrapolated from "
         "a timed sample of calls (paper.pair_call x N x M); a lower bound, filter arithmetic excluded",
         "filter steps: every AP heard in every scan (worst case), LUT classifier, resampling included",

@@ -5,22 +5,24 @@
 One step is ``predict(delta)`` then ``update(rssi)`` on a scan where every
 AP is heard (see scenario.py), resampling included when the ESS asks for it
 (so p90 shows it). The classifier is the LUT, as the runtime is meant to be
-used. Each runtime row carries ``x_ref`` (reference median / runtime median)
-and, for hc / sc, ``x_paper``: the paper's design, N x M network-D calls at
-the measured per-pair cost (``paper.pair_call``), divided by the runtime
-median. The paper figure is an extrapolation from a sample of calls and a
-lower bound (the filter's own arithmetic is left out).
+used. The runtime and its reference are timed interleaved (blocks of steps
+in turn, see timing.py), so the ratio survives a change of load. Each
+runtime row carries ``x_ref`` (reference / runtime, CPU-time medians) and,
+for hc / sc, ``x_paper``: the paper's design, N x M network-D calls at the
+measured per-pair CPU cost (``paper.pair_call``), over the runtime's. The
+paper figure is an extrapolation from a sample of calls and a lower bound
+(the filter's own arithmetic is left out).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from deeplocnet.bench.context import Context
 from deeplocnet.bench.reference import ReferenceFilter
 from deeplocnet.bench.scenario import Scenario, make_scenario
-from deeplocnet.bench.timing import Plan, time_steps
+from deeplocnet.bench.timing import Plan, time_interleaved
 
 PARTICLES = (500, 1000, 3000, 10_000)
 APS = (9, 20, 45)
@@ -68,12 +70,12 @@ def make_reference(kind: str, sc: Scenario, n: int, mode: str, classifier: Any) 
                            motion_std=FILTER_KW["motion_std"], initial_position=sc.start)
 
 
-def _time(f: Any, sc: Scenario, plan: Plan) -> dict[str, Any]:
+def _stepper(f: Any, sc: Scenario) -> Callable[[int], None]:
     def step(i: int) -> None:
         delta, rssi = sc.step(i)
         f.predict(delta)
         f.update(rssi)
-    return time_steps(step, plan).as_dict()
+    return step
 
 
 def run(ctx: Context) -> None:
@@ -82,31 +84,41 @@ def run(ctx: Context) -> None:
     if ctx.quick:
         ref_plan = ref_plan.scaled(0.5)
     pair = ctx.row("paper.pair_call")
-    pair_ms = pair.get("median_ms") if pair else None
+    pair_ms = pair.get("cpu_median_ms") if pair else None
     for n, m, dim, mode in grid(ctx.quick):
         sc = scenarios.setdefault((m, dim), make_scenario(m, dim))
         for kind in KINDS:
             cid = config_id(kind, n, m, dim, mode)
             name = "ParticleFilter" if kind == "pf" else "FastSLAM"
-            row, stats = None, None
+            steps: dict[str, Callable[[int], None]] = {}
+            plans: dict[str, Plan] = {}
             if ctx.wanted(cid):
-                ctx.log(f"step {cid}")
                 try:
-                    stats = _time(make_filter(kind, sc, n, mode, ctx.lut), sc, ctx.plan)
+                    steps[cid], plans[cid] = _stepper(make_filter(kind, sc, n, mode, ctx.lut), sc), ctx.plan
                 except Exception as exc:  # a runtime bug must not hide the other rows
                     ctx.record(cid, group="filter", label=name, skipped=f"raised {type(exc).__name__}: {exc}")
-                    stats = None
-            if stats is not None:
+            if ctx.wanted("ref." + cid):
+                steps["ref." + cid] = _stepper(make_reference(kind, sc, n, mode, ctx.lut), sc)
+                plans["ref." + cid] = ref_plan
+            if not steps:
+                continue
+            ctx.log(f"step {' + '.join(steps)}")
+            try:
+                stats = time_interleaved(steps, plans)
+            except Exception as exc:
+                for sid in steps:
+                    ctx.record(sid, group="filter", label=name, skipped=f"raised {type(exc).__name__}: {exc}")
+                continue
+            row = ref = None
+            if cid in stats:
                 row = ctx.record(cid, group="filter", label=f"{name} {mode} {dim}D, {n} x {m} APs",
-                                 kind=kind, mode=mode, dim=dim, particles=n, aps=m, **stats)
+                                 kind=kind, mode=mode, dim=dim, particles=n, aps=m, **stats[cid].as_dict())
                 if pair_ms is not None and mode != "nc":
                     row["paper_ms"] = pair_ms * n * m
-                    row["x_paper"] = row["paper_ms"] / row["median_ms"]
-            if ctx.wanted("ref." + cid):
-                ctx.log(f"step ref.{cid}")
-                stats = _time(make_reference(kind, sc, n, mode, ctx.lut), sc, ref_plan)
-                ctx.record("ref." + cid, group="reference",
-                           label=f"reference {name} {mode} {dim}D, {n} x {m}",
-                           kind=kind, mode=mode, dim=dim, particles=n, aps=m, **stats)
-                if row is not None:
-                    row["x_ref"] = stats["median_ms"] / row["median_ms"]
+                    row["x_paper"] = row["paper_ms"] / row["cpu_median_ms"]
+            if "ref." + cid in stats:
+                ref = ctx.record("ref." + cid, group="reference",
+                                 label=f"reference {name} {mode} {dim}D, {n} x {m}", kind=kind, mode=mode,
+                                 dim=dim, particles=n, aps=m, **stats["ref." + cid].as_dict())
+            if row is not None and ref is not None:
+                row["x_ref"] = ref["cpu_median_ms"] / row["cpu_median_ms"]

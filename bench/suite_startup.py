@@ -19,7 +19,8 @@ import sys
 from deeplocnet.bench.context import Context
 from deeplocnet.bench.timing import summarise
 
-SNIPPET = "import time; t = time.perf_counter_ns(); import {mod}; print(time.perf_counter_ns() - t)"
+SNIPPET = ("import time; t, c = time.perf_counter_ns(), time.process_time_ns(); import {mod}; "
+           "print(time.perf_counter_ns() - t, time.process_time_ns() - c)")
 BRIDGE_PARTICLES = 1000
 
 
@@ -27,11 +28,12 @@ def ids() -> list[str]:
     return ["import.runtime", "import.numpy", "bridge.scan", "bridge.motion", "bridge.config"]
 
 
-def import_ns(module: str) -> int:
-    """Nanoseconds to import ``module`` in a fresh interpreter."""
+def import_ns(module: str) -> tuple[int, int]:
+    """Wall and CPU nanoseconds to import ``module`` in a fresh interpreter."""
     out = subprocess.run([sys.executable, "-c", SNIPPET.format(mod=module)], check=True,
                          capture_output=True, text=True, env=dict(os.environ), timeout=60)
-    return int(out.stdout.strip().splitlines()[-1])
+    wall, cpu = out.stdout.strip().splitlines()[-1].split()
+    return int(wall), int(cpu)
 
 
 def _imports(ctx: Context) -> None:
@@ -41,7 +43,8 @@ def _imports(ctx: Context) -> None:
             continue
         ctx.log(f"{bench_id}: {runs} fresh interpreters")
         import_ns(module)      # warm the file cache
-        stats = summarise([import_ns(module) for _ in range(runs)])
+        wall, cpu = zip(*(import_ns(module) for _ in range(runs)), strict=True)
+        stats = summarise(list(wall), list(cpu))
         ctx.record(bench_id, group="startup", label=f"import {module} (fresh process)", **stats.as_dict())
 
 

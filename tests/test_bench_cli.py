@@ -52,6 +52,7 @@ def test_rows(report: dict[str, Any]) -> None:
             assert r["unit"] == "MiB" and r["bytes"] >= 0
         else:
             assert 0 < r["median_ms"] <= r["p90_ms"] and r["runs"] >= 1
+            assert 0 < r["cpu_median_ms"] <= r["cpu_p90_ms"]
     by_id = {r["id"]: r for r in rows}
     pf = by_id["pf.sc.2d.n1000.m9"]
     assert pf["x_ref"] > 0 and pf["x_paper"] > 0
