@@ -51,6 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rician-k", type=float, default=d.rician_k_db, help="LOS K factor, dB")
     parser.add_argument("--wall-scale", type=float, default=d.wall_loss_scale,
                         help="multiply every wall loss")
+    parser.add_argument("--slab-loss", action="append", default=[], metavar="SLAB=DB",
+                        help="override one slab's per-wall loss, e.g. PARTITION=5 (repeatable)")
     parser.add_argument("--tx-power", type=float, default=None,
                         help="override every AP's tx power, dBm")
     parser.add_argument("--no-fading", action="store_true", help="no small-scale fading")
@@ -60,17 +62,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def _slab_losses(items: list[str]) -> dict[str, float]:
+    out = {}
+    for it in items:
+        name, sep, val = it.partition("=")
+        try:
+            loss = float(val)
+        except ValueError:
+            loss = float("nan")
+        if not sep or not name or not (loss >= 0):
+            raise ValueError(f"--slab-loss {it!r}: expected SLAB=DB with DB >= 0")
+        out[name] = loss
+    return out
+
+
 def _layouts(args: argparse.Namespace) -> tuple[list[Layout], dict[str, str]]:
+    over = _slab_losses(args.slab_loss)
     if args.layout:
-        return [load_layout(args.layout, args.ini, doors_open=args.doors_open)], {}
+        lay = load_layout(args.layout, args.ini, doors_open=args.doors_open)
+        unknown = sorted(set(over) - set(lay.slab.tolist()))
+        if unknown:
+            raise ValueError(f"--slab-loss names slab(s) {', '.join(unknown)}, not in {args.layout}")
+        lay.slab_loss_override_db.update(over)
+        return [lay], {}
     if args.ini:
         raise ValueError("--ini goes with --layout, not --layouts")
     out, bad = [], {}
     for lay, ini in shared_layouts(args.layouts):
         try:
-            out.append(load_layout(lay, ini, doors_open=args.doors_open))
+            one = load_layout(lay, ini, doors_open=args.doors_open)
         except LayoutError as e:        # one broken file does not stop a folder run
             bad[lay.stem] = str(e)
+            continue
+        one.slab_loss_override_db.update({k: v for k, v in over.items() if k in one.slabs})
+        out.append(one)
     if not out:
         raise ValueError(f"{args.layouts}: no readable layout (.lay with an .ini naming it)")
     return out, bad

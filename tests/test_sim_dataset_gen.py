@@ -144,3 +144,21 @@ def test_simulate_cli_folder_and_show_layout(tmp_path: Path, shared_data: Path) 
          str(d / "TA-Office.lay"), "--out", str(png), "--ap", "42"],
         capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "--ap == 42" in r.stderr
+
+
+def test_simulate_cli_slab_loss_override(tmp_path: Path, shared_data: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    from deeplocnet.cli import main
+
+    lay = str(shared_data / "layouts" / "TA-Office.lay")
+    base = ["simulate", "--layout", lay, "--samples", "4000", "--no-progress", "--workers", "1",
+            "--agreement-pairs", "0", "--seed", "3", "--json", "--sensitivity", "-300"]
+    assert main([*base, "--out", str(tmp_path / "a.npz")]) == 0
+    assert main([*base, "--out", str(tmp_path / "b.npz"), "--slab-loss", "PARTITION=9"]) == 0
+    a, b = load_pairs(tmp_path / "a.npz"), load_pairs(tmp_path / "b.npz")
+    np.testing.assert_array_equal(a.los, b.los)                  # same receivers, same labels
+    nl = ~a.los
+    assert np.median(b.dr[nl] / b.de[nl]) > np.median(a.dr[nl] / a.de[nl]) * 1.5   # heavier walls
+    capsys.readouterr()
+    assert main([*base, "--out", str(tmp_path / "c.npz"), "--slab-loss", "NOPE=1"]) == 2
+    assert "NOPE" in capsys.readouterr().err
