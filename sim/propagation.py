@@ -304,9 +304,12 @@ class Propagator:
 
     def finish(
         self, links: Links, rng: np.random.Generator, unit_shadowing: NDArray[np.float64] | None,
-        x: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        """Add shadowing and fading to ``links``, quantise and apply the sensitivity floor."""
+        """Add shadowing and fading to ``links``, quantise and apply the sensitivity floor.
+
+        ``unit_shadowing`` (N, K) is a unit-variance draw (a field sampled at the
+        receivers); None draws it independently per link.
+        """
         p = self.params
         shape = links.mean_rssi_dbm.shape
         s = unit_shadowing if unit_shadowing is not None else rng.standard_normal(shape)
@@ -326,7 +329,7 @@ class Propagator:
         x = np.asarray(rx, dtype=np.float64).reshape(-1, 3)
         links = self.links(x)
         unit = None if shadowing is None else shadowing(x)
-        return self.finish(links, rng, unit, x), links.los
+        return self.finish(links, rng, unit), links.los
 
 
 def simulate_rssi(

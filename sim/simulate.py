@@ -138,6 +138,10 @@ def _chunk(
         if drawn > 200 * max(n_pairs, 1000) and have == 0:
             raise ValueError(f"{lay.name}: no AP heard in {drawn} links "
                              f"(sensitivity {params.sensitivity_dbm} dBm, range {max_range_m})")
+    if not parts:
+        e = np.zeros(0)
+        return _Chunk(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), e, e.copy(), e.copy(),
+                      np.zeros(0, dtype=bool), 0, 0)
     rx_all, j_all, de_all, rssi_all, los_all = (np.concatenate(c) for c in zip(*parts, strict=True))
     sl = slice(0, n_pairs)
     j_all = j_all[sl].astype(np.int64)
