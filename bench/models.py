@@ -55,6 +55,7 @@ def random_network(layers: list[int] = NETWORK_D, seed: int = 0) -> dict[str, An
     for i, (a, b) in enumerate(zip(layers[:-1], layers[1:], strict=True)):
         arrays[f"W{i}"] = (rng.standard_normal((a, b)) * np.sqrt(2.0 / a)).astype(np.float32)
         arrays[f"b{i}"] = (0.01 * rng.standard_normal(b)).astype(np.float32)
+    _spread_output(arrays, len(layers) - 2, rng)
     arrays["meta"] = {
         "schema": 1, "kind": "mlp", "arch": "D", "layers": list(layers),
         "parameters": n_parameters(layers), "units": "m", "input_transform": "log1p",
@@ -63,6 +64,28 @@ def random_network(layers: list[int] = NETWORK_D, seed: int = 0) -> dict[str, An
         "metrics": {}, "version": "bench",
     }
     return arrays
+
+
+def _spread_output(arrays: dict[str, Any], last: int, rng: np.random.Generator) -> None:
+    """Rescale the last layer so p_LOS spans (0, 1) on typical inputs, centred at 0.5.
+
+    Random weights alone put p_LOS in a narrow band (hc would then drop every
+    pair, sc weigh every pair alike); the cost is the same either way, but the
+    filters' behaviour (how many pairs hc keeps, how often they resample)
+    should look like a trained model's. A linear change of the logit
+    difference: z1 <- z0 + a (z1 - z0 - m).
+    """
+    x = np.log1p(rng.random((2000, 2)) * 40.0) - np.asarray(INPUT_OFFSET)
+    h = x.astype(np.float32)
+    for i in range(last + 1):
+        h = h @ arrays[f"W{i}"] + arrays[f"b{i}"]
+        if i < last:
+            h = np.maximum(h, 0.0)
+    d = h[:, 1] - h[:, 0]
+    m, a = float(np.median(d)), 2.0 / max(float(np.std(d)), 1e-6)
+    w, b = arrays[f"W{last}"], arrays[f"b{last}"]
+    w[:, 1] = w[:, 0] + a * (w[:, 1] - w[:, 0])
+    b[1] = b[0] + a * (b[1] - b[0]) - a * m
 
 
 def write_model(arrays: dict[str, Any], path: Path) -> Path:

@@ -67,3 +67,12 @@ def test_shipped_small_network_is_not_the_baseline(tmp_path: Path, monkeypatch: 
     files = models.classifier_files(tmp_path / "work")
     assert files.lut == lut                                   # the phone's table
     assert files.arrays["meta"]["layers"] == models.NETWORK_D  # but network D for the network rows
+
+
+def test_stand_in_spreads_p_los(arrays: dict, tmp_path: Path) -> None:
+    # so hc keeps some pairs and drops others, as with a trained model
+    mlp = Classifier.load(models.write_model(arrays, tmp_path / "model.npz"))
+    x = (np.random.default_rng(8).random((2000, 2)) * 40).astype(np.float32)
+    p = mlp.p_los(x[:, 0], x[:, 1])
+    assert 0.3 < float(np.mean(p >= 0.5)) < 0.7
+    assert float(p.min()) < 0.2 and float(p.max()) > 0.8
