@@ -221,3 +221,18 @@ def test_cli_prints_one_line_not_a_traceback(tmp_path: Path) -> None:
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and "Traceback" not in r.stderr
         assert "error:" in lines[0] and "[points] -3 = (10.0, six)" in lines[0]
+
+
+def test_layout_without_walls_or_aps_is_skipped_with_a_reason(tmp_path: Path) -> None:
+    from deeplocnet.sim.simulate import simulate_dataset
+
+    empty = SMALL_LAY[:SMALL_LAY.index("[segments]") + len("[segments]\n")] + \
+        SMALL_LAY[SMALL_LAY.index("[slabs]"):]
+    lay_path, ini_path = write_small(tmp_path, lay=empty)
+    lay = load_layout(lay_path, ini_path)
+    assert lay.n_walls == 0 and "no walls" in lay.notes and lay.n_aps == 2
+    with pytest.raises(ValueError, match=r"no usable layout \(small: no walls"):
+        simulate_dataset([lay], 10, seed=0, progress=False)
+    (tmp_path / "small.ini").write_text("[layout]\nfilename = small.lay\n")
+    no_aps = load_layout(lay_path, tmp_path / "small.ini")
+    assert no_aps.n_aps == 0 and any("no [ap]" in n for n in no_aps.notes)
