@@ -12,11 +12,11 @@ of every sc step: the per-pair NLOS draw ``rng.standard_normal(out=t)`` in
   requests are served from a pool drawn once (4 x the request), at a random
   offset: a copy instead of a draw. Plugged into a filter by swapping its
   ``rng`` between steps, the variants' steps interleaved (order rotating)
-  so the shared machine's load and the caches hit both alike. (Drawing
-  ``dn`` once per AP and scan instead, shared by all particles, costs k
-  draws and also removes noise from the weights that says nothing about the
-  particle; that changes the model, so it is the runtime owner's call and
-  is not measured here.)
+  so the shared machine's load and the caches hit both alike.
+- ``PerAPNormals``: ``dn`` drawn once per AP and scan, shared by all
+  particles: k draws. A model change (the runtime owner's call): it also
+  removes noise from the weights that says nothing about the particle, which
+  the median ESS after an update shows (reported for both).
 - ``greater_equal``: the hc / range-gate mask as ``np.greater_equal(p,
   0.5, out=t)`` into the float32 buffer instead of ``subtract`` +
   ``heaviside`` (heaviside has no SIMD loop; the comparison casts through
@@ -40,6 +40,23 @@ import numpy as np
 
 F32 = np.float32
 POOL_MIN = 4096       # requests smaller than this are drawn as usual
+
+
+class PerAPNormals(np.random.Generator):
+    """A Generator whose (k, N) float32 ``standard_normal(out=...)`` draws one value per row (AP).
+
+    Emulates drawing the sc NLOS range ``dn`` once per AP and scan, shared by
+    every particle (a model change, see the module notes).
+    """
+
+    def __init__(self, seed: int = 0) -> None:
+        super().__init__(np.random.PCG64(seed))
+
+    def standard_normal(self, size: Any = None, dtype: Any = np.float64, out: Any = None) -> Any:
+        if out is None or np.dtype(dtype) != F32 or out.ndim != 2 or out.size < POOL_MIN:
+            return super().standard_normal(size=size, dtype=dtype, out=out)
+        out[...] = super().standard_normal((out.shape[0], 1), dtype=F32)
+        return out
 
 
 class PooledNormals(np.random.Generator):
@@ -115,27 +132,39 @@ def mask_rows(m: int, n: int, rounds: int) -> list[dict[str, Any]]:
 
 
 def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> list[dict[str, Any]]:
-    """One filter, its generator swapped between steps: the same buffers for every variant."""
+    """One filter, its generator swapped between steps: the same buffers for every variant.
+
+    Also the median ESS after an update with each generator (60 steps, not interleaved).
+    """
     from deeplocnet.bench.scenario import make_scenario
     from deeplocnet.bench.suite_filters import make_filter
 
     sc = make_scenario(m, dim)
     f = make_filter(kind, sc, n, "sc", lut)
-    plain, pooled = f.rng, PooledNormals(seed=1)
-    gens = {"runtime": plain, "PooledNormals": pooled}
+    gens: dict[str, np.random.Generator] = {"runtime": f.rng, "PooledNormals": PooledNormals(seed=1),
+                                            "PerAPNormals": PerAPNormals(seed=2)}
 
-    def variant(name: str) -> Callable[[int], None]:
-        gen = gens[name]
-
+    def variant(gen: np.random.Generator, g: Any = f) -> Callable[[int], None]:
         def step(i: int) -> None:
-            f.rng = gen
+            g.rng = gen
             delta, rssi = sc.step(i)
-            f.predict(delta)
-            f.update(rssi)
+            g.predict(delta)
+            g.update(rssi)
         return step
-    times = interleaved({name: variant(name) for name in gens}, rounds)
+    times = interleaved({name: variant(gen) for name, gen in gens.items()}, rounds)
+    ess = {}
+    for name, gen in gens.items():
+        fresh = make_filter(kind, sc, n, "sc", lut)
+        fresh.rng = gen
+        values = []
+        for i in range(60):
+            variant(gen, fresh)(i)
+            values.append(fresh.ess)
+        ess[name] = float(np.median(values))
     cid = f"{kind}.sc.{dim}d.n{n}.m{m}"
-    return [_row(f"step.{cid}.PooledNormals", f"{cid} step with PooledNormals", times, "PooledNormals")]
+    return [_row(f"step.{cid}.{name}", f"{cid} step with {name}", times, name,
+                 ess_runtime=ess["runtime"], ess_candidate=ess[name])
+            for name in ("PooledNormals", "PerAPNormals")]
 
 
 def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100) -> list[dict[str, Any]]:
@@ -165,6 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'id':40} {'runtime':>10} {'candidate':>10} {'speed-up':>9}")
     for r in rows:
         extra = f"  same values: {r['same_values']}" if "same_values" in r else ""
+        if "ess_runtime" in r:
+            extra = f"  median ESS {r['ess_runtime']:.0f} -> {r['ess_candidate']:.0f}"
         print(f"{r['id']:40} {r['runtime_ms']:8.3f}ms {r['candidate_ms']:8.3f}ms {r['speedup']:8.2f}x{extra}")
     return 0
 
