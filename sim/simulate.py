@@ -227,6 +227,8 @@ def simulate_dataset(
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
     if workers < 1:
         raise ValueError(f"workers == {workers!r}, must be >= 1")
+    if agreement_pairs < 0:
+        raise ValueError(f"agreement_pairs == {agreement_pairs!r}, must be >= 0")
     skipped = {lay.name: why for lay in layouts if (why := usable(lay))}
     good = [lay for lay in layouts if lay.name not in skipped]
     if not good:

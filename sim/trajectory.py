@@ -220,6 +220,8 @@ def random_walk(
             raise ValueError(f"{name} == {v!r}, must be {'> 0' if name == 'step' else '>= 0'}")
     if not (isinstance(max_steps, int) and max_steps >= 1):
         raise ValueError(f"max_steps == {max_steps!r}, must be an integer >= 1")
+    if not (isinstance(tries, int) and tries >= 1):
+        raise ValueError(f"tries == {tries!r}, must be an integer >= 1")
     zr = rx_height_range(lay, dim=dim, level=level, z=z)
     if grid is None:
         grid = WalkGrid(lay, z_range=zr, resolution=resolution)
