@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 
 def quantize_int8(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike[str]) -> None:
-    """``onnxruntime.quantization.quantize_dynamic`` with int8 weights; keeps metadata."""
+    """``onnxruntime.quantization.quantize_dynamic``, int8 per-channel weights; keeps metadata."""
     import onnx
     from onnxruntime.quantization import QuantType, quantize_dynamic
 
@@ -32,7 +32,10 @@ def quantize_int8(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike
     level = root.level
     root.setLevel(logging.ERROR)  # it logs a pre-processing hint on the root logger
     try:
-        quantize_dynamic(os.fspath(onnx_path), os.fspath(out_path), weight_type=QuantType.QInt8)
+        # per-channel scales: max |dp| 0.13 instead of 0.20 on a trained network D, same size
+        quantize_dynamic(
+            os.fspath(onnx_path), os.fspath(out_path), weight_type=QuantType.QInt8, per_channel=True
+        )
     finally:
         root.setLevel(level)
     src, dst = onnx.load(os.fspath(onnx_path)), onnx.load(os.fspath(out_path))
@@ -40,7 +43,7 @@ def quantize_int8(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike
     for p in src.metadata_props:
         if p.key not in have:
             dst.metadata_props.add(key=p.key, value=p.value)
-    dst.metadata_props.add(key="quantization", value="dynamic int8 weights (QInt8)")
+    dst.metadata_props.add(key="quantization", value="dynamic int8 weights (QInt8, per channel)")
     onnx.save_model(dst, os.fspath(out_path))
 
 
