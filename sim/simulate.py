@@ -42,7 +42,7 @@ from deeplocnet.sim.propagation import PropagationParams, Propagator
 from deeplocnet.sim.trajectory import (
     WalkGrid,
     random_positions,
-    random_walk,
+    random_walks,
     rx_height_range,
 )
 from numpy.typing import NDArray
@@ -105,14 +105,14 @@ def _chunk(
             rssi, los = prop.scan(rx, rng)
         else:
             assert grid is not None and goals is not None
-            walks = []
             target = max(8, int(1.2 * need / (k * rate)))
-            n_wp = 0
-            while n_wp < min(target, 1 << 14):
-                w = random_walk(lay, rng, dim=dim, grid=grid,
-                                goal=goals[int(rng.integers(len(goals)))])
-                walks.append(w)
-                n_wp += len(w)
+            walks: list[NDArray[np.float64]] = []
+            n_wp, batch = 0, 64
+            while n_wp < min(target, 1 << 15):
+                walks += random_walks(lay, batch, rng, dim=dim, grid=grid, goals=goals)
+                n_wp = sum(len(w) for w in walks)
+                # the next batch: enough walks of the mean length so far, within reason
+                batch = int(np.clip((target - n_wp) / max(n_wp / len(walks), 1.0), 16, 2048))
             rx = np.vstack(walks)
             # One stationary field for the batch, sampled at each walk's points shifted by
             # its own random offset (km away): correlated along a walk, unrelated between walks.

@@ -2,6 +2,7 @@
 
     path = random_walk(lay, rng, step=2.0, dim=2)          # (T, 3) waypoints, metres
     path = random_walk(lay, rng, dim=3, start=(2, 7, 1.0), goal=(35, 7, 2.0))
+    paths = random_walks(lay, 500, rng, goals=goal_points)  # many at once (datasets), list of (T_i, 3)
     grid = WalkGrid(lay, z_range=(1.2, 1.2))               # reuse for many walks
     pts = random_positions(lay, 1000, rng, dim=2)          # uniform receivers, (n, 3)
 
@@ -21,14 +22,14 @@ so no step ever crosses a blocking wall. In 2D the height is fixed
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from deeplocnet.sim.geometry import ray_wall_hits
 from deeplocnet.sim.layout import Layout
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["WalkGrid", "random_walk", "random_positions", "rx_height_range"]
+__all__ = ["WalkGrid", "random_walk", "random_walks", "random_positions", "rx_height_range"]
 
 _MAX_CELLS = 400_000
 
@@ -188,33 +189,7 @@ def _point3(p: ArrayLike | None, name: str) -> NDArray[np.float64] | None:
     return a
 
 
-def random_walk(
-    lay: Layout,
-    rng: np.random.Generator,
-    *,
-    step: float = 2.0,
-    dim: int = 2,
-    start: ArrayLike | None = None,
-    goal: ArrayLike | None = None,
-    z: float | None = None,
-    level: int = 0,
-    noise: float = 0.25,
-    z_step: float = 0.3,
-    min_length: float | None = None,
-    max_steps: int = 10_000,
-    resolution: float | None = None,
-    grid: WalkGrid | None = None,
-    tries: int = 6,
-) -> NDArray[np.float64]:
-    """Waypoints (T, 3) of a random walk from ``start`` to ``goal`` (random when None).
-
-    ``step`` m (horizontal) per waypoint, shorter only at the goal and where the
-    walker has to hug the grid path round a corner; ``noise`` is the sideways
-    spread as a fraction of ``step``; ``z_step`` the height change sd (m) per
-    step in 3D. ``min_length`` (default 4 steps) is the shortest grid path
-    accepted for a random goal when the reachable area allows it. A given
-    ``goal`` the start cannot reach raises ``ValueError``.
-    """
+def _check_walk(step: float, noise: float, z_step: float, max_steps: int, tries: int) -> None:
     for name, v in (("step", step), ("noise", noise), ("z_step", z_step)):
         if not (math.isfinite(v) and v >= 0) or (name == "step" and v <= 0):
             raise ValueError(f"{name} == {v!r}, must be {'> 0' if name == 'step' else '>= 0'}")
@@ -222,10 +197,15 @@ def random_walk(
         raise ValueError(f"max_steps == {max_steps!r}, must be an integer >= 1")
     if not (isinstance(tries, int) and tries >= 1):
         raise ValueError(f"tries == {tries!r}, must be an integer >= 1")
-    zr = rx_height_range(lay, dim=dim, level=level, z=z)
-    if grid is None:
-        grid = WalkGrid(lay, z_range=zr, resolution=resolution)
-    s0, g0 = _point3(start, "start"), _point3(goal, "goal")
+
+
+def _plan(
+    grid: WalkGrid, rng: np.random.Generator, *, dim: int, zr: tuple[float, float], step: float,
+    start: NDArray[np.float64] | None, goal: NDArray[np.float64] | None,
+    min_length: float | None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Start (3,), goal (3,) and the grid polyline (P, 2) between them (see the module doc)."""
+    s0, g0 = start, goal
 
     def with_z(xy: NDArray[np.float64], given: NDArray[np.float64] | None) -> NDArray[np.float64]:
         if given is not None and given.shape == (3,) and dim == 3:
@@ -281,7 +261,60 @@ def random_walk(
         sp = np.array([*centres[0], z_s])
     if not grid.free(gp[None], np.array([[*centres[-1], z_g]]))[0]:
         gp = np.array([*centres[-1], z_g])
-    poly = np.vstack([sp[:2], centres, gp[:2]])
+    return sp, gp, np.vstack([sp[:2], centres, gp[:2]])
+
+
+def _toward(frm: NDArray[np.float64], to: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    """At most ``step`` (horizontally) from ``frm`` along the line to ``to`` (rows)."""
+    v = to[..., :2] - frm[..., :2]
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    f = np.minimum(1.0, step / np.maximum(n, 1e-12))
+    out: NDArray[np.float64] = frm + f * (to - frm)
+    return out
+
+
+def _z_candidates(rng: np.random.Generator, za: NDArray[np.float64], shape: tuple[int, ...],
+                  z_step: float, zr: tuple[float, float]) -> NDArray[np.float64]:
+    """3D: heights after one step, a Gaussian step reflected at the storey bounds."""
+    cz = za + rng.standard_normal(shape) * z_step
+    cz = np.where(cz < zr[0], 2 * zr[0] - cz, cz)
+    out: NDArray[np.float64] = np.clip(np.where(cz > zr[1], 2 * zr[1] - cz, cz), *zr)
+    return out
+
+
+def random_walk(
+    lay: Layout,
+    rng: np.random.Generator,
+    *,
+    step: float = 2.0,
+    dim: int = 2,
+    start: ArrayLike | None = None,
+    goal: ArrayLike | None = None,
+    z: float | None = None,
+    level: int = 0,
+    noise: float = 0.25,
+    z_step: float = 0.3,
+    min_length: float | None = None,
+    max_steps: int = 10_000,
+    resolution: float | None = None,
+    grid: WalkGrid | None = None,
+    tries: int = 6,
+) -> NDArray[np.float64]:
+    """Waypoints (T, 3) of a random walk from ``start`` to ``goal`` (random when None).
+
+    ``step`` m (horizontal) per waypoint, shorter only at the goal and where the
+    walker has to hug the grid path round a corner; ``noise`` is the sideways
+    spread as a fraction of ``step``; ``z_step`` the height change sd (m) per
+    step in 3D. ``min_length`` (default 4 steps) is the shortest grid path
+    accepted for a random goal when the reachable area allows it. A given
+    ``goal`` the start cannot reach raises ``ValueError``.
+    """
+    _check_walk(step, noise, z_step, max_steps, tries)
+    zr = rx_height_range(lay, dim=dim, level=level, z=z)
+    if grid is None:
+        grid = WalkGrid(lay, z_range=zr, resolution=resolution)
+    sp, gp, poly = _plan(grid, rng, dim=dim, zr=zr, step=step, start=_point3(start, "start"),
+                         goal=_point3(goal, "goal"), min_length=min_length)
     seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     total = float(cum[-1])
@@ -296,14 +329,6 @@ def random_walk(
     s = 0.0
     out = [pos.copy()]
     (bx0, by0), (bx1, by1) = lay.bbox
-    def toward(frm: NDArray[np.float64], to: NDArray[np.float64]) -> NDArray[np.float64]:
-        """At most ``step`` (horizontally) from ``frm`` along the line to ``to`` (rows)."""
-        v = to[..., :2] - frm[..., :2]
-        n = np.linalg.norm(v, axis=-1, keepdims=True)
-        f = np.minimum(1.0, step / np.maximum(n, 1e-12))
-        out3: NDArray[np.float64] = frm + f * (to - frm)
-        return out3
-
     # Invariant: ``pos`` is in plain sight of its anchor ``at(s)`` on the polyline, so
     # moving back toward the anchor is always possible; any part of a free step is free.
     while len(out) <= max_steps:
@@ -321,14 +346,12 @@ def random_walk(
         tgt_xy[:, 0] = np.clip(tgt_xy[:, 0], bx0, bx1)
         tgt_xy[:, 1] = np.clip(tgt_xy[:, 1], by0, by1)
         if dim == 3:
-            cz = za + rng.standard_normal(tries) * z_step
-            cz = np.where(cz < zr[0], 2 * zr[0] - cz, cz)      # reflect at the bounds
-            cz = np.clip(np.where(cz > zr[1], 2 * zr[1] - cz, cz), *zr)
+            cz = _z_candidates(rng, np.asarray(za), (tries,), z_step, zr)
             if last and np.linalg.norm(pos[:2] - gp[:2]) <= step:
                 cz[:] = gp[2]
         else:
             cz = np.full(tries, zr[0])
-        cand = toward(np.repeat(pos[None], tries, 0), np.column_stack([tgt_xy, cz]))
+        cand = _toward(np.repeat(pos[None], tries, 0), np.column_stack([tgt_xy, cz]), step)
         anc3 = np.column_stack([np.repeat(anchor[None], tries, 0), cand[:, 2]])
         ok = grid.free(np.vstack([np.repeat(pos[None], tries, 0), anc3]), np.vstack([cand, cand]))
         ok = ok[:tries] & ok[tries:]
@@ -336,17 +359,140 @@ def random_walk(
             pos = cand[int(np.argmax(ok))]
             s = s_next
         else:
-            # Fall back to the polyline: the farthest vertex or point ahead in plain sight.
-            ahead = [s_next] + [float(c) for c in cum[::-1] if s < c < s_next]
-            pts = np.array([[*at(x), za] for x in ahead])
-            vis = grid.free(np.repeat(pos[None], len(ahead), 0), pts)
-            if vis.any():
-                k = int(np.argmax(vis))
-                pos, s = toward(pos, pts[k]), ahead[k]
-            else:
-                pos = toward(pos, np.array([*at(s), za]))   # back toward the anchor
+            pos, s = _fallback(grid, pos, s, s_next, cum, at, step)
         out.append(pos.copy())
     return np.asarray(out)
+
+
+def _fallback(grid: WalkGrid, pos: NDArray[np.float64], s: float, s_next: float,
+              cum: NDArray[np.float64], at: Callable[[float], NDArray[np.float64]], step: float
+              ) -> tuple[NDArray[np.float64], float]:
+    """No noisy step is free: go to the farthest polyline vertex or point ahead in plain
+    sight, or else back toward the anchor ``at(s)`` (in sight by the invariant)."""
+    za = pos[2]
+    ahead = [s_next] + [float(c) for c in cum[::-1] if s < c < s_next]
+    pts = np.array([[*at(x), za] for x in ahead])
+    vis = grid.free(np.repeat(pos[None], len(ahead), 0), pts)
+    if vis.any():
+        k = int(np.argmax(vis))
+        return _toward(pos, pts[k], step), ahead[k]
+    return _toward(pos, np.array([*at(s), za]), step), s
+
+
+def random_walks(
+    lay: Layout,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    step: float = 2.0,
+    dim: int = 2,
+    goals: ArrayLike | None = None,
+    z: float | None = None,
+    level: int = 0,
+    noise: float = 0.25,
+    z_step: float = 0.3,
+    min_length: float | None = None,
+    max_steps: int = 10_000,
+    grid: WalkGrid | None = None,
+    tries: int = 6,
+) -> list[NDArray[np.float64]]:
+    """``n`` random walks at once (a list of (T_i, 3) waypoint arrays), stepped in lockstep.
+
+    The same walk as ``random_walk`` (random starts; goals drawn from ``goals``
+    (G, 3) when given, else random), with every walker's step tested in one
+    vectorised call: much faster for datasets. Not draw-for-draw identical to
+    ``random_walk`` with the same generator.
+    """
+    _check_walk(step, noise, z_step, max_steps, tries)
+    if not (isinstance(n, int | np.integer) and n >= 0):
+        raise ValueError(f"n == {n!r}, must be an integer >= 0")
+    zr = rx_height_range(lay, dim=dim, level=level, z=z)
+    if grid is None:
+        grid = WalkGrid(lay, z_range=zr)
+    g = None if goals is None else np.atleast_2d(np.asarray(goals, dtype=np.float64))
+    plans = [_plan(grid, rng, dim=dim, zr=zr, step=step, start=None,
+                   goal=None if g is None else g[int(rng.integers(len(g)))],
+                   min_length=min_length) for _ in range(int(n))]
+    if not plans:
+        return []
+    # Every polyline end to end; walker i's cumulative lengths are shifted by i * big so
+    # one searchsorted finds each walker's segment.
+    polys = [p[2] for p in plans]
+    sizes = np.array([len(p) for p in polys])
+    first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    poly = np.vstack(polys)
+    cums = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+            for p in polys]
+    total = np.array([c[-1] for c in cums])
+    big = 2.0 * float(total.max()) + 10.0
+    key = np.concatenate([c + i * big for i, c in enumerate(cums)])
+    cum_all = np.concatenate(cums)
+    seg_all = np.append(np.linalg.norm(np.diff(poly, axis=0), axis=1), 0.0)
+
+    def at(idx: NDArray[np.int64], s: NDArray[np.float64]) -> NDArray[np.float64]:
+        k = np.searchsorted(key, s + idx * big, side="right") - 1
+        k = np.clip(k, first[idx], first[idx] + sizes[idx] - 2)
+        f = np.where(seg_all[k] > 0, (s - cum_all[k]) / np.maximum(seg_all[k], 1e-300), 0.0)
+        f = np.clip(f, 0.0, 1.0)[:, None]
+        out: NDArray[np.float64] = poly[k] + f * (poly[k + 1] - poly[k])
+        return out
+
+    goal_pts = np.array([p[1] for p in plans])
+    pos = np.array([p[0] for p in plans])
+    s = np.zeros(len(plans))
+    paths: list[list[NDArray[np.float64]]] = [[q.copy()] for q in pos]
+    active = np.arange(len(plans))
+    (bx0, by0), (bx1, by1) = lay.bbox
+    scales = noise * step * (1.0 - np.arange(tries) / tries)
+    while active.size:
+        a = active
+        done = (s[a] >= total[a] - 1e-9) & (np.linalg.norm(pos[a, :2] - goal_pts[a, :2], axis=1)
+                                             <= 1e-9)
+        done |= np.array([len(paths[i]) > max_steps for i in a])
+        a = a[~done]
+        if not a.size:
+            break
+        m = a.size
+        s_next = np.minimum(s[a] + step, total[a])
+        anchor = at(a, s_next)                                              # (m, 2)
+        last = s_next >= total[a] - 1e-9
+        off = rng.standard_normal((m, tries, 2)) * scales[None, :, None]
+        off[last] = 0.0                                                     # end on the goal
+        tgt = anchor[:, None, :] + off
+        tgt[..., 0] = np.clip(tgt[..., 0], bx0, bx1)
+        tgt[..., 1] = np.clip(tgt[..., 1], by0, by1)
+        if dim == 3:
+            cz = _z_candidates(rng, pos[a, 2:3], (m, tries), z_step, zr)
+            near = last & (np.linalg.norm(pos[a, :2] - goal_pts[a, :2], axis=1) <= step)
+            cz[near] = goal_pts[a[near], 2:3]
+        else:
+            cz = np.full((m, tries), zr[0])
+        frm = np.repeat(pos[a][:, None, :], tries, axis=1)
+        cand = _toward(frm, np.concatenate([tgt, cz[..., None]], axis=2), step)
+        anc3 = np.concatenate([np.repeat(anchor[:, None, :], tries, axis=1), cand[..., 2:3]], axis=2)
+        p_all = np.concatenate([frm.reshape(-1, 3), anc3.reshape(-1, 3)])
+        q_all = np.concatenate([cand.reshape(-1, 3), cand.reshape(-1, 3)])
+        ok = grid.free(p_all, q_all).reshape(2, m, tries)
+        ok = ok[0] & ok[1]
+        has = ok.any(axis=1)
+        pick = np.argmax(ok, axis=1)
+        win = a[has]
+        pos[win] = cand[np.flatnonzero(has), pick[has]]
+        s[win] = s_next[has]
+        for j in np.flatnonzero(~has):                  # rare: the single-walker fallback
+            i = int(a[j])
+            lo, hi = int(first[i]), int(first[i] + sizes[i])
+            c_i = cum_all[lo:hi]
+
+            def at_i(x: float, i: int = i) -> NDArray[np.float64]:
+                return at(np.array([i]), np.array([x]))[0]
+
+            pos[i], s[i] = _fallback(grid, pos[i].copy(), float(s[i]), float(s_next[j]), c_i,
+                                     at_i, step)
+        for i in a:
+            paths[i].append(pos[i].copy())
+        active = a
+    return [np.asarray(p_) for p_ in paths]
 
 
 def random_positions(

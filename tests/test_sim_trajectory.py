@@ -78,3 +78,33 @@ def test_positions_and_validation(shared_data: Path) -> None:
         random_walk(lay, rng, step=0.0)
     with pytest.raises(ValueError, match="dim == 4"):
         random_walk(lay, rng, dim=4)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_batched_walks_obey_the_same_rules(shared_data: Path, dim: int) -> None:
+    from deeplocnet.sim.trajectory import random_walks
+
+    rng = np.random.default_rng(10 + dim)
+    for name in ("TA-Office", "TC1_METIS", "homeK_vf", "11Dbibli"):
+        lay = load_layout(shared_data / "layouts" / f"{name}.lay",
+                          shared_data / "layouts" / f"{name}.ini")
+        grid = WalkGrid(lay, z_range=rx_height_range(lay, dim=dim))
+        goals = random_positions(lay, 4, rng, dim=dim)
+        walks = random_walks(lay, 60, rng, dim=dim, grid=grid, goals=goals)
+        assert len(walks) == 60
+        lo, hi = rx_height_range(lay, dim=dim)
+        lengths = []
+        for w in walks:
+            assert w.ndim == 2 and w.shape[1] == 3
+            if len(w) > 1:
+                assert not segment_blocked(lay, w[:-1], w[1:]).any(), name
+                steps = np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1)
+                assert steps.max() <= 2.0 + 1e-9
+                lengths.append(steps)
+            assert np.all((w[:, 2] >= lo - 1e-9) & (w[:, 2] <= hi + 1e-9))
+        if name == "TA-Office":
+            assert np.median(np.concatenate(lengths)) == pytest.approx(2.0, abs=0.05)
+    a = random_walks(lay, 5, np.random.default_rng(1), dim=dim, grid=grid, goals=goals)
+    b = random_walks(lay, 5, np.random.default_rng(1), dim=dim, grid=grid, goals=goals)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert random_walks(lay, 0, rng) == []
