@@ -76,3 +76,26 @@ def test_unit_mismatch_refused(tmp_path, capsys) -> None:
     assert rc == 2
     assert "map-units" in capsys.readouterr().err
     assert np.isfinite(pairs.de).all()
+
+
+def test_layout_folds_cover_every_layout_once() -> None:
+    from deeplocnet.train.crossval import layout_folds
+
+    folds = layout_folds(["c", "a", "b", "d", "e", "a"], 2)
+    assert folds == [["a", "c", "e"], ["b", "d"]]
+    with pytest.raises(ValueError, match="folds == 9"):
+        layout_folds(["a", "b"], 9)
+
+
+def test_crossval_leave_layouts_out(tmp_path, capsys) -> None:
+    from deeplocnet.train.crossval import main as cv_main
+
+    data = tmp_path / "d.npz"
+    save_pairs(data, separable_pairs(n=2400, seed=9, n_layouts=3))
+    assert cv_main(["--data", str(data), "--arch", "tiny", "--folds", "3", "--epochs", "3",
+                    "--batch-size", "128", "--lr", "3e-3", "--quiet", "--json"]) == 0
+    r = _json(capsys)
+    assert len(r["folds"]) == 3
+    assert sorted(r["per_layout"]) == ["synthetic-0", "synthetic-1", "synthetic-2"]
+    assert r["n"] == sum(f["n"] for f in r["folds"])  # every test pair is out of fold
+    assert r["balanced_accuracy"] > 0.9

@@ -97,3 +97,12 @@ def test_bad_parameters_named() -> None:
         train_classifier(pairs.subset(pairs.los), arch="tiny", seed=0)
     with pytest.raises(ValueError, match="len.pairs. == 20"):
         train_classifier(pairs.subset(np.arange(20)), arch="tiny", seed=0)
+
+
+def test_val_layouts_are_held_out_of_training() -> None:
+    pairs = separable_pairs(n=1500, seed=10, n_layouts=3)
+    ckpt = train_classifier(pairs, seed=0, val_layouts=["synthetic-1"], **dict(KW, epochs=1))
+    assert ckpt["training"]["n_val"] == int((pairs.layout == "synthetic-1").sum())
+    assert ckpt["metrics"]["n"] == ckpt["training"]["n_val"]
+    with pytest.raises(ValueError, match="val_layouts"):
+        train_classifier(pairs, seed=0, val_layouts=["nope"], **KW)

@@ -23,9 +23,10 @@ from typing import Any
 
 # The shipped recipe: network D, Table I, trained on every shared layout.
 DEFAULT_RECIPE: dict[str, Any] = {
-    "arch": "D", "epochs": 8, "batch_size": 2048, "learning_rate": 1e-3, "val_fraction": 0.05,
-    "patience": 2, "class_weight": "balanced", "calibrate": "auto",
+    "arch": "D", "epochs": 6, "batch_size": 2048, "learning_rate": 1e-3, "val_fraction": 0.05,
+    "patience": 2, "class_weight": "none", "calibrate": "auto",
 }
+DEFAULT_SAMPLES = 2_000_000
 DEFAULT_SIMULATE_ARGS = ""
 
 
@@ -33,6 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--layouts", default=None,
                         help="folder of .lay/.ini files to simulate (default: the shared ones)")
     parser.add_argument("--data", default=None, help="train on this data.npz instead of simulating")
+    parser.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,
+                        help=f"pairs to simulate (default {DEFAULT_SAMPLES:,})")
     parser.add_argument("--simulate-args", default=DEFAULT_SIMULATE_ARGS,
                         help="extra arguments passed to 'deeplocnet simulate' (one string)")
     parser.add_argument("--seed", type=int, default=0, help="seed of simulation and training")
@@ -64,9 +67,10 @@ def run(args: argparse.Namespace) -> int:
     data = args.data
     if data is None:
         data = os.path.join(args.work, "default_data.npz")
-        argv = ["simulate", "--out", data, "--seed", str(args.seed)]
-        if args.layouts:
-            argv += ["--layouts", args.layouts]
+        from deeplocnet.sim.layout import default_layouts_dir
+
+        argv = ["simulate", "--layouts", args.layouts or str(default_layouts_dir()),
+                "--samples", str(args.samples), "--out", data, "--seed", str(args.seed)]
         argv += shlex.split(args.simulate_args)
         if not args.quiet:
             print("deeplocnet " + " ".join(shlex.quote(a) for a in argv), file=sys.stderr)
@@ -78,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     ckpt = train_classifier(pairs, seed=args.seed, data_description=describe(pairs),
                             progress=not args.quiet, **recipe)
     ckpt["training"]["build"] = {"data": data, "layouts": args.layouts, "seed": args.seed,
-                                 "simulate_args": args.simulate_args}
+                                 "samples": args.samples, "simulate_args": args.simulate_args}
     pt = os.path.join(args.work, "default_model.pt")
     save_checkpoint(ckpt, pt)
     written = export_files(ckpt, npz_out=os.path.join(out_dir, "default_model.npz"),

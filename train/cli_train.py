@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int, default=2048)
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate")
     parser.add_argument("--val-fraction", type=float, default=0.1)
+    parser.add_argument("--val-layouts", default=None,
+                        help="validate (early stopping, calibration) on these whole layouts "
+                             "instead of a random share (comma list)")
     parser.add_argument("--patience", type=int, default=3, help="early-stopping patience (epochs)")
     parser.add_argument("--class-weight", default="balanced", choices=["balanced", "none"])
     parser.add_argument("--calibrate", default="auto", choices=["auto", "always", "never"],
@@ -74,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
         pairs, arch=args.arch, seed=args.seed, epochs=args.epochs, batch_size=args.batch_size,
         learning_rate=args.lr, val_fraction=args.val_fraction, patience=args.patience,
         class_weight=args.class_weight, calibrate=args.calibrate, data_description=desc,
+        val_layouts=None if args.val_layouts is None else
+        [v.strip() for v in args.val_layouts.split(",") if v.strip()],
         progress=not args.quiet)
     save_checkpoint(ckpt, args.out)
     out: dict[str, Any] = {"out": args.out, "arch": args.arch, "parameters": ckpt["parameters"],

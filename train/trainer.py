@@ -5,8 +5,9 @@
     save_checkpoint(ckpt, "model.pt")
 
 Recipe: inputs through ``log1p`` then standardised on the training part;
-a random validation split (``val_fraction``) for early stopping (best
-validation loss, ``patience`` epochs) and calibration; Adam on cross-entropy
+a validation split for early stopping (best validation loss, ``patience``
+epochs) and calibration: a random ``val_fraction`` of the pairs, or every
+pair of ``val_layouts`` (whole buildings held out of training); Adam on cross-entropy
 with class weights ``n / (2 n_c)`` when ``class_weight="balanced"`` so the
 NLOS majority of a large building does not swamp LOS. Temperature scaling
 fits T on the validation logits by minimising the (unweighted) log loss and
@@ -83,6 +84,7 @@ def train_classifier(
     class_weight: str = "balanced",
     calibrate: str = "auto",
     input_transform: str = "log1p",
+    val_layouts: list[str] | None = None,
     data_description: str | None = None,
     threads: int = 2,
     progress: bool = True,
@@ -101,18 +103,30 @@ def train_classifier(
     _check("class_weight", class_weight, class_weight in CLASS_WEIGHTS, f"one of {CLASS_WEIGHTS}")
     _check("calibrate", calibrate, calibrate in CALIBRATE, f"one of {CALIBRATE}")
     n = len(pairs)
-    n_val = int(round(n * val_fraction))
+    if val_layouts:
+        # validation = whole layouts the network never trains on, so early stopping and
+        # calibration see the gap between buildings, not only between pairs
+        present = set(pairs.layout.tolist())
+        unknown = [v for v in val_layouts if v not in present]
+        if unknown:
+            raise ValueError(f"val_layouts {unknown} not in the data (has {sorted(present)})")
+        is_val = np.isin(pairs.layout, val_layouts)
+    else:
+        is_val = np.zeros(n, dtype=bool)
+        is_val[np.random.default_rng(seed).permutation(n)[:int(round(n * val_fraction))]] = True
+    n_val = int(is_val.sum())
     _check("len(pairs)", n, n >= 20 and n_val >= 10 and n - n_val >= 10,
            "enough for >= 10 training and >= 10 validation pairs")
     if pairs.los.all() or not pairs.los.any():
         raise ValueError("the training data holds only one class (all LOS or all NLOS)")
+    if pairs.los[is_val].all() or not pairs.los[is_val].any():
+        raise ValueError("the validation split holds only one class")
 
     torch.set_num_threads(threads)
     torch.manual_seed(seed)
     torch.use_deterministic_algorithms(True)
     gen = torch.Generator().manual_seed(seed)
-    perm = np.random.default_rng(seed).permutation(n)
-    val_idx, tr_idx = np.sort(perm[:n_val]), np.sort(perm[n_val:])
+    val_idx, tr_idx = np.flatnonzero(is_val), np.flatnonzero(~is_val)
 
     transform = InputTransform.fit(pairs.de[tr_idx], pairs.dr[tr_idx], kind=input_transform)
     x_all = torch.from_numpy(transform.apply(pairs.de, pairs.dr))
@@ -192,7 +206,8 @@ def train_classifier(
         metrics=metrics,
         training={"seed": seed, "epochs": epochs, "batch_size": batch_size,
                   "learning_rate": learning_rate, "val_fraction": val_fraction,
-                  "patience": patience, "class_weight": class_weight, "calibrate": calibrate,
+                  "val_layouts": list(val_layouts or []), "patience": patience,
+                  "class_weight": class_weight, "calibrate": calibrate,
                   "optimizer": "Adam", "loss": "cross-entropy", "n_train": int(n_tr),
                   "n_val": int(n_val), "parameters": parameter_count(layers),
                   "seconds": round(seconds, 2), "history": history},
