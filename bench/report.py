@@ -92,18 +92,19 @@ def markdown(report: dict[str, Any]) -> str:
     """The report as Markdown tables (classifier, filters, memory, start-up, budgets) for docs/."""
     rows = {r["id"]: r for r in report["results"]}
 
-    def t(bid: str) -> str:
+    def t(bid: str, cpu_only: bool = False) -> str:
         r = rows.get(bid)
         if r is None:
             return ""
         if "skipped" in r:
             return "skipped"
-        return f"{_ms(r['median_ms'])} ({_ms(r.get('p90_ms'))})"
+        head = _ms(r.get("cpu_median_ms", r["median_ms"]))
+        return head if cpu_only else f"{head} ({_ms(r.get('p90_ms'))})"
 
     parts = []
     from deeplocnet.bench.suite_classifier import BACKENDS, BATCHES
 
-    parts.append("Classifier, median (p90) per call:\n\n" + _md(
+    parts.append("Classifier, CPU median (wall p90) per call:\n\n" + _md(
         ["backend"] + [f"batch {n:,}" for n in BATCHES],
         [[label] + [t(f"classifier.{b}.b{n}") for n in BATCHES] for b, label in BACKENDS.items()]
         + [["paper: network D, one call per pair", t("paper.pair_call"), "", ""]]))
@@ -114,16 +115,19 @@ def markdown(report: dict[str, Any]) -> str:
                 continue
             cfg = f"{r['dim']}d.n{r['particles']}.m{r['aps']}"
             body.append([f"{r['dim']}D", f"{r['particles']:,}", str(r["aps"]),
-                         t(f"{kind}.nc.{cfg}"), t(f"{kind}.hc.{cfg}"), t(r["id"]), t(f"ref.{r['id']}"),
+                         t(f"{kind}.nc.{cfg}", True), t(f"{kind}.hc.{cfg}", True), t(r["id"], True),
+                         f"{_ms(r['median_ms'])} / {_ms(r['p90_ms'])}", t(f"ref.{r['id']}", True),
                          _ratio(r.get("x_ref")), _ms(r.get("paper_ms")), _ratio(r.get("x_paper"))])
-        parts.append(f"{name} step (predict + update), median (p90):\n\n" + _md(
-            ["dim", "particles", "APs", "nc", "hc", "sc", "reference sc", "x ref", "paper sc (extrap.)",
-             "x paper"], body))
+        parts.append(f"{name} step (predict + update), CPU medians; sc also in wall time:\n\n" + _md(
+            ["dim", "particles", "APs", "nc", "hc", "sc", "sc wall median / p90", "reference sc", "x ref",
+             "paper sc (extrap.)", "x paper"], body))
     mem = [[r["id"].removeprefix("memory."), f"{r['value']:.3f}"] for r in report["results"]
            if r.get("group") == "memory" and "value" in r]
     parts.append("Memory, MiB (tracemalloc; rss_growth from the OS):\n\n" + _md(["row", "MiB"], mem))
-    start = [[r["label"], t(r["id"])] for r in report["results"] if r.get("group") in ("startup", "bridge")]
-    parts.append("Start-up and app bridge:\n\n" + _md(["what", "median (p90)"], start))
+    start = [[r["label"], t(r["id"]), f"{r['peak_rss_mib']:.1f}" if "peak_rss_mib" in r else ""]
+             for r in report["results"] if r.get("group") in ("startup", "bridge")]
+    parts.append("Start-up and app bridge, CPU median (wall p90; the bridge reports wall only):\n\n"
+                 + _md(["what", "median (p90)", "peak RSS MiB"], start))
     budgets = [[v["id"], v["metric"], f"{v['max']:g}", f"{v['margin']:.0%}",
                 "-" if v["measured"] is None else f"{v['measured']:.3g}", v["status"]]
                for v in report.get("budgets", [])]

@@ -5,7 +5,9 @@
 Import time is wall time of ``import deeplocnet.runtime`` in a fresh
 interpreter (numpy included: a phone app pays for both), median of several
 processes started with the same thread settings; ``import.numpy`` alone is
-shown for scale. The bridge rows come from
+shown for scale. ``peak_rss_mib`` is the child's peak resident set after
+the import (Linux ``ru_maxrss``): the interpreter, numpy and the runtime,
+before any filter exists. The bridge rows come from
 ``deeplocnet.android_stub.bench_bridge`` when it exists; any failure there
 skips the rows with a note rather than stopping the benchmark.
 """
@@ -16,11 +18,13 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 from deeplocnet.bench.context import Context
 from deeplocnet.bench.timing import summarise
 
-SNIPPET = ("import time; t, c = time.perf_counter_ns(), time.process_time_ns(); import {mod}; "
-           "print(time.perf_counter_ns() - t, time.process_time_ns() - c)")
+SNIPPET = ("import time, resource; t, c = time.perf_counter_ns(), time.process_time_ns(); import {mod}; "
+           "print(time.perf_counter_ns() - t, time.process_time_ns() - c, "
+           "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
 BRIDGE_PARTICLES = 1000
 
 
@@ -28,12 +32,12 @@ def ids() -> list[str]:
     return ["import.runtime", "import.numpy", "bridge.scan", "bridge.motion", "bridge.config"]
 
 
-def import_ns(module: str) -> tuple[int, int]:
-    """Wall and CPU nanoseconds to import ``module`` in a fresh interpreter."""
+def import_ns(module: str) -> tuple[int, int, int]:
+    """Wall and CPU nanoseconds to import ``module`` in a fresh interpreter, and its peak RSS (KiB)."""
     out = subprocess.run([sys.executable, "-c", SNIPPET.format(mod=module)], check=True,
                          capture_output=True, text=True, env=dict(os.environ), timeout=60)
-    wall, cpu = out.stdout.strip().splitlines()[-1].split()
-    return int(wall), int(cpu)
+    wall, cpu, rss = out.stdout.strip().splitlines()[-1].split()
+    return int(wall), int(cpu), int(rss)
 
 
 def _imports(ctx: Context) -> None:
@@ -43,9 +47,10 @@ def _imports(ctx: Context) -> None:
             continue
         ctx.log(f"{bench_id}: {runs} fresh interpreters")
         import_ns(module)      # warm the file cache
-        wall, cpu = zip(*(import_ns(module) for _ in range(runs)), strict=True)
+        wall, cpu, rss = zip(*(import_ns(module) for _ in range(runs)), strict=True)
         stats = summarise(list(wall), list(cpu))
-        ctx.record(bench_id, group="startup", label=f"import {module} (fresh process)", **stats.as_dict())
+        ctx.record(bench_id, group="startup", label=f"import {module} (fresh process)", **stats.as_dict(),
+                   peak_rss_mib=float(np.median(rss)) / 1024)
 
 
 def _bridge(ctx: Context) -> None:
