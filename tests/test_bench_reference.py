@@ -9,7 +9,7 @@ import pytest
 from deeplocnet.bench import models
 from deeplocnet.bench.candidates import PooledNormals
 from deeplocnet.bench.reference import ReferenceFilter
-from deeplocnet.bench.scenario import make_scenario
+from deeplocnet.bench.scenario import Scenario, make_scenario
 from deeplocnet.runtime import Classifier
 
 
@@ -28,10 +28,20 @@ def test_pooled_normals_are_standard() -> None:
     assert g.standard_normal(3).shape == (3,)                 # small requests drawn as usual
 
 
-@pytest.mark.parametrize("slam", [False, True])
-def test_reference_filter_tracks_the_walk(lut: Classifier, slam: bool) -> None:
+def _clean_walk() -> Scenario:
+    """The benchmark's walk with noise-free free-space RSSI: a filter must track it."""
+    from deeplocnet.runtime import RangingModel
+
     sc = make_scenario(n_aps=12, dim=2, n_steps=30, seed=4)
-    ref = ReferenceFilter(sc.aps, n_particles=1500, mode="sc", classifier=lut, slam=slam,
+    truth = sc.start + np.cumsum(sc.deltas, axis=0)
+    rssi = RangingModel().rssi(np.linalg.norm(truth[:, None] - sc.aps[None], axis=2))
+    return Scenario(sc.aps, sc.start, sc.deltas, rssi)
+
+
+@pytest.mark.parametrize("slam", [False, True])
+def test_reference_filter_tracks_a_clean_walk(lut: Classifier, slam: bool) -> None:
+    sc = _clean_walk()
+    ref = ReferenceFilter(sc.aps, n_particles=1500, mode="nc", classifier=lut, slam=slam,
                           initial_position=sc.start, seed=0)
     pos = sc.start.copy()
     for i in range(30):
@@ -39,6 +49,5 @@ def test_reference_filter_tracks_the_walk(lut: Classifier, slam: bool) -> None:
         pos += delta
         ref.predict(delta)
         ref.update(rssi)
-    assert np.all(np.isfinite(ref.estimate()))
-    # dead reckoning alone keeps it near the truth; the scans must not throw it away
-    assert np.linalg.norm(ref.estimate() - pos) < 10.0
+        assert np.all(np.isfinite(ref.estimate()))
+    assert np.linalg.norm(ref.estimate() - pos) < 2.0
