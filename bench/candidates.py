@@ -33,7 +33,7 @@ import json
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -76,7 +76,7 @@ class PooledNormals(np.random.Generator):
         return out
 
 
-def interleaved(calls: dict[str, Callable[[int], Any]], rounds: int, warmup: int = 5) -> dict[str, float]:
+def interleaved(calls: Mapping[str, Callable[[int], Any]], rounds: int, warmup: int = 5) -> dict[str, float]:
     """Median CPU ms per variant, one call of each in turn, so a change of load hits all alike.
 
     Each call gets its own index (a filter step its own scan) and the order
@@ -124,7 +124,8 @@ def mask_rows(m: int, n: int, rounds: int) -> list[dict[str, Any]]:
     def heaviside(_i: int) -> None:
         np.subtract(p, F32(0.5), out=t)
         np.heaviside(t, F32(1.0), out=t)
-    same = bool(np.array_equal((heaviside(0), t.copy())[1], np.greater_equal(p, F32(0.5)).astype(F32)))
+    heaviside(0)
+    same = bool(np.array_equal(t, np.greater_equal(p, F32(0.5)).astype(F32)))
     times = interleaved({"runtime": heaviside,
                          "greater_equal": lambda _i: np.greater_equal(p, F32(0.5), out=t)}, rounds)
     return [_row(f"mask.m{m}.n{n}.greater_equal", f"hc mask on {m} x {n}", times, "greater_equal",

@@ -40,7 +40,7 @@ class ClassifierFiles:
     model: Path                       # model.npz (MLP)
     lut: Path                         # lut.npz
     origin: str                       # where the network and the LUT came from
-    arrays: dict[str, NDArray[Any]]   # W*, b* float32 and meta (dict), for ONNX / torch
+    arrays: dict[str, Any]            # W*, b* float32 arrays and meta (a dict), for ONNX / torch
 
 
 def n_parameters(layers: list[int]) -> int:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import gc
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -95,7 +95,7 @@ def _done(plan: Plan, s: Samples, spent: int) -> bool:
     return n >= plan.max_runs or spent >= limit or (n >= plan.min_runs and spent >= plan.min_time * 1e9)
 
 
-def time_interleaved(fns: dict[str, Callable[[int], object]], plans: dict[str, Plan], block: int = 4,
+def time_interleaved(fns: Mapping[str, Callable[[int], object]], plans: Mapping[str, Plan], block: int = 4,
                      ) -> dict[str, Stats]:
     """Blocks of ``block`` calls of each ``fns[name](i)`` in turn, each until ``plans[name]`` is met."""
     for name, fn in fns.items():
