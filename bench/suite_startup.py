@@ -6,8 +6,8 @@ Import time is wall time of ``import deeplocnet.runtime`` in a fresh
 interpreter (numpy included: a phone app pays for both), median of several
 processes started with the same thread settings; ``import.numpy`` alone is
 shown for scale. ``peak_rss_mib`` is the child's peak resident set after
-the import (Linux ``ru_maxrss``): the interpreter, numpy and the runtime,
-before any filter exists. The bridge rows come from
+the import (Linux ``VmHWM``; 0 elsewhere): the interpreter, numpy and the
+runtime, before any filter exists. The bridge rows come from
 ``deeplocnet.android_stub.bench_bridge`` when it exists; any failure there
 skips the rows with a note rather than stopping the benchmark.
 """
@@ -22,9 +22,13 @@ import numpy as np
 from deeplocnet.bench.context import Context
 from deeplocnet.bench.timing import summarise
 
-SNIPPET = ("import time, resource; t, c = time.perf_counter_ns(), time.process_time_ns(); import {mod}; "
-           "print(time.perf_counter_ns() - t, time.process_time_ns() - c, "
-           "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+# VmHWM, not ru_maxrss: Linux carries ru_maxrss across exec, so a child of a big process inherits it
+SNIPPET = ("import time; t, c = time.perf_counter_ns(), time.process_time_ns(); import {mod}; "
+           "w, u = time.perf_counter_ns() - t, time.process_time_ns() - c\n"
+           "try:\n    hwm = next(int(x.split()[1]) for x in open('/proc/self/status')\n"
+           "               if x.startswith('VmHWM'))\n"
+           "except (OSError, StopIteration):\n    hwm = 0\n"
+           "print(w, u, hwm)")
 BRIDGE_PARTICLES = 1000
 
 
