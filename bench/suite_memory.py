@@ -15,6 +15,10 @@ Per configuration (ids as in suite_filters, e.g. ``fs.sc.3d.n3000.m45``):
 - ``peak``: tracemalloc peak from construction through 20 steps: the most
   the filter ever needs (the one figure comparable with the reference,
   which allocates its temporaries afresh every step; 5 steps for it);
+- ``lut_table``: the LUT's table, loaded before the filter is built (so in
+  none of the above; the runtime's ``nbytes`` does count it);
+- ``footprint``: ``peak`` + ``lut_table``, what a phone holds for one filter
+  and its classifier;
 - ``rss_growth``: resident-set growth over 1000 steps, without tracemalloc
   (the operating system's view; not deterministic, never gated by
   ``--check memory``); only for the RSS_CONFIGS (1000 steps of 10,000
@@ -36,7 +40,8 @@ from deeplocnet.bench.scenario import make_scenario
 from deeplocnet.bench.suite_filters import config_id, make_filter, make_reference
 
 MIB = 2.0**20
-METRICS = ("nbytes", "construct_peak", "working_set", "step_peak", "step_growth", "peak", "rss_growth")
+METRICS = ("nbytes", "construct_peak", "working_set", "step_peak", "step_growth", "peak", "lut_table",
+           "footprint", "rss_growth")
 QUICK = [("fs", 3000, 45, 3, "sc"), ("pf", 3000, 20, 2, "sc"), ("fs", 3000, 20, 2, "sc")]
 FULL = QUICK + [("pf", 10_000, 45, 3, "sc"), ("fs", 10_000, 45, 3, "sc")]
 REF_METRICS = ("nbytes", "construct_peak", "peak")
@@ -99,6 +104,8 @@ def _traced(kind: str, n: int, m: int, dim: int, mode: str, ctx: Context) -> dic
             overall, peak = max(overall, top), max(peak, top - now)
         out["step_peak"] = peak
         out["peak"] = overall - base
+        out["lut_table"] = float(lut.table.nbytes)
+        out["footprint"] = out["peak"] + out["lut_table"]
         before = tracemalloc.get_traced_memory()[0]
         for i in range(21, 21 + GROWTH_STEPS):
             step(f, i)
