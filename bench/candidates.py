@@ -22,6 +22,10 @@ of every sc step: the per-pair NLOS draw ``rng.standard_normal(out=t)`` in
   ``heaviside`` (heaviside has no SIMD loop; the comparison casts through
   numpy's 8192-element buffer, about 9 KiB traced, not a full-size
   temporary). Same values.
+- ``lut256`` / ``lut512``: a smaller LUT tabulated from the same network
+  (uniform in log1p, 0-200 m) instead of the shipped table: gathers from a
+  table that fits in L2, a few MiB less to hold; the max error against the
+  network on random pairs is reported for each table.
 - ``tiled``: the runtime's general LUT path over a few AP rows at a time
   (about 16k pairs), a proxy for tiling a step so its buffers stay in L2.
 """
@@ -116,6 +120,33 @@ def lut_rows(lut: Any, m: int, n: int, rounds: int) -> list[dict[str, Any]]:
                  times, "tiled")]
 
 
+def lut_size_rows(files: Any, lut: Any, rounds: int, m: int = 20, n: int = 3000) -> list[dict[str, Any]]:
+    """The filters' LUT call with the LUT in use vs 256 x 256 and 512 x 512 tables of the same network."""
+    from pathlib import Path
+
+    from deeplocnet.bench.models import write_lut
+    from deeplocnet.runtime import Classifier
+
+    rng = np.random.default_rng(9)
+    de = (rng.random((m, n)) * 40).astype(F32)
+    dr = (rng.random((m, 1)) * 40).astype(F32)
+    x = (rng.random((20_000, 2)) * 60).astype(F32)
+    exact = Classifier.load(files.model).p_los(x[:, 0], x[:, 1])
+    tables = {"runtime": lut}
+    work = Path(tempfile.mkdtemp(prefix="deeplocnet-lut-"))
+    for nodes in (256, 512):
+        tables[f"lut{nodes}"] = Classifier.load(write_lut(files.model, work / f"lut{nodes}.npz", nodes=nodes))
+    out = np.empty_like(de)
+    for t in tables.values():
+        t.reserve(m * n, m)
+    err = {k: float(np.abs(t.p_los(x[:, 0], x[:, 1]) - exact).max()) for k, t in tables.items()}
+    times = interleaved({k: (lambda _i, t=t: t.p_los(de, dr, out=out)) for k, t in tables.items()}, rounds)
+    shape = "x".join(str(v) for v in lut.table.shape)
+    return [_row(f"lut.size.{k}", f"filters' LUT call, {m} x {n}: {shape} table -> {k}", times, k,
+                 table_mib_runtime=lut.table.nbytes / 2**20, table_mib=tables[k].table.nbytes / 2**20,
+                 max_err_runtime=err["runtime"], max_err=err[k]) for k in ("lut256", "lut512")]
+
+
 def mask_rows(m: int, n: int, rounds: int) -> list[dict[str, Any]]:
     """The LOS mask: subtract + heaviside (the runtime) vs greater_equal into the float buffer."""
     p = np.random.default_rng(7).random((m, n)).astype(F32)
@@ -168,8 +199,9 @@ def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> lis
             for name in ("PooledNormals", "PerAPNormals")]
 
 
-def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100) -> list[dict[str, Any]]:
-    rows = []
+def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, files: Any = None,
+        ) -> list[dict[str, Any]]:
+    rows = lut_size_rows(files, lut, rounds) if files is not None else []
     for m, n in ((20, 3000), (20, 10_000)):
         rows += lut_rows(lut, m, n, rounds)
     rows += mask_rows(20, 3000, rounds)
@@ -188,13 +220,16 @@ def main(argv: list[str] | None = None) -> int:
 
     ctx = Context(quick=False, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-cand-"))
     configs = [("pf", 3000, 20, 2), ("fs", 3000, 20, 2), ("pf", 3000, 45, 3), ("fs", 3000, 45, 3)]
-    rows = run(configs, ctx.lut, rounds=args.rounds)
+    rows = run(configs, ctx.lut, rounds=args.rounds, files=ctx.files)
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0
     print(f"{'id':40} {'runtime':>10} {'candidate':>10} {'speed-up':>9}")
     for r in rows:
         extra = f"  same values: {r['same_values']}" if "same_values" in r else ""
+        if "max_err" in r:
+            extra = (f"  table {r['table_mib_runtime']:.2f} -> {r['table_mib']:.2f} MiB, max err "
+                     f"{r['max_err_runtime']:.4f} -> {r['max_err']:.4f}")
         if "ess_runtime" in r:
             extra = f"  median ESS {r['ess_runtime']:.0f} -> {r['ess_candidate']:.0f}"
         print(f"{r['id']:40} {r['runtime_ms']:8.3f}ms {r['candidate_ms']:8.3f}ms {r['speedup']:8.2f}x{extra}")
