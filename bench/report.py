@@ -92,19 +92,24 @@ def markdown(report: dict[str, Any]) -> str:
     """The report as Markdown tables (classifier, filters, memory, start-up, budgets) for docs/."""
     rows = {r["id"]: r for r in report["results"]}
 
+    multi = {"classifier.ort2."} | ({"classifier.torch."} if report.get("threads", 1) > 1 else set())
+
     def t(bid: str, cpu_only: bool = False) -> str:
         r = rows.get(bid)
         if r is None:
             return ""
         if "skipped" in r:
             return "skipped"
-        head = _ms(r.get("cpu_median_ms", r["median_ms"]))
+        # CPU time counts the calling thread only: multi-threaded rows show wall time
+        wall = any(bid.startswith(p) for p in multi)
+        head = _ms(r["median_ms"] if wall else r.get("cpu_median_ms", r["median_ms"]))
         return head if cpu_only else f"{head} ({_ms(r.get('p90_ms'))})"
 
     parts = []
     from deeplocnet.bench.suite_classifier import BACKENDS, BATCHES
 
-    parts.append("Classifier, CPU median (wall p90) per call:\n\n" + _md(
+    parts.append("Classifier, CPU median (wall p90) per call; multi-threaded rows (onnxruntime 2 threads) "
+                 "show the wall median, as CPU time counts only the calling thread:\n\n" + _md(
         ["backend"] + [f"batch {n:,}" for n in BATCHES],
         [[label] + [t(f"classifier.{b}.b{n}") for n in BATCHES] for b, label in BACKENDS.items()]
         + [["paper: network D, one call per pair", t("paper.pair_call"), "", ""]]))
