@@ -5,8 +5,12 @@
     ctx.record(id, group=..., label=..., **fields)   # appends one result row
 
 A result row is a dict with ``id``, ``group`` and ``label``; timings add
-``median_ms``, ``p90_ms``, ``min_ms`` and ``runs``; other measurements add
-``value`` and ``unit``. Rows that could not run carry ``skipped`` (the reason).
+``median_ms``, ``p90_ms``, ``min_ms`` (wall), ``cpu_median_ms``,
+``cpu_p90_ms`` (the calling thread's CPU time) and ``runs``; other
+measurements add ``value`` and ``unit``. Rows that could not run carry
+``skipped`` (the reason). Ids: ``classifier.<backend>.b<batch>``,
+``<pf|fs>.<mode>.<2|3>d.n<N>.m<M>`` and ``ref.`` + the same,
+``memory.<filter id>.<metric>``, ``import.<runtime|numpy>``, ``bridge.*``.
 """
 
 from __future__ import annotations
