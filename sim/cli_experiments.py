@@ -51,13 +51,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def write_plots(layout: str, ini: str, runs: dict[Any, Any], summary: dict[str, Any], out: str,
-                dims: tuple[int, ...]) -> list[str]:
+                dims: tuple[int, ...], with_paper: bool = True, label: str = "") -> list[str]:
     from deeplocnet.sim import plots_experiments as P
 
     lay = load_layout(layout, ini)
     files = []
     for d in dims:
-        files.append(P.box_plot(summary, os.path.join(out, f"box_{d}d.png"), dim=d))
+        n = len(next(iter(summary.values()))["rmse_m"]["per_trial"])
+        files.append(P.box_plot(summary, os.path.join(out, f"box_{d}d.png"), dim=d, with_paper=with_paper,
+                                title=f"{d}D Office{label}: localisation RMSE over {n} trials"))
         files.append(P.error_plot(runs, os.path.join(out, f"errors_{d}d.png"), dim=d))
     if 2 in dims:
         files.append(P.trajectory_plot(lay, runs, os.path.join(out, "traj_2d.png"), dim=2))
@@ -89,11 +91,17 @@ def run(args: argparse.Namespace) -> int:
               "seed": args.seed, "classifier": clf_text, "jobs": args.jobs,
               "crlb_sigma_db": world.effective_sigma_db, "wall_time_s": round(wall, 1)}
     with open(os.path.join(args.out, "table2.md"), "w") as fh:
-        fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}, {cfg.n_particles} particles, "
-                 f"seed {args.seed}, {wall:.0f} s on {args.jobs} processes.\n")
+        extra = ", odometry noise on the step fed" if cfg.odometry_noise and cfg.preset == "paper" else ""
+        lo, hi = cfg.measurement_std_range_m
+        fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}{extra}, likelihood std "
+                 f"U[{lo:g}, {hi:g}] m, {cfg.n_particles} particles, seed {args.seed}, "
+                 f"{wall:.0f} s on {args.jobs} processes.\n")
     with open(os.path.join(args.out, "table2.json"), "w") as fh:
         json.dump(json_clean({"config": config, "cells": summary}), fh, indent=1)
-    files = [] if args.no_plots else write_plots(args.layout, args.ini, runs, summary, args.out, dims)
+    label = "" if cfg.preset == "paper" and not cfg.odometry_noise else (
+        f", {cfg.preset} preset" if cfg.preset != "paper" else ", noisy odometry")
+    files = [] if args.no_plots else write_plots(args.layout, args.ini, runs, summary, args.out, dims,
+                                                 with_paper=cfg.preset == "paper", label=label)
     if args.json:
         print(json.dumps(json_clean({"config": config, "cells": summary, "files": files}), indent=1))
     else:

@@ -38,7 +38,8 @@ def _walls(ax: Any, lay: Layout) -> None:
                 ls=":" if door else "-", zorder=1)
 
 
-def box_plot(summary: dict[str, dict[str, Any]], path: str | os.PathLike[str], *, dim: int) -> str:
+def box_plot(summary: dict[str, dict[str, Any]], path: str | os.PathLike[str], *, dim: int,
+             with_paper: bool = True, title: str | None = None) -> str:
     """RMSE over trials per cell of one dimension, with the paper's mean as a black tick."""
     cells = [(k, s) for k, s in summary.items() if s["dim"] == dim]
     fig, ax = plt.subplots(figsize=(1.1 * len(cells) + 2.0, 4.0))
@@ -49,13 +50,13 @@ def box_plot(summary: dict[str, dict[str, Any]], path: str | os.PathLike[str], *
         patch.set_facecolor(MODE_COLOURS.get(s["mode"], "0.7"))
         patch.set_alpha(0.55)
     for i, (_, s) in enumerate(cells, start=1):
-        if s["paper_rmse_m"] is not None:
+        if with_paper and s["paper_rmse_m"] is not None:
             ax.plot([i - 0.3, i + 0.3], [s["paper_rmse_m"]] * 2, "k-", lw=2,
                     label="paper (mean)" if i == 1 else None)
         ax.plot(i, s["rmse_m"]["mean"], "wD", mec="k", ms=5, label="ours (mean)" if i == 1 else None)
     n = len(data[0]) if data else 0
     ax.set_ylabel("RMSE over a walk (m)")
-    ax.set_title(f"{dim}D Office: localisation RMSE over {n} trials")
+    ax.set_title(title or f"{dim}D Office: localisation RMSE over {n} trials")
     ax.grid(axis="y", alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     return _save(fig, path)

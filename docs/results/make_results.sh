@@ -14,7 +14,7 @@ deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --out "$
 deeplocnet experiments "${OFFICE[@]}" --preset realistic --dims 2 --trials 50 --seed 1 --model "$M" \
     --out "$OUT/realistic"
 # the same with odometry noise added to the step fed (the authors feed the true step)
-deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise --no-plots \
+deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise \
     --out "$OUT/odometry_noise"
 # and with a physical likelihood std (4 m, about the simulator's LOS ranging spread)
 deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise --measurement-std 4,4 \
