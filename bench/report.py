@@ -126,9 +126,14 @@ def markdown(report: dict[str, Any]) -> str:
         parts.append(f"{name} step (predict + update), CPU medians; sc also in wall time:\n\n" + _md(
             ["dim", "particles", "APs", "nc", "hc", "sc", "sc wall median / p90", "reference sc", "x ref",
              "paper sc (extrap.)", "x paper"], body))
-    mem = [[r["id"].removeprefix("memory."), f"{r['value']:.3f}"] for r in report["results"]
-           if r.get("group") == "memory" and "value" in r]
-    parts.append("Memory, MiB (tracemalloc; rss_growth from the OS):\n\n" + _md(["row", "MiB"], mem))
+    by_cfg: dict[str, dict[str, float]] = {}
+    for r in report["results"]:
+        if r.get("group") == "memory" and "value" in r:
+            cfg, _, metric = r["id"].removeprefix("memory.").rpartition(".")
+            by_cfg.setdefault(cfg, {})[metric] = r["value"]
+    metrics = list(dict.fromkeys(m for v in by_cfg.values() for m in v))
+    mem = [[cfg] + [f"{v[m]:.3f}" if m in v else "" for m in metrics] for cfg, v in by_cfg.items()]
+    parts.append("Memory, MiB (tracemalloc; rss_growth from the OS):\n\n" + _md(["filter"] + metrics, mem))
     start = [[r["label"], t(r["id"]), f"{r['peak_rss_mib']:.1f}" if "peak_rss_mib" in r else ""]
              for r in report["results"] if r.get("group") in ("startup", "bridge")]
     parts.append("Start-up and app bridge, CPU median (wall p90; the bridge reports wall only):\n\n"
