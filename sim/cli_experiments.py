@@ -18,7 +18,14 @@ import time
 from typing import Any
 
 from deeplocnet.sim.cli_localize import add_common, build_config
-from deeplocnet.sim.experiments import grid_cells, json_clean, markdown_table, run_grid, summarise
+from deeplocnet.sim.experiments import (
+    grid_cells,
+    json_clean,
+    markdown_table,
+    paper_comparable,
+    run_grid,
+    summarise,
+)
 from deeplocnet.sim.layout import load_layout
 from deeplocnet.sim.localize import ALGOS, MODES, make_world
 from deeplocnet.sim.localize_models import resolve_classifier
@@ -84,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
     runs = run_grid(args.layout, args.ini, cfg, cells, trials=args.trials, seed=args.seed,
                     model=args.model, jobs=args.jobs)
     wall = time.perf_counter() - t0
-    summary = summarise(runs)
-    table = markdown_table(summary, n_trials=args.trials, with_paper=cfg.preset == "paper")
+    with_paper = paper_comparable(world.layout.name, cfg)
+    summary = summarise(runs, paper=with_paper)
+    table = markdown_table(summary, n_trials=args.trials, with_paper=with_paper)
     os.makedirs(args.out, exist_ok=True)
     config = {**cfg.to_json(), "layout": args.layout, "ini": args.ini, "trials": args.trials,
               "seed": args.seed, "classifier": clf_text, "jobs": args.jobs,
@@ -101,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     label = "" if cfg.preset == "paper" and not cfg.odometry_noise else (
         f", {cfg.preset} preset" if cfg.preset != "paper" else ", noisy odometry")
     files = [] if args.no_plots else write_plots(args.layout, args.ini, runs, summary, args.out, dims,
-                                                 with_paper=cfg.preset == "paper", label=label)
+                                                 with_paper=with_paper, label=label)
     if args.json:
         print(json.dumps(json_clean({"config": config, "cells": summary, "files": files}), indent=1))
     else:

@@ -15,7 +15,7 @@ import json
 import sys
 from typing import Any
 
-from deeplocnet.sim.experiments import Cell, json_clean, run_grid, summarise
+from deeplocnet.sim.experiments import Cell, json_clean, paper_comparable, run_grid, summarise
 from deeplocnet.sim.localize import ALGOS, MODES, PRESETS, LocalizeConfig, make_world
 from deeplocnet.sim.localize_models import resolve_classifier
 
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     cell = Cell(args.dim, args.algo, args.mode)
     runs = run_grid(args.layout, args.ini, cfg, [cell], trials=args.trials, seed=args.seed,
                     model=args.model, jobs=args.jobs, progress=not args.json or sys.stderr.isatty())
-    s = summarise(runs)[cell.label]
+    s = summarise(runs, paper=paper_comparable(world.layout.name, cfg))[cell.label]
     out: dict[str, Any] = {
         "rmse_m": s["rmse_m"], "crlb_m": s["crlb_m"], "rmse_over_crlb": s["rmse_over_crlb"],
         "pcrlb_m": s["pcrlb_m"], "rmse_over_pcrlb": s["rmse_over_pcrlb"],
@@ -102,8 +102,9 @@ def run(args: argparse.Namespace) -> int:
         paper = f", paper {s['paper_rmse_m']:.2f} m" if s["paper_rmse_m"] else ""
         print(f"{cell.label}, {args.trials} trials ({cfg.preset} preset, {cfg.n_particles} particles): "
               f"RMSE mean {r['mean']:.2f} m, median {r['median']:.2f}, std {r['std']:.2f}{paper}")
-        print(f"CRLB (mean over waypoints) {s['crlb_m']:.2f} m, RMSE/CRLB {s['rmse_over_crlb']:.2f}; "
-              f"posterior CRLB {s['pcrlb_m']:.2f} m, RMSE/PCRLB {s['rmse_over_pcrlb']:.1f}")
+        post = (f"posterior CRLB {s['pcrlb_m']:.2f} m, RMSE/PCRLB {s['rmse_over_pcrlb']:.1f}"
+                if s["pcrlb_m"] > 0 else "posterior CRLB 0 (exact odometry from a known start)")
+        print(f"CRLB (mean over waypoints) {s['crlb_m']:.2f} m, RMSE/CRLB {s['rmse_over_crlb']:.2f}; {post}")
         print(f"classifier: {clf_text}")
         if "ap_error_m" in s:
             ap = s["ap_error_m"]

@@ -25,7 +25,8 @@ from deeplocnet.runtime import Classifier
 from deeplocnet.sim.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
 from deeplocnet.sim.localize_models import resolve_classifier
 
-__all__ = ["PAPER_TABLE2", "Cell", "grid_cells", "json_clean", "markdown_table", "run_grid", "summarise"]
+__all__ = ["PAPER_TABLE2", "Cell", "grid_cells", "json_clean", "markdown_table", "paper_comparable",
+           "run_grid", "summarise"]
 
 # Table II of the paper, metres (their single-trial caption notwithstanding: means of 50 trials)
 PAPER_TABLE2: dict[tuple[int, str, str], float] = {
@@ -149,6 +150,11 @@ def _progress(total: int, on: bool) -> Any:
 
 
 # -- summaries ------------------------------------------------------------------------
+def paper_comparable(layout_name: str, cfg: LocalizeConfig) -> bool:
+    """Table II applies to the Office under the paper preset (with or without odometry noise)."""
+    return layout_name == "TA-Office" and cfg.preset == "paper"
+
+
 def json_clean(obj: Any) -> Any:
     """``obj`` with NaN / inf floats as None, so ``json.dumps`` writes valid JSON."""
     if isinstance(obj, float):
@@ -160,8 +166,12 @@ def json_clean(obj: Any) -> Any:
     return obj
 
 
-def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]]) -> dict[str, dict[str, Any]]:
-    """Per cell: RMSE mean / median / std / per-trial, CRLB, ratio, paper's number, AP errors."""
+def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]], *,
+              paper: bool = True) -> dict[str, dict[str, Any]]:
+    """Per cell: RMSE mean / median / std / per-trial, CRLB, ratio, paper's number, AP errors.
+
+    ``paper`` False leaves ``paper_rmse_m`` None (Table II is the Office in the paper's setting).
+    """
     out: dict[str, dict[str, Any]] = {}
     for key, rows in runs.items():
         rmse = np.array([r["rmse_m"] for r in rows])
@@ -179,7 +189,7 @@ def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]]) -> dict[st
             # undefined when the bound is 0 (exact odometry from a known start)
             "rmse_over_pcrlb": (float(np.mean([r["rmse_m"] / r["pcrlb_m"] for r in rows]))
                                 if all(r["pcrlb_m"] > 0 for r in rows) else math.nan),
-            "paper_rmse_m": PAPER_TABLE2.get(key),
+            "paper_rmse_m": PAPER_TABLE2.get(key) if paper else None,
             "n_heard_mean": float(np.mean([r["n_heard_mean"] for r in rows])),
         }
         if key[1] == "fastslam":
