@@ -81,6 +81,22 @@ def machine() -> dict[str, Any]:
     }
 
 
+def revision() -> dict[str, Any]:
+    """The checkout measured: HEAD and whether runtime/ has uncommitted changes (None outside git)."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "runtime"],
+                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return {"head": None, "runtime_dirty": None}
+    return {"head": head, "runtime_dirty": bool(dirty)}
+
+
 def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, ...] = ()) -> dict[str, Any]:
     start = time.perf_counter()
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
@@ -123,7 +139,7 @@ def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, .
     return {
         "schema": SCHEMA, "quick": quick, "threads": threads, "scope": scope, "only": list(only),
         "started_utc": started, "duration_s": round(time.perf_counter() - start, 2),
-        "argv": sys.argv[1:], "machine": info,
+        "argv": sys.argv[1:], "machine": info, "revision": revision(),
         "classifier": classifier,
         "results": ctx.rows, "headline": headline, "notes": notes, "skipped": skipped,
     }
