@@ -30,7 +30,8 @@ THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VE
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer configurations and runs (under a minute)")
     parser.add_argument("--threads", type=int, choices=(1, 2), default=1,
-                        help="BLAS / onnxruntime-free / torch threads for the run (default 1, as budgeted)")
+                        help="threads for numpy's BLAS and torch (onnxruntime is timed at 1 and 2 "
+                             "either way); default 1, as budgeted")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     parser.add_argument("--check", nargs="?", const="all", choices=("all", "memory", "timing"), default=None,
                         help="exit 1 if a budget (all, memory or timing) is broken beyond its margin")
@@ -71,6 +72,19 @@ def _measure(args: argparse.Namespace) -> dict[str, Any]:
     return report
 
 
+def _check_only(only: str) -> None:
+    prefixes = [p.strip() for p in only.split(",") if p.strip()]
+    if not prefixes:                      # (the catalogue imports numpy: only when needed)
+        return
+    from deeplocnet.bench.runner import catalogue
+
+    known = catalogue()
+    for prefix in prefixes:
+        if not any(i.startswith(prefix) for i in known):
+            raise ValueError(f"--only {prefix!r} matches no benchmark id (ids look like pf.sc.2d.n3000.m20, "
+                             "classifier.lut.b60000, memory.fs..., import.runtime)")
+
+
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -79,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
     path = Path(args.budgets) if args.budgets else budget_file.PATH
     budgets = budget_file.load(path)      # a broken budget file fails before minutes of measuring
+    _check_only(args.only)
     if os.environ.get(WORKER_ENV) == "1":
         report = _measure(args)           # the parent renders and checks
         print(json.dumps(report))

@@ -91,3 +91,8 @@ def test_check_fails_beyond_the_margin(tmp_path: Path, capsys: pytest.CaptureFix
     report = json.loads(out.out)
     assert report["check"] == {"scope": "timing", "passed": False, "failed": ["import.numpy"]}
     assert "budget import.numpy median_ms" in out.err
+
+
+def test_unknown_only_prefix_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["bench", "--only", "nosuch"]) == 2
+    assert "matches no benchmark id" in capsys.readouterr().err
