@@ -76,3 +76,17 @@ def test_stand_in_spreads_p_los(arrays: dict, tmp_path: Path) -> None:
     p = mlp.p_los(x[:, 0], x[:, 1])
     assert 0.3 < float(np.mean(p >= 0.5)) < 0.7
     assert float(p.min()) < 0.2 and float(p.max()) > 0.8
+
+
+def test_missing_backend_skips_its_rows(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from deeplocnet.bench import suite_classifier
+    from deeplocnet.bench.context import Context
+
+    def no_ort(*_args: object, **_kw: object) -> None:
+        raise ImportError("No module named 'onnxruntime'", name="onnxruntime")
+
+    monkeypatch.setattr(models, "ort_session", no_ort)
+    ctx = Context(quick=True, threads=1, workdir=str(tmp_path), only=("classifier.ort1",))
+    suite_classifier.run(ctx)
+    assert [r["id"] for r in ctx.rows] == [f"classifier.ort1.b{n}" for n in suite_classifier.BATCHES]
+    assert all(r["skipped"] == "not installed (onnxruntime)" for r in ctx.rows)
