@@ -1,4 +1,4 @@
-"""A stand-in LOS/NLOS classifier for tests and for runs without a trained model.
+"""Which classifier a run uses: the shipped model, a file, or an analytic stand-in.
 
     clf = ratio_rule_classifier()            # a LUT classifier, no training needed
     clf, text = resolve_classifier("default")   # or "ratio-rule", or a path

@@ -19,8 +19,8 @@ the odometry at those rows onto the fixes gives heading and start.
 
 Stale readings: a phone's scan list repeats cached entries. A reading equal
 to that AP's previous reading is not a new measurement and is not fed again
-(``fresh_only``); in trial 1 only 5 of 48 rows carry fresh readings and one
-of those (row 19) is entirely a cached copy of row 7, so 4 scans are used.
+(``fresh_only``); in trial 1 only 5 of 48 rows differ from the row before,
+and one of those (row 19) holds nothing but row 7's values, so 4 scans are used.
 Feeding the stale rows would pin the estimate where the last scan was.
 
 Geometry: the filter runs in 3D with z pinned at ``height_m`` (motion std
