@@ -217,6 +217,8 @@ def choose_grid(
                 nodes = None
                 continue  # fails on the random points already: no need to refine
             g = _full(fn, transform, de_max, dr_max, (n, n), rand, table)
+            if g.max_error > target and n != GRID_SIZES[-1]:
+                g = _grow_one_axis(fn, g, target, rand) or g
             if g.max_error <= target:
                 g = _shrink(g, target, rand)
                 if best is None or best.max_error > target or g.p_los.size < best.p_los.size:
@@ -248,6 +250,37 @@ def _full(
     dr_f = make_axis(dr_max, 2 * shape[1] - 1, transform)
     fine = (de_f, dr_f, tabulate(fn, de_f, dr_f))
     return _measure(transform, de_a, dr_a, table, fine, rand)
+
+
+def _grow_one_axis(fn: PLos, g: Grid, target: float, rand: tuple[NDArray[np.float64], ...]) -> Grid | None:
+    """Refine only the axis whose edge midpoints are off, if the other is fine.
+
+    At an edge midpoint bilinear interpolation is the mean of two nodes, so
+    each axis's own error is read off the refined table for free. Doubling
+    one axis evaluates half the nodes that doubling both would.
+    """
+    assert g.refined is not None
+    de_f, dr_f, fine = g.refined
+    table = fine[::2, ::2]
+    err_de = float(np.abs(fine[1::2, ::2] - 0.5 * (table[:-1] + table[1:])).max())
+    err_dr = float(np.abs(fine[::2, 1::2] - 0.5 * (table[:, :-1] + table[:, 1:])).max())
+    if (err_de > target) == (err_dr > target):
+        return None  # both axes (or, oddly, neither) need it: the square ladder step
+    t = g.axis_transform
+    if err_dr > target:  # (n_de, 2 n_dr - 1) nodes; refined: (2 n_de - 1, 4 n_dr - 3)
+        dr_r = make_axis(float(dr_f[-1]), 2 * dr_f.size - 1, t)
+        refined = np.empty((de_f.size, dr_r.size))
+        refined[:, ::2] = fine
+        refined[:, 1::2] = tabulate(fn, de_f, dr_r[1::2])
+        de_a, dr_a, nodes, axes = g.de_axis, dr_f, fine[::2, :], (de_f, dr_r)
+    else:
+        de_r = make_axis(float(de_f[-1]), 2 * de_f.size - 1, t)
+        refined = np.empty((de_r.size, dr_f.size))
+        refined[::2, :] = fine
+        refined[1::2, :] = tabulate(fn, de_r[1::2], dr_f)
+        de_a, dr_a, nodes, axes = de_f, g.dr_axis, fine[:, ::2], (de_r, dr_f)
+    c = _measure(t, de_a, dr_a, nodes, (axes[0], axes[1], refined), rand)
+    return c if c.max_error <= target else None
 
 
 def _shrink(g: Grid, target: float, rand: tuple[NDArray[np.float64], ...]) -> Grid:

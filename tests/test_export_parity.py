@@ -162,3 +162,19 @@ def test_identity_transform_model_exports_too(tmp_path) -> None:
     assert parity.check_npz(tmp_path / "m.npz", ref, x).ok
     ops = {n.op_type for n in onnx.load(tmp_path / "m.onnx").graph.node}
     assert "Log" not in ops and "Sub" in ops and "Div" in ops
+
+
+def test_growing_one_axis_matches_a_direct_measurement() -> None:
+    def p(de, dr):  # steep along dr only: the chooser should refine dr alone
+        return 1.0 / (1.0 + np.exp((np.log1p(dr) - 0.2 * np.log1p(de) - 2.0) * 12.0))
+
+    pts = lut.random_points(60.0, 1000.0, 20_000, seed=0)
+    rand = (*pts, lut.evaluate(p, *pts))
+    square = lut._full(p, "log1p", 60.0, 1000.0, (65, 65), rand)
+    grown = lut._grow_one_axis(p, square, 6e-3, rand)
+    direct = lut._full(p, "log1p", 60.0, 1000.0, (65, 129), rand)
+    assert square.max_error > 6e-3 and grown is not None and grown.p_los.shape == (65, 129)
+    np.testing.assert_allclose(grown.p_los, direct.p_los, atol=1e-7)
+    assert grown.max_error == pytest.approx(direct.max_error, abs=1e-7)
+    assert grown.n_points == direct.n_points
+    assert lut._grow_one_axis(p, square, 1e-9, rand) is None  # still over: no shortcut
