@@ -14,7 +14,8 @@ building-scale distances are covered) and ``dr`` in [0, 1000] m (free-space
 range of a -100 dBm reading at 0 dBm and 2.4 GHz is about 977 m; no phone
 reports weaker). The grid is the one with the fewest nodes among the
 ``2^k + 1``-per-axis ladder (``n_de`` and ``n_dr`` may differ) whose max
-error against the network is below ``SAFETY * tolerance``. The error is
+error against the network is below ``SAFETY * tolerance`` (a square grid
+that fails along one axis only has that axis doubled first). The error is
 measured at every node of the grid refined twice (which holds every cell
 centre and edge midpoint) and at 100,000 random points, half uniform in
 metres and half uniform in log1p.
