@@ -8,8 +8,9 @@
 
 Every writer is atomic (temp name, then rename) and returns the ``meta`` it
 wrote. Parity checks live in :mod:`deeplocnet.export.parity`; the command
-line is :mod:`deeplocnet.export.cli`. Only ``onnx_export``, ``torch_model``
-and ``mobile`` import torch / onnx; the rest needs numpy alone.
+line is :mod:`deeplocnet.export.cli`. ``onnx_export``, ``torch_model``,
+``mobile`` and the parity reference need torch / onnx; ``write_model_npz``
+needs numpy alone, and ``write_lut`` uses torch only to tabulate faster.
 """
 
 from deeplocnet.export.lut import write_lut

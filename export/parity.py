@@ -7,7 +7,8 @@
 
 Bounds: torch vs onnxruntime vs numpy within ``PARITY_TOL`` (1e-5) on every
 probability; the LUT within the tolerance stored in its ``meta`` (2e-3) at
-fresh random points and at every cell centre and edge midpoint; the
+fresh random points and at every cell centre (the export itself measured
+every node of the twice-refined grid); the
 ``parameters`` in ``meta`` equal to the arrays' sizes.
 """
 
