@@ -5,8 +5,8 @@ Each subcommand lives in the package that owns the job, as a module with
 when their subcommand runs, so ``deeplocnet demo`` never loads torch.
 
 Errors a user can fix (bad file, bad value) are raised as ``ValueError`` or
-``OSError`` and printed here as one line; set ``DEEPLOCNET_TRACEBACK=1`` to
-see the traceback instead.
+``OSError`` and printed here as one line (exit 2); anything else prints one
+line too (exit 3). Set ``DEEPLOCNET_TRACEBACK=1`` to see the traceback.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import argparse
 import importlib
 import os
 import sys
+from collections.abc import Callable
 
 from deeplocnet import __version__
 
@@ -48,23 +49,37 @@ def _usage() -> str:
     )
 
 
+def guarded(prog: str, call: Callable[[], int | None]) -> int:
+    """Run ``call``; a user error (ValueError, OSError, KeyError) prints one line, exit 2.
+
+    Anything else (a bug or a library failure) also prints one line, exit 3;
+    ``DEEPLOCNET_TRACEBACK=1`` re-raises instead, to see the traceback.
+    """
+    try:
+        return int(call() or 0)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if os.environ.get("DEEPLOCNET_TRACEBACK"):
+            raise
+        text = str(exc).strip()
+        msg = text.splitlines()[0][:300] if text else type(exc).__name__
+        if isinstance(exc, (ValueError, OSError, KeyError)):
+            print(f"{prog}: error: {msg}", file=sys.stderr)
+            return 2
+        print(f"{prog}: error: {type(exc).__name__}: {msg} "
+              "(DEEPLOCNET_TRACEBACK=1 shows the traceback)", file=sys.stderr)
+        return 3
+
+
 def run_command(prog: str, module_name: str, argv: list[str], description: str) -> int:
-    """Parse ``argv`` for one command module and run it, turning user errors into one line."""
+    """Parse ``argv`` for one command module and run it under :func:`guarded`."""
     module = importlib.import_module(module_name)
     parser = argparse.ArgumentParser(prog=prog, description=description)
     module.add_arguments(parser)
     args = parser.parse_args(argv)
-    try:
-        return int(module.run(args) or 0)
-    except (ValueError, OSError, KeyError) as exc:
-        if os.environ.get("DEEPLOCNET_TRACEBACK"):
-            raise
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"{prog}: error: {msg}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+    return guarded(prog, lambda: module.run(args))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,6 +25,8 @@ from typing import Any
 
 from deeplocnet.export._io import temp_name
 
+from deeplocnet.cli import guarded
+
 FORMATS = ("onnx", "npz", "lut")
 NAMES = {
     "onnx": "model.onnx",
@@ -293,27 +295,7 @@ def _print(report: dict[str, Any], as_json: bool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except (ValueError, OSError, KeyError) as exc:
-        if os.environ.get("DEEPLOCNET_TRACEBACK"):
-            raise
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"export-model: error: {msg}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("export-model: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a bug or a library failure: still one line, still no files
-        if os.environ.get("DEEPLOCNET_TRACEBACK"):
-            raise
-        first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else ""
-        print(
-            f"export-model: error: {type(exc).__name__}: {first} "
-            "(DEEPLOCNET_TRACEBACK=1 shows the traceback)",
-            file=sys.stderr,
-        )
-        return 3
+    return guarded("export-model", lambda: run(args))
 
 
 if __name__ == "__main__":
