@@ -343,7 +343,7 @@ def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[s
         "de_max": float(g.de_axis[-1]),
         "dr_max": float(g.dr_axis[-1]),
         "shape": list(g.p_los.shape),
-        "units": "m",
+        "units": str(source_meta.get("units", "m")),
         "source": jsonable(source_meta),
     }
     return {

@@ -290,7 +290,7 @@ def _meta(ckpt: dict[str, Any], layers: list[int], temperature: float, origin: s
         "arch": str(ckpt["arch"]),
         "layers": layers,
         "parameters": 0,  # set from the arrays by the caller
-        "units": "m",
+        "units": str(data.get("units", "m")),  # the authors' CSV trains in their map units
         "input_transform": ckpt["input_transform"],
         "input_offset": jsonable(ckpt["input_offset"]),
         "input_scale": jsonable(ckpt["input_scale"]),

@@ -115,3 +115,13 @@ def test_npz_with_wrong_parameter_count_is_refused(tmp_path) -> None:
     np.savez(tmp_path / "bad.npz", **arrays)
     with pytest.raises(ValueError, match="parameters"):
         load_source(tmp_path / "bad.npz")
+
+
+def test_units_of_the_training_data_reach_the_model_file(tmp_path) -> None:
+    """A model trained on the authors' map-unit CSV must not be labelled as metres."""
+    ckpt = random_checkpoint([2, 8, 2], seed=2)
+    ckpt["training_data"]["units"] = "deeplocnet-map-units"
+    meta = write_model_npz(ckpt, tmp_path / "model.npz")
+    with np.load(tmp_path / "model.npz", allow_pickle=False) as z:
+        stored = json.loads(str(z["meta"]))
+    assert meta["units"] == stored["units"] == "deeplocnet-map-units"
