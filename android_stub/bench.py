@@ -20,9 +20,10 @@ import time
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.android_stub.bridge import Bridge
 from deeplocnet.runtime import RangingModel
-from numpy.typing import NDArray
 
 
 def corridor_aps(n_aps: int) -> NDArray[np.float64]:

@@ -34,6 +34,8 @@ import sys
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.android_stub.protocol import (
     Config,
     Message,
@@ -45,7 +47,6 @@ from deeplocnet.android_stub.protocol import (
     parse_line,
 )
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
-from numpy.typing import NDArray
 
 DEFAULT_FREQUENCY_MHZ = 2437.0  # 2.4 GHz channel 6
 DEFAULTS = {

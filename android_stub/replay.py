@@ -25,8 +25,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from deeplocnet.android_stub.bridge import Bridge
 from numpy.typing import NDArray
+
+from deeplocnet.android_stub.bridge import Bridge
 
 
 @dataclass

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
 from deeplocnet.bench.context import Context
 from deeplocnet.bench.timing import Plan, time_calls
 
@@ -63,6 +64,7 @@ def _callers(ctx: Context, backend: str) -> Callable[[np.ndarray, np.ndarray], C
             return lambda: sess.run(["probs"], {"input": x})
         return ort_call
     import torch
+
     from deeplocnet.bench.models import torch_module
 
     torch.set_num_threads(ctx.threads)

@@ -19,6 +19,7 @@ import subprocess
 import sys
 
 import numpy as np
+
 from deeplocnet.bench.context import Context
 from deeplocnet.bench.timing import summarise
 

@@ -12,9 +12,10 @@ from __future__ import annotations
 import os
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.export.parity import reference_probs
 from deeplocnet.export.source import ExportModel
-from numpy.typing import NDArray
 
 MAX_PAIRS = 200_000
 

@@ -23,9 +23,8 @@ import tempfile
 import time
 from typing import Any
 
-from deeplocnet.export._io import temp_name
-
 from deeplocnet.cli import guarded
+from deeplocnet.export._io import temp_name
 
 FORMATS = ("onnx", "npz", "lut")
 NAMES = {
@@ -171,6 +170,7 @@ def _export(
         rows.append(parity.check_npz(temps["npz"], ref, x, NAMES["npz"]))
     if args.fp16:
         import numpy as np
+
         from deeplocnet.export.npz import _save, model_arrays
 
         _save(model_arrays(model, np.float16), tmp("fp16"), compressed=False)

@@ -30,9 +30,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import TRANSFORMS, ExportModel, load_source
-from numpy.typing import ArrayLike, NDArray
 
 DE_MAX_M = 60.0
 DR_MAX_M = 1000.0
@@ -73,6 +74,7 @@ def as_predictor(source: Any) -> tuple[PLos, dict[str, Any]]:
     model = load_source(source)
     try:  # torch's matmul is about twice numpy's here; both agree to ~1e-6
         import torch
+
         from deeplocnet.export.torch_model import folded_module
     except ImportError:  # pragma: no cover - numpy alone works, just slower
         from deeplocnet.export.npz import predict_proba

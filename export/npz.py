@@ -16,9 +16,10 @@ import os
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import ExportModel, load_source
-from numpy.typing import ArrayLike, NDArray
 
 F32 = np.float32
 

@@ -25,10 +25,11 @@ from typing import Any
 
 import numpy as np
 import onnx
+from numpy.typing import NDArray
+
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import ExportModel, load_source
 from deeplocnet.export.torch_model import folded_module
-from numpy.typing import NDArray
 
 DEFAULT_OPSET = 18
 MIN_OPSET = 17

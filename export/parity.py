@@ -20,10 +20,11 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.export import lut as lutmod
 from deeplocnet.export.npz import predict_proba
 from deeplocnet.export.source import ExportModel, from_npz
-from numpy.typing import NDArray
 
 PARITY_TOL = 1e-5
 N_PARITY = 100_000

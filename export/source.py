@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from deeplocnet.export._io import jsonable
 from numpy.typing import NDArray
 
 from deeplocnet import __version__
+from deeplocnet.export._io import jsonable
 
 CHECKPOINT_FORMAT = "deeplocnet-checkpoint-1"
 SCHEMA = 1

@@ -27,6 +27,7 @@ def random_checkpoint(
     as a trained network's (random initial weights give p_LOS near 0.5).
     """
     import torch
+
     from deeplocnet.export.torch_model import _sequential
 
     gen = torch.Generator().manual_seed(seed)

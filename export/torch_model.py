@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from deeplocnet.export.source import ExportModel, _linear_layers
 from numpy.typing import NDArray
 from torch import nn
+
+from deeplocnet.export.source import ExportModel, _linear_layers
 
 
 def _sequential(layers: list[int]) -> nn.Sequential:

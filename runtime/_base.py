@@ -38,12 +38,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from deeplocnet.runtime import _checks
 from deeplocnet.runtime.classifier import Classifier
 from deeplocnet.runtime.measurement import MeasurementConfig
 from deeplocnet.runtime.ranging import RangingModel
 from deeplocnet.runtime.weights import ResampleWorkspace, normalise, systematic_indices
-from numpy.typing import ArrayLike, NDArray
 
 F32 = np.float32
 # RSSI outside (-150, 0) dBm is no reading a WiFi chip reports: skipped and counted

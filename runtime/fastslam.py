@@ -36,12 +36,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from deeplocnet.runtime import _checks
 from deeplocnet.runtime._base import F32, PARAMETERS_DOC, FilterBase
 from deeplocnet.runtime.classifier import Classifier
 from deeplocnet.runtime.measurement import pair_loglik
 from deeplocnet.runtime.ranging import RangingModel
-from numpy.typing import ArrayLike, NDArray
 
 # smallest AP-particle range used for the Jacobian (the direction is undefined at 0)
 MIN_RANGE_M = 0.1

@@ -28,8 +28,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from deeplocnet.runtime.classifier import Classifier
 from numpy.typing import NDArray
+
+from deeplocnet.runtime.classifier import Classifier
 
 F32 = np.float32
 

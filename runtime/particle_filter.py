@@ -17,9 +17,10 @@ readings, recovery).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.runtime._base import F32, PARAMETERS_DOC, FilterBase
 from deeplocnet.runtime.measurement import pair_loglik
-from numpy.typing import NDArray
 
 
 class ParticleFilter(FilterBase):

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from deeplocnet.runtime import Classifier
 from deeplocnet.sim.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
 from deeplocnet.sim.localize_models import resolve_classifier

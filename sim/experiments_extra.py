@@ -25,6 +25,7 @@ import sys
 from typing import Any
 
 import numpy as np
+
 from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.sim.localize import LocalizeConfig
 from deeplocnet.sim.localize_models import resolve_classifier

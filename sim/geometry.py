@@ -17,8 +17,9 @@ rays never cross. Points are (x, y, z) in metres.
 from __future__ import annotations
 
 import numpy as np
-from deeplocnet.sim.layout import Layout
 from numpy.typing import ArrayLike, NDArray
+
+from deeplocnet.sim.layout import Layout
 
 # Ray parameters this close to the ends are "touching", not crossing.
 _T_EPS = 1e-9

@@ -23,9 +23,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from deeplocnet.sim.geometry import los_exact
 from deeplocnet.sim.layout import Layout
-from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["OccupancyGrid", "los_exact", "label_agreement"]
 

@@ -45,8 +45,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from deeplocnet.sim import materials as mat
 from numpy.typing import NDArray
+
+from deeplocnet.sim import materials as mat
 
 __all__ = ["Layout", "LayoutError", "Slab", "load_layout", "shared_layouts", "default_layouts_dir"]
 

@@ -42,12 +42,13 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from deeplocnet.sim.crlb import posterior_crlb, rss_crlb
 from deeplocnet.sim.layout import Layout, load_layout
 from deeplocnet.sim.propagation import PropagationParams, Propagator, fading_gain_db
 from deeplocnet.sim.trajectory import WalkGrid, random_walk, rx_height_range
-from numpy.typing import NDArray
 
 __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", "PRESETS"]
 

@@ -18,6 +18,7 @@ import os
 import tempfile
 
 import numpy as np
+
 from deeplocnet.runtime.classifier import Classifier
 
 

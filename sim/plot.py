@@ -15,6 +15,7 @@ import os
 from typing import Any
 
 import numpy as np
+
 from deeplocnet.sim.layout import Layout
 from deeplocnet.sim.propagation import PropagationParams, Propagator
 from deeplocnet.sim.trajectory import rx_height_range

@@ -17,6 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
 from deeplocnet.sim.layout import Layout  # noqa: E402
 
 DPI = 100
@@ -110,7 +111,7 @@ def trajectory_plot(lay: Layout, runs: dict[tuple[int, str, str], list[dict[str,
                 ax.plot(r["ap_estimates"][:, 0], r["ap_estimates"][:, 1], "^", mfc="none",
                         color="tab:green", ms=8, label="AP, FS-SC final")
         if truth is not None:
-            ax.plot(truth[:, 0], truth[:, 1], "-", color="tab:blue", lw=2.2, zorder=2, label="truth")
+            ax.plot(truth[:, 0], truth[:, 1], "-", color="tab:blue", lw=6, alpha=0.35, zorder=2, label="truth")
             ax.plot(*truth[0, :2], "o", color="limegreen", ms=9, mec="k", zorder=5)
             ax.plot(*truth[-1, :2], "o", color="red", ms=9, mec="k", zorder=5)
         ax.set_xlim(x0 - 2, x1 + 2)

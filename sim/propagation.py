@@ -38,10 +38,11 @@ from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from deeplocnet.runtime.ranging import free_space_loss_db
 from deeplocnet.sim import materials as mat
 from deeplocnet.sim.layout import Layout
-from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "PropagationParams", "Propagator", "Links", "ShadowingField", "Ar1Shadowing",

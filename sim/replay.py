@@ -37,8 +37,9 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from numpy.typing import ArrayLike, NDArray
+
+from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 
 __all__ = ["ReplayConfig", "ReplayResult", "Trial", "ate", "fresh_readings", "initial_pose",
            "load_trial", "new_scan_rows", "replay", "umeyama", "wifi_fixes"]

@@ -34,6 +34,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.runtime.ranging import RangingModel
 from deeplocnet.sim.dataset import LabelledPairs
 from deeplocnet.sim.labels import OccupancyGrid, label_agreement
@@ -45,7 +47,6 @@ from deeplocnet.sim.trajectory import (
     random_walks,
     rx_height_range,
 )
-from numpy.typing import NDArray
 
 __all__ = ["simulate_pairs", "simulate_dataset", "usable", "SAMPLERS", "LABELS"]
 

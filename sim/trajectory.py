@@ -25,9 +25,10 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from deeplocnet.sim.geometry import ray_wall_hits
 from deeplocnet.sim.layout import Layout
-from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["WalkGrid", "random_walk", "random_walks", "random_positions", "rx_height_range"]
 

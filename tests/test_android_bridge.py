@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+
 from deeplocnet.android_stub import Bridge
 from deeplocnet.android_stub.protocol import ProtocolError, Scan, Step, parse_line
 from deeplocnet.runtime import RangingModel

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
 from deeplocnet.android_stub.bundle import bundle
 
 PROBE = """

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from deeplocnet.android_stub import Bridge
 from deeplocnet.android_stub.bench import bench_bridge, synthetic_session
 from deeplocnet.android_stub.replay import load_xyz, replay, sim2_rmse, trial_lines

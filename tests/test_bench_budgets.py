@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from deeplocnet.bench import budgets
 from deeplocnet.bench.context import SAMPLE_IDS
 from deeplocnet.bench.runner import catalogue

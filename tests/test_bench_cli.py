@@ -7,10 +7,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from deeplocnet.bench.report import table
-from deeplocnet.bench.runner import HEADLINE, SCHEMA, catalogue
 
 from deeplocnet import cli
+from deeplocnet.bench.report import table
+from deeplocnet.bench.runner import HEADLINE, SCHEMA, catalogue
 
 SUBSET = ",".join(["memory.pf.sc.2d.n3000.m20.peak", "classifier.lut.b64", "paper.pair_call",
                    "pf.sc.2d.n1000", "ref.pf.sc.2d.n1000", "import.numpy"])

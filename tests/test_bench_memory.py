@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+
 from deeplocnet.bench import budgets
 from deeplocnet.bench.context import Context
 

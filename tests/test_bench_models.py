@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from deeplocnet.bench import models
 from deeplocnet.runtime import Classifier
 

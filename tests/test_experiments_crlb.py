@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from deeplocnet.sim.crlb import fisher_information, posterior_crlb, rss_crlb, shadowing_b
 
 

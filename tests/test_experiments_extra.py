@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from deeplocnet.sim.experiments_extra import paired, paired_markdown, splice
 
 

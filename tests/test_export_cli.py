@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+
 from deeplocnet.export import cli, parity, source, write_model_npz
 from deeplocnet.export.testing import random_checkpoint
 from deeplocnet.runtime.classifier import Classifier

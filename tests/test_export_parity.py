@@ -8,6 +8,7 @@ import json
 import numpy as np
 import onnx
 import pytest
+
 from deeplocnet.export import lut, parity, write_lut, write_model_npz
 from deeplocnet.export.onnx_export import onnx_predict, write_onnx
 from deeplocnet.export.source import load_source

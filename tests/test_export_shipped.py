@@ -11,6 +11,7 @@ import json
 
 import numpy as np
 import pytest
+
 from deeplocnet.export import parity
 from deeplocnet.export.onnx_export import write_onnx
 from deeplocnet.export.source import default_model_path, load_source

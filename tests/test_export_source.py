@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 import torch
+
 from deeplocnet.export import load_source, predict_proba, write_model_npz
 from deeplocnet.export.source import from_checkpoint
 from deeplocnet.export.testing import random_checkpoint

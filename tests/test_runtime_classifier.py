@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+
 from deeplocnet.runtime import Classifier, LUTClassifier, MLPClassifier
 
 LAYERS = [2, 8, 6, 2]

@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from numpy.typing import NDArray
+
+from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 
 FILTERS = [ParticleFilter, FastSLAM]
 

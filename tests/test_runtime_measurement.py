@@ -15,8 +15,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from numpy.typing import NDArray
+
+from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 
 R = 15.0          # sensing range
 SIGMA_N = 3.0     # the paper's dn ~ N(R, 3^2)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 
 KIB, MIB = 1024, 1024 * 1024

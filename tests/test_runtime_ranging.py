@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from deeplocnet.runtime import RangingModel, free_space_loss_db
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from deeplocnet.runtime import RangingModel, free_space_loss_db
 
 
 def fspl_closed_form(d_m: float, f_mhz: float) -> float:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from deeplocnet.runtime.ranging import RangingModel
 from deeplocnet.sim.dataset import load_pairs
 from deeplocnet.sim.geometry import los_exact

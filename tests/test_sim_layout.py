@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from deeplocnet.sim import materials as mat
 from deeplocnet.sim.layout import LayoutError, load_layout, shared_layouts
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from deeplocnet.sim.layout import Layout, load_layout
 from deeplocnet.sim.propagation import (
     Ar1Shadowing,

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from deeplocnet.sim.geometry import segment_blocked
 from deeplocnet.sim.layout import load_layout, shared_layouts
 from deeplocnet.sim.trajectory import WalkGrid, random_positions, random_walk, rx_height_range

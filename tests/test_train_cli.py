@@ -9,11 +9,10 @@ import pytest
 
 pytest.importorskip("torch")
 
+from deeplocnet.cli import main  # noqa: E402
 from deeplocnet.sim.dataset import save_pairs  # noqa: E402
 from deeplocnet.train.split import main as split_main  # noqa: E402
 from deeplocnet.train.synthetic import separable_pairs  # noqa: E402
-
-from deeplocnet.cli import main  # noqa: E402
 
 
 def _json(capsys: pytest.CaptureFixture[str]) -> dict:

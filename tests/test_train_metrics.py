@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from deeplocnet.train.metrics import (
     classification_metrics,
     confusion,

@@ -24,10 +24,10 @@ import os
 from typing import Any
 
 import numpy as np
-from deeplocnet.train.models import PAPER_UNIT_COUNTS, parameter_count
 from numpy.typing import NDArray
 
 from deeplocnet import __version__
+from deeplocnet.train.models import PAPER_UNIT_COUNTS, parameter_count
 
 FORMAT = "deeplocnet-checkpoint-1"
 _REQUIRED = ("format", "arch", "layers", "state_dict", "input_transform", "input_offset",

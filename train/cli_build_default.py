@@ -50,6 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from deeplocnet.cli import main as cli_main
     from deeplocnet.export import default_model_path
     from deeplocnet.sim.dataset import load_pairs
     from deeplocnet.train.checkpoint import save_checkpoint
@@ -57,8 +58,6 @@ def run(args: argparse.Namespace) -> int:
     from deeplocnet.train.data import describe
     from deeplocnet.train.metrics import json_safe
     from deeplocnet.train.trainer import train_classifier
-
-    from deeplocnet.cli import main as cli_main
 
     os.makedirs(args.work, exist_ok=True)
     out_dir = args.out_dir or str(default_model_path().parent)

@@ -20,6 +20,7 @@ import time
 from typing import Any
 
 import numpy as np
+
 from deeplocnet.sim.dataset import load_pairs
 from deeplocnet.train.cli_train import add_data_arguments
 

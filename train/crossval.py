@@ -26,6 +26,7 @@ import sys
 from typing import Any
 
 import numpy as np
+
 from deeplocnet.sim.dataset import FORMATS, load_pairs
 from deeplocnet.train.cli_build_default import DEFAULT_RECIPE
 from deeplocnet.train.models import ARCHITECTURES

@@ -11,6 +11,7 @@ Filters apply in this order: deduplicate, layouts kept, layouts dropped,
 from __future__ import annotations
 
 import numpy as np
+
 from deeplocnet.sim.dataset import LabelledPairs, deduplicate
 
 

@@ -16,8 +16,9 @@ import os
 from typing import Any, Protocol
 
 import numpy as np
-from deeplocnet.train.transform import InputTransform
 from numpy.typing import ArrayLike, NDArray
+
+from deeplocnet.train.transform import InputTransform
 
 
 class Predictor(Protocol):

@@ -17,6 +17,7 @@ import json
 import sys
 
 import numpy as np
+
 from deeplocnet.sim.dataset import FORMATS, LabelledPairs, load_pairs, save_pairs
 
 

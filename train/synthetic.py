@@ -12,6 +12,7 @@ layout names (``synthetic-0``, ...).
 from __future__ import annotations
 
 import numpy as np
+
 from deeplocnet.sim.dataset import LabelledPairs
 
 

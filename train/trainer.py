@@ -27,12 +27,13 @@ import time
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+
 from deeplocnet.sim.dataset import LabelledPairs
 from deeplocnet.train.checkpoint import make_checkpoint
 from deeplocnet.train.metrics import classification_metrics, expected_calibration_error
 from deeplocnet.train.models import layers_for, parameter_count
 from deeplocnet.train.transform import InputTransform
-from numpy.typing import NDArray
 
 CLASS_WEIGHTS = ("balanced", "none")
 CALIBRATE = ("auto", "always", "never")
@@ -91,8 +92,9 @@ def train_classifier(
 ) -> dict[str, Any]:
     """Train ``arch`` on ``pairs`` and return the checkpoint (see checkpoint.py)."""
     import torch
-    from deeplocnet.train.models import build_mlp
     from tqdm import tqdm
+
+    from deeplocnet.train.models import build_mlp
 
     layers = layers_for(arch)
     _check("epochs", epochs, epochs >= 1, ">= 1")
