@@ -111,7 +111,8 @@ def trajectory_plot(lay: Layout, runs: dict[tuple[int, str, str], list[dict[str,
                 ax.plot(r["ap_estimates"][:, 0], r["ap_estimates"][:, 1], "^", mfc="none",
                         color="tab:green", ms=8, label="AP, FS-SC final")
         if truth is not None:
-            ax.plot(truth[:, 0], truth[:, 1], "-", color="tab:blue", lw=6, alpha=0.35, zorder=2, label="truth")
+            ax.plot(truth[:, 0], truth[:, 1], "-", color="tab:blue", lw=6, alpha=0.35, zorder=2,
+                    label="truth")
             ax.plot(*truth[0, :2], "o", color="limegreen", ms=9, mec="k", zorder=5)
             ax.plot(*truth[-1, :2], "o", color="red", ms=9, mec="k", zorder=5)
         ax.set_xlim(x0 - 2, x1 + 2)
