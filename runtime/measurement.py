@@ -90,16 +90,15 @@ def pair_loglik(
             np.log(u, out=u)
             u *= F32(-0.5)
             out += u
-    # the mask in t: heaviside(x, 1) is 1 for x >= 0, a float op (a bool
-    # comparison into a float buffer would allocate a full-size temporary)
+    # the mask in t, by comparison straight into the float buffer (numpy casts
+    # through a small internal chunk, not a full-size temporary); heaviside has
+    # no SIMD loop and cost 30x more per step (deeplocnet.bench.candidates)
     if cfg.mode == "hc":
-        np.subtract(p, F32(0.5), out=t)
-        np.heaviside(t, F32(1.0), out=t)                # 1 where LOS (p_LOS >= 0.5), 0 dropped
+        np.greater_equal(p, F32(0.5), out=t)            # 1 where LOS (p_LOS >= 0.5), 0 dropped
     else:
         t.fill(1.0)
     if cfg.range_gate:
-        np.subtract(F32(cfg.sensing_range), de, out=u)
-        np.heaviside(u, F32(1.0), out=u)                # 1 where de <= R
+        np.less_equal(de, F32(cfg.sensing_range), out=u)  # 1 where de <= R
         t *= u
     if cfg.mode == "hc" or cfg.range_gate:
         out *= t  # safe: with floored variances every term above is finite

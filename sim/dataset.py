@@ -57,6 +57,14 @@ class LabelledPairs:
             source=self.source, extra=dict(self.extra),
         )
 
+    def layout_mask(self, names: list[str], what: str = "layouts") -> NDArray[np.bool_]:
+        """True for pairs from the named layouts; ``ValueError`` naming any not in the data."""
+        present = set(self.layout.tolist())
+        unknown = [n for n in names if n not in present]
+        if unknown:
+            raise ValueError(f"{what} {unknown} not in the data (has {sorted(present)})")
+        return np.isin(self.layout, names)
+
     def fingerprint(self) -> str:
         """SHA-256 over de, dr and los: identifies the training data in checkpoints."""
         h = hashlib.sha256()

@@ -40,16 +40,15 @@ def select_pairs(
         pairs = deduplicate(pairs)
         notes.append("deduplicated")
     keep, drop = _names(layouts), _names(exclude_layouts)
-    present = set(pairs.layout.tolist())
-    for name in (keep or []) + (drop or []):
-        if name not in present:
-            raise ValueError(f"layout {name!r} is not in the data (has {', '.join(sorted(present))})")
+    keep_mask = np.ones(len(pairs), dtype=bool)  # both lists checked against the data as given
     if keep is not None:
-        pairs = pairs.subset(np.isin(pairs.layout, keep))
+        keep_mask &= pairs.layout_mask(keep, "layouts")
         notes.append(f"layouts {','.join(keep)}")
     if drop is not None:
-        pairs = pairs.subset(~np.isin(pairs.layout, drop))
+        keep_mask &= ~pairs.layout_mask(drop, "exclude_layouts")
         notes.append(f"without layouts {','.join(drop)}")
+    if not keep_mask.all():
+        pairs = pairs.subset(keep_mask)
     if max_distance is not None:
         if not max_distance > 0:
             raise ValueError(f"max_distance == {max_distance}, must be > 0")

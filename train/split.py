@@ -28,11 +28,7 @@ def split_pairs(pairs: LabelledPairs, *, test_fraction: float | None = None,
     if (test_fraction is None) == (test_layouts is None):
         raise ValueError("give exactly one of test_fraction and test_layouts")
     if test_layouts is not None:
-        present = set(pairs.layout.tolist())
-        unknown = [n for n in test_layouts if n not in present]
-        if unknown:
-            raise ValueError(f"test layouts {unknown} not in the data (has {sorted(present)})")
-        mask = np.isin(pairs.layout, test_layouts)
+        mask = pairs.layout_mask(test_layouts, "test layouts")
     else:
         assert test_fraction is not None
         if not 0 < test_fraction < 1:

@@ -108,11 +108,7 @@ def train_classifier(
     if val_layouts:
         # validation = whole layouts the network never trains on, so early stopping and
         # calibration see the gap between buildings, not only between pairs
-        present = set(pairs.layout.tolist())
-        unknown = [v for v in val_layouts if v not in present]
-        if unknown:
-            raise ValueError(f"val_layouts {unknown} not in the data (has {sorted(present)})")
-        is_val = np.isin(pairs.layout, val_layouts)
+        is_val = pairs.layout_mask(val_layouts, "val_layouts")
     else:
         is_val = np.zeros(n, dtype=bool)
         is_val[np.random.default_rng(seed).permutation(n)[:int(round(n * val_fraction))]] = True
