@@ -20,7 +20,7 @@ from typing import Any
 from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.sim.localize import LocalizeConfig
 from deeplocnet.sim.localize_models import resolve_classifier
-from deeplocnet.sim.localize_office import office_files
+from deeplocnet.sim.office import office_files
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -237,3 +237,12 @@ def test_layout_without_walls_or_aps_is_skipped_with_a_reason(tmp_path: Path) ->
     (tmp_path / "small.ini").write_text("[layout]\nfilename = small.lay\n")
     no_aps = load_layout(lay_path, tmp_path / "small.ini")
     assert no_aps.n_aps == 0 and any("no [ap]" in n for n in no_aps.notes)
+
+
+def test_shipped_office_is_the_shared_one(shared_data: Path) -> None:
+    from deeplocnet.sim.office import office_files
+
+    for shipped in office_files():
+        p = Path(shipped)
+        assert p.read_bytes() == (shared_data / "layouts" / p.name).read_bytes()
+    assert len(load_layout(*office_files()).ap_pos) > 0
