@@ -3,21 +3,16 @@
     python -m deeplocnet.bench.candidates            # table: runtime vs candidate, same run
     python -m deeplocnet.bench.candidates --json
 
-The profile (``python -m deeplocnet.bench.profile pf``) puts one line on top
-of every sc step: the per-pair NLOS draw ``rng.standard_normal(out=t)`` in
-``pair_loglik`` (k x N float32 normals, about 9 ns each: 0.55 ms of a
-3000 x 20 step), then the LUT (already on its per-AP-row path). Candidates:
+The first profile (``python -m deeplocnet.bench.profile pf``) put the
+per-pair NLOS draw of sc on top of every step (k x N float32 normals, about
+9 ns each). The runtime now draws ``dn`` once per AP and scan
+(``nlos_draw="per_ap"``); ``per_pair`` rows time Algorithm 1's literal
+per-pair draw against it on one filter (its measurement config swapped
+between steps, the variants' steps interleaved, order rotating, so the
+shared machine's load and the caches hit both alike) and give the median
+ESS after an update with each. Other candidates:
 
-- ``PooledNormals`` (a ``Generator``): large float32 ``standard_normal``
-  requests are served from a pool drawn once (4 x the request), at a random
-  offset: a copy instead of a draw. Plugged into a filter by swapping its
-  ``rng`` between steps, the variants' steps interleaved (order rotating)
-  so the shared machine's load and the caches hit both alike.
-- ``PerAPNormals``: ``dn`` drawn once per AP and scan, shared by all
-  particles: k draws. A model change (the runtime owner's call): it also
-  removes noise from the weights that says nothing about the particle, which
-  the median ESS after an update shows (reported for both).
-- ``greater_equal``: the hc / range-gate mask as ``np.greater_equal(p,
+- ``greater_equal`` (adopted): the hc / range-gate mask as ``np.greater_equal(p,
   0.5, out=t)`` into the float32 buffer instead of ``subtract`` +
   ``heaviside`` (heaviside has no SIMD loop; the comparison casts through
   numpy's 8192-element buffer, about 9 KiB traced, not a full-size
@@ -38,46 +33,12 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 F32 = np.float32
-POOL_MIN = 4096       # requests smaller than this are drawn as usual
-
-
-class PerAPNormals(np.random.Generator):
-    """A Generator whose (k, N) float32 ``standard_normal(out=...)`` draws one value per row (AP).
-
-    Emulates drawing the sc NLOS range ``dn`` once per AP and scan, shared by
-    every particle (a model change, see the module notes).
-    """
-
-    def __init__(self, seed: int = 0) -> None:
-        super().__init__(np.random.PCG64(seed))
-
-    def standard_normal(self, size: Any = None, dtype: Any = np.float64, out: Any = None) -> Any:
-        if out is None or np.dtype(dtype) != F32 or out.ndim != 2 or out.size < POOL_MIN:
-            return super().standard_normal(size=size, dtype=dtype, out=out)
-        out[...] = super().standard_normal((out.shape[0], 1), dtype=F32)
-        return out
-
-
-class PooledNormals(np.random.Generator):
-    """A Generator whose large float32 ``standard_normal(out=...)`` copies from a pre-drawn pool."""
-
-    def __init__(self, seed: int = 0) -> None:
-        super().__init__(np.random.PCG64(seed))
-        self._pool = np.empty(0, dtype=F32)
-
-    def standard_normal(self, size: Any = None, dtype: Any = np.float64, out: Any = None) -> Any:
-        if out is None or np.dtype(dtype) != F32 or out.size < POOL_MIN or not out.flags.c_contiguous:
-            return super().standard_normal(size=size, dtype=dtype, out=out)
-        if self._pool.size < 4 * out.size:
-            self._pool = super().standard_normal(4 * out.size, dtype=F32)
-        start = int(self.integers(0, self._pool.size - out.size + 1))
-        np.copyto(out.reshape(-1), self._pool[start:start + out.size])
-        return out
 
 
 def interleaved(calls: Mapping[str, Callable[[int], Any]], rounds: int, warmup: int = 5) -> dict[str, float]:
@@ -173,30 +134,27 @@ def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> lis
 
     sc = make_scenario(m, dim)
     f = make_filter(kind, sc, n, "sc", lut)
-    gens: dict[str, np.random.Generator] = {"runtime": f.rng, "PooledNormals": PooledNormals(seed=1),
-                                            "PerAPNormals": PerAPNormals(seed=2)}
+    configs = {"runtime": f.measurement, "per_pair": replace(f.measurement, nlos_draw="per_pair")}
 
-    def variant(gen: np.random.Generator, g: Any = f) -> Callable[[int], None]:
+    def variant(cfg: Any, g: Any = f) -> Callable[[int], None]:
         def step(i: int) -> None:
-            g.rng = gen
+            g.measurement = cfg
             delta, rssi = sc.step(i)
             g.predict(delta)
             g.update(rssi)
         return step
-    times = interleaved({name: variant(gen) for name, gen in gens.items()}, rounds)
+    times = interleaved({name: variant(cfg) for name, cfg in configs.items()}, rounds)
     ess = {}
-    for name, gen in gens.items():
+    for name, cfg in configs.items():
         fresh = make_filter(kind, sc, n, "sc", lut)
-        fresh.rng = gen
         values = []
         for i in range(60):
-            variant(gen, fresh)(i)
+            variant(cfg, fresh)(i)
             values.append(fresh.ess)
         ess[name] = float(np.median(values))
     cid = f"{kind}.sc.{dim}d.n{n}.m{m}"
-    return [_row(f"step.{cid}.{name}", f"{cid} step with {name}", times, name,
-                 ess_runtime=ess["runtime"], ess_candidate=ess[name])
-            for name in ("PooledNormals", "PerAPNormals")]
+    return [_row(f"step.{cid}.per_pair", f"{cid} step, dn per pair", times, "per_pair",
+                 ess_runtime=ess["runtime"], ess_candidate=ess["per_pair"])]
 
 
 def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, files: Any = None,

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet.runtime import _checks
 from deeplocnet.runtime.classifier import Classifier
-from deeplocnet.runtime.measurement import MeasurementConfig
+from deeplocnet.runtime.measurement import NLOS_DRAWS, MeasurementConfig
 from deeplocnet.runtime.ranging import RangingModel
 from deeplocnet.runtime.weights import ResampleWorkspace, normalise, systematic_indices
 
@@ -75,6 +75,8 @@ PARAMETERS_DOC = """
     resample_threshold : resample when ESS < this x N (default 0.5).
     recovery_fraction : share of particles re-scattered on total weight loss.
     range_gate : apply the paper's per-particle ``de <= R`` gate (default off).
+    nlos_draw : sc's dn: "per_ap" (default, one draw per AP and scan shared by
+        the particles) or "per_pair" (Algorithm 1 literally; see measurement.py).
     seed : an int, a ``np.random.Generator`` or None.
 
     Attributes: ``nbytes``, ``particles`` ``(N, dim)``, ``w``, ``ess`` (before
@@ -95,7 +97,8 @@ class FilterBase:
         motion_std: ArrayLike = 0.5, bounds: ArrayLike | None = None,
         initial_position: ArrayLike | None = None, initial_std: float = 0.0,
         resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
-        range_gate: bool = False, seed: int | np.random.Generator | None = None,
+        range_gate: bool = False, nlos_draw: str = "per_ap",
+        seed: int | np.random.Generator | None = None,
     ) -> None:
         self.aps = _checks.points("aps", aps)
         self.n_aps, self.dim = self.aps.shape
@@ -121,7 +124,7 @@ class FilterBase:
         self.bounds = self._bounds(bounds)
         self.measurement = MeasurementConfig(
             mode=self.mode, classifier=classifier, sensing_range=self.sensing_range,
-            range_gate=bool(range_gate),
+            range_gate=bool(range_gate), nlos_draw=_checks.choice("nlos_draw", nlos_draw, NLOS_DRAWS),
         )
         d, m = self.dim, self.n_aps
         # variances in the float32 the pair arithmetic uses, floored so dz^2 / var stays finite

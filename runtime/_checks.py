@@ -63,6 +63,12 @@ def vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
     return a
 
 
+def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(f"{name} == {value!r}, must be one of {', '.join(options)}")
+    return value
+
+
 def mode(value: Any, has_classifier: bool) -> str:
     if not isinstance(value, str) or value not in MODES:
         raise ValueError(f"mode == {value!r}, must be one of {', '.join(MODES)}")

@@ -12,6 +12,13 @@ and one principled mode beyond the paper,
     mix: ll = log( p_LOS N(dr; de, var) + p_NLOS q(dr | de) ),
          q: log(dr / de) ~ N(nlos_log_bias, nlos_log_std^2)  (walls only add loss)
 
+sc draws dn once per AP and scan, shared by all particles (``nlos_draw=
+"per_ap"``, the default): each particle's dn has Algorithm 1's distribution,
+but the draw no longer ranks particles at random. Drawn per pair
+(``"per_pair"``, Algorithm 1 literally) it does: the median ESS after an
+update on the benchmark stream was 1 of 3000 (``python -m
+deeplocnet.bench.candidates``).
+
 The Gaussian's normalising constant is a per-AP constant that cancels in the
 weights, so the PF's nc/hc/sc use the bare kernel; FastSLAM's variance S
 differs between particles, so it passes ``var_ref`` and gets the
@@ -33,6 +40,7 @@ from numpy.typing import NDArray
 from deeplocnet.runtime.classifier import Classifier
 
 F32 = np.float32
+NLOS_DRAWS = ("per_ap", "per_pair")
 
 
 @dataclass(frozen=True)
@@ -44,6 +52,7 @@ class MeasurementConfig:
     nlos_log_bias: float = 0.7       # mix: median NLOS dr/de = e^0.7 ~ 2 (about 6 dB of walls)
     nlos_log_std: float = 0.6        # mix: spread of log(dr/de) under NLOS
     range_gate: bool = False         # Algorithm 1 literally: drop pairs with de > R
+    nlos_draw: str = "per_ap"        # sc's dn: "per_ap" (shared by the particles) or "per_pair"
 
 
 def pair_loglik(
@@ -71,10 +80,14 @@ def pair_loglik(
         assert cfg.classifier is not None
         cfg.classifier.p_los(de, dr, out=p)
     if cfg.mode == "sc":
-        rng.standard_normal(out=t, dtype=F32)
-        t *= F32(cfg.nlos_range_std)
-        t += F32(cfg.sensing_range)                     # dn
-        np.subtract(t, dr, out=t)
+        if cfg.nlos_draw == "per_pair":
+            dn = t
+        else:  # k draws in the head of u's buffer, broadcast over the particles
+            dn = u.reshape(-1)[:de.shape[0]].reshape(-1, 1)
+        rng.standard_normal(out=dn, dtype=F32)
+        dn *= F32(cfg.nlos_range_std)
+        dn += F32(cfg.sensing_range)
+        np.subtract(dn, dr, out=t)
         np.abs(t, out=t)                                # |dr - dn|
         np.subtract(out, t, out=out)
         out *= p

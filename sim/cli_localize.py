@@ -34,6 +34,9 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--odometry-noise", action="store_true",
                         help="paper preset: also add the motion noise to the step fed "
                              "(the authors feed the true one)")
+    parser.add_argument("--nlos-draw", choices=("per_ap", "per_pair"), default=None,
+                        help="sc's dn: once per AP and scan (default) or per particle-AP pair "
+                             "(Algorithm 1 literally)")
     parser.add_argument("--measurement-std", default=None, metavar="LO,HI",
                         help="per-AP likelihood std range in m, uniform (paper 2.5,25; realistic 5,5)")
 
@@ -59,6 +62,8 @@ def build_config(args: argparse.Namespace, **fixed: Any) -> LocalizeConfig:
         over["scan_every"] = args.scan_every
     if getattr(args, "odometry_noise", False):
         over["odometry_noise"] = True
+    if getattr(args, "nlos_draw", None) is not None:
+        over["nlos_draw"] = args.nlos_draw
     if getattr(args, "measurement_std", None) is not None:
         try:
             lo, hi = (float(v) for v in args.measurement_std.split(","))

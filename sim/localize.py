@@ -82,6 +82,7 @@ class LocalizeConfig:
     filter_motion_std_m: float | None = None  # None: the odometry's own std (paper)
     shadowing_sigma_db: float | None = None   # None: the simulator's default (LOS; NLOS its own)
     range_gate: bool = False                  # Algorithm 1's de <= R gate on particles
+    nlos_draw: str = "per_ap"                 # sc's dn: per AP and scan, or "per_pair" (Algorithm 1)
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -290,7 +291,7 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
         sensing_range=cfg.sensing_range_m, ranging=world.ranging, measurement_std=tw.meas_std,
         motion_std=motion_std, bounds=world.bounds,
         initial_position=tw.path[0] if cfg.known_start else None, initial_std=0.0,
-        range_gate=cfg.range_gate, seed=filter_rng,
+        range_gate=cfg.range_gate, nlos_draw=cfg.nlos_draw, seed=filter_rng,
     )
     filt: ParticleFilter | FastSLAM
     if cfg.algo == "fastslam":

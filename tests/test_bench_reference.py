@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from deeplocnet.bench import models
-from deeplocnet.bench.candidates import PooledNormals
 from deeplocnet.bench.reference import ReferenceFilter
 from deeplocnet.bench.scenario import Scenario, make_scenario
 from deeplocnet.runtime import Classifier
@@ -19,14 +18,6 @@ def lut(tmp_path_factory: pytest.TempPathFactory) -> Classifier:
     d = Path(tmp_path_factory.mktemp("lut"))
     model = models.write_model(models.random_network(), d / "model.npz")
     return Classifier.load(models.write_lut(model, d / "lut.npz", nodes=64))
-
-
-def test_pooled_normals_are_standard() -> None:
-    g = PooledNormals(seed=1)
-    out = np.empty((20, 3000), dtype=np.float32)
-    g.standard_normal(out=out, dtype=np.float32)
-    assert abs(float(out.mean())) < 0.02 and abs(float(out.std()) - 1.0) < 0.02
-    assert g.standard_normal(3).shape == (3,)                 # small requests drawn as usual
 
 
 def _clean_walk() -> Scenario:

@@ -143,7 +143,7 @@ APS = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
     ({"initial_std": -1.0}, "initial_std"), ({"resample_threshold": 0.0}, "resample_threshold"),
     ({"recovery_fraction": 2.0}, "recovery_fraction"),
     ({"classifier": "lut.npz", "mode": "hc"}, "classifier"),
-    ({"seed": "zero"}, "seed"),
+    ({"seed": "zero"}, "seed"), ({"nlos_draw": "per_step"}, "nlos_draw"),
 ])
 @pytest.mark.parametrize("cls", FILTERS)
 def test_bad_constructor_arguments(cls: type[ParticleFilter], kw: dict[str, Any], name: str) -> None:
@@ -411,3 +411,23 @@ def test_seeded_fuzz_never_nan_never_warns(lut: Classifier) -> None:
         if isinstance(f, FastSLAM):
             am, ac = f.ap_estimates()
             assert np.isfinite(am).all() and np.isfinite(ac).all(), trial
+
+
+@pytest.mark.parametrize("cls", FILTERS)
+def test_sc_per_ap_draw_keeps_more_effective_particles(cls: type[ParticleFilter], lut: Classifier) -> None:
+    # dn is a hypothesis about the reading: drawn per pair, its noise ranks the particles at
+    # random, weighted by p_NLOS, so the stream has walls: 12 dB more loss on a third of the readings
+    c = corridor(seed=3)
+    c["scans"] = c["scans"] - 12.0 * (c["rng"].random(c["scans"].shape) < 1 / 3)
+    ess = {}
+    for draw in ("per_ap", "per_pair"):
+        f = cls(c["aps"], n_particles=2000, mode="sc", classifier=lut, measurement_std=3.0,
+                initial_position=[0.0, 0.0], initial_std=1.0, seed=0, nlos_draw=draw)
+        values = []
+        for t in range(len(c["odo"])):
+            f.predict(c["odo"][t])
+            f.update(c["scans"][t])
+            values.append(f.ess)
+        ess[draw] = float(np.median(values))
+    print(f"{cls.__name__} median ESS of 2000: {ess}")
+    assert ess["per_ap"] > 3 * ess["per_pair"]

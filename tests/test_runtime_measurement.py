@@ -98,6 +98,12 @@ def algorithm1(particles: NDArray[Any], w_prev: NDArray[Any], aps: NDArray[Any],
     return np.asarray(w / w.sum())
 
 
+def replay_dn(rng: np.random.Generator, k: int, n: int, draw: str) -> NDArray[np.float64]:
+    """The (k, n) dn the runtime will draw next: one block per pair, or one value per AP."""
+    z = copy.deepcopy(rng).standard_normal((k, n) if draw == "per_pair" else (k, 1), dtype=np.float32)
+    return np.broadcast_to(R + SIGMA_N * z.astype(np.float64), (k, n))
+
+
 def make_pf(sc: dict[str, Any], dim: int, n: int, mode: str, **kw: Any) -> ParticleFilter:
     clf = AnalyticClassifier() if mode != "nc" else None
     return ParticleFilter(sc["aps"], n_particles=n, mode=mode, classifier=clf, ranging=sc["rm"],
@@ -106,19 +112,19 @@ def make_pf(sc: dict[str, Any], dim: int, n: int, mode: str, **kw: Any) -> Parti
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("mode", ["nc", "hc", "sc", "mix"])
-def test_pf_update_matches_algorithm1_loop(dim: int, mode: str) -> None:
+@pytest.mark.parametrize("mode, draw", [("nc", "per_ap"), ("hc", "per_ap"), ("sc", "per_ap"),
+                                        ("sc", "per_pair"), ("mix", "per_ap")])
+def test_pf_update_matches_algorithm1_loop(dim: int, mode: str, draw: str) -> None:
     n, m = 60, 7
     sc = scenario(dim, n, m, seed=dim * 10 + len(mode))
-    pf = make_pf(sc, dim, n, mode)
+    pf = make_pf(sc, dim, n, mode, nlos_draw=draw)
     # start from non-uniform weights: one update first, then check the second
     pf.update(sc["rssi"] + 1.0)
     w_prev, particles = pf.w.copy(), pf.particles.copy()
     heard = [j for j in range(m) if valid(float(sc["rssi"][j]))]
     dn = None
-    if mode == "sc":  # the runtime draws dn as one (k, N) standard-normal block: replay it
-        z = copy.deepcopy(pf.rng).standard_normal((len(heard), n), dtype=np.float32)
-        dn = R + SIGMA_N * z.astype(np.float64)
+    if mode == "sc":
+        dn = replay_dn(pf.rng, len(heard), n, draw)
     rejected = pf.rejected_readings
     used = pf.update(sc["rssi"])
     assert used == len(heard) == m - 2
@@ -203,26 +209,25 @@ def fastslam_loop(particles: NDArray[Any], w_prev: NDArray[Any], means: NDArray[
     return w / w.sum(), means, covs
 
 
-@pytest.mark.parametrize("dim, mode, gate", [
-    (2, "nc", False), (2, "hc", False), (2, "sc", False), (2, "mix", False),
-    (3, "nc", False), (3, "hc", False), (3, "sc", False), (3, "mix", False),
-    (2, "nc", True), (2, "hc", True), (3, "nc", True),
+@pytest.mark.parametrize("dim, mode, gate, draw", [
+    *[(d, mode, False, "per_ap") for d in (2, 3) for mode in ("nc", "hc", "sc", "mix")],
+    (2, "sc", False, "per_pair"), (3, "sc", False, "per_pair"),
+    (2, "nc", True, "per_ap"), (2, "hc", True, "per_ap"), (3, "nc", True, "per_ap"),
 ])
-def test_fastslam_update_matches_per_particle_ekf_loop(dim: int, mode: str, gate: bool) -> None:
+def test_fastslam_update_matches_per_particle_ekf_loop(dim: int, mode: str, gate: bool, draw: str) -> None:
     n, m = 30, 6
     sc = scenario(dim, n, m, seed=20 + dim)
     clf = AnalyticClassifier() if mode != "nc" else None
     fs = FastSLAM(sc["aps"] + 1.5, ap_std=np.linspace(1.0, 3.0, m), n_particles=n, mode=mode,
                   classifier=clf, ranging=sc["rm"], measurement_std=sc["std"], sensing_range=R,
-                  resample_threshold=1e-9, seed=3, range_gate=gate)
+                  resample_threshold=1e-9, seed=3, range_gate=gate, nlos_draw=draw)
     fs.update(sc["rssi"] + 2.0)        # maps and weights differ between particles from here
     w_prev, particles = fs.w.copy(), fs.particles.copy()
     means, covs = fs.particle_maps()
     heard = [j for j in range(m) if valid(float(sc["rssi"][j]))]
     dn = None
     if mode == "sc":
-        z = copy.deepcopy(fs.rng).standard_normal((len(heard), n), dtype=np.float32)
-        dn = R + SIGMA_N * z.astype(np.float64)
+        dn = replay_dn(fs.rng, len(heard), n, draw)
     fs.update(sc["rssi"])
     w_ref, mu_ref, cov_ref = fastslam_loop(particles, w_prev, means, covs, sc["rssi"], sc["std"],
                                            sc["rm"], mode, dn, gate)
