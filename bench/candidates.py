@@ -3,14 +3,14 @@
     python -m deeplocnet.bench.candidates            # table: runtime vs candidate, same run
     python -m deeplocnet.bench.candidates --json
 
-The first profile (``python -m deeplocnet.bench.profile pf``) put the
-per-pair NLOS draw of sc on top of every step (k x N float32 normals, about
-9 ns each). The runtime now draws ``dn`` once per AP and scan
-(``nlos_draw="per_ap"``); ``per_pair`` rows time Algorithm 1's literal
-per-pair draw against it on one filter (its measurement config swapped
-between steps, the variants' steps interleaved, order rotating, so the
-shared machine's load and the caches hit both alike) and give the median
-ESS after an update with each. Other candidates:
+The profile (``python -m deeplocnet.bench.profile pf``) puts the per-pair
+NLOS draw of sc (Algorithm 1, the runtime's default) on top of every step
+(k x N float32 normals, about 9 ns each). ``per_ap`` rows time the
+runtime's other option, ``nlos_draw="per_ap"`` (one dn per AP and scan,
+shared by the particles), against it on one filter (its measurement config
+swapped between steps, the variants' steps interleaved, order rotating, so
+the shared machine's load and the caches hit both alike) and give the
+median ESS after an update with each. Other candidates:
 
 - ``greater_equal`` (adopted): the hc / range-gate mask as ``np.greater_equal(p,
   0.5, out=t)`` into the float32 buffer instead of ``subtract`` +
@@ -134,7 +134,7 @@ def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> lis
 
     sc = make_scenario(m, dim)
     f = make_filter(kind, sc, n, "sc", lut)
-    configs = {"runtime": f.measurement, "per_pair": replace(f.measurement, nlos_draw="per_pair")}
+    configs = {"runtime": f.measurement, "per_ap": replace(f.measurement, nlos_draw="per_ap")}
 
     def variant(cfg: Any, g: Any = f) -> Callable[[int], None]:
         def step(i: int) -> None:
@@ -153,8 +153,8 @@ def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> lis
             values.append(fresh.ess)
         ess[name] = float(np.median(values))
     cid = f"{kind}.sc.{dim}d.n{n}.m{m}"
-    return [_row(f"step.{cid}.per_pair", f"{cid} step, dn per pair", times, "per_pair",
-                 ess_runtime=ess["runtime"], ess_candidate=ess["per_pair"])]
+    return [_row(f"step.{cid}.per_ap", f"{cid} step, dn per AP", times, "per_ap",
+                 ess_runtime=ess["runtime"], ess_candidate=ess["per_ap"])]
 
 
 def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, files: Any = None,

@@ -75,8 +75,8 @@ PARAMETERS_DOC = """
     resample_threshold : resample when ESS < this x N (default 0.5).
     recovery_fraction : share of particles re-scattered on total weight loss.
     range_gate : apply the paper's per-particle ``de <= R`` gate (default off).
-    nlos_draw : sc's dn: "per_ap" (default, one draw per AP and scan shared by
-        the particles) or "per_pair" (Algorithm 1 literally; see measurement.py).
+    nlos_draw : sc's dn: "per_pair" (default, Algorithm 1) or "per_ap" (one
+        draw per AP and scan shared by the particles; see measurement.py).
     seed : an int, a ``np.random.Generator`` or None.
 
     Attributes: ``nbytes``, ``particles`` ``(N, dim)``, ``w``, ``ess`` (before
@@ -97,7 +97,7 @@ class FilterBase:
         motion_std: ArrayLike = 0.5, bounds: ArrayLike | None = None,
         initial_position: ArrayLike | None = None, initial_std: float = 0.0,
         resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
-        range_gate: bool = False, nlos_draw: str = "per_ap",
+        range_gate: bool = False, nlos_draw: str = "per_pair",
         seed: int | np.random.Generator | None = None,
     ) -> None:
         self.aps = _checks.points("aps", aps)

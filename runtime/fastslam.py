@@ -78,7 +78,7 @@ class FastSLAM(FilterBase):
         motion_std: ArrayLike = 0.5, bounds: ArrayLike | None = None,
         initial_position: ArrayLike | None = None, initial_std: float = 0.0,
         resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
-        range_gate: bool = False, nlos_draw: str = "per_ap",
+        range_gate: bool = False, nlos_draw: str = "per_pair",
         seed: int | np.random.Generator | None = None,
     ) -> None:
         _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0])  # before any allocation

@@ -12,12 +12,13 @@ and one principled mode beyond the paper,
     mix: ll = log( p_LOS N(dr; de, var) + p_NLOS q(dr | de) ),
          q: log(dr / de) ~ N(nlos_log_bias, nlos_log_std^2)  (walls only add loss)
 
-sc draws dn once per AP and scan, shared by all particles (``nlos_draw=
-"per_ap"``, the default): each particle's dn has Algorithm 1's distribution,
-but the draw no longer ranks particles at random. Drawn per pair
-(``"per_pair"``, Algorithm 1 literally) it does: the median ESS after an
-update on the benchmark stream was 1 of 3000 (``python -m
-deeplocnet.bench.candidates``).
+sc draws dn per particle-AP pair (``nlos_draw="per_pair"``, the default,
+Algorithm 1 literally) or once per AP and scan, shared by all particles
+(``"per_ap"``): each particle's dn has the same distribution, but per pair
+the draws rank the particles at random (median ESS 2 of 2000 on a corridor
+with walls, tests/test_runtime_filters.py). Per AP is faster and keeps the
+ESS, and on Table II it is better for the PF but worse for FastSLAM
+(docs/RESULTS.md), so the paper's draw stays the default.
 
 The Gaussian's normalising constant is a per-AP constant that cancels in the
 weights, so the PF's nc/hc/sc use the bare kernel; FastSLAM's variance S
@@ -52,7 +53,7 @@ class MeasurementConfig:
     nlos_log_bias: float = 0.7       # mix: median NLOS dr/de = e^0.7 ~ 2 (about 6 dB of walls)
     nlos_log_std: float = 0.6        # mix: spread of log(dr/de) under NLOS
     range_gate: bool = False         # Algorithm 1 literally: drop pairs with de > R
-    nlos_draw: str = "per_ap"        # sc's dn: "per_ap" (shared by the particles) or "per_pair"
+    nlos_draw: str = "per_pair"      # sc's dn: "per_pair" (Algorithm 1) or "per_ap" (shared)
 
 
 def pair_loglik(

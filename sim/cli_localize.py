@@ -35,8 +35,8 @@ def add_common(parser: argparse.ArgumentParser) -> None:
                         help="paper preset: also add the motion noise to the step fed "
                              "(the authors feed the true one)")
     parser.add_argument("--nlos-draw", choices=("per_ap", "per_pair"), default=None,
-                        help="sc's dn: once per AP and scan (default) or per particle-AP pair "
-                             "(Algorithm 1 literally)")
+                        help="sc's dn: per particle-AP pair (default, Algorithm 1) or once per "
+                             "AP and scan, shared by the particles")
     parser.add_argument("--measurement-std", default=None, metavar="LO,HI",
                         help="per-AP likelihood std range in m, uniform (paper 2.5,25; realistic 5,5)")
 

@@ -82,7 +82,7 @@ class LocalizeConfig:
     filter_motion_std_m: float | None = None  # None: the odometry's own std (paper)
     shadowing_sigma_db: float | None = None   # None: the simulator's default (LOS; NLOS its own)
     range_gate: bool = False                  # Algorithm 1's de <= R gate on particles
-    nlos_draw: str = "per_ap"                 # sc's dn: per AP and scan, or "per_pair" (Algorithm 1)
+    nlos_draw: str = "per_pair"               # sc's dn: per pair (Algorithm 1) or "per_ap" (shared)
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
