@@ -16,7 +16,13 @@ from deeplocnet.train.checkpoint import (  # noqa: E402
 from deeplocnet.train.inference import NumpyMLP, load_predictor  # noqa: E402
 from deeplocnet.train.metrics import classification_metrics  # noqa: E402
 from deeplocnet.train.synthetic import separable_pairs  # noqa: E402
-from deeplocnet.train.trainer import fit_temperature, train_classifier  # noqa: E402
+from deeplocnet.train.trainer import (  # noqa: E402
+    DISTANCE_BINS,
+    DISTANCE_POWER,
+    fit_temperature,
+    pair_weights,
+    train_classifier,
+)
 
 KW = {"arch": "tiny", "epochs": 8, "batch_size": 128, "learning_rate": 3e-3, "progress": False}
 
@@ -106,3 +112,24 @@ def test_val_layouts_are_held_out_of_training() -> None:
     assert ckpt["metrics"]["n"] == ckpt["training"]["n_val"]
     with pytest.raises(ValueError, match="val_layouts"):
         train_classifier(pairs, seed=0, val_layouts=["nope"], **KW)
+
+
+def test_pair_weights_by_hand() -> None:
+    # near: 3 LOS + 1 NLOS; far: 1 LOS + 3 NLOS
+    de = np.array([1.0, 1.0, 1.0, 1.0, 59.0, 59.0, 60.0, 60.0])
+    los = np.array([1, 1, 1, 0, 1, 0, 0, 0], dtype=bool)
+    fit = np.arange(8)
+    assert np.all(pair_weights(de, los, fit, "none") == 1.0)
+    # balanced: n / (2 n_c) with 4 LOS and 4 NLOS: all 1; drop one NLOS from the fit
+    assert np.allclose(pair_weights(de, los, fit, "balanced"), 1.0)
+    w = pair_weights(de, los, fit[:-1], "balanced")  # 4 LOS, 3 NLOS counted
+    assert np.allclose(w[los], 7 / 8) and np.allclose(w[~los], 7 / 6)
+    # distance: bins of log1p(de) up to log1p(60); de=1 is in bin 5 of 32, 59 and 60 in the last
+    assert [int(np.log1p(d) / np.log1p(60.0) * DISTANCE_BINS) for d in (1, 59)] == [5, DISTANCE_BINS - 1]
+    w = pair_weights(de, los, fit, "distance")
+    near = np.array([4 / 6, 4 / 6, 4 / 6, 4 / 2]) ** DISTANCE_POWER
+    far = np.array([4 / 2, 4 / 6, 4 / 6, 4 / 6]) ** DISTANCE_POWER  # 1 LOS, 3 NLOS in the last bin
+    assert np.allclose(w, np.concatenate([near, far]))
+    # a bin holding one class keeps weight 1
+    w = pair_weights(de[:3], los[:3], np.arange(3), "distance")
+    assert np.allclose(w, 1.0)

@@ -30,6 +30,7 @@ import numpy as np
 from deeplocnet.sim.dataset import FORMATS, load_pairs
 from deeplocnet.train.cli_build_default import DEFAULT_RECIPE
 from deeplocnet.train.models import ARCHITECTURES
+from deeplocnet.train.trainer import CLASS_WEIGHTS, DISTANCE_POWER
 
 
 def layout_folds(names: list[str], folds: int) -> list[list[str]]:
@@ -59,7 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--patience", type=int, default=DEFAULT_RECIPE["patience"])
     ap.add_argument("--val-fraction", type=float, default=DEFAULT_RECIPE["val_fraction"])
     ap.add_argument("--class-weight", default=DEFAULT_RECIPE["class_weight"],
-                    choices=["balanced", "none"])
+                    choices=list(CLASS_WEIGHTS))
+    ap.add_argument("--distance-power", type=float, default=DISTANCE_POWER,
+                    help=f"class weight distance: exponent of the per-bin weight (default {DISTANCE_POWER})")
     ap.add_argument("--calibrate", default=DEFAULT_RECIPE["calibrate"],
                     choices=["auto", "always", "never"])
     ap.add_argument("--save-dir", default=None, help="keep each fold's checkpoint here")
@@ -109,7 +112,8 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
         ckpt = train_classifier(
             train, arch=args.arch, seed=args.seed, epochs=args.epochs,
             batch_size=args.batch_size, learning_rate=args.lr, val_fraction=args.val_fraction,
-            patience=args.patience, class_weight=args.class_weight, calibrate=args.calibrate,
+            patience=args.patience, class_weight=args.class_weight,
+            distance_power=args.distance_power, calibrate=args.calibrate,
             data_description=describe(train), progress=not args.quiet)
         if args.save_dir:
             os.makedirs(args.save_dir, exist_ok=True)
@@ -137,7 +141,7 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
                 "data": args.data, "max_distance": args.max_distance, "folds": folds_out,
                 "recipe": {k: getattr(args, k) for k in (
                     "epochs", "batch_size", "lr", "patience", "val_fraction", "class_weight",
-                    "calibrate", "max_pairs", "seed", "test_fraction")}})
+                    "distance_power", "calibrate", "max_pairs", "seed", "test_fraction")}})
     if args.time_inference:
         out["seconds_per_60000"] = time_inference(mlp)
     return json_safe(out)

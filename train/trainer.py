@@ -35,7 +35,9 @@ from deeplocnet.train.metrics import classification_metrics, expected_calibratio
 from deeplocnet.train.models import layers_for, parameter_count
 from deeplocnet.train.transform import InputTransform
 
-CLASS_WEIGHTS = ("balanced", "none")
+CLASS_WEIGHTS = ("balanced", "none", "distance")
+DISTANCE_BINS = 32  # equal-width bins of log1p(de) for class_weight="distance"
+DISTANCE_POWER = 0.5  # 1 would balance each bin fully; docs/MODEL.md has the ablation
 CALIBRATE = ("auto", "always", "never")
 ECE_LIMIT = 0.05
 
@@ -72,6 +74,39 @@ def fit_temperature(z: NDArray[np.float64], los: NDArray[np.bool_]) -> float:
     return math.exp((a + b) / 2)
 
 
+def pair_weights(
+    de: NDArray[np.float64], los: NDArray[np.bool_], fit_idx: NDArray[np.int64], class_weight: str,
+    power: float = DISTANCE_POWER,
+) -> NDArray[np.float32]:
+    """Per-pair loss weights, counted on ``fit_idx`` (the training part), for every pair.
+
+    ``balanced``: ``n / (2 n_c)`` per class. ``distance``: that weight
+    counted within each of ``DISTANCE_BINS`` bins of ``log1p(de)``, raised to
+    ``power``. The training buildings' share of LOS at a distance
+    (7 % beyond 10 m in the shared plans) does not carry over to an open
+    hall; fully balanced bins forget it, which loses in dense offices, so the
+    weight goes halfway (in log). A bin holding one class keeps weight 1.
+    ``none``: all 1.
+    """
+    w = np.ones(de.size, dtype=np.float32)
+    if class_weight == "none":
+        return w
+    if class_weight == "balanced":
+        bins = np.zeros(de.size, dtype=np.int64)
+    else:
+        u = np.log1p(de)
+        edges = np.linspace(0.0, float(u[fit_idx].max()), DISTANCE_BINS + 1)[1:-1]
+        bins = np.searchsorted(edges, u, side="right")
+    nb = int(bins.max()) + 1
+    counts = np.zeros((nb, 2))
+    np.add.at(counts, (bins[fit_idx], los[fit_idx].astype(np.int64)), 1.0)
+    both = (counts > 0).all(axis=1, keepdims=True)
+    table = np.where(both, counts.sum(axis=1, keepdims=True) / (2.0 * np.maximum(counts, 1.0)), 1.0)
+    if class_weight == "distance":
+        table = table ** power
+    return table[bins, los.astype(np.int64)].astype(np.float32)
+
+
 def train_classifier(
     pairs: LabelledPairs,
     *,
@@ -83,6 +118,7 @@ def train_classifier(
     val_fraction: float = 0.1,
     patience: int = 3,
     class_weight: str = "balanced",
+    distance_power: float = DISTANCE_POWER,
     calibrate: str = "auto",
     input_transform: str = "log1p",
     val_layouts: list[str] | None = None,
@@ -104,6 +140,7 @@ def train_classifier(
     _check("patience", patience, patience >= 1, ">= 1")
     _check("class_weight", class_weight, class_weight in CLASS_WEIGHTS, f"one of {CLASS_WEIGHTS}")
     _check("calibrate", calibrate, calibrate in CALIBRATE, f"one of {CALIBRATE}")
+    _check("distance_power", distance_power, 0 <= distance_power <= 1, "in [0, 1]")
     n = len(pairs)
     if val_layouts:
         # validation = whole layouts the network never trains on, so early stopping and
@@ -131,22 +168,22 @@ def train_classifier(
     y_all = torch.from_numpy((~pairs.los).astype(np.int64))  # class 0 = LOS, 1 = NLOS
     x_tr, y_tr = x_all[tr_idx], y_all[tr_idx]
     x_va, y_va = x_all[val_idx], y_all[val_idx]
-    counts = torch.bincount(y_tr, minlength=2).double()
-    if class_weight == "balanced":
-        weight = (counts.sum() / (2.0 * counts.clamp(min=1.0))).float()
-    else:
-        weight = torch.ones(2)
+    w_all = torch.from_numpy(pair_weights(pairs.de, pairs.los, tr_idx, class_weight, distance_power))
+    w_tr, w_va = w_all[tr_idx], w_all[val_idx]
 
     net = build_mlp(layers)
     opt = torch.optim.Adam(net.parameters(), lr=learning_rate)
-    loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
+    per_pair = torch.nn.CrossEntropyLoss(reduction="none")
+
+    def loss_fn(z: torch.Tensor, y: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        return (per_pair(z, y) * w).sum() / w.sum()
 
     def val_loss_and_logits() -> tuple[float, torch.Tensor]:
         net.eval()
         with torch.no_grad():
             z = torch.cat([net(x_va[s:s + 65536]) for s in range(0, len(x_va), 65536)])
         net.train()
-        return float(loss_fn(z, y_va)), z
+        return float(loss_fn(z, y_va, w_va)), z
 
     history: list[dict[str, float]] = []
     best_loss, best_state, best_epoch, bad = math.inf, None, 0, 0
@@ -161,7 +198,7 @@ def train_classifier(
         for k in bar:
             idx = order[k * batch_size:(k + 1) * batch_size]
             opt.zero_grad(set_to_none=True)
-            loss = loss_fn(net(x_tr[idx]), y_tr[idx])
+            loss = loss_fn(net(x_tr[idx]), y_tr[idx], w_tr[idx])
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
@@ -206,6 +243,7 @@ def train_classifier(
                   "learning_rate": learning_rate, "val_fraction": val_fraction,
                   "val_layouts": list(val_layouts or []), "patience": patience,
                   "class_weight": class_weight, "calibrate": calibrate,
+                  **({"distance_power": distance_power} if class_weight == "distance" else {}),
                   "optimizer": "Adam", "loss": "cross-entropy", "n_train": int(n_tr),
                   "n_val": int(n_val), "parameters": parameter_count(layers),
                   "seconds": round(seconds, 2), "history": history},
