@@ -19,6 +19,9 @@ that fails along one axis only has that axis doubled first). The error is
 measured at every node of the grid refined twice (which holds every cell
 centre and edge midpoint) and at 100,000 random points, half uniform in
 metres and half uniform in log1p.
+
+p_LOS is stored as uint16 (``round(p * 65535)``, at most 7.6e-6 off) in a
+compressed npz, and the error is measured on those stored values.
 """
 
 from __future__ import annotations
@@ -39,9 +42,10 @@ DE_MAX_M = 60.0
 DR_MAX_M = 1000.0
 TOLERANCE = 2e-3
 SAFETY = 0.8  # choose a grid at 80 % of the bound, so other random points stay under it
-# each refines the previous by 2; 2049 (16 MB) is a last resort, tried only if 1025 fails
+# each refines the previous by 2; 2049 (16 MB in memory) is a last resort, tried only if 1025 fails
 GRID_SIZES = (17, 33, 65, 129, 257, 513, 1025, 2049)
 N_RANDOM = 100_000
+P_STEPS = 65535  # uint16 p_los: p = q / P_STEPS (docs/FORMATS.md)
 BATCH = 32_768  # rows per forward pass: keeps network D's activations near 130 MB
 
 PLos = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[Any]]
@@ -54,7 +58,7 @@ class Grid:
     axis_transform: str
     de_axis: NDArray[np.float64]
     dr_axis: NDArray[np.float64]
-    p_los: NDArray[np.float32]
+    p_los: NDArray[np.uint16]  # as stored: see quantise()
     max_error: float
     error_at: tuple[float, float]
     n_points: int
@@ -104,6 +108,20 @@ def evaluate(fn: PLos, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
     return out
 
 
+def quantise(p: NDArray[Any]) -> NDArray[np.uint16]:
+    """p_LOS as stored in ``lut.npz``: ``round(p * 65535)`` as uint16."""
+    return np.rint(np.clip(p, 0.0, 1.0) * P_STEPS).astype(np.uint16)
+
+
+def stored_p(table: NDArray[Any]) -> NDArray[np.float64]:
+    """The p_LOS a stored ``p_los`` means: uint16 scaled by 1/65535, floats as they are."""
+    if table.dtype.kind == "f":
+        return np.asarray(table, dtype=np.float64)
+    if table.dtype.kind == "u" and table.dtype.itemsize == 2:
+        return np.asarray(table, dtype=np.float64) / P_STEPS
+    raise ValueError(f"p_los has dtype {table.dtype}, must be uint16 or floating point")
+
+
 def forward(transform: str, d: ArrayLike) -> NDArray[np.float64]:
     return np.log1p(d) if transform == "log1p" else np.asarray(d, dtype=np.float64)
 
@@ -139,10 +157,11 @@ def interpolate(
 ) -> NDArray[np.float64]:
     """Bilinear in the transformed coordinate, clamped: the reference LUT reader.
 
+    ``table`` is p_LOS or a stored ``p_los`` (uint16 is scaled: :func:`stored_p`).
     Cells are found by ``searchsorted`` on the axes in metres (the runtime
     uses arithmetic instead), so the two readers are independent.
     """
-    t = np.asarray(table, dtype=np.float64)
+    t = stored_p(np.asarray(table))
     wi, i = _cell(de_axis, transform, np.asarray(de, dtype=np.float64).ravel())
     wj, j = _cell(dr_axis, transform, np.asarray(dr, dtype=np.float64).ravel())
     lo = t[i, j] + wj * (t[i, j + 1] - t[i, j])
@@ -314,7 +333,8 @@ def _measure(
     rand: tuple[NDArray[np.float64], ...],
 ) -> Grid:
     """Max |LUT - network| over ``rand`` and, if given, the refined nodes ``fine``."""
-    p32 = table.astype(np.float32)  # measure the table as stored
+    q = quantise(table)  # measure the table as stored
+    p = stored_p(q)
     best, at, count = -1.0, (0.0, 0.0), 0
     parts: list[tuple[NDArray[np.float64], ...]] = [rand]
     if fine is not None:  # row blocks of the refined grid: bounded memory at 4097^2 nodes
@@ -323,12 +343,12 @@ def _measure(
             mde, mdr = np.meshgrid(fine[0][r : r + step], fine[1], indexing="ij")
             parts.append((mde.ravel(), mdr.ravel(), fine[2][r : r + step].ravel()))
     for de_p, dr_p, truth in parts:
-        err = np.abs(interpolate(de_a, dr_a, p32, transform, de_p, dr_p) - truth)
+        err = np.abs(interpolate(de_a, dr_a, p, transform, de_p, dr_p) - truth)
         k = int(np.argmax(err))
         count += err.size
         if err[k] > best:
             best, at = float(err[k]), (float(de_p[k]), float(dr_p[k]))
-    return Grid(transform, de_a, dr_a, p32, best, at, count, fine)
+    return Grid(transform, de_a, dr_a, q, best, at, count, fine)
 
 
 def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[str, Any]:
@@ -351,7 +371,7 @@ def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[s
     return {
         "de_axis": g.de_axis.astype(np.float64),
         "dr_axis": g.dr_axis.astype(np.float64),
-        "p_los": np.ascontiguousarray(g.p_los, dtype=np.float32),
+        "p_los": np.ascontiguousarray(g.p_los, dtype=np.uint16),
         "meta": np.array(json.dumps(jsonable(meta), sort_keys=True)),
     }
 
@@ -369,7 +389,7 @@ def write_lut(
     seed: int = 0,
     strict: bool = True,
 ) -> dict[str, Any]:
-    """Tabulate ``source`` and write ``lut.npz`` atomically; return its ``meta``.
+    """Tabulate ``source`` and write ``lut.npz`` (compressed, uint16) atomically; return its ``meta``.
 
     ``source``: an :class:`ExportModel`, a checkpoint dict, a ``.pt``/``.npz``
     path, or ``fn(de, dr) -> p_LOS (n,) or probs (n, 2)`` (then pass
@@ -395,6 +415,6 @@ def write_lut(
         )
     arrays = lut_arrays(g, source_meta if source_meta is not None else meta, tolerance)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        np.savez(f, **arrays)
+        np.savez_compressed(f, **arrays)
     out: dict[str, Any] = json.loads(str(arrays["meta"]))
     return out

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 F32 = np.float32
 SCHEMA = 1
+P_STEPS = 65535  # a uint16 p_los table stores round(p * P_STEPS)
 _TRANSFORMS = ("none", "log1p")
 
 
@@ -254,7 +255,13 @@ class LUTClassifier(Classifier):
         if de_axis.ndim != 1 or dr_axis.ndim != 1 or min(de_axis.size, dr_axis.size) < 2:
             raise ValueError(f"{path}: axes must be 1-D with at least 2 nodes, got shapes "
                              f"{de_axis.shape} and {dr_axis.shape}")
-        table = _float_array(path, "p_los", arrays["p_los"])
+        raw = arrays["p_los"]
+        if raw.dtype.kind == "u" and raw.dtype.itemsize == 2:  # quantised (docs/FORMATS.md)
+            table = raw.astype(F32) / F32(P_STEPS)  # once here; the per-step path sees float32
+        elif raw.dtype.kind == "f":
+            table = _float_array(path, "p_los", raw)
+        else:
+            raise ValueError(f"{path}: p_los has dtype {raw.dtype}, must be uint16 or floating point")
         if table.shape != (de_axis.size, dr_axis.size):
             raise ValueError(
                 f"{path}: p_los shape {table.shape} != (len(de_axis), len(dr_axis)) "

@@ -1,7 +1,8 @@
 """The dependency-free Java classifier reader agrees with numpy on 1,000 inputs.
 
 Writes small model.npz / lut.npz files by the schema in docs/FORMATS.md (random weights, a
-log1p input transform, a LUT with log1p axes; stored and DEFLATE zips; float16 weights),
+log1p input transform, a LUT with log1p axes; stored and DEFLATE zips; float16 weights; a
+uint16 LUT as the exporter writes it), and reads the shipped LUT too;
 compiles ``android_stub/java`` with ``javac`` and compares the Java p_LOS with an independent
 numpy forward pass and, where it exists, with ``deeplocnet.runtime.Classifier``.
 """
@@ -109,7 +110,9 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     np.savez(d / "model_fp16.npz", **mlp16)
     np.savez(d / "lut.npz", **lut)
     np.savez_compressed(d / "lut_deflate.npz", **lut)
-    return {"dir": d, "mlp": mlp, "mlp16": mlp16, "lut": lut}
+    lut_u2 = {**lut, "p_los": np.rint(lut["p_los"].astype(np.float64) * 65535).astype(np.uint16)}
+    np.savez_compressed(d / "lut_u2.npz", **lut_u2)
+    return {"dir": d, "mlp": mlp, "mlp16": mlp16, "lut": lut, "lut_u2": lut_u2}
 
 
 def _inputs(n: int = 1000) -> tuple[np.ndarray, np.ndarray]:
@@ -131,7 +134,7 @@ def _run_java(classes: Path, paths: list[Path], de: np.ndarray, dr: np.ndarray,
     return np.loadtxt(res.stdout.splitlines(), ndmin=2)
 
 
-NAMES = ["model.npz", "model_deflate.npz", "model_fp16.npz", "lut.npz", "lut_deflate.npz"]
+NAMES = ["model.npz", "model_deflate.npz", "model_fp16.npz", "lut.npz", "lut_deflate.npz", "lut_u2.npz"]
 
 
 @pytest.fixture(scope="module")
@@ -154,6 +157,10 @@ def test_java_matches_numpy_reference(files: dict[str, Any],
     lut_ref = _lut_reference(files["lut"], de, dr)
     np.testing.assert_allclose(java_out["lut.npz"], lut_ref, atol=1e-5, rtol=0)
     np.testing.assert_allclose(java_out["lut_deflate.npz"], lut_ref, atol=1e-5, rtol=0)
+    u2 = files["lut_u2"]
+    u2_ref = _lut_reference({**u2, "p_los": u2["p_los"] / 65535.0}, de, dr)
+    np.testing.assert_allclose(java_out["lut_u2.npz"], u2_ref, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(java_out["lut_u2.npz"], lut_ref, atol=0.5 / 65535 + 1e-9, rtol=0)
 
 
 def test_java_matches_runtime_classifier(files: dict[str, Any],
@@ -184,6 +191,12 @@ def test_java_refuses_a_foreign_file(java_classes: Path, tmp_path: Path) -> None
                          capture_output=True, text=True)
     assert res.returncode != 0
     assert "meta" in res.stderr
+    de_axis = np.linspace(0.0, 10.0, 3)
+    meta = np.array(json.dumps({"schema": 1, "kind": "lut", "axis_transform": "none"}))
+    np.savez(bad, de_axis=de_axis, dr_axis=de_axis, p_los=np.zeros((3, 3), np.int32), meta=meta)
+    res = subprocess.run(["java", "-cp", str(java_classes), MAIN, str(bad)], input="1 1\n",
+                         capture_output=True, text=True)
+    assert res.returncode != 0 and "<i4" in res.stderr
 
 
 def test_java_reads_the_exporters_files(java_classes: Path, files: dict[str, Any],
@@ -203,3 +216,18 @@ def test_java_reads_the_exporters_files(java_classes: Path, files: dict[str, Any
     for k, path in enumerate(paths):
         p = runtime.Classifier.load(path).predict_proba(de, dr)[:, 0].astype(np.float64)
         np.testing.assert_allclose(out[:, k], p, atol=1e-5, rtol=0, err_msg=path.name)
+
+
+def test_java_matches_runtime_on_the_shipped_lut(java_classes: Path) -> None:
+    """The shipped default_lut.npz (uint16, compressed) reads the same in Java as in the runtime."""
+    runtime = pytest.importorskip("deeplocnet.runtime")
+    path = Path(runtime.__file__).parent / "models" / "default_lut.npz"
+    if not path.is_file():
+        pytest.skip(f"no default LUT shipped ({path})")
+    rng = np.random.default_rng(12)
+    de = np.concatenate([rng.uniform(0, 65, 1500), np.expm1(rng.uniform(0, np.log1p(60), 1500))])
+    dr = np.concatenate([rng.uniform(0, 1100, 1500), np.expm1(rng.uniform(0, np.log1p(1000), 1500))])
+    de, dr = (a.astype(np.float32).astype(np.float64) for a in (de, dr))
+    out = _run_java(java_classes, [path], de, dr)[:, 0]
+    p = runtime.Classifier.load(path).predict_proba(de, dr)[:, 0].astype(np.float64)
+    np.testing.assert_allclose(out, p, atol=1e-5, rtol=0)

@@ -4,6 +4,7 @@ numpy on 100,000 inputs, the LUT against its bound, and the runtime round trip."
 from __future__ import annotations
 
 import json
+import zipfile
 
 import numpy as np
 import onnx
@@ -90,7 +91,9 @@ def test_lut_file_layout_and_bound(exported) -> None:
     with np.load(exported["out"] / "lut.npz", allow_pickle=False) as z:
         de_a, dr_a, table = z["de_axis"], z["dr_axis"], z["p_los"]
         meta = json.loads(str(z["meta"]))
-    assert de_a.dtype == dr_a.dtype == np.float64 and table.dtype == np.float32
+    assert de_a.dtype == dr_a.dtype == np.float64 and table.dtype == np.uint16
+    with zipfile.ZipFile(exported["out"] / "lut.npz") as zf:  # np.savez_compressed
+        assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
     assert table.shape == (de_a.size, dr_a.size) and de_a[0] == dr_a[0] == 0.0
     assert de_a[-1] == 60.0 and dr_a[-1] == 1000.0
     t = lut.forward(meta["axis_transform"], dr_a)
@@ -140,6 +143,28 @@ def test_runtime_lut_reader_matches_reference(exported, rng: np.random.Generator
     ours = lut.interpolate(de_a, dr_a, table, transform, de, dr)
     theirs = Classifier.load(path).predict_proba(de, dr)[:, 0]
     assert np.abs(ours - theirs).max() <= 1e-4  # the runtime computes cells in float32
+
+
+def test_quantised_lut_round_trip_and_float32_lut(exported, tmp_path, rng: np.random.Generator) -> None:
+    """The uint16 table loads to the same p_LOS as the unquantised float32 one (an old-style
+    file, still readable) to within half a quantisation step, and the reference reader agrees."""
+    path = exported["out"] / "lut.npz"
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    fn, _ = lut.as_predictor(exported["model"])
+    exact = lut.tabulate(fn, arrays["de_axis"], arrays["dr_axis"])
+    np.savez(tmp_path / "f32.npz", **{**arrays, "p_los": exact.astype(np.float32)})
+    half_step = 0.5 / lut.P_STEPS
+    assert np.abs(lut.stored_p(arrays["p_los"]) - exact).max() <= half_step + 1e-9
+    de, dr = rng.uniform(0, 60, 20_000), rng.uniform(0, 1000, 20_000)
+    new = Classifier.load(path).predict_proba(de, dr)[:, 0]
+    old = Classifier.load(tmp_path / "f32.npz").predict_proba(de, dr)[:, 0]
+    assert np.abs(new - old).max() <= half_step + 1e-6  # + float32 round-off
+    ref = lut.interpolate(arrays["de_axis"], arrays["dr_axis"], arrays["p_los"],
+                          json.loads(str(arrays["meta"]))["axis_transform"], de, dr)
+    assert np.abs(ref - new).max() <= 1e-4
+    with pytest.raises(ValueError, match="dtype int32"):
+        lut.stored_p(arrays["p_los"].astype(np.int32))
 
 
 def test_write_lut_accepts_a_function_and_fails_loudly(tmp_path) -> None:

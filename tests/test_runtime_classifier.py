@@ -35,9 +35,9 @@ def mlp_meta(arrays: dict[str, Any], **over: Any) -> dict[str, Any]:
     return meta
 
 
-def save(path: Path, arrays: dict[str, Any], meta: dict[str, Any] | None) -> Path:
+def save(path: Path, arrays: dict[str, Any], meta: dict[str, Any] | None, compressed: bool = False) -> Path:
     extra = {} if meta is None else {"meta": np.str_(json.dumps(meta))}
-    np.savez(path, **arrays, **extra)
+    (np.savez_compressed if compressed else np.savez)(path, **arrays, **extra)
     return path
 
 
@@ -52,12 +52,13 @@ def lut_axes(transform: str = "log1p") -> tuple[np.ndarray, np.ndarray]:
     return np.linspace(0, 60.0, 13), np.linspace(0, 200.0, 17)
 
 
-def write_lut(path: Path, transform: str = "log1p", **arrays_over: Any) -> Path:
+def write_lut(path: Path, transform: str = "log1p", compressed: bool = False, **arrays_over: Any) -> Path:
     de_axis, dr_axis = lut_axes(transform)
     table = np.random.default_rng(3).random((de_axis.size, dr_axis.size)).astype(np.float32)
     arrays = {"de_axis": de_axis, "dr_axis": dr_axis, "p_los": table}
     arrays.update(arrays_over)
-    return save(path, arrays, {"schema": 1, "kind": "lut", "axis_transform": transform, "max_error": 0.0})
+    meta = {"schema": 1, "kind": "lut", "axis_transform": transform, "max_error": 0.0}
+    return save(path, arrays, meta, compressed)
 
 
 # -- MLP ------------------------------------------------------------------------
@@ -165,6 +166,32 @@ def test_lut_linear_along_each_axis_in_transformed_coordinate(tmp_path: Path) ->
     de, dr = rng.uniform(0, 60, 200), rng.uniform(0, 200, 200)
     exact = 0.1 + 0.3 * np.log1p(de) / tu[-1] + 0.5 * np.log1p(dr) / tv[-1]
     np.testing.assert_allclose(clf.predict_proba(de, dr)[:, 0], exact, atol=2e-6)
+
+
+def test_uint16_lut_is_scaled_once_at_load(tmp_path: Path) -> None:
+    """p_los stored as uint16 (p = q / 65535, compressed npz) reads as the float32 table it
+    quantises, to half a step; float32 and float64 tables load as they are."""
+    de_axis, dr_axis = lut_axes()
+    exact = np.random.default_rng(3).random((de_axis.size, dr_axis.size))
+    exact[0, 0], exact[-1, -1] = 0.0, 1.0
+    q = np.rint(exact * 65535).astype(np.uint16)
+    clf = Classifier.load(write_lut(tmp_path / "q.npz", compressed=True, p_los=q))
+    assert isinstance(clf, LUTClassifier) and clf.table.dtype == np.float32
+    assert clf.table[0, 0] == 0.0 and clf.table[-1, -1] == 1.0
+    np.testing.assert_allclose(clf.table, q / 65535.0, atol=3e-8, rtol=0)
+    rng = np.random.default_rng(8)
+    de, dr = rng.uniform(0, 70, 2000), rng.uniform(0, 250, 2000)
+    got = clf.predict_proba(de, dr)[:, 0]
+    for dtype in (np.float32, np.float64):
+        old = Classifier.load(write_lut(tmp_path / "f.npz", p_los=exact.astype(dtype)))
+        assert old.table.dtype == np.float32
+        np.testing.assert_allclose(got, old.predict_proba(de, dr)[:, 0], atol=0.5 / 65535 + 1e-6, rtol=0)
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.uint8, np.int16, np.uint32, np.bool_])
+def test_lut_of_other_integer_dtypes_is_refused(tmp_path: Path, dtype: type) -> None:
+    p = write_lut(tmp_path / "l.npz", p_los=np.zeros((13, 17), dtype=dtype))
+    refuse(p, f"p_los has dtype {np.dtype(dtype)}, must be uint16 or floating point")
 
 
 def test_lut_scratch_does_not_grow_beyond_reservation(tmp_path: Path) -> None:
@@ -318,11 +345,17 @@ def test_lut_per_row_path_matches_general_path(tmp_path: Path) -> None:
     np.testing.assert_allclose(fast[:, :50], ref, atol=1e-5)
 
 
-@pytest.mark.parametrize("kind", ["mlp", "lut"])
+@pytest.mark.parametrize("kind", ["mlp", "lut", "lut_uint16_deflate"])
 def test_damaged_bytes_always_raise_value_error(tmp_path: Path, kind: str) -> None:
     """Seeded corruption (flipped bytes, truncation, zeroed runs): ValueError naming the file, or a
     file that still loads and answers; never another exception type (found by fuzzing)."""
-    src = write_mlp(tmp_path / "m.npz") if kind == "mlp" else write_lut(tmp_path / "l.npz")
+    if kind == "mlp":
+        src = write_mlp(tmp_path / "m.npz")
+    elif kind == "lut":
+        src = write_lut(tmp_path / "l.npz")
+    else:  # as the exporter writes it: zlib errors must be caught too
+        q = np.random.default_rng(3).integers(0, 65536, (13, 17), dtype=np.uint16)
+        src = write_lut(tmp_path / "l.npz", compressed=True, p_los=q)
     raw = src.read_bytes()
     rng = np.random.default_rng(0)
     bad = tmp_path / "x.npz"

@@ -133,6 +133,9 @@ public abstract class LosClassifier {
                         || wl.shape[0] != in || bl.size() != wl.shape[1]) {
                     throw new IOException(name + ": layer " + l + " shapes do not chain from " + in);
                 }
+                if (!wl.isFloat() || !bl.isFloat()) {
+                    throw new IOException(name + ": layer " + l + " weights must be floating point");
+                }
                 w[l] = wl.data;
                 b[l] = bl.data;
                 fanIn[l] = in;
@@ -217,7 +220,16 @@ public abstract class LosClassifier {
                 throw new IOException(name + ": p_los shape does not match the axes");
             }
             log1p = log1pTransform(meta.get("axis_transform"), name);
-            table = p.data;
+            if ("<u2".equals(p.dtype)) { // quantised: p = q / 65535 (docs/FORMATS.md)
+                table = p.data; // scaled in place: a second copy of a big table would double it
+                for (int k = 0; k < table.length; k++) {
+                    table[k] /= 65535.0;
+                }
+            } else if (p.isFloat()) {
+                table = p.data;
+            } else {
+                throw new IOException(name + ": p_los has dtype " + p.dtype + ", must be <u2 or float");
+            }
             de0 = t(de.data[0]);
             deStep = (t(de.data[nDe - 1]) - de0) / (nDe - 1);
             dr0 = t(dr.data[0]);

@@ -20,8 +20,9 @@ import java.util.zip.ZipInputStream;
  * <p>An {@code .npz} is a zip of {@code .npy} files, STORED or DEFLATED; both are handled by
  * {@code java.util.zip}. Each {@code .npy} is a magic string, a version (1.x: 2-byte header
  * length, 2.x/3.x: 4-byte), a Python-literal header ({@code descr}, {@code fortran_order},
- * {@code shape}) and the raw data. Supported dtypes: little-endian {@code <f2 <f4 <f8}
- * (returned as doubles) and {@code <U} unicode (UTF-32LE, returned as a string). C order only.
+ * {@code shape}) and the raw data. Supported dtypes: little-endian {@code <f2 <f4 <f8 <u2}
+ * (returned as doubles; {@code <u2} as its integer values, see {@link Array#dtype}) and
+ * {@code <U} unicode (UTF-32LE, returned as a string). C order only.
  *
  * <pre>
  *   Map&lt;String, Npz.Array&gt; arrays = Npz.read(new File("model.npz"));
@@ -38,11 +39,19 @@ public final class Npz {
         public final int[] shape;
         public final double[] data;
         public final String text;
+        /** The numpy dtype as stored, e.g. {@code "<f4"}, {@code "<u2"}, {@code "<U12"}. */
+        public final String dtype;
 
-        Array(int[] shape, double[] data, String text) {
+        Array(int[] shape, double[] data, String text, String dtype) {
             this.shape = shape;
             this.data = data;
             this.text = text;
+            this.dtype = dtype;
+        }
+
+        /** True for a floating-point payload ({@code <f2 <f4 <f8}). */
+        public boolean isFloat() {
+            return dtype.startsWith("<f");
         }
 
         /** Number of elements (1 for a 0-d array). */
@@ -134,11 +143,11 @@ public final class Npz {
         String dt = unquote(descr);
         if (dt.startsWith("<U")) {
             int chars = Integer.parseInt(dt.substring(2));
-            return new Array(shape, null, readUtf32(b, offset, chars * count, name));
+            return new Array(shape, null, readUtf32(b, offset, chars * count, name), dt);
         }
         int width;
         switch (dt) {
-            case "<f2": width = 2; break;
+            case "<f2": case "<u2": width = 2; break;
             case "<f4": width = 4; break;
             case "<f8": width = 8; break;
             default: throw new IOException(name + ": unsupported dtype " + dt);
@@ -149,7 +158,9 @@ public final class Npz {
         double[] data = new double[count];
         for (int i = 0; i < count; i++) {
             int p = offset + i * width;
-            if (width == 2) {
+            if (dt.equals("<u2")) {
+                data[i] = bb.getShort(p) & 0xffff;
+            } else if (width == 2) {
                 data[i] = halfToFloat(bb.getShort(p));
             } else if (width == 4) {
                 data[i] = bb.getFloat(p);
@@ -157,7 +168,7 @@ public final class Npz {
                 data[i] = bb.getDouble(p);
             }
         }
-        return new Array(shape, data, null);
+        return new Array(shape, data, null, dt);
     }
 
     /** The raw text after {@code 'key':} in the header dict, up to the next top-level comma. */
