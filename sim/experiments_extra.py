@@ -113,6 +113,16 @@ def sz_markdown(s: dict[str, Any], trials: int) -> str:
     return "\n".join(lines)
 
 
+def paired_difference(x: Any, y: Any, rng: np.random.Generator, n_boot: int = 10000) -> dict[str, Any]:
+    """Means of paired ``x`` and ``y``, mean of ``x - y`` with a 95 % bootstrap CI, share x < y."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    d = x - y
+    boots = d[rng.integers(0, d.size, (n_boot, d.size))].mean(axis=1)
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return {"mean_a": float(x.mean()), "mean_b": float(y.mean()), "mean_diff": float(d.mean()),
+            "ci95": [float(lo), float(hi)], "a_better_share": float(np.mean(d < 0)), "n": int(d.size)}
+
+
 def paired(cells: dict[str, dict[str, Any]], a: str, b: str, *, seed: int = 0,
            n_boot: int = 10000) -> list[dict[str, Any]]:
     """Mode ``a`` vs ``b`` on the same trials, per (dim, algo): mean difference, 95 % bootstrap CI."""
@@ -124,14 +134,9 @@ def paired(cells: dict[str, dict[str, Any]], a: str, b: str, *, seed: int = 0,
         other = cells.get(label.rsplit("-", 1)[0] + "-" + b.upper())
         if other is None:
             continue
-        x = np.asarray(s["rmse_m"]["per_trial"])
-        y = np.asarray(other["rmse_m"]["per_trial"])
-        d = x - y
-        boots = d[rng.integers(0, d.size, (n_boot, d.size))].mean(axis=1)
-        lo, hi = np.percentile(boots, [2.5, 97.5])
-        out.append({"cell": label.rsplit("-", 1)[0], "a": a, "b": b, "mean_a": float(x.mean()),
-                    "mean_b": float(y.mean()), "mean_diff": float(d.mean()), "ci95": [float(lo), float(hi)],
-                    "a_better_share": float(np.mean(d < 0)), "n": int(d.size)})
+        out.append({"cell": label.rsplit("-", 1)[0], "a": a, "b": b,
+                    **paired_difference(s["rmse_m"]["per_trial"], other["rmse_m"]["per_trial"], rng,
+                                        n_boot)})
     return out
 
 
@@ -185,7 +190,8 @@ def main(argv: list[str] | None = None) -> int:
                  "demo": "demo.txt", "physical": "physical/table2.md",
                  "physical_mix": "physical/paired_mix_vs_sc.md",
                  "odometry_noise": "odometry_noise/table2.md",
-                 "odometry_noise_mix": "odometry_noise/paired_mix_vs_sc.md"}
+                 "odometry_noise_mix": "odometry_noise/paired_mix_vs_sc.md",
+                 "sc_per_ap": "sc_per_ap/table2.md"}
         blocks = {}
         for key, rel in names.items():
             if not os.path.isfile(os.path.join(args.out, rel)):

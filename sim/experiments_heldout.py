@@ -1,0 +1,119 @@
+"""Localisation in buildings the classifier never saw: each fold's model in its held-out layouts.
+
+    python -m deeplocnet.sim.experiments_heldout --fold-dir none=DIR_A --fold-dir distance=DIR_B \\
+        --layouts ../shared/data/layouts --folds 4 --trials 30 --out docs/results/heldout
+
+Each ``DIR`` holds the fold checkpoints ``python -m deeplocnet.train.crossval
+--split layouts --folds F --save-dir DIR`` writes (``ARCH_fold{k}.pt``); the
+layouts are dealt into folds as crossval deals them, so fold k's model never
+saw fold k's layouts. Each model is tabulated once into a LUT (cached in
+``--out``; a fixed grid, ``--lut-grid``, so the bound of the export is not
+enforced here: the error is printed), then runs the same seeded trials
+(``deeplocnet experiments`` cells, paper preset with odometry noise by
+default) in each of its held-out layouts. The table compares the first
+recipe against the others, paired on the same walks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import os
+import sys
+from typing import Any
+
+import numpy as np
+
+from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
+from deeplocnet.sim.experiments_extra import paired_difference
+from deeplocnet.sim.localize import LocalizeConfig
+
+
+def fold_lut(fold_dir: str, k: int, out: str, recipe: str, grid: int) -> str:
+    """The LUT of fold ``k``'s checkpoint in ``fold_dir`` (written once under ``out``)."""
+    from deeplocnet.export.lut import write_lut
+
+    found = sorted(glob.glob(os.path.join(fold_dir, f"*_fold{k}.pt")))
+    if len(found) != 1:
+        raise OSError(f"{fold_dir}: expected one *_fold{k}.pt, found {len(found)}")
+    path = os.path.join(out, f"lut_{recipe}_fold{k}.npz")
+    if not os.path.isfile(path):
+        meta = write_lut(found[0], path, grid=grid, strict=False)
+        print(f"{path}: {grid} x {grid}, max error {meta['max_error']:.2e}", file=sys.stderr)
+    return path
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    from deeplocnet.train.crossval import layout_folds
+
+    recipes = dict(spec.split("=", 1) for spec in args.fold_dir)
+    names = sorted(os.path.basename(p)[:-4] for p in glob.glob(os.path.join(args.layouts, "*.lay")))
+    names = [n for n in names if os.path.isfile(os.path.join(args.layouts, n + ".ini"))]
+    wanted = set(args.only.split(",")) if args.only else set(names)
+    base = LocalizeConfig.from_preset("paper", odometry_noise=not args.no_odometry_noise)
+    cells = grid_cells(dims=(2,), algos=tuple(args.algos.split(",")), modes=tuple(args.modes.split(",")))
+    os.makedirs(args.out, exist_ok=True)
+    table: dict[str, Any] = {}
+    for k, held_out in enumerate(layout_folds(names, args.folds)):
+        for name in [n for n in held_out if n in wanted]:
+            lay, ini = (os.path.join(args.layouts, name + ext) for ext in (".lay", ".ini"))
+            table[name] = {}
+            for recipe, fold_dir in recipes.items():
+                lut = fold_lut(fold_dir, k, args.out, recipe, args.lut_grid)
+                runs = run_grid(lay, ini, base, cells, trials=args.trials, seed=args.seed, model=lut,
+                                jobs=args.jobs, keep_trials=(), progress=False)
+                table[name][recipe] = summarise(runs, paper=False)
+                means = ", ".join(f"{c} {s['rmse_m']['mean']:.2f}" for c, s in table[name][recipe].items())
+                print(f"{name} ({recipe}, fold {k}): {means}", file=sys.stderr)
+    return table
+
+
+def markdown(table: dict[str, Any], recipes: list[str], seed: int = 0) -> str:
+    a, others = recipes[0], recipes[1:]
+    rng = np.random.default_rng(seed)
+    head = " | ".join(f"{r} mean | {r} - {a} (95 % CI)" for r in others)
+    lines = [f"| layout | cell | {a} mean | {head} |", "|---|---|---:|" + "---:|---|" * len(others)]
+    for name, by_recipe in table.items():
+        for cell, s in by_recipe[a].items():
+            row = [name, cell, f"{s['rmse_m']['mean']:.2f}"]
+            for r in others:
+                other = by_recipe[r][cell]["rmse_m"]["per_trial"]
+                d = paired_difference(other, s["rmse_m"]["per_trial"], rng)
+                lo, hi = d["ci95"]
+                row += [f"{d['mean_a']:.2f}", f"{d['mean_diff']:+.2f} ({lo:+.2f}, {hi:+.2f})"]
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m deeplocnet.sim.experiments_heldout", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--fold-dir", action="append", required=True, metavar="RECIPE=DIR",
+                   help="fold checkpoints of one recipe (repeat; the first is the reference)")
+    p.add_argument("--layouts", required=True, help="the folder of .lay/.ini pairs crossval used")
+    p.add_argument("--folds", type=int, default=4)
+    p.add_argument("--only", default=None, help="comma list of layouts to run (default all)")
+    p.add_argument("--algos", default="pf,fastslam")
+    p.add_argument("--modes", default="hc,sc")
+    p.add_argument("--trials", type=int, default=30)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--lut-grid", type=int, default=1025)
+    p.add_argument("--no-odometry-noise", action="store_true", help="feed the true step (the authors' code)")
+    p.add_argument("--out", default="docs/results/heldout")
+    args = p.parse_args(argv)
+    if any("=" not in s for s in args.fold_dir):
+        p.error("--fold-dir must be RECIPE=DIR")
+    table = run(args)
+    md = markdown(table, [s.split("=", 1)[0] for s in args.fold_dir])
+    with open(os.path.join(args.out, "heldout.json"), "w") as fh:
+        json.dump(json_clean({"args": vars(args), "table": table}), fh, indent=1)
+    with open(os.path.join(args.out, "heldout.md"), "w") as fh:
+        fh.write(md + "\n")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
