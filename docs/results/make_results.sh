@@ -10,6 +10,9 @@ OFFICE=(--layout "$L/TA-Office.lay" --ini "$L/TA-Office.ini")
 
 # Table II grid, paper preset (Table III parameters), 50 trials, 3000 particles, + the mix mode
 deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --out "$OUT"
+# sc with one dn per AP and scan shared by the particles (the default draws per pair, as Algorithm 1)
+deeplocnet experiments "${OFFICE[@]}" --modes sc --trials 50 --seed 1 --model "$M" --nlos-draw per_ap \
+    --no-plots --out "$OUT/sc_per_ap"
 # the realistic preset: unknown start, drifting odometry, a scan every 5 steps, AP prior within 0.8 m
 deeplocnet experiments "${OFFICE[@]}" --preset realistic --dims 2 --trials 50 --seed 1 --model "$M" \
     --out "$OUT/realistic"
