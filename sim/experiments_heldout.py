@@ -10,7 +10,7 @@ saw fold k's layouts. Each model is tabulated once into a LUT (cached in
 ``--out``; a fixed grid, ``--lut-grid``, so the bound of the export is not
 enforced here: the error is printed), then runs the same seeded trials
 (``deeplocnet experiments`` cells, paper preset with odometry noise by
-default) in each of its held-out layouts. The table compares the first
+default, or ``--preset realistic``) in each of its held-out layouts. The table compares the first
 recipe against the others, paired on the same walks.
 """
 
@@ -27,7 +27,7 @@ import numpy as np
 
 from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.sim.experiments_extra import paired_difference
-from deeplocnet.sim.localize import LocalizeConfig
+from deeplocnet.sim.localize import PRESETS, LocalizeConfig
 
 
 def fold_lut(fold_dir: str, k: int, out: str, recipe: str, grid: int) -> str:
@@ -51,7 +51,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     names = sorted(os.path.basename(p)[:-4] for p in glob.glob(os.path.join(args.layouts, "*.lay")))
     names = [n for n in names if os.path.isfile(os.path.join(args.layouts, n + ".ini"))]
     wanted = set(args.only.split(",")) if args.only else set(names)
-    base = LocalizeConfig.from_preset("paper", odometry_noise=not args.no_odometry_noise)
+    noise = {"odometry_noise": True} if args.preset == "paper" and not args.no_odometry_noise else {}
+    base = LocalizeConfig.from_preset(args.preset, **noise)
     cells = grid_cells(dims=(2,), algos=tuple(args.algos.split(",")), modes=tuple(args.modes.split(",")))
     os.makedirs(args.out, exist_ok=True)
     table: dict[str, Any] = {}
@@ -100,7 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--lut-grid", type=int, default=1025)
-    p.add_argument("--no-odometry-noise", action="store_true", help="feed the true step (the authors' code)")
+    p.add_argument("--preset", choices=PRESETS, default="paper")
+    p.add_argument("--no-odometry-noise", action="store_true",
+                   help="paper preset: feed the true step (the authors' code)")
     p.add_argument("--out", default="docs/results/heldout")
     args = p.parse_args(argv)
     if any("=" not in s for s in args.fold_dir):
