@@ -51,9 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="validate (early stopping, calibration) on these whole layouts "
                              "instead of a random share (comma list)")
     parser.add_argument("--patience", type=int, default=3, help="early-stopping patience (epochs)")
-    parser.add_argument("--class-weight", default="balanced", choices=list(CLASS_WEIGHTS),
-                        help="balanced: equal class weight; distance: equal within each distance "
-                             "bin; none (default: balanced)")
+    parser.add_argument("--class-weight", default="distance", choices=list(CLASS_WEIGHTS),
+                        help="distance (default, the shipped recipe): classes balanced halfway "
+                             "within each distance bin; balanced: equal class weight; none")
     parser.add_argument("--calibrate", default="auto", choices=["auto", "always", "never"],
                         help="temperature scaling on the validation split (auto: if ECE > 0.05)")
     parser.add_argument("--npz-out", default=None, help="also write model.npz here")

@@ -8,8 +8,8 @@ Recipe: inputs through ``log1p`` then standardised on the training part;
 a validation split for early stopping (best validation loss, ``patience``
 epochs) and calibration: a random ``val_fraction`` of the pairs, or every
 pair of ``val_layouts`` (whole buildings held out of training); Adam on cross-entropy
-with class weights ``n / (2 n_c)`` when ``class_weight="balanced"`` so the
-NLOS majority of a large building does not swamp LOS. Temperature scaling
+with class weights (``pair_weights``; by default by distance bin, so the
+training buildings' share of LOS at each distance weighs less). Temperature scaling
 fits T on the validation logits by minimising the (unweighted) log loss and
 is kept when ``calibrate="always"``, or with ``"auto"`` when the validation
 ECE before it is above 0.05.
@@ -117,7 +117,7 @@ def train_classifier(
     learning_rate: float = 1e-3,
     val_fraction: float = 0.1,
     patience: int = 3,
-    class_weight: str = "balanced",
+    class_weight: str = "distance",
     distance_power: float = DISTANCE_POWER,
     calibrate: str = "auto",
     input_transform: str = "log1p",
