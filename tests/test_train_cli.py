@@ -98,3 +98,16 @@ def test_crossval_leave_layouts_out(tmp_path, capsys) -> None:
     assert sorted(r["per_layout"]) == ["synthetic-0", "synthetic-1", "synthetic-2"]
     assert r["n"] == sum(f["n"] for f in r["folds"])  # every test pair is out of fold
     assert r["balanced_accuracy"] > 0.9
+
+
+def test_crossval_validates_on_whole_training_layouts(tmp_path, capsys) -> None:
+    from deeplocnet.train.crossval import main as cv_main
+
+    data = tmp_path / "d.npz"
+    save_pairs(data, separable_pairs(n=3200, seed=9, n_layouts=4))
+    assert cv_main(["--data", str(data), "--arch", "tiny", "--folds", "2", "--epochs", "2",
+                    "--batch-size", "128", "--val-layouts", "1", "--quiet", "--json"]) == 0
+    for fold in _json(capsys)["folds"]:
+        assert len(fold["val_layouts"]) == 1 and fold["val_layouts"][0] not in fold["test_layouts"]
+        # one of the fold's two training layouts: about half of its training pairs
+        assert 0.3 < fold["validation"]["n"] / fold["n_train"] < 0.7

@@ -65,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"class weight distance: exponent of the per-bin weight (default {DISTANCE_POWER})")
     ap.add_argument("--calibrate", default=DEFAULT_RECIPE["calibrate"],
                     choices=["auto", "always", "never"])
+    ap.add_argument("--val-layouts", type=int, default=0, metavar="K",
+                    help="validate (early stopping, calibration) on K whole training layouts of each "
+                         "fold instead of a random share (default 0: random share)")
     ap.add_argument("--save-dir", default=None, help="keep each fold's checkpoint here")
     ap.add_argument("--time-inference", action="store_true")
     ap.add_argument("--quiet", action="store_true")
@@ -109,8 +112,14 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
         if not args.quiet:
             print(f"fold {k + 1}/{len(groups)}: test {test_layouts or 'random'}; "
                   f"train {describe(train)}", file=sys.stderr)
+        val_layouts = None
+        if args.val_layouts:
+            # K of the fold's training layouts, picked by seed: buildings the model does not train on
+            names = sorted(set(train.layout.tolist()))
+            pick = np.random.default_rng([args.seed, k]).permutation(len(names))[:args.val_layouts]
+            val_layouts = [names[i] for i in sorted(pick)]
         ckpt = train_classifier(
-            train, arch=args.arch, seed=args.seed, epochs=args.epochs,
+            train, arch=args.arch, seed=args.seed, epochs=args.epochs, val_layouts=val_layouts,
             batch_size=args.batch_size, learning_rate=args.lr, val_fraction=args.val_fraction,
             patience=args.patience, class_weight=args.class_weight,
             distance_power=args.distance_power, calibrate=args.calibrate,
@@ -121,7 +130,8 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
         mlp = NumpyMLP.from_checkpoint(ckpt)
         p = mlp.predict_proba(test.de, test.dr)[:, 0]
         m = classification_metrics(test.los, p)
-        m.update({"fold": k, "test_layouts": test_layouts or "random", "n_train": len(train),
+        m.update({"fold": k, "test_layouts": test_layouts or "random", "val_layouts": val_layouts,
+                  "n_train": len(train),
                   "temperature": ckpt["temperature"], "train_seconds": ckpt["training"]["seconds"],
                   "epochs_run": ckpt["metrics"]["epochs_run"], "validation": ckpt["metrics"]})
         folds_out.append(m)
