@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import TRANSFORMS, ExportModel, load_source
+from deeplocnet.runtime.classifier import P_STEPS  # the format's uint16 scale: one definition
 
 DE_MAX_M = 60.0
 DR_MAX_M = 1000.0
@@ -45,7 +46,6 @@ SAFETY = 0.8  # choose a grid at 80 % of the bound, so other random points stay 
 # each refines the previous by 2; 2049 (16 MB in memory) is a last resort, tried only if 1025 fails
 GRID_SIZES = (17, 33, 65, 129, 257, 513, 1025, 2049)
 N_RANDOM = 100_000
-P_STEPS = 65535  # uint16 p_los: p = q / P_STEPS (docs/FORMATS.md)
 BATCH = 32_768  # rows per forward pass: keeps network D's activations near 130 MB
 
 PLos = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[Any]]

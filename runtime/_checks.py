@@ -70,8 +70,7 @@ def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
 
 
 def mode(value: Any, has_classifier: bool) -> str:
-    if not isinstance(value, str) or value not in MODES:
-        raise ValueError(f"mode == {value!r}, must be one of {', '.join(MODES)}")
+    choice("mode", value, MODES)
     if value != "nc" and not has_classifier:
         raise ValueError(f"mode == {value!r} needs a classifier (pass classifier=Classifier.load(...))")
     return str(value)

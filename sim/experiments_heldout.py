@@ -27,6 +27,7 @@ import numpy as np
 
 from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.sim.experiments_extra import paired_difference
+from deeplocnet.sim.layout import shared_layouts
 from deeplocnet.sim.localize import PRESETS, LocalizeConfig
 
 
@@ -48,8 +49,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from deeplocnet.train.crossval import layout_folds
 
     recipes = dict(spec.split("=", 1) for spec in args.fold_dir)
-    names = sorted(os.path.basename(p)[:-4] for p in glob.glob(os.path.join(args.layouts, "*.lay")))
-    names = [n for n in names if os.path.isfile(os.path.join(args.layouts, n + ".ini"))]
+    files = {lay.stem: (str(lay), str(ini)) for lay, ini in shared_layouts(args.layouts)}
+    names = sorted(files)
     wanted = set(args.only.split(",")) if args.only else set(names)
     noise = {"odometry_noise": True} if args.preset == "paper" and not args.no_odometry_noise else {}
     base = LocalizeConfig.from_preset(args.preset, **noise)
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     table: dict[str, Any] = {}
     for k, held_out in enumerate(layout_folds(names, args.folds)):
         for name in [n for n in held_out if n in wanted]:
-            lay, ini = (os.path.join(args.layouts, name + ext) for ext in (".lay", ".ini"))
+            lay, ini = files[name]
             table[name] = {}
             for recipe, fold_dir in recipes.items():
                 lut = fold_lut(fold_dir, k, args.out, recipe, args.lut_grid)

@@ -83,7 +83,7 @@ def pair_weights(
     ``balanced``: ``n / (2 n_c)`` per class. ``distance``: that weight
     counted within each of ``DISTANCE_BINS`` bins of ``log1p(de)``, raised to
     ``power``. The training buildings' share of LOS at a distance
-    (7 % beyond 10 m in the shared plans) does not carry over to an open
+    (0.20 at 10-15 m in the shared plans, docs/MODEL.md) does not carry over to an open
     hall; fully balanced bins forget it, which loses in dense offices, so the
     weight goes halfway (in log). A bin holding one class keeps weight 1.
     ``none``: all 1.
