@@ -11,7 +11,8 @@ Line types (units: metres, radians, dBm, MHz, seconds):
 
 - ``config``: ``aps`` (list of ``{"bssid", "x", "y"[, "z"]}``), optional ``algo``
   (``pf``/``fastslam``), ``mode`` (``nc``/``hc``/``sc``/``mix``), ``n_particles``, ``seed``
-  and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS`. Unknown keys are
+  and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS` /
+  :data:`CONFIG_CHOICES` (``nlos_model``: ``fixed``/``learned``, mix's NLOS density). Unknown keys are
   refused (a typo in a config should not pass silently).
 - ``motion``: ``t``, ``dx``, ``dy``[, ``dz``]: a displacement in the map frame.
 - ``step``: ``t``, ``length``, ``heading_rad``: one PDR step, heading counter-clockwise from
@@ -47,8 +48,10 @@ CONFIG_NUMBERS = {
 }
 CONFIG_SIGNED = {"tx_power_dbm": "dBm, AP transmit power (EIRP)"}
 CONFIG_VECTORS = ("initial_position", "bounds")
+# optional string choices in a config: mix's NLOS range density (runtime/measurement.py)
+CONFIG_CHOICES = {"nlos_model": ("fixed", "learned")}
 CONFIG_KEYS = {"type", "aps", "algo", "mode", "n_particles", "seed", "dim", "model",
-               *CONFIG_NUMBERS, *CONFIG_SIGNED, *CONFIG_VECTORS}
+               *CONFIG_NUMBERS, *CONFIG_SIGNED, *CONFIG_VECTORS, *CONFIG_CHOICES}
 
 
 class ProtocolError(ValueError):
@@ -238,6 +241,11 @@ def _config(obj: dict[str, Any]) -> Config:
     for key in CONFIG_VECTORS:
         if obj.get(key) is not None:
             options[key] = _vector(obj[key], key, dim)
+    for key, allowed in CONFIG_CHOICES.items():
+        if obj.get(key) is not None:
+            if obj[key] not in allowed:
+                raise ProtocolError(f"config: {key} == {obj[key]!r}, must be one of {', '.join(allowed)}")
+            options[key] = obj[key]
     return Config(tuple(parsed), dim, algo, mode, n, seed, model, tuple(sorted(options.items())))
 
 

@@ -27,6 +27,8 @@ from numpy.typing import NDArray
 
 from deeplocnet import __version__
 from deeplocnet.export._io import jsonable
+from deeplocnet.runtime.nlos_range import META_KEY as NLOS_RANGE_KEY
+from deeplocnet.runtime.nlos_range import NLOSRange
 
 CHECKPOINT_FORMAT = "deeplocnet-checkpoint-1"
 SCHEMA = 1
@@ -188,6 +190,7 @@ def from_npz(path: str) -> ExportModel:
         if w.shape != (layers[i], layers[i + 1]) or b.shape != (layers[i + 1],):
             raise ValueError(f"{path}: W{i}{w.shape} b{i}{b.shape} do not match layers {layers}")
     _check_input(meta, path)
+    _check_nlos_range(meta, path)
     model = ExportModel(weights, biases, meta, path)
     if int(meta.get("parameters", -1)) != model.parameters:
         raise ValueError(
@@ -274,6 +277,12 @@ def _check_input(meta: dict[str, Any], origin: str) -> None:
         raise ValueError(f"{origin}: input_scale == {meta['input_scale']!r}, must be > 0")
 
 
+def _check_nlos_range(meta: dict[str, Any], origin: str) -> None:
+    """An optional ``nlos_range`` must be one the runtime reads (runtime/nlos_range.py)."""
+    if meta.get(NLOS_RANGE_KEY) is not None:
+        NLOSRange.from_meta(meta[NLOS_RANGE_KEY], f"{origin}: {NLOS_RANGE_KEY}")
+
+
 def _meta(ckpt: dict[str, Any], layers: list[int], temperature: float, origin: str) -> dict[str, Any]:
     data = ckpt["training_data"]
     if (
@@ -302,6 +311,9 @@ def _meta(ckpt: dict[str, Any], layers: list[int], temperature: float, origin: s
     }
     if ckpt.get("paper_units") is not None:  # Table I's "parameters" (a unit count), for reports
         meta["paper_units"] = int(ckpt["paper_units"])
+    if ckpt.get(NLOS_RANGE_KEY) is not None:  # the NLOS range model fitted with it (optional)
+        meta[NLOS_RANGE_KEY] = jsonable(ckpt[NLOS_RANGE_KEY])
+        _check_nlos_range(meta, origin)
     _check_input(meta, origin)
     meta["input_offset"] = [float(x) for x in meta["input_offset"]]
     meta["input_scale"] = [float(x) for x in meta["input_scale"]]

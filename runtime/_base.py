@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet.runtime import _checks
 from deeplocnet.runtime.classifier import Classifier
-from deeplocnet.runtime.measurement import NLOS_DRAWS, MeasurementConfig
+from deeplocnet.runtime.measurement import NLOS_DRAWS, NLOS_MODELS, MeasurementConfig
 from deeplocnet.runtime.ranging import RangingModel
 from deeplocnet.runtime.weights import ResampleWorkspace, normalise, systematic_indices
 
@@ -77,6 +77,9 @@ PARAMETERS_DOC = """
     range_gate : apply the paper's per-particle ``de <= R`` gate (default off).
     nlos_draw : sc's dn: "per_pair" (default, Algorithm 1) or "per_ap" (one
         draw per AP and scan shared by the particles; see measurement.py).
+    nlos_model : mix's NLOS range density: "fixed" (default: log(dr/de) ~
+        N(0.7, 0.6^2)) or "learned" (the classifier file's fitted mu(de),
+        sigma(de), ``classifier.nlos_range``; refused if it has none).
     seed : an int, a ``np.random.Generator`` or None.
 
     Attributes: ``nbytes``, ``particles`` ``(N, dim)``, ``w``, ``ess`` (before
@@ -97,7 +100,7 @@ class FilterBase:
         motion_std: ArrayLike = 0.5, bounds: ArrayLike | None = None,
         initial_position: ArrayLike | None = None, initial_std: float = 0.0,
         resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
-        range_gate: bool = False, nlos_draw: str = "per_pair",
+        range_gate: bool = False, nlos_draw: str = "per_pair", nlos_model: str = "fixed",
         seed: int | np.random.Generator | None = None,
     ) -> None:
         self.aps = _checks.points("aps", aps)
@@ -107,6 +110,7 @@ class FilterBase:
         if classifier is not None and not callable(getattr(classifier, "p_los", None)):
             raise ValueError(f"classifier == {classifier!r}, must be a Classifier (Classifier.load(path))")
         self.classifier = classifier
+        self.nlos_model = _checks.nlos_model(nlos_model, self.mode, classifier, NLOS_MODELS)
         self.sensing_range = _checks.positive_float("sensing_range", sensing_range)
         self.ranging = ranging if ranging is not None else RangingModel()
         if not isinstance(self.ranging, RangingModel):
@@ -125,6 +129,8 @@ class FilterBase:
         self.measurement = MeasurementConfig(
             mode=self.mode, classifier=classifier, sensing_range=self.sensing_range,
             range_gate=bool(range_gate), nlos_draw=_checks.choice("nlos_draw", nlos_draw, NLOS_DRAWS),
+            nlos_model=self.nlos_model,
+            nlos_range=getattr(classifier, "nlos_range", None) if self.nlos_model == "learned" else None,
         )
         d, m = self.dim, self.n_aps
         # variances in the float32 the pair arithmetic uses, floored so dz^2 / var stays finite

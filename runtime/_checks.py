@@ -7,6 +7,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from deeplocnet.runtime.nlos_range import NLOSRange
+
 MODES = ("nc", "hc", "sc", "mix")
 
 
@@ -73,6 +75,18 @@ def mode(value: Any, has_classifier: bool) -> str:
     choice("mode", value, MODES)
     if value != "nc" and not has_classifier:
         raise ValueError(f"mode == {value!r} needs a classifier (pass classifier=Classifier.load(...))")
+    return str(value)
+
+
+def nlos_model(value: Any, mode: str, classifier: Any, options: tuple[str, ...]) -> str:
+    """mix's NLOS range model: "learned" needs a classifier whose file carries one."""
+    choice("nlos_model", value, options)
+    if value == "learned" and mode == "mix" and not isinstance(getattr(classifier, "nlos_range", None),
+                                                               NLOSRange):
+        raise ValueError(
+            "nlos_model == 'learned' needs a classifier whose file carries a fitted NLOS range "
+            "model (meta 'nlos_range', docs/FORMATS.md); this one has none: use nlos_model='fixed' "
+            "or a model fitted by 'deeplocnet train' / 'python -m deeplocnet.train.nlos_range'")
     return str(value)
 
 

@@ -3,6 +3,7 @@
     clf = Classifier.load("lut.npz")          # or "model.npz", or load_default()
     probs = clf.predict_proba(de, dr)         # (n, 2): [p_LOS, p_NLOS]
     clf.p_los(de, dr, out=buf)                # p_LOS only, any shape, no allocation
+    clf.nlos_range                            # the learned NLOS range model, or None
 
 Inputs are raw metres; each file carries its own input transform (see
 docs/FORMATS.md). The LUT form costs a handful of passes over the inputs
@@ -23,6 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from deeplocnet.runtime.nlos_range import NLOSRange, from_classifier_meta
+
 F32 = np.float32
 SCHEMA = 1
 P_STEPS = 65535  # a uint16 p_los table stores round(p * P_STEPS)
@@ -33,6 +36,9 @@ class Classifier:
     """Base class: ``p_los`` is the one thing subclasses implement."""
 
     meta: dict[str, Any]
+    # the NLOS range model fitted with the network (meta "nlos_range"; runtime/nlos_range.py),
+    # None when the file has none (files written before it existed, hand-made tables)
+    nlos_range: NLOSRange | None = None
 
     @staticmethod
     def load(path: str | os.PathLike[str]) -> Classifier:
@@ -200,6 +206,7 @@ class MLPClassifier(Classifier):
         if not np.all(self.scale > 0):
             raise ValueError(f"{path}: input_scale == {self.scale.tolist()}, must be > 0")
         self.meta = meta
+        self.nlos_range = from_classifier_meta(meta, path)
         self.n_parameters = n_params
 
     @property
@@ -275,6 +282,7 @@ class LUTClassifier(Classifier):
         if self.transform not in _TRANSFORMS:
             raise ValueError(f"{path}: axis_transform == {self.transform!r}, must be one of {_TRANSFORMS}")
         self.meta = meta
+        self.nlos_range = from_classifier_meta(meta, path)
         self.table = np.ascontiguousarray(table, dtype=F32)
         self._flat = self.table.ravel()
         self.de_axis, self.dr_axis = de_axis, dr_axis

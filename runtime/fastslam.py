@@ -78,7 +78,7 @@ class FastSLAM(FilterBase):
         motion_std: ArrayLike = 0.5, bounds: ArrayLike | None = None,
         initial_position: ArrayLike | None = None, initial_std: float = 0.0,
         resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
-        range_gate: bool = False, nlos_draw: str = "per_pair",
+        range_gate: bool = False, nlos_draw: str = "per_pair", nlos_model: str = "fixed",
         seed: int | np.random.Generator | None = None,
     ) -> None:
         _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0])  # before any allocation
@@ -87,7 +87,7 @@ class FastSLAM(FilterBase):
             ranging=ranging, measurement_std=measurement_std, motion_std=motion_std, bounds=bounds,
             initial_position=initial_position, initial_std=initial_std,
             resample_threshold=resample_threshold, recovery_fraction=recovery_fraction,
-            range_gate=range_gate, nlos_draw=nlos_draw, seed=seed,
+            range_gate=range_gate, nlos_draw=nlos_draw, nlos_model=nlos_model, seed=seed,
         )
         d, m, n = self.dim, self.n_aps, self.n_particles
         self._pk = packed_index(d)

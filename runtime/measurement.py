@@ -11,6 +11,8 @@ and one principled mode beyond the paper,
 
     mix: ll = log( p_LOS N(dr; de, var) + p_NLOS q(dr | de) ),
          q: log(dr / de) ~ N(nlos_log_bias, nlos_log_std^2)  (walls only add loss)
+         or, with ``nlos_model="learned"``, q: log(dr / de) ~ N(mu(de), sigma(de)^2),
+         the classifier file's fitted NLOS range model (runtime/nlos_range.py)
 
 sc draws dn per particle-AP pair (``nlos_draw="per_pair"``, the default,
 Algorithm 1 literally) or once per AP and scan, shared by all particles
@@ -39,9 +41,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.runtime.classifier import Classifier
+from deeplocnet.runtime.nlos_range import NLOSRange
 
 F32 = np.float32
 NLOS_DRAWS = ("per_ap", "per_pair")
+NLOS_MODELS = ("fixed", "learned")
+# learned q: dr floored here (1 mm) so log(dr) stays finite; rangings are far above it in practice
+MIN_RANGE_Q_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -54,6 +60,8 @@ class MeasurementConfig:
     nlos_log_std: float = 0.6        # mix: spread of log(dr/de) under NLOS
     range_gate: bool = False         # Algorithm 1 literally: drop pairs with de > R
     nlos_draw: str = "per_pair"      # sc's dn: "per_pair" (Algorithm 1) or "per_ap" (shared)
+    nlos_model: str = "fixed"        # mix's q: "fixed" (the two constants above) or "learned"
+    nlos_range: NLOSRange | None = None  # the learned q (the classifier's), needed for "learned"
 
 
 def pair_loglik(
@@ -94,7 +102,11 @@ def pair_loglik(
         out *= p
         out += t                                        # p|dr-de| + (1-p)|dr-dn|
     if cfg.mode == "mix":
-        _mixture(cfg, de, dr, var, out, p, t, u)
+        if cfg.nlos_model == "learned":
+            assert cfg.nlos_range is not None
+            _mixture_learned(cfg.nlos_range, de, dr, var, out, p, t, u)
+        else:
+            _mixture(cfg, de, dr, var, out, p, t, u)
     else:
         np.square(out, out=out)
         np.divide(out, var, out=out)
@@ -150,3 +162,59 @@ def _mixture(
     np.log(np.broadcast_to(dr, u.shape), out=t)         # Jacobian 1/dr of the log-normal
     u -= t
     np.logaddexp(out, u, out=out)  # both branches omit the same -log(2 pi)/2
+
+
+def _mixture_learned(
+    q: NLOSRange, de: NDArray[np.float32], dr: NDArray[Any], var: NDArray[Any],
+    out: NDArray[np.float32], p: NDArray[np.float32], t: NDArray[np.float32],
+    u: NDArray[np.float32],
+) -> None:
+    """mix with the learned q: the NLOS branch first (it needs three buffers), then the LOS one.
+
+    NLOS: log(1-p) - z^2/2 - log sigma(de) - log dr, z = (log(dr/de) - mu(de)) / sigma(de),
+    mu and log sigma polynomials in log(de) clamped to the fitted range (Horner, in place).
+    """
+    # NLOS branch in out
+    np.maximum(de, F32(0.05), out=t)
+    np.log(t, out=t)                                    # log de (floored as the fixed q)
+    np.maximum(dr, F32(MIN_RANGE_Q_M), out=out)         # dr broadcast to the pairs' shape
+    np.log(out, out=out)
+    out -= t                                            # y = log(dr / de)
+    np.clip(t, F32(math.log(q.de_min)), F32(math.log(q.de_max)), out=t)   # x, clamped
+    _horner_into(q.mu, t, u)                            # mu(x)
+    out -= u
+    _horner_into(q.log_sigma, t, u)                     # log sigma(x); x no longer needed
+    np.negative(u, out=t)
+    np.exp(t, out=t)                                    # 1 / sigma: |log sigma| <= 10 (checked at load)
+    out *= t                                            # z
+    np.square(out, out=out)
+    out *= F32(-0.5)
+    out -= u
+    np.subtract(F32(1.0), p, out=t)
+    np.maximum(t, F32(1e-6), out=t)
+    np.log(t, out=t)
+    out += t
+    np.maximum(dr, F32(MIN_RANGE_Q_M), out=t)
+    np.log(t, out=t)                                    # Jacobian 1/dr of the log-normal
+    out -= t
+    # LOS branch in u: log p + log N(dr; de, var), as the fixed form
+    np.subtract(de, dr, out=u)
+    np.abs(u, out=u)
+    np.square(u, out=u)
+    np.divide(u, var, out=u)
+    u *= F32(-0.5)
+    np.log(var, out=t)
+    t *= F32(0.5)
+    u -= t
+    np.maximum(p, F32(1e-6), out=t)
+    np.log(t, out=t)
+    u += t
+    np.logaddexp(out, u, out=out)  # both branches omit the same -log(2 pi)/2
+
+
+def _horner_into(coef: tuple[float, ...], x: NDArray[np.float32], out: NDArray[np.float32]) -> None:
+    """``out <- coef[0] + coef[1] x + ...`` in place (coefficients lowest order first)."""
+    out.fill(coef[-1])
+    for c in coef[-2::-1]:
+        out *= x
+        out += F32(c)

@@ -100,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
               "crlb_sigma_db": world.effective_sigma_db, "wall_time_s": round(wall, 1)}
     with open(os.path.join(args.out, "table2.md"), "w") as fh:
         extra = ", odometry noise on the step fed" if cfg.odometry_noise and cfg.preset == "paper" else ""
+        if cfg.nlos_model != "fixed" and "mix" in modes:
+            extra += f", mix's NLOS range density {cfg.nlos_model}"
         lo, hi = cfg.measurement_std_range_m
         fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}{extra}, likelihood std "
                  f"U[{lo:g}, {hi:g}] m, {cfg.n_particles} particles, seed {args.seed}, "

@@ -37,6 +37,9 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nlos-draw", choices=("per_ap", "per_pair"), default=None,
                         help="sc's dn: per particle-AP pair (default, Algorithm 1) or once per "
                              "AP and scan, shared by the particles")
+    parser.add_argument("--nlos-model", choices=("fixed", "learned"), default=None,
+                        help="mix's NLOS range density: fixed log(dr/de) ~ N(0.7, 0.6^2) (default) or "
+                             "the classifier file's learned mu(de), sigma(de) (meta nlos_range)")
     parser.add_argument("--measurement-std", default=None, metavar="LO,HI",
                         help="per-AP likelihood std range in m, uniform (paper 2.5,25; realistic 5,5)")
 
@@ -64,6 +67,8 @@ def build_config(args: argparse.Namespace, **fixed: Any) -> LocalizeConfig:
         over["odometry_noise"] = True
     if getattr(args, "nlos_draw", None) is not None:
         over["nlos_draw"] = args.nlos_draw
+    if getattr(args, "nlos_model", None) is not None:
+        over["nlos_model"] = args.nlos_model
     if getattr(args, "measurement_std", None) is not None:
         try:
             lo, hi = (float(v) for v in args.measurement_std.split(","))

@@ -39,6 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start", default=None, help="known start 'x,y' in the AP frame (m)")
     parser.add_argument("--heading", type=float, default=None,
                         help="known rotation from the odometry frame to the AP frame (deg)")
+    parser.add_argument("--nlos-model", choices=("fixed", "learned"), default=d.nlos_model,
+                        help="mix's NLOS range density: fixed (default) or the classifier's learned one")
     parser.add_argument("--all-readings", action="store_true",
                         help="feed every row's readings, cached repeats included")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -59,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         measurement_std_m=args.measurement_std, ap_std_m=args.ap_std, tx_power_dbm=args.tx_power,
         path_loss_exponent=args.path_loss_exponent, bounds_pad_m=args.bounds_pad,
         fresh_only=not args.all_readings, start_xy=start, heading_deg=args.heading,
+        nlos_model=args.nlos_model,
     )
     clf, clf_text = resolve_classifier(args.model, needed=args.mode != "nc")
     res = replay(trial, cfg, classifier=clf, seed=args.seed)

@@ -124,17 +124,26 @@ def paired_difference(x: Any, y: Any, rng: np.random.Generator, n_boot: int = 10
 
 
 def paired(cells: dict[str, dict[str, Any]], a: str, b: str, *, seed: int = 0,
-           n_boot: int = 10000) -> list[dict[str, Any]]:
-    """Mode ``a`` vs ``b`` on the same trials, per (dim, algo): mean difference, 95 % bootstrap CI."""
+           n_boot: int = 10000, cells_b: dict[str, dict[str, Any]] | None = None,
+           names: tuple[str, str] | None = None) -> list[dict[str, Any]]:
+    """Mode ``a`` vs ``b`` on the same trials, per (dim, algo): mean difference, 95 % bootstrap CI.
+
+    ``cells_b``: take ``b`` from another table2.json of the same trials (seed, preset,
+    trials), e.g. one mode under two settings; ``names`` label the two sides.
+    """
     rng = np.random.default_rng(seed)
     out = []
+    other_cells = cells if cells_b is None else cells_b
+    name_a, name_b = names if names is not None else (a, b)
     for label, s in cells.items():
         if s["mode"] != a:
             continue
-        other = cells.get(label.rsplit("-", 1)[0] + "-" + b.upper())
+        other = other_cells.get(label.rsplit("-", 1)[0] + "-" + b.upper())
         if other is None:
             continue
-        out.append({"cell": label.rsplit("-", 1)[0], "a": a, "b": b,
+        if len(other["rmse_m"]["per_trial"]) != len(s["rmse_m"]["per_trial"]):
+            raise ValueError(f"{label}: the two tables hold different numbers of trials")
+        out.append({"cell": label.rsplit("-", 1)[0], "a": name_a, "b": name_b,
                     **paired_difference(s["rmse_m"]["per_trial"], other["rmse_m"]["per_trial"], rng,
                                         n_boot)})
     return out
@@ -179,6 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--table", required=True, help="table2.json written by 'deeplocnet experiments'")
     c.add_argument("--a", default="mix")
     c.add_argument("--b", default="sc")
+    c.add_argument("--table-b", default=None,
+                   help="take mode --b from this table2.json (same trials) instead of --table")
+    c.add_argument("--names", default=None, metavar="A,B",
+                   help="labels of the two sides (default: the mode names), also the output name")
     for q in (r, s, c, k):
         q.add_argument("--model", default=None)
         q.add_argument("--out", default="docs/results")
@@ -215,12 +228,24 @@ def main(argv: list[str] | None = None) -> int:
         name = "replay_trial1"
     elif args.what == "paired":
         with open(args.table) as fh:
-            rows = paired(json.load(fh)["cells"], args.a, args.b)
+            cells = json.load(fh)["cells"]
+        cells_b = None
+        if args.table_b is not None:
+            with open(args.table_b) as fh:
+                cells_b = json.load(fh)["cells"]
+        names = None
+        if args.names is not None:
+            parts = [v.strip() for v in args.names.split(",")]
+            if len(parts) != 2 or not all(parts):
+                raise SystemExit(f"--names == {args.names!r}, must be two labels 'A,B'")
+            names = (parts[0], parts[1])
+        rows = paired(cells, args.a, args.b, cells_b=cells_b, names=names)
         if not rows:
             raise SystemExit(f"no {args.a} / {args.b} pairs in {args.table}")
-        t = {"rows": rows}
+        t = {"rows": rows} if args.table_b is None else {"rows": rows, "table": args.table,
+                                                          "table_b": args.table_b}
         md = paired_markdown(rows)
-        name = f"paired_{args.a}_vs_{args.b}"
+        name = f"paired_{rows[0]['a']}_vs_{rows[0]['b']}"
     else:
         t = sz_study(args.layout, args.ini, trials=args.trials, model=args.model, seed=args.seed)
         md = sz_markdown(t, args.trials)

@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.sim.crlb import posterior_crlb, rss_crlb
 from deeplocnet.sim.layout import Layout, load_layout
 from deeplocnet.sim.propagation import PropagationParams, Propagator, fading_gain_db
@@ -83,6 +84,7 @@ class LocalizeConfig:
     shadowing_sigma_db: float | None = None   # None: the simulator's default (LOS; NLOS its own)
     range_gate: bool = False                  # Algorithm 1's de <= R gate on particles
     nlos_draw: str = "per_pair"               # sc's dn: per pair (Algorithm 1) or "per_ap" (shared)
+    nlos_model: str = "fixed"                 # mix's q: the fixed constants or the classifier's "learned"
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -91,6 +93,8 @@ class LocalizeConfig:
             raise ValueError(f"algo == {self.algo!r}, must be one of {ALGOS}")
         if self.mode not in MODES:
             raise ValueError(f"mode == {self.mode!r}, must be one of {MODES}")
+        if self.nlos_model not in NLOS_MODELS:
+            raise ValueError(f"nlos_model == {self.nlos_model!r}, must be one of {NLOS_MODELS}")
         if self.dim not in (2, 3):
             raise ValueError(f"dim == {self.dim!r}, must be 2 or 3")
         if not (isinstance(self.n_particles, int) and self.n_particles > 0):
@@ -291,7 +295,7 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
         sensing_range=cfg.sensing_range_m, ranging=world.ranging, measurement_std=tw.meas_std,
         motion_std=motion_std, bounds=world.bounds,
         initial_position=tw.path[0] if cfg.known_start else None, initial_std=0.0,
-        range_gate=cfg.range_gate, nlos_draw=cfg.nlos_draw, seed=filter_rng,
+        range_gate=cfg.range_gate, nlos_draw=cfg.nlos_draw, nlos_model=cfg.nlos_model, seed=filter_rng,
     )
     filt: ParticleFilter | FastSLAM
     if cfg.algo == "fastslam":

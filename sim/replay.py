@@ -235,12 +235,15 @@ class ReplayConfig:
     fix_power: float = 1.0            # centroid weight exponent for the initial fixes
     start_xy: tuple[float, float] | None = None    # known start in the AP frame (else from WiFi)
     heading_deg: float | None = None  # known odometry-to-AP-frame rotation (else from WiFi)
+    nlos_model: str = "fixed"         # mix's q: fixed constants or the classifier's "learned" one
 
     def __post_init__(self) -> None:
         if self.algo not in ("pf", "fastslam"):
             raise ValueError(f"algo == {self.algo!r}, must be 'pf' or 'fastslam'")
         if self.mode not in ("nc", "hc", "sc", "mix"):
             raise ValueError(f"mode == {self.mode!r}, must be nc, hc, sc or mix")
+        if self.nlos_model not in ("fixed", "learned"):
+            raise ValueError(f"nlos_model == {self.nlos_model!r}, must be 'fixed' or 'learned'")
         if self.n_particles <= 0:
             raise ValueError(f"n_particles == {self.n_particles!r}, must be > 0")
         for name in ("motion_std_m", "measurement_std_m", "ap_std_m", "sensing_range_m",
@@ -342,7 +345,7 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
         sensing_range=cfg.sensing_range_m, ranging=ranging, measurement_std=cfg.measurement_std_m,
         motion_std=[cfg.motion_std_m, cfg.motion_std_m, PINNED_Z_STD_M], bounds=bounds,
         initial_position=[start[0], start[1], cfg.height_m], initial_std=cfg.initial_std_m,
-        seed=seed,
+        nlos_model=cfg.nlos_model, seed=seed,
     )
     # z stays within height +- 1 cm: the filters clip particles to the bounds
     filt: ParticleFilter | FastSLAM = (FastSLAM(aps, ap_std=cfg.ap_std_m, **kw) if cfg.algo == "fastslam"

@@ -10,7 +10,9 @@ Checkpoint keys (docs/FORMATS.md): ``format`` ("deeplocnet-checkpoint-1"),
 softmax), ``input_transform``, ``input_offset``, ``input_scale``,
 ``temperature``, ``training_data`` ({description, sha256, units}),
 ``metrics``, ``version``; plus ``parameters``, ``paper_units`` and
-``training`` (the hyper-parameters), which readers may ignore.
+``training`` (the hyper-parameters), which readers may ignore, and the
+optional ``nlos_range`` (the NLOS range model, ``train/nlos_range.py``),
+which the exporters copy into the model's meta.
 
 ``model.npz`` and ``lut.npz`` are written by ``deeplocnet.export``
 (``write_model_npz``, ``write_lut``); ``checkpoint_arrays`` folds the
@@ -121,4 +123,6 @@ def model_meta(ckpt: dict[str, Any]) -> dict[str, Any]:
         "training_data": {"description": ckpt["training_data"]["description"],
                           "sha256": ckpt["training_data"]["sha256"]},
         "metrics": ckpt["metrics"], "version": ckpt.get("version", __version__),
+        # optional: the NLOS range model fitted beside the network (train/nlos_range.py)
+        **({"nlos_range": ckpt["nlos_range"]} if ckpt.get("nlos_range") is not None else {}),
     }

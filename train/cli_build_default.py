@@ -8,7 +8,9 @@ seeded), trains network D on all of them with the recipe in
 ``default_model.npz`` and ``default_lut.npz`` (``deeplocnet.export``) into
 ``--out-dir`` (default: the package's ``runtime/models``, which
 ``Classifier.load_default()`` reads). ``--data`` skips the simulation and
-trains on an existing file. Prints one JSON summary with ``--json``.
+trains on an existing file. The NLOS range model of ``train/nlos_range.py``
+(mix's learned q) is fitted on the same pairs and stored with the network
+(``--no-nlos-range`` skips it). Prints one JSON summary with ``--json``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out-dir", default=None,
                         help="where default_model.npz / default_lut.npz go "
                              "(default: the package's runtime/models)")
+    from deeplocnet.train.cli_train import add_nlos_range_arguments
+
+    add_nlos_range_arguments(parser)
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
@@ -54,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from deeplocnet.export import default_model_path
     from deeplocnet.sim.dataset import load_pairs
     from deeplocnet.train.checkpoint import save_checkpoint
-    from deeplocnet.train.cli_train import export_files
+    from deeplocnet.train.cli_train import export_files, fit_nlos_range_into
     from deeplocnet.train.data import describe
     from deeplocnet.train.metrics import json_safe
     from deeplocnet.train.trainer import train_classifier
@@ -82,12 +87,14 @@ def run(args: argparse.Namespace) -> int:
                             progress=not args.quiet, **recipe)
     ckpt["training"]["build"] = {"data": data, "layouts": args.layouts, "seed": args.seed,
                                  "samples": args.samples, "simulate_args": args.simulate_args}
+    nlos = fit_nlos_range_into(ckpt, pairs, args, quiet=args.quiet)   # mix's learned q, same pairs
     pt = os.path.join(args.work, "default_model.pt")
     save_checkpoint(ckpt, pt)
     written = export_files(ckpt, npz_out=os.path.join(out_dir, "default_model.npz"),
                            lut_out=os.path.join(out_dir, "default_lut.npz"))
     out = {"checkpoint": pt, **written, "data": data, "n_pairs": len(pairs),
            "recipe": recipe, "validation": ckpt["metrics"], "temperature": ckpt["temperature"],
+           "nlos_range": nlos,
            "simulate_seconds": round(t_sim, 1),
            "train_seconds": ckpt["training"]["seconds"],
            "total_seconds": round(time.perf_counter() - t0, 1)}

@@ -6,7 +6,9 @@
 
 Writes a checkpoint (docs/FORMATS.md) holding the architecture, weights,
 input transform, temperature, a description and SHA-256 of the training data
-and the validation metrics. ``--npz-out``/``--lut-out`` also export
+and the validation metrics, plus the NLOS range model fitted on the same pairs
+(``train/nlos_range.py``: mix's learned q; ``--no-nlos-range`` skips it).
+``--npz-out``/``--lut-out`` also export
 model.npz/lut.npz through ``deeplocnet.export``. Progress goes to stderr;
 ``--json`` prints one JSON object (the validation metrics and the run) on stdout.
 """
@@ -56,6 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "within each distance bin; balanced: equal class weight; none")
     parser.add_argument("--calibrate", default="auto", choices=["auto", "always", "never"],
                         help="temperature scaling on the validation split (auto: if ECE > 0.05)")
+    add_nlos_range_arguments(parser)
     parser.add_argument("--npz-out", default=None, help="also write model.npz here")
     parser.add_argument("--lut-out", default=None, help="also write lut.npz here")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
@@ -83,11 +86,12 @@ def run(args: argparse.Namespace) -> int:
         val_layouts=None if args.val_layouts is None else
         [v.strip() for v in args.val_layouts.split(",") if v.strip()],
         progress=not args.quiet)
+    nlos = fit_nlos_range_into(ckpt, pairs, args, quiet=args.quiet)
     save_checkpoint(ckpt, args.out)
     out: dict[str, Any] = {"out": args.out, "arch": args.arch, "parameters": ckpt["parameters"],
                            "paper_units": ckpt["paper_units"], "temperature": ckpt["temperature"],
                            "training_data": ckpt["training_data"],
-                           "validation": ckpt["metrics"],
+                           "validation": ckpt["metrics"], "nlos_range": nlos,
                            "seconds": round(time.perf_counter() - t0, 2)}
     out.update(export_files(ckpt, npz_out=args.npz_out, lut_out=args.lut_out))
     if not args.quiet:
@@ -98,6 +102,41 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(json_safe(out)))
     return 0
+
+
+def add_nlos_range_arguments(parser: argparse.ArgumentParser) -> None:
+    """The NLOS range model fitted beside the classifier (train/nlos_range.py), shared with build."""
+    from deeplocnet.train.nlos_range import DEFAULT_MAX_DISTANCE
+
+    parser.add_argument("--no-nlos-range", action="store_true",
+                        help="do not fit the NLOS range model (mix's learned q) into the checkpoint")
+    parser.add_argument("--nlos-range-max-distance", type=float, default=DEFAULT_MAX_DISTANCE,
+                        help="fit it on NLOS pairs with de <= this "
+                             "(default %(default)g m, the sensing range)")
+
+
+def fit_nlos_range_into(ckpt: dict[str, Any], pairs: Any, args: argparse.Namespace, *,
+                        quiet: bool) -> dict[str, Any] | None:
+    """Fit the NLOS range model on ``pairs`` and store it as ``ckpt["nlos_range"]`` (unless skipped).
+
+    Data it cannot be fitted on (no or too few NLOS pairs) skip it with a note on
+    stderr: the classifier is still worth having.
+    """
+    if args.no_nlos_range:
+        return None
+    from deeplocnet.train.nlos_range import META_KEY, fit_nlos_range
+
+    try:
+        model = fit_nlos_range(pairs, max_distance=args.nlos_range_max_distance, seed=args.seed)
+    except ValueError as exc:
+        print(f"note: no NLOS range model fitted ({exc})", file=sys.stderr)
+        return None
+    ckpt[META_KEY] = model.to_meta()
+    if not quiet:
+        m = ckpt[META_KEY]
+        print(f"NLOS range model: {m['n_pairs']} NLOS pairs within {m['max_distance']:g}, "
+              f"NLL {m['nll']:.4f} (fixed q {m['nll_fixed']:.4f})", file=sys.stderr)
+    return dict(ckpt[META_KEY])
 
 
 def export_files(ckpt: dict[str, Any], *, npz_out: str | None, lut_out: str | None

@@ -1,0 +1,68 @@
+"""Add one key to the ``meta`` of an existing ``model.npz`` or ``lut.npz``; every array untouched.
+
+    stamp_meta("runtime/models/default_model.npz", "nlos_range", obj)   # meta["nlos_range"] = obj
+    stamp_meta("runtime/models/default_lut.npz", "nlos_range", obj)     # meta["source"]["nlos_range"]
+
+For a model fitted beside a shipped network (the NLOS range model of
+``deeplocnet.train.nlos_range``) without retraining or re-tabulating it: a
+LUT re-exported from the checkpoint could differ in the last bit of the
+network's float32 arithmetic (thread count, library), so the table is not
+rebuilt but carried over. The file is rewritten atomically with the same
+compression as before; after writing, every array is read back and checked
+equal, byte for byte, to the original (``ValueError`` and the original left in
+place otherwise). A lut's key goes into ``source`` (the meta of the model it
+was made from, docs/FORMATS.md), where ``Classifier`` looks for it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from typing import Any
+
+import numpy as np
+
+from deeplocnet.export._io import atomic_path, jsonable
+from deeplocnet.runtime.classifier import Classifier
+
+
+def stamp_meta(path: str | os.PathLike[str], key: str, value: Any) -> dict[str, Any]:
+    """Set ``key`` in the file's model meta; returns ``{"path", "kind", "compressed", "arrays"}``."""
+    path = os.fspath(path)
+    if not os.path.isfile(path) or not zipfile.is_zipfile(path):
+        raise ValueError(f"{path}: not an .npz file")
+    with zipfile.ZipFile(path) as z:
+        compressed = any(i.compress_type != zipfile.ZIP_STORED for i in z.infolist())
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    if "meta" not in arrays:
+        raise ValueError(f"{path}: no 'meta' entry, not a deeplocnet model file")
+    meta = json.loads(str(arrays["meta"]))
+    if not isinstance(meta, dict) or meta.get("schema") != 1:
+        schema = meta.get("schema") if isinstance(meta, dict) else None
+        raise ValueError(f"{path}: meta schema == {schema!r}, expected 1")
+    kind = meta.get("kind", "mlp" if "W0" in arrays else "lut")
+    if kind == "mlp":
+        meta[key] = jsonable(value)
+    elif kind == "lut":
+        if not isinstance(meta.get("source"), dict):
+            raise ValueError(f"{path}: lut meta has no 'source' object to hold {key!r}")
+        meta["source"][key] = jsonable(value)
+    else:
+        raise ValueError(f"{path}: meta kind == {kind!r}, must be 'mlp' or 'lut'")
+    new = dict(arrays)
+    new["meta"] = np.array(json.dumps(jsonable(meta), sort_keys=True))  # 0-d unicode, as the writers
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            (np.savez_compressed if compressed else np.savez)(f, **new)
+        with np.load(tmp, allow_pickle=False) as z:
+            for k, a in arrays.items():
+                if k == "meta":
+                    continue
+                b = z[k]
+                if b.dtype != a.dtype or b.shape != a.shape or b.tobytes() != a.tobytes():
+                    raise ValueError(f"{path}: array {k!r} changed on rewrite; file left as it was")
+        Classifier.load(tmp)  # the runtime still reads it (and validates a known key such as nlos_range)
+    return {"path": path, "kind": kind, "compressed": compressed,
+            "arrays": sorted(k for k in arrays if k != "meta")}
