@@ -98,6 +98,13 @@ def test_crossval_leave_layouts_out(tmp_path, capsys) -> None:
     assert sorted(r["per_layout"]) == ["synthetic-0", "synthetic-1", "synthetic-2"]
     assert r["n"] == sum(f["n"] for f in r["folds"])  # every test pair is out of fold
     assert r["balanced_accuracy"] > 0.9
+    for name, bands in r["per_layout_band"].items():  # the default bands cover 0-15 m, as the test set
+        assert [b["de"] for b in bands] == [[0, 2], [2, 5], [5, 10], [10, 15]]
+        conf = r["per_layout"][name]["confusion"]
+        assert sum(b["n_los"] for b in bands) == conf["TP"] + conf["FN"]
+        assert sum(b["n_nlos"] for b in bands) == conf["TN"] + conf["FP"]
+    assert cv_main(["--data", str(data), "--arch", "tiny", "--bands", "0,5,5", "--quiet"]) == 2
+    assert "band edges" in capsys.readouterr().err
 
 
 def test_crossval_validates_on_whole_training_layouts(tmp_path, capsys) -> None:

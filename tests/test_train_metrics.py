@@ -11,6 +11,7 @@ from deeplocnet.train.metrics import (
     classification_metrics,
     confusion,
     expected_calibration_error,
+    recall_by_band,
     roc_auc,
 )
 
@@ -64,3 +65,21 @@ def test_bad_inputs() -> None:
         classification_metrics([True], [1.5])
     with pytest.raises(ValueError, match="values"):
         classification_metrics([True, False], [0.5])
+
+
+def test_recall_by_band_by_hand() -> None:
+    los = [True, True, False, False, True, False]
+    p = [0.9, 0.2, 0.1, 0.7, 0.6, 0.4]
+    de = [1.0, 1.5, 1.9, 3.0, 4.0, 12.0]
+    bands = recall_by_band(los, p, de, [0.0, 2.0, 5.0, 15.0])
+    assert [b["de"] for b in bands] == [[0.0, 2.0], [2.0, 5.0], [5.0, 15.0]]
+    # 0-2 m: LOS 0.9 right, 0.2 wrong; NLOS 0.1 right
+    assert bands[0] == {"de": [0.0, 2.0], "n_los": 2, "n_nlos": 1, "los_recall": 0.5, "nlos_recall": 1.0}
+    # 2-5 m: NLOS at 0.7 called LOS, LOS at 0.6 right
+    assert bands[1]["los_recall"] == 1.0 and bands[1]["nlos_recall"] == 0.0
+    # 5-15 m: no LOS pair, so no LOS recall
+    assert bands[2]["n_los"] == 0 and bands[2]["los_recall"] is None and bands[2]["nlos_recall"] == 1.0
+    with pytest.raises(ValueError, match="band edges"):
+        recall_by_band(los, p, de, [0.0, 5.0, 5.0])
+    with pytest.raises(ValueError, match="de holds 2 values"):
+        recall_by_band(los, p, de[:2], [0.0, 5.0])

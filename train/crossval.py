@@ -12,9 +12,10 @@ is the test set (the paper's protocol: the same buildings on both sides).
 Metrics are on test pairs with ``de <= --max-distance`` (15 m, the sensing
 range: the pairs the filter uses), per fold, per layout and pooled over all
 out-of-fold predictions (the top-level keys, as evaluate-classifier prints
-them). Training uses the shipped recipe (``DEFAULT_RECIPE`` of
-build-default-model) unless overridden; ``--max-pairs`` subsamples each
-training set. One JSON object on stdout with ``--json``.
+them); ``per_layout_band`` gives each layout's pairs and recall of each
+class per distance band (``--bands``: where the errors are). Training uses
+the shipped recipe (``DEFAULT_RECIPE`` of build-default-model) unless
+overridden; ``--max-pairs`` subsamples each training set. One JSON object on stdout with ``--json``.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--deduplicate", action="store_true")
     ap.add_argument("--max-distance", type=float, default=15.0, help="evaluate on de <= this")
     ap.add_argument("--max-pairs", type=int, default=None, help="subsample each training set")
+    ap.add_argument("--bands", default="0,2,5,10,15",
+                    help="edges of the distance bands of per_layout_band, metres (default 0,2,5,10,15)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--epochs", type=int, default=DEFAULT_RECIPE["epochs"])
     ap.add_argument("--batch-size", type=int, default=DEFAULT_RECIPE["batch_size"])
@@ -91,16 +94,21 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
     from deeplocnet.train.cli_evaluate import time_inference
     from deeplocnet.train.data import describe, select_pairs
     from deeplocnet.train.inference import NumpyMLP
-    from deeplocnet.train.metrics import classification_metrics, json_safe
+    from deeplocnet.train.metrics import check_band_edges, classification_metrics, json_safe, recall_by_band
     from deeplocnet.train.split import split_pairs
     from deeplocnet.train.trainer import train_classifier
 
+    try:
+        bands = [float(v) for v in args.bands.split(",")]
+    except ValueError:
+        raise ValueError(f"--bands == {args.bands!r}, must be comma-separated numbers") from None
+    check_band_edges(bands)
     pairs = select_pairs(load_pairs(args.data, args.format), deduplicate_rows=args.deduplicate)
     if args.split == "layouts":
         groups: list[list[str] | None] = list(layout_folds(pairs.layout.tolist(), args.folds))
     else:
         groups = [None]
-    los_all, p_all, lay_all, folds_out = [], [], [], []
+    los_all, p_all, lay_all, de_all, folds_out = [], [], [], [], []
     mlp = None
     for k, test_layouts in enumerate(groups):
         if test_layouts is None:
@@ -138,14 +146,16 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
         los_all.append(test.los)
         p_all.append(p)
         lay_all.append(test.layout)
+        de_all.append(test.de)
         if not args.quiet:
             print(f"fold {k + 1}: balanced accuracy {m['balanced_accuracy']:.4f}, "
                   f"ECE {m['ece']:.4f}", file=sys.stderr)
-    los, p, lay = np.concatenate(los_all), np.concatenate(p_all), np.concatenate(lay_all)
+    los, p, lay, de = (np.concatenate(a) for a in (los_all, p_all, lay_all, de_all))
     out: dict[str, Any] = classification_metrics(los, p)
-    out["per_layout"] = {
-        name: classification_metrics(los[lay == name], p[lay == name])
-        for name in sorted(set(lay.tolist()))}
+    names = sorted(set(lay.tolist()))
+    out["per_layout"] = {name: classification_metrics(los[lay == name], p[lay == name]) for name in names}
+    out["per_layout_band"] = {
+        name: recall_by_band(los[lay == name], p[lay == name], de[lay == name], bands) for name in names}
     assert mlp is not None
     out.update({"arch": args.arch, "parameters": mlp.meta["parameters"], "split": args.split,
                 "data": args.data, "max_distance": args.max_distance, "folds": folds_out,

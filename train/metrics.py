@@ -94,6 +94,37 @@ def classification_metrics(
     }
 
 
+def check_band_edges(edges: list[float]) -> None:
+    if len(edges) < 2 or any(not b > a for a, b in zip(edges[:-1], edges[1:], strict=True)):
+        raise ValueError(f"band edges == {edges!r}, must be at least two increasing values")
+
+
+def recall_by_band(
+    los: ArrayLike, p_los: ArrayLike, de: ArrayLike, edges: list[float], *, threshold: float = 0.5
+) -> list[dict[str, Any]]:
+    """Per distance band ``[edges[i], edges[i+1])``: pairs and recall of each class.
+
+    Shows where a classifier errs: which class, at what range. A recall is
+    ``None`` when its band holds no pair of that class.
+    """
+    y, p = _inputs(los, p_los)
+    d = np.asarray(de, dtype=np.float64).reshape(-1)
+    if d.size != y.size:
+        raise ValueError(f"de holds {d.size} values for {y.size} labels")
+    check_band_edges(edges)
+    out = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        m = (d >= a) & (d < b)
+        called_los = p[m] >= threshold
+        n_los, n_nlos = int(y[m].sum()), int((~y[m]).sum())
+        out.append({
+            "de": [a, b], "n_los": n_los, "n_nlos": n_nlos,
+            "los_recall": float(called_los[y[m]].mean()) if n_los else None,
+            "nlos_recall": float((~called_los[~y[m]]).mean()) if n_nlos else None,
+        })
+    return out
+
+
 def json_safe(value: Any) -> Any:
     """``value`` with NaN/inf floats as ``None`` and numpy scalars as Python ones."""
     if isinstance(value, dict):
