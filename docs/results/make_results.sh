@@ -40,5 +40,19 @@ python -m deeplocnet.sim.experiments_extra paired --table "$OUT/odometry_noise/t
     --out "$OUT/odometry_noise"
 python -m deeplocnet.sim.experiments_extra paired --table "$OUT/physical/table2.json" --a mix --b sc \
     --out "$OUT/physical"
+# mix with the learned NLOS range density (the mix cells only), paired against the fixed q above
+for pre in "paper:.:" "odometry_noise:odometry_noise:--odometry-noise" \
+           "physical:physical:--odometry-noise --measurement-std 4,4" \
+           "realistic:realistic:--preset realistic --dims 2"; do
+    IFS=: read -r name ref opts <<< "$pre"
+    # shellcheck disable=SC2086
+    deeplocnet experiments "${OFFICE[@]}" --modes mix --trials 50 --seed 1 --model "$M" --nlos-model learned \
+        $opts --no-plots --out "$OUT/mix_learned/$name"
+    python -m deeplocnet.sim.experiments_extra paired --table "$OUT/mix_learned/$name/table2.json" \
+        --table-b "$OUT/$ref/table2.json" --a mix --b mix --names learned,fixed --out "$OUT/mix_learned/$name"
+    python -m deeplocnet.sim.experiments_extra paired --table "$OUT/mix_learned/$name/table2.json" \
+        --table-b "$OUT/$ref/table2.json" --a mix --b sc --names learned-mix,sc --out "$OUT/mix_learned/$name"
+done
+bash docs/results/mix_learned/replay_trial1.sh > "$OUT/mix_learned/replay_trial1.txt"
 # and paste the tables into docs/RESULTS.md (between its BEGIN/END markers)
 python -m deeplocnet.sim.experiments_extra splice --doc docs/RESULTS.md --out "$OUT"
