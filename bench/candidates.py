@@ -21,6 +21,8 @@ median ESS after an update with each. Other candidates:
   (uniform in log1p, 0-200 m) instead of the shipped table: gathers from a
   table that fits in L2, a few MiB less to hold; the max error against the
   network on random pairs is reported for each table.
+- ``learned_q``: ``mix`` with the classifier's learned NLOS range model
+  (``nlos_model="learned"``) against the fixed q (the default), 3000 x 20, 2D.
 - ``tiled``: the runtime's general LUT path over a few AP rows at a time
   (about 16k pairs), a proxy for tiling a step so its buffers stay in L2.
 """
@@ -124,17 +126,25 @@ def mask_rows(m: int, n: int, rounds: int) -> list[dict[str, Any]]:
                  same_values=same)]
 
 
-def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> list[dict[str, Any]]:
-    """One filter, its generator swapped between steps: the same buffers for every variant.
+def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int, mode: str = "sc"
+              ) -> list[dict[str, Any]]:
+    """One filter, its measurement config swapped between steps: the same buffers for every variant.
 
-    Also the median ESS after an update with each generator (60 steps, not interleaved).
+    ``sc``: the runtime's per-pair dn draw against ``per_ap``; ``mix``: the fixed
+    q against the classifier's learned NLOS range model. Also the median ESS
+    after an update with each config (60 steps, not interleaved).
     """
     from deeplocnet.bench.scenario import make_scenario
     from deeplocnet.bench.suite_filters import make_filter
 
     sc = make_scenario(m, dim)
-    f = make_filter(kind, sc, n, "sc", lut)
-    configs = {"runtime": f.measurement, "per_ap": replace(f.measurement, nlos_draw="per_ap")}
+    f = make_filter(kind, sc, n, mode, lut)
+    if mode == "sc":
+        name, what, cfg = "per_ap", "dn per AP", replace(f.measurement, nlos_draw="per_ap")
+    else:
+        name, what = "learned_q", "learned NLOS q"
+        cfg = replace(f.measurement, nlos_model="learned", nlos_range=lut.nlos_range)
+    configs = {"runtime": f.measurement, name: cfg}
 
     def variant(cfg: Any, g: Any = f) -> Callable[[int], None]:
         def step(i: int) -> None:
@@ -143,18 +153,18 @@ def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int) -> lis
             g.predict(delta)
             g.update(rssi)
         return step
-    times = interleaved({name: variant(cfg) for name, cfg in configs.items()}, rounds)
+    times = interleaved({k: variant(c) for k, c in configs.items()}, rounds)
     ess = {}
-    for name, cfg in configs.items():
-        fresh = make_filter(kind, sc, n, "sc", lut)
+    for k, c in configs.items():
+        fresh = make_filter(kind, sc, n, mode, lut)
         values = []
         for i in range(60):
-            variant(cfg, fresh)(i)
+            variant(c, fresh)(i)
             values.append(fresh.ess)
-        ess[name] = float(np.median(values))
-    cid = f"{kind}.sc.{dim}d.n{n}.m{m}"
-    return [_row(f"step.{cid}.per_ap", f"{cid} step, dn per AP", times, "per_ap",
-                 ess_runtime=ess["runtime"], ess_candidate=ess["per_ap"])]
+        ess[k] = float(np.median(values))
+    cid = f"{kind}.{mode}.{dim}d.n{n}.m{m}"
+    return [_row(f"step.{cid}.{name}", f"{cid} step, {what}", times, name,
+                 ess_runtime=ess["runtime"], ess_candidate=ess[name])]
 
 
 def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, files: Any = None,
@@ -165,6 +175,9 @@ def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, f
     rows += mask_rows(20, 3000, rounds)
     for kind, n, m, dim in configs:
         rows += step_rows(kind, n, m, dim, lut, rounds)
+    if getattr(lut, "nlos_range", None) is not None:
+        for kind in ("pf", "fs"):
+            rows += step_rows(kind, 3000, 20, 2, lut, rounds, mode="mix")
     return rows
 
 

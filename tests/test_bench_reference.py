@@ -43,3 +43,15 @@ def test_reference_filter_tracks_a_clean_walk(lut: Classifier, slam: bool) -> No
         ref.update(rssi)
         assert np.all(np.isfinite(ref.estimate()))
     assert np.linalg.norm(ref.estimate() - pos) < 2.0
+
+
+@pytest.mark.parametrize("mode, name", [("sc", "per_ap"), ("mix", "learned_q")])
+def test_candidate_step_rows_run_both_configs(mode: str, name: str) -> None:
+    from deeplocnet.bench.candidates import step_rows
+
+    shipped = Classifier.load_default()
+    assert shipped.nlos_range is not None  # the learned q rows need the shipped file's model
+    (row,) = step_rows("fs", 200, 8, 2, shipped, rounds=2, mode=mode)
+    assert row["id"] == f"step.fs.{mode}.2d.n200.m8.{name}"
+    assert 1.0 <= row["ess_runtime"] <= 200 and 1.0 <= row["ess_candidate"] <= 200
+    assert row["runtime_ms"] > 0 and row["candidate_ms"] > 0
