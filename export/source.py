@@ -27,11 +27,11 @@ from numpy.typing import NDArray
 
 from deeplocnet import __version__
 from deeplocnet.export._io import jsonable
+from deeplocnet.runtime.classifier import SCHEMA  # the schema the runtime reads, defined once
 from deeplocnet.runtime.nlos_range import META_KEY as NLOS_RANGE_KEY
 from deeplocnet.runtime.nlos_range import NLOSRange
 
 CHECKPOINT_FORMAT = "deeplocnet-checkpoint-1"
-SCHEMA = 1
 TRANSFORMS = ("none", "log1p")
 CHECKPOINT_KEYS = (
     "format",
