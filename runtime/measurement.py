@@ -131,21 +131,29 @@ def pair_loglik(
     return out
 
 
+def _los_branch(d: NDArray[np.float32], var: NDArray[Any], p: NDArray[np.float32],
+                t: NDArray[np.float32]) -> None:
+    """mix's LOS branch in place: ``d <- log p + log N(dr; de, var)`` from ``d = |dr - de|``.
+
+    Without the ``-log(2 pi)/2`` both branches omit; ``t`` is scratch.
+    """
+    np.square(d, out=d)
+    np.divide(d, var, out=d)
+    d *= F32(-0.5)
+    np.log(var, out=t)
+    t *= F32(0.5)
+    d -= t
+    np.maximum(p, F32(1e-6), out=t)
+    np.log(t, out=t)
+    d += t
+
+
 def _mixture(
     cfg: MeasurementConfig, de: NDArray[np.float32], dr: NDArray[Any], var: NDArray[Any],
     out: NDArray[np.float32], p: NDArray[np.float32], t: NDArray[np.float32],
     u: NDArray[np.float32],
 ) -> None:
-    # LOS branch: log p + log N(dr; de, var)
-    np.square(out, out=out)
-    np.divide(out, var, out=out)
-    out *= F32(-0.5)
-    np.log(var, out=t)
-    t *= F32(0.5)
-    out -= t
-    np.maximum(p, F32(1e-6), out=t)
-    np.log(t, out=t)
-    out += t
+    _los_branch(out, var, p, t)                         # out held |dr - de|
     # NLOS branch: log(1-p) + log q(dr | de), q log-normal in dr / de
     np.maximum(de, F32(0.05), out=u)
     np.divide(dr, u, out=u)
@@ -197,18 +205,10 @@ def _mixture_learned(
     np.maximum(dr, F32(MIN_RANGE_Q_M), out=t)
     np.log(t, out=t)                                    # Jacobian 1/dr of the log-normal
     out -= t
-    # LOS branch in u: log p + log N(dr; de, var), as the fixed form
+    # LOS branch in u, as the fixed form
     np.subtract(de, dr, out=u)
     np.abs(u, out=u)
-    np.square(u, out=u)
-    np.divide(u, var, out=u)
-    u *= F32(-0.5)
-    np.log(var, out=t)
-    t *= F32(0.5)
-    u -= t
-    np.maximum(p, F32(1e-6), out=t)
-    np.log(t, out=t)
-    u += t
+    _los_branch(u, var, p, t)
     np.logaddexp(out, u, out=out)  # both branches omit the same -log(2 pi)/2
 
 
