@@ -24,13 +24,15 @@ from typing import Any
 import numpy as np
 
 from deeplocnet.export._io import atomic_path, jsonable
-from deeplocnet.runtime.classifier import Classifier
+from deeplocnet.runtime.classifier import SCHEMA, Classifier
 
 
 def stamp_meta(path: str | os.PathLike[str], key: str, value: Any) -> dict[str, Any]:
     """Set ``key`` in the file's model meta; returns ``{"path", "kind", "compressed", "arrays"}``."""
     path = os.fspath(path)
-    if not os.path.isfile(path) or not zipfile.is_zipfile(path):
+    if not os.path.isfile(path):
+        raise ValueError(f"{path}: no such file")
+    if not zipfile.is_zipfile(path):
         raise ValueError(f"{path}: not an .npz file")
     with zipfile.ZipFile(path) as z:
         compressed = any(i.compress_type != zipfile.ZIP_STORED for i in z.infolist())
@@ -39,9 +41,9 @@ def stamp_meta(path: str | os.PathLike[str], key: str, value: Any) -> dict[str, 
     if "meta" not in arrays:
         raise ValueError(f"{path}: no 'meta' entry, not a deeplocnet model file")
     meta = json.loads(str(arrays["meta"]))
-    if not isinstance(meta, dict) or meta.get("schema") != 1:
+    if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
         schema = meta.get("schema") if isinstance(meta, dict) else None
-        raise ValueError(f"{path}: meta schema == {schema!r}, expected 1")
+        raise ValueError(f"{path}: meta schema == {schema!r}, expected {SCHEMA}")
     kind = meta.get("kind", "mlp" if "W0" in arrays else "lut")
     if kind == "mlp":
         meta[key] = jsonable(value)

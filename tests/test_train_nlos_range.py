@@ -152,8 +152,11 @@ def test_stamp_changes_only_the_meta(tmp_path: Path) -> None:
         (m1.get("source", m1) if f == "lut.npz" else m1).pop(nr.META_KEY)
         assert m0 == m1
         assert Classifier.load(tmp_path / f).nlos_range == model
-    with pytest.raises(ValueError, match="not an .npz"):
+    with pytest.raises(ValueError, match="missing.npz: no such file"):
         stamp_meta(tmp_path / "missing.npz", nr.META_KEY, {})
+    (tmp_path / "text.npz").write_text("not a zip")
+    with pytest.raises(ValueError, match="text.npz: not an .npz"):
+        stamp_meta(tmp_path / "text.npz", nr.META_KEY, {})
 
 
 def test_train_command_stores_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
