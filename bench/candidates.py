@@ -12,6 +12,10 @@ swapped between steps, the variants' steps interleaved, order rotating, so
 the shared machine's load and the caches hit both alike) and give the
 median ESS after an update with each. Other candidates:
 
+- ``dr_major`` (adopted): the filters' LUT path gathers, per AP, the
+  table's two lines at the AP's ``dr``; held de-major (the file's order),
+  those are n_de values 2049 floats apart, dr-major (the runtime's since)
+  one contiguous line. Same values.
 - ``greater_equal`` (adopted): the hc / range-gate mask as ``np.greater_equal(p,
   0.5, out=t)`` into the float32 buffer instead of ``subtract`` +
   ``heaviside`` (heaviside has no SIMD loop; the comparison casts through
@@ -81,6 +85,67 @@ def lut_rows(lut: Any, m: int, n: int, rounds: int) -> list[dict[str, Any]]:
     times = interleaved({"runtime": lambda _i: lut.p_los(de, dr, out=out), "tiled": tiled}, rounds)
     return [_row(f"lut.m{m}.n{n}.tiled", f"p_los on {m} x {n}, tiles of {rows_per_tile} AP rows",
                  times, "tiled")]
+
+
+def former_rows(lut: Any, table: Any, de: Any, dr: Any, out: Any, work: dict[str, Any]) -> None:
+    """The filters' LUT path before the dr-major table: columns gathered from a de-major table.
+
+    Kept as the baseline of the ``dr_major`` rows; ``table`` is the (n_de, n_dr)
+    row-major table, ``work`` preallocated buffers, so only the memory layout differs.
+    """
+    k = de.shape[0]
+    n_de, n_dr = table.shape
+    t0, inv_h, _ = lut._axes[1]
+    v = np.fmax(dr.astype(F32).reshape(k), F32(0.0))
+    if lut.transform == "log1p":
+        np.log1p(v, out=v)
+    v -= t0
+    v *= inv_h
+    np.clip(v, F32(0.0), F32(n_dr - 1), out=v)
+    lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
+    v -= lo_v
+    iv = lo_v.astype(np.intp)
+    col, slope = work["col"][:n_de * k].reshape(n_de, k), work["slope"][:n_de * k].reshape(n_de, k)
+    np.take(table, iv, axis=1, out=col, mode="clip")          # n_de values n_dr apart, per AP
+    np.take(table, iv + 1, axis=1, out=slope, mode="clip")
+    slope -= col
+    slope *= v
+    col += slope
+    np.subtract(col[1:], col[:-1], out=slope[:-1])
+    slope[-1] = 0.0
+    fu, lo, g, node = work["fu"], work["lo"], work["g"], work["node"]
+    lut._coord(de, 0, fu, lo)
+    lo *= F32(k)
+    lo += work["row_index"][:k]
+    node[...] = lo
+    np.take(col.reshape(-1), node, out=out, mode="clip")
+    np.take(slope.reshape(-1), node, out=g, mode="clip")
+    g *= fu
+    out += g
+
+
+def layout_rows(lut: Any, m: int, n: int, rounds: int) -> list[dict[str, Any]]:
+    """The filters' LUT call: the former de-major column gathers vs the runtime's dr-major lines.
+
+    As the ``mask`` row, adopted: the "runtime" column is the former code.
+    A fresh ``dr`` per call (64 scans in turn), as a filter sees.
+    """
+    rng = np.random.default_rng(11)
+    de = (rng.random((m, n)) * 40).astype(F32)
+    drs = (rng.random((64, m, 1)) * 40).astype(F32)
+    out, out_former = np.empty_like(de), np.empty_like(de)
+    table = np.ascontiguousarray(lut.table)                    # de-major copy, for the baseline only
+    n_de = table.shape[0]
+    work = {"col": np.empty(m * n_de, F32), "slope": np.empty(m * n_de, F32), "fu": np.empty_like(de),
+            "lo": np.empty_like(de), "g": np.empty_like(de), "node": np.empty(de.shape, np.intp),
+            "row_index": np.arange(m, dtype=F32)[:, None]}
+    lut.reserve(m * n, rows=m)
+    former_rows(lut, table, de, drs[0], out_former, work)
+    same = bool(np.array_equal(lut.p_los(de, drs[0], out=out), out_former))
+    times = interleaved({"runtime": lambda i: former_rows(lut, table, de, drs[i % 64], out_former, work),
+                         "dr_major": lambda i: lut.p_los(de, drs[i % 64], out=out)}, rounds)
+    return [_row(f"lut.rows.m{m}.n{n}.dr_major", f"filters' p_los on {m} x {n}, de-major -> dr-major table",
+                 times, "dr_major", same_values=same)]
 
 
 def lut_size_rows(files: Any, lut: Any, rounds: int, m: int = 20, n: int = 3000) -> list[dict[str, Any]]:
@@ -172,6 +237,8 @@ def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, f
     rows = lut_size_rows(files, lut, rounds) if files is not None else []
     for m, n in ((20, 3000), (20, 10_000)):
         rows += lut_rows(lut, m, n, rounds)
+    for m, n in ((20, 500), (20, 3000), (45, 3000)):
+        rows += layout_rows(lut, m, n, rounds)
     rows += mask_rows(20, 3000, rounds)
     for kind, n, m, dim in configs:
         rows += step_rows(kind, n, m, dim, lut, rounds)

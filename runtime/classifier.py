@@ -283,8 +283,11 @@ class LUTClassifier(Classifier):
             raise ValueError(f"{path}: axis_transform == {self.transform!r}, must be one of {_TRANSFORMS}")
         self.meta = meta
         self.nlos_range = from_classifier_meta(meta, path)
-        self.table = np.ascontiguousarray(table, dtype=F32)
-        self._flat = self.table.ravel()
+        # held dr-major, (n_dr, n_de) contiguous: the filters' path gathers one table line per AP,
+        # and a line 2049 values apart in memory cost 40x a contiguous one (docs/BENCHMARKS.md)
+        self._by_dr = np.ascontiguousarray(np.asarray(table, dtype=F32).T)
+        self.table = self._by_dr.T          # (n_de, n_dr) view for readers; no second copy
+        self._flat = self._by_dr.ravel()    # node (i_de, i_dr) at i_dr * n_de + i_de
         self.de_axis, self.dr_axis = de_axis, dr_axis
         # cell lookup by arithmetic: u = (T(d) - T(d0)) / h, checked uniform here
         self._axes: list[tuple[np.float32, np.float32, int]] = []
@@ -303,7 +306,7 @@ class LUTClassifier(Classifier):
         self._rows = 0
         self._col = np.empty(0, dtype=F32)
         self._slope = np.empty(0, dtype=F32)
-        self._row_index = np.empty((0, 1), dtype=F32)
+        self._row_offset = np.empty((0, 1), dtype=F32)
 
     def reserve(self, size: int, rows: int = 0) -> None:
         if size > self._capacity:
@@ -314,13 +317,13 @@ class LUTClassifier(Classifier):
         if rows > self._rows and rows * n_de < 2**24:
             self._col = np.empty(rows * n_de, dtype=F32)
             self._slope = np.empty(rows * n_de, dtype=F32)
-            self._row_index = np.arange(rows, dtype=F32)[:, None]
+            self._row_offset = (np.arange(rows) * n_de).astype(F32)[:, None]   # exact: < 2**24
             self._rows = rows
 
     @property
     def nbytes(self) -> int:
         return int(self.table.nbytes + sum(b.nbytes for b in self._fbuf) + self._ibuf.nbytes
-                   + self._col.nbytes + self._slope.nbytes + self._row_index.nbytes)
+                   + self._col.nbytes + self._slope.nbytes + self._row_offset.nbytes)
 
     def _workspace(self, shape: tuple[int, ...]) -> tuple[list[NDArray[np.float32]], NDArray[np.intp]]:
         size = int(np.prod(shape))
@@ -354,21 +357,21 @@ class LUTClassifier(Classifier):
         (fu, fv, a, b), node = self._workspace(shape)
         self._coord(de, 0, fu, a)
         self._coord(dr, 1, fv, b)
-        n_dr = self.table.shape[1]
-        a *= F32(n_dr)
-        a += b
-        node[...] = a                     # flat index of the lower-left node (exact: < 2**24)
-        flat = self._flat
+        n_de = self.table.shape[0]
+        b *= F32(n_de)
+        b += a
+        node[...] = b                     # flat index of the lower-left node (exact: < 2**24)
+        flat = self._flat                 # dr-major: +1 steps along de, +n_de along dr
         # mode="clip": indices are in range by construction, and "raise" buffers `out`
         np.take(flat, node, out=a, mode="clip")          # p00
-        node += 1
+        node += n_de
         np.take(flat, node, out=b, mode="clip")          # p01
         b -= a
         b *= fv
         a += b                                           # row lo interpolated along dr
-        node += n_dr
+        node += 1
         np.take(flat, node, out=b, mode="clip")          # p11
-        node -= 1
+        node -= n_de
         if out is None:
             out = np.empty(shape, dtype=F32)
         np.take(flat, node, out=out, mode="clip")        # p10
@@ -385,8 +388,9 @@ class LUTClassifier(Classifier):
         """The filters' case: ``de`` (k, N) against one ``dr`` per row, (k, 1).
 
         Bilinear interpolation is separable: interpolate the table along dr
-        once per row (n_de x k values: ``col``, and its forward difference
-        along de, ``slope``), then each pair is one linear interpolation
+        once per row (k x n_de values: ``col``, and its forward difference
+        along de, ``slope``; two contiguous lines of the dr-major table per
+        row), then each pair is one linear interpolation
         along de: ``col[i] + u * slope[i]``. Same value as the general path
         (the same operations in the same order) with two gathers per pair
         instead of four and no (k, N) work on dr.
@@ -404,20 +408,19 @@ class LUTClassifier(Classifier):
         lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
         v -= lo_v
         iv = lo_v.astype(np.intp)
-        col = self._col[: n_de * k].reshape(n_de, k)       # column j: the table at row j's dr
-        slope = self._slope[: n_de * k].reshape(n_de, k)
-        np.take(self.table, iv, axis=1, out=col, mode="clip")        # T[:, j]
-        np.take(self.table, iv + 1, axis=1, out=slope, mode="clip")  # T[:, j + 1]
+        col = self._col[: k * n_de].reshape(k, n_de)       # line j: the table along de at row j's dr
+        slope = self._slope[: k * n_de].reshape(k, n_de)
+        np.take(self._by_dr, iv, axis=0, out=col, mode="clip")        # T[:, iv_j], contiguous
+        np.take(self._by_dr, iv + 1, axis=0, out=slope, mode="clip")  # T[:, iv_j + 1]
         slope -= col
-        slope *= v
+        slope *= v[:, None]
         col += slope
-        np.subtract(col[1:], col[:-1], out=slope[:-1])
-        slope[-1] = 0.0
-        # along de, per pair: flat index i * k + j into col and slope
+        np.subtract(col[:, 1:], col[:, :-1], out=slope[:, :-1])
+        slope[:, -1] = 0.0
+        # along de, per pair: flat index j * n_de + i into col and slope
         (fu, lo, g, _), node = self._workspace(de.shape)
         self._coord(de, 0, fu, lo)
-        lo *= F32(k)
-        lo += self._row_index[:k]
+        lo += self._row_offset[:k]
         node[...] = lo
         if out is None:
             out = np.empty(de.shape, dtype=F32)

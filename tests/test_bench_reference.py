@@ -55,3 +55,11 @@ def test_candidate_step_rows_run_both_configs(mode: str, name: str) -> None:
     assert row["id"] == f"step.fs.{mode}.2d.n200.m8.{name}"
     assert 1.0 <= row["ess_runtime"] <= 200 and 1.0 <= row["ess_candidate"] <= 200
     assert row["runtime_ms"] > 0 and row["candidate_ms"] > 0
+
+
+def test_former_lut_layout_gives_the_runtime_values(lut: Classifier) -> None:
+    """The dr_major row's baseline (the former de-major path) and the runtime agree bit for bit."""
+    from deeplocnet.bench.candidates import layout_rows
+
+    (row,) = layout_rows(lut, 7, 300, rounds=2)
+    assert row["same_values"] is True and row["id"] == "lut.rows.m7.n300.dr_major"
