@@ -263,12 +263,17 @@ class LUTClassifier(Classifier):
             raise ValueError(f"{path}: axes must be 1-D with at least 2 nodes, got shapes "
                              f"{de_axis.shape} and {dr_axis.shape}")
         raw = arrays["p_los"]
+        # held dr-major, (n_dr, n_de) contiguous: the filters' path gathers one table line per AP,
+        # and a line 2049 values apart in memory cost 40x a contiguous one (docs/BENCHMARKS.md);
+        # the transposed copy is made once here, the only float32 copy kept
         if raw.dtype.kind == "u" and raw.dtype.itemsize == 2:  # quantised (docs/FORMATS.md)
-            table = raw.astype(F32) / F32(P_STEPS)  # once here; the per-step path sees float32
+            by_dr = np.ascontiguousarray(raw.T, dtype=F32)
+            by_dr /= F32(P_STEPS)       # once here; the per-step path sees float32
         elif raw.dtype.kind == "f":
-            table = _float_array(path, "p_los", raw)
+            by_dr = np.ascontiguousarray(_float_array(path, "p_los", raw).T, dtype=F32)
         else:
             raise ValueError(f"{path}: p_los has dtype {raw.dtype}, must be uint16 or floating point")
+        table = by_dr.T                 # (n_de, n_dr), as stored
         if table.shape != (de_axis.size, dr_axis.size):
             raise ValueError(
                 f"{path}: p_los shape {table.shape} != (len(de_axis), len(dr_axis)) "
@@ -283,10 +288,8 @@ class LUTClassifier(Classifier):
             raise ValueError(f"{path}: axis_transform == {self.transform!r}, must be one of {_TRANSFORMS}")
         self.meta = meta
         self.nlos_range = from_classifier_meta(meta, path)
-        # held dr-major, (n_dr, n_de) contiguous: the filters' path gathers one table line per AP,
-        # and a line 2049 values apart in memory cost 40x a contiguous one (docs/BENCHMARKS.md)
-        self._by_dr = np.ascontiguousarray(np.asarray(table, dtype=F32).T)
-        self.table = self._by_dr.T          # (n_de, n_dr) view for readers; no second copy
+        self._by_dr = by_dr
+        self.table = table                  # (n_de, n_dr) view for readers; no second copy
         self._flat = self._by_dr.ravel()    # node (i_de, i_dr) at i_dr * n_de + i_de
         self.de_axis, self.dr_axis = de_axis, dr_axis
         # cell lookup by arithmetic: u = (T(d) - T(d0)) / h, checked uniform here
