@@ -263,9 +263,9 @@ class LUTClassifier(Classifier):
             raise ValueError(f"{path}: axes must be 1-D with at least 2 nodes, got shapes "
                              f"{de_axis.shape} and {dr_axis.shape}")
         raw = arrays["p_los"]
-        # held dr-major, (n_dr, n_de) contiguous: the filters' path gathers one table line per AP,
-        # and a line 2049 values apart in memory cost 40x a contiguous one (docs/BENCHMARKS.md);
-        # the transposed copy is made once here, the only float32 copy kept
+        # held dr-major, (n_dr, n_de) contiguous: the filters' path gathers two table lines per AP,
+        # contiguous here, n_dr floats apart in the file's order (the whole call 1.7-2.6x faster:
+        # bench.candidates, dr_major rows); the transposed copy is made once, the only one kept
         if raw.dtype.kind == "u" and raw.dtype.itemsize == 2:  # quantised (docs/FORMATS.md)
             by_dr = np.ascontiguousarray(raw.T, dtype=F32)
             by_dr /= F32(P_STEPS)       # once here; the per-step path sees float32
@@ -418,7 +418,10 @@ class LUTClassifier(Classifier):
         slope -= col
         slope *= v[:, None]
         col += slope
-        np.subtract(col[:, 1:], col[:, :-1], out=slope[:, :-1])
+        # forward difference along de on the flat lines (a 2-D strided subtract would buffer
+        # ~100 KiB a call inside numpy); the one difference across two lines is then zeroed
+        flat_col, flat_slope = self._col[: k * n_de], self._slope[: k * n_de]
+        np.subtract(flat_col[1:], flat_col[:-1], out=flat_slope[:-1])
         slope[:, -1] = 0.0
         # along de, per pair: flat index j * n_de + i into col and slope
         (fu, lo, g, _), node = self._workspace(de.shape)
