@@ -94,17 +94,8 @@ def former_rows(lut: Any, table: Any, de: Any, dr: Any, out: Any, work: dict[str
     row-major table, ``work`` preallocated buffers, so only the memory layout differs.
     """
     k = de.shape[0]
-    n_de, n_dr = table.shape
-    t0, inv_h, _ = lut._axes[1]
-    v = np.fmax(dr.astype(F32).reshape(k), F32(0.0))
-    if lut.transform == "log1p":
-        np.log1p(v, out=v)
-    v -= t0
-    v *= inv_h
-    np.clip(v, F32(0.0), F32(n_dr - 1), out=v)
-    lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
-    v -= lo_v
-    iv = lo_v.astype(np.intp)
+    n_de = table.shape[0]
+    v, iv = lut._row_cells(dr)
     col, slope = work["col"][:n_de * k].reshape(n_de, k), work["slope"][:n_de * k].reshape(n_de, k)
     np.take(table, iv, axis=1, out=col, mode="clip")          # n_de values n_dr apart, per AP
     np.take(table, iv + 1, axis=1, out=slope, mode="clip")

@@ -386,6 +386,22 @@ class LUTClassifier(Classifier):
         out += a
         return out
 
+    def _row_cells(self, dr: NDArray[Any]) -> tuple[NDArray[np.float32], NDArray[np.intp]]:
+        """Per row's ``dr`` ((k, 1)): position in its dr cell (k,) and the cell's lower node (k,).
+
+        The same arithmetic as ``_coord`` on k values (small temporaries).
+        """
+        t0, inv_h, n_dr = self._axes[1]
+        v = np.fmax(dr.astype(F32).reshape(-1), F32(0.0))
+        if self.transform == "log1p":
+            np.log1p(v, out=v)
+        v -= t0
+        v *= inv_h
+        np.clip(v, F32(0.0), F32(n_dr - 1), out=v)
+        lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
+        v -= lo_v
+        return v, lo_v.astype(np.intp)
+
     def _p_los_rows(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None,
                     ) -> NDArray[np.float32]:
         """The filters' case: ``de`` (k, N) against one ``dr`` per row, (k, 1).
@@ -399,18 +415,8 @@ class LUTClassifier(Classifier):
         instead of four and no (k, N) work on dr.
         """
         k = de.shape[0]
-        n_de, n_dr = self.table.shape
-        # along dr, per row: (k,) values, small temporaries
-        t0, inv_h, _ = self._axes[1]
-        v = np.fmax(dr.astype(F32).reshape(k), F32(0.0))
-        if self.transform == "log1p":
-            np.log1p(v, out=v)
-        v -= t0
-        v *= inv_h
-        np.clip(v, F32(0.0), F32(n_dr - 1), out=v)
-        lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
-        v -= lo_v
-        iv = lo_v.astype(np.intp)
+        n_de = self.table.shape[0]
+        v, iv = self._row_cells(dr)
         col = self._col[: k * n_de].reshape(k, n_de)       # line j: the table along de at row j's dr
         slope = self._slope[: k * n_de].reshape(k, n_de)
         np.take(self._by_dr, iv, axis=0, out=col, mode="clip")        # T[:, iv_j], contiguous
