@@ -387,20 +387,11 @@ class LUTClassifier(Classifier):
         return out
 
     def _row_cells(self, dr: NDArray[Any]) -> tuple[NDArray[np.float32], NDArray[np.intp]]:
-        """Per row's ``dr`` ((k, 1)): position in its dr cell (k,) and the cell's lower node (k,).
-
-        The same arithmetic as ``_coord`` on k values (small temporaries).
-        """
-        t0, inv_h, n_dr = self._axes[1]
-        v = np.fmax(dr.astype(F32).reshape(-1), F32(0.0))
-        if self.transform == "log1p":
-            np.log1p(v, out=v)
-        v -= t0
-        v *= inv_h
-        np.clip(v, F32(0.0), F32(n_dr - 1), out=v)
-        lo_v = np.minimum(np.floor(v), F32(n_dr - 2))
-        v -= lo_v
-        return v, lo_v.astype(np.intp)
+        """Per row's ``dr`` ((k, 1)): position in its dr cell (k,) and the cell's lower node (k,)."""
+        k = dr.shape[0]
+        v, lo = np.empty(k, dtype=F32), np.empty(k, dtype=F32)   # k values: small temporaries
+        self._coord(dr.reshape(k), 1, v, lo)
+        return v, lo.astype(np.intp)
 
     def _p_los_rows(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None,
                     ) -> NDArray[np.float32]:

@@ -56,14 +56,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet import __version__
+from deeplocnet.runtime.measurement import MeasurementConfig
 from deeplocnet.runtime.nlos_range import MAX_DEGREE, NLOSRange
 from deeplocnet.runtime.nlos_range import META_KEY as META_KEY
 from deeplocnet.sim.dataset import LabelledPairs
 
 DEFAULT_MAX_DISTANCE = 15.0
 DEFAULT_DEGREE = 2
-# the runtime's fixed q (MeasurementConfig's nlos_log_bias, nlos_log_std), for comparisons
-FIXED_BIAS, FIXED_STD = 0.7, 0.6
+# the runtime's fixed q, for comparisons
+FIXED_BIAS, FIXED_STD = MeasurementConfig.nlos_log_bias, MeasurementConfig.nlos_log_std
 MIN_PAIRS_PER_COEFFICIENT = 10
 REPORT_DISTANCES = (1.0, 2.0, 4.0, 8.0, 12.0, 15.0)
 _LOG_2PI_HALF = 0.5 * math.log(2.0 * math.pi)
@@ -221,14 +222,14 @@ def crossval(pairs: LabelledPairs, *, folds: int, degrees: tuple[int, ...], max_
              seed: int) -> dict[str, Any]:
     """Leave-layouts-out (``train.crossval.layout_folds``): NLL of held-out NLOS pairs, learned vs fixed."""
     from deeplocnet.train.crossval import layout_folds
+    from deeplocnet.train.split import split_pairs
 
     groups = layout_folds(pairs.layout.tolist(), folds)
     out_folds, per_layout = [], {}
     totals = {d: [0.0, 0] for d in degrees}
     fixed_total = [0.0, 0]
     for k, test_layouts in enumerate(groups):
-        test_mask = pairs.layout_mask(test_layouts)
-        train, test = pairs.subset(~test_mask), pairs.subset(test_mask)
+        train, test = split_pairs(pairs, test_layouts=test_layouts)
         try:
             de_t, y_t = nlos_samples(test, max_distance)
         except ValueError:  # a fold of LOS-only layouts has nothing to score
