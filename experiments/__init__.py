@@ -1,0 +1,1 @@
+"""Everything that measures accuracy: simulated trials, Table II, CRLB, held-out studies, real-data replay and trace evaluation."""

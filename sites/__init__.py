@@ -1,0 +1,1 @@
+"""Real buildings and recordings: trace readers, floor plans to runtime maps, AP-map calibration."""
