@@ -187,7 +187,12 @@ class FastSLAM(FilterBase):
         if self.mode in ("nc", "hc"):
             np.copyto(gain, mask)
         else:
-            np.maximum(p, F32(MIN_P_LOS), out=gain)
+            # a user classifier's NaN p_LOS must not reach the map: that pair is dropped from the
+            # update (its weight is NaN, so -inf, already); p_LOS is clipped to [MIN_P_LOS, 1]
+            np.equal(p, p, out=tmp)                         # 0 where p_LOS is NaN
+            mask *= tmp
+            np.fmax(p, F32(MIN_P_LOS), out=gain)            # fmax: NaN -> MIN_P_LOS, masked out above
+            np.fmin(gain, F32(1.0), out=gain)
             gain *= mask
         # 1 / S_r with S_r = HPH^T + sigma^2 / g; where g == 0 the update is skipped
         s -= var
