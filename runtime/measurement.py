@@ -87,7 +87,9 @@ def pair_loglik(
     np.abs(out, out=out)                                # |dr - de|
     if cfg.mode != "nc":
         assert cfg.classifier is not None
-        cfg.classifier.p_los(de, dr, out=p)
+        res = cfg.classifier.p_los(de, dr, out=p)
+        if res is not None and res is not p:  # a user classifier may return its answer, not write it
+            np.copyto(p, res, casting="unsafe")
     if cfg.mode == "sc":
         if cfg.nlos_draw == "per_pair":
             dn = t

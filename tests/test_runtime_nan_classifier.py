@@ -121,3 +121,39 @@ def test_particle_filter_state_stays_finite_under_bad_p_los(mode: str, bad: floa
     assert np.isfinite(mean).all() and np.isfinite(cov).all()
     if np.isnan(bad) and mode != "hc":          # those particles' likelihood could not be computed
         assert np.all(f.w[:n_bad] == 0.0) and np.all(f.w[n_bad:] > 0.0)
+
+
+class ReturnsNewArray(Classifier):
+    """A user classifier that ignores ``out`` and returns a fresh array (numpy style)."""
+
+    meta: dict[str, Any] = {}
+
+    def p_los(self, de: Any, dr: Any, out: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
+        de, dr = np.asarray(de, dtype=np.float64), np.asarray(dr, dtype=np.float64)
+        return (1.0 / (1.0 + np.exp(4.0 * (dr / np.maximum(de, 0.1) - 1.5)))).astype(np.float32)
+
+
+class WritesOut(ReturnsNewArray):
+    def p_los(self, de: Any, dr: Any, out: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
+        res = super().p_los(de, dr)
+        if out is None:
+            return res
+        out[...] = res
+        return out
+
+
+@pytest.mark.parametrize("cls", [ParticleFilter, FastSLAM])
+@pytest.mark.parametrize("mode", ["hc", "sc", "mix"])
+def test_classifier_returning_a_new_array_is_used(cls: type[ParticleFilter], mode: str) -> None:
+    """What ``p_los`` returns is what the filter uses, whether or not it wrote into ``out``
+    (before, the returned array was dropped and the stale buffer read as p_LOS)."""
+    runs = []
+    for clf in (ReturnsNewArray(), WritesOut()):
+        f = cls(APS, n_particles=300, mode=mode, classifier=clf, seed=7, initial_position=[5.0, 5.0],
+                initial_std=2.0)
+        for step in range(4):
+            f.predict([0.3, 0.0])
+            f.update(np.array(SCAN) - 2 * step)
+        runs.append((f.particles.copy(), f.w.copy()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
