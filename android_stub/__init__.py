@@ -5,8 +5,8 @@
 
 - :mod:`.bridge`: ``Bridge.handle(line) -> line``; console script ``deeplocnet-bridge``.
 - :mod:`.protocol`: the line types and their validation (standard library only).
-- :mod:`.bench`: ``bench_bridge(n_particles=1000)``, median cost per scan and per motion line.
-- :mod:`.replay`: a recorded trial (aps.csv, wifi.csv, odom.csv) as bridge lines.
+- its benchmark is ``deeplocnet.bench.bridge``; its replay of a recorded trial is
+  ``deeplocnet.experiments.android_replay``.
 - ``java/``: a dependency-free reader of model.npz / lut.npz computing p_LOS (built and
   tested here with javac); ``kotlin/``: reference app code (not built here: no Android SDK).
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["Bridge", "bench_bridge"]
+__all__ = ["Bridge"]
 
 
 def __getattr__(name: str) -> Any:
@@ -25,7 +25,4 @@ def __getattr__(name: str) -> Any:
     if name == "Bridge":
         from deeplocnet.android_stub.bridge import Bridge
         return Bridge
-    if name == "bench_bridge":
-        from deeplocnet.android_stub.bench import bench_bridge
-        return bench_bridge
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

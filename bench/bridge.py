@@ -1,6 +1,6 @@
 """What the bridge costs per line, and a synthetic throttled walk to measure it on.
 
-    from deeplocnet.android_stub import bench_bridge
+    from deeplocnet.bench.bridge import bench_bridge
     bench_bridge(n_particles=1000)
     # {'scan_ms': ..., 'motion_us': ..., 'step_us': ..., 'config_ms': ..., 'nbytes': ..., ...}
 

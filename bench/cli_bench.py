@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from deeplocnet.cli import run_command
+    from deeplocnet.cli_support import run_command
 
     args = list(sys.argv[1:] if argv is None else argv)
     return run_command("deeplocnet bench", "deeplocnet.bench.cli_bench", args,

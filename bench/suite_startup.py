@@ -8,7 +8,7 @@ processes started with the same thread settings; ``import.numpy`` alone is
 shown for scale. ``peak_rss_mib`` is the child's peak resident set after
 the import (Linux ``VmHWM``; 0 elsewhere): the interpreter, numpy and the
 runtime, before any filter exists. The bridge rows come from
-``deeplocnet.android_stub.bench_bridge`` when it exists; any failure there
+``deeplocnet.bench.bridge.bench_bridge`` when it exists; any failure there
 skips the rows with a note rather than stopping the benchmark.
 """
 
@@ -62,7 +62,7 @@ def _bridge(ctx: Context) -> None:
     if not ctx.wanted("bridge.scan"):
         return
     try:
-        from deeplocnet.android_stub import bench_bridge
+        from deeplocnet.bench.bridge import bench_bridge
 
         ctx.log(f"bridge: bench_bridge(n_particles={BRIDGE_PARTICLES})")
         res = bench_bridge(n_particles=BRIDGE_PARTICLES, repeats=1 if ctx.quick else 3)

@@ -11,31 +11,28 @@ line too (exit 3). Set ``DEEPLOCNET_TRACEBACK=1`` to see the traceback.
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import os
 import sys
-from collections.abc import Callable
 
 from deeplocnet import __version__
+from deeplocnet.cli_support import run_command
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("deeplocnet.sim.cli_simulate", "simulate a labelled (de, dr, LOS) dataset"),
     "show-layout": ("deeplocnet.sim.cli_show_layout", "draw a floor plan, APs, RSSI and LOS"),
-    "train": ("deeplocnet.train.cli_train", "train a LOS/NLOS classifier (torch)"),
+    "train": ("deeplocnet.export.cli_train", "train a LOS/NLOS classifier (torch)"),
     "evaluate-classifier": (
         "deeplocnet.train.cli_evaluate",
         "accuracy, balanced accuracy, AUC and calibration of a classifier",
     ),
     "build-default-model": (
-        "deeplocnet.train.cli_build_default",
+        "deeplocnet.export.cli_build_default",
         "rebuild the shipped default model from simulated data",
     ),
-    "localize": ("deeplocnet.sim.cli_localize", "simulated localisation trials (PF / FastSLAM)"),
-    "experiments": ("deeplocnet.sim.cli_experiments", "the paper's Table II grid, with plots"),
-    "replay": ("deeplocnet.sim.cli_replay", "replay a recorded trial (wifi.csv, odom.csv)"),
-    "demo": ("deeplocnet.sim.cli_demo", "the Office 2D grid on the shipped model, in minutes"),
+    "localize": ("deeplocnet.experiments.cli_localize", "simulated localisation trials (PF / FastSLAM)"),
+    "experiments": ("deeplocnet.experiments.cli_experiments", "the paper's Table II grid, with plots"),
+    "replay": ("deeplocnet.experiments.cli_replay", "replay a recorded trial (wifi.csv, odom.csv)"),
+    "demo": ("deeplocnet.experiments.cli_demo", "the Office 2D grid on the shipped model, in minutes"),
     "bench": ("deeplocnet.bench.cli_bench", "latency and memory benchmarks with budgets"),
 }
 
@@ -47,39 +44,6 @@ def _usage() -> str:
         f"usage: deeplocnet COMMAND [options]   (deeplocnet COMMAND --help)\n\ncommands:\n{rows}\n"
         "\nexport-model (a separate command) writes model.onnx, model.npz and lut.npz.\n"
     )
-
-
-def guarded(prog: str, call: Callable[[], int | None]) -> int:
-    """Run ``call``; a user error (ValueError, OSError, KeyError) prints one line, exit 2.
-
-    Anything else (a bug or a library failure) also prints one line, exit 3;
-    ``DEEPLOCNET_TRACEBACK=1`` re-raises instead, to see the traceback.
-    """
-    try:
-        return int(call() or 0)
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:
-        if os.environ.get("DEEPLOCNET_TRACEBACK"):
-            raise
-        text = str(exc).strip()
-        msg = text.splitlines()[0][:300] if text else type(exc).__name__
-        if isinstance(exc, (ValueError, OSError, KeyError)):
-            print(f"{prog}: error: {msg}", file=sys.stderr)
-            return 2
-        print(f"{prog}: error: {type(exc).__name__}: {msg} "
-              "(DEEPLOCNET_TRACEBACK=1 shows the traceback)", file=sys.stderr)
-        return 3
-
-
-def run_command(prog: str, module_name: str, argv: list[str], description: str) -> int:
-    """Parse ``argv`` for one command module and run it under :func:`guarded`."""
-    module = importlib.import_module(module_name)
-    parser = argparse.ArgumentParser(prog=prog, description=description)
-    module.add_arguments(parser)
-    args = parser.parse_args(argv)
-    return guarded(prog, lambda: module.run(args))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,14 +9,13 @@ each waypoint split into ``motion_lines`` motion lines; ``wifi.csv`` the scans (
 left out), fed only at every ``every``-th waypoint - what Android 9+ leaves an app in the
 foreground (4 scans per 2 minutes) when waypoints are ``seconds_per_waypoint`` apart.
 Odometry, AP positions and ground truth are in three different frames; compare after a
-similarity alignment (:func:`sim2_rmse`). ``python -m deeplocnet.android_stub.replay
+similarity alignment (:func:`sim2_rmse`). ``python -m deeplocnet.experiments.android_replay
 DATA_DIR`` prints a JSON summary.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
@@ -28,6 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.android_stub.bridge import Bridge
+from deeplocnet.experiments.alignment import ate
+from deeplocnet.sites.robot_trial import Trial, load_trial
 
 
 @dataclass
@@ -41,16 +42,16 @@ class ReplayResult:
         return np.array([[a["x"], a["y"]] for a in self.answers], dtype=np.float64)
 
 
-def load_aps(building: Path) -> list[dict[str, Any]]:
+def _load(building: Path, trial: str) -> Trial:
+    t = building / trial
+    return load_trial(building / "aps.csv", t / "wifi.csv", t / "odom.csv", t / "ground_truth.csv")
+
+
+def _config_aps(trial: Trial, dim: int) -> list[dict[str, Any]]:
     """``aps.csv`` rows as config entries (column order = wifi.csv column order)."""
-    with open(building / "aps.csv", newline="") as f:
-        rows = sorted(csv.DictReader(f), key=lambda r: int(r["column"]))
-    return [{"bssid": r["bssid"], "x": float(r["x_m"]), "y": float(r["y_m"]),
-             "z": float(r["z_m"])} for r in rows]
-
-
-def load_xyz(path: Path) -> NDArray[np.float64]:
-    return np.loadtxt(path, delimiter=",", ndmin=2)
+    keys = ("x", "y", "z")[:dim]
+    return [{"bssid": b, **{k: float(v) for k, v in zip(keys, p, strict=False)}}
+            for b, p in zip(trial.bssids, trial.ap_pos, strict=True)]
 
 
 def trial_lines(
@@ -61,13 +62,9 @@ def trial_lines(
     """``(waypoint, line)`` pairs: a config, then motion lines and throttled scans."""
     if every < 1 or motion_lines < 1:
         raise ValueError(f"every == {every}, motion_lines == {motion_lines}, both must be >= 1")
-    aps = load_aps(building)
-    if dim == 2:
-        aps = [{k: v for k, v in a.items() if k != "z"} for a in aps]
-    wifi = load_xyz(building / trial / "wifi.csv")
-    odom = load_xyz(building / trial / "odom.csv")
-    if wifi.shape != (len(odom), len(aps)):
-        raise ValueError(f"wifi.csv is {wifi.shape}, expected ({len(odom)}, {len(aps)})")
+    rec = _load(building, trial)
+    aps = _config_aps(rec, dim)
+    wifi, odom = rec.rssi, rec.odom
     c, s = math.cos(odom_rotation_rad), math.sin(odom_rotation_rad)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     steps = np.diff(odom, axis=0, prepend=odom[:1]) @ rot.T
@@ -82,7 +79,7 @@ def trial_lines(
                                            "dz": dz})))
         if k % every == 0:
             results = [{"bssid": aps[i]["bssid"], "level": float(v), "frequency": frequency_mhz}
-                       for i, v in enumerate(wifi[k]) if v != 0]
+                       for i, v in enumerate(wifi[k]) if not math.isnan(v)]
             out.append((k, json.dumps({"type": "scan", "t": t0, "results": results})))
     return out
 
@@ -106,23 +103,16 @@ def replay(lines: list[tuple[int, str]], bridge: Bridge | None = None) -> Replay
 
 def sim2_rmse(est: NDArray[np.float64], ref: NDArray[np.float64]) -> float:
     """RMSE of ``est`` (n, 2) after the best similarity transform onto ``ref`` (Umeyama)."""
-    mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
-    e, r = est - mu_e, ref - mu_r
-    u, sing, vt = np.linalg.svd(r.T @ e / len(est))
-    d = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])   # no reflections
-    rot = u @ d @ vt
-    var_e = (e**2).sum() / len(est)
-    scale = float(np.trace(np.diag(sing) @ d) / var_e) if var_e > 0 else 1.0
-    aligned = scale * e @ rot.T + mu_r
-    return float(np.sqrt(((aligned - ref) ** 2).sum(axis=1).mean()))
+    return ate(est, ref)[0]
 
 
 def summary(building: Path, trial: str = "trial1", every: int = 4, motion_lines: int = 10,
             **kw: Any) -> dict[str, Any]:
     """Replay one trial; RMSE after Sim(2) alignment, with the odometry's for comparison."""
     res = replay(trial_lines(building, trial, every=every, motion_lines=motion_lines, **kw))
-    gt = load_xyz(building / trial / "ground_truth.csv")[:, :2]
-    odom = load_xyz(building / trial / "odom.csv")[:, :2]
+    rec = _load(building, trial)
+    assert rec.ground_truth is not None  # _load always reads it
+    gt, odom = rec.ground_truth[:, :2], rec.odom[:, :2]
     wp = res.waypoints
     return {
         "every": every, "motion_lines": motion_lines, "scans": len(wp),
@@ -133,7 +123,7 @@ def summary(building: Path, trial: str = "trial1", every: int = 4, motion_lines:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m deeplocnet.android_stub.replay",
+    p = argparse.ArgumentParser(prog="python -m deeplocnet.experiments.android_replay",
                                 description=__doc__.split("\n")[0])
     p.add_argument("building", type=Path, help="e.g. ../shared/data/name-building")
     p.add_argument("--trial", default="trial1")

@@ -17,9 +17,9 @@ import sys
 import time
 from typing import Any
 
-from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
-from deeplocnet.sim.localize import LocalizeConfig
-from deeplocnet.sim.localize_models import resolve_classifier
+from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
+from deeplocnet.experiments.localize import LocalizeConfig
+from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.sim.office import office_files
 
 
@@ -50,7 +50,7 @@ def _table(summary: dict[str, dict[str, Any]]) -> str:
 def _plot(layout: str, ini: str, runs: dict[Any, Any], out: str) -> str:
     """The trajectory PNG, or a note when matplotlib (the ``sim`` extra) is not installed."""
     try:
-        from deeplocnet.sim.plots_experiments import trajectory_plot
+        from deeplocnet.experiments.plots import trajectory_plot
     except ImportError:
         return "(no PNG: matplotlib is not installed; pip install 'deeplocnet[sim]')"
     from deeplocnet.sim.layout import load_layout

@@ -17,8 +17,8 @@ import os
 import time
 from typing import Any
 
-from deeplocnet.sim.cli_localize import add_common, build_config
-from deeplocnet.sim.experiments import (
+from deeplocnet.experiments.cli_localize import add_common, build_config
+from deeplocnet.experiments.grid import (
     grid_cells,
     json_clean,
     markdown_table,
@@ -26,9 +26,9 @@ from deeplocnet.sim.experiments import (
     run_grid,
     summarise,
 )
+from deeplocnet.experiments.localize import ALGOS, MODES, make_world
+from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.sim.layout import load_layout
-from deeplocnet.sim.localize import ALGOS, MODES, make_world
-from deeplocnet.sim.localize_models import resolve_classifier
 
 
 def _csv(text: str, allowed: tuple[Any, ...], name: str, cast: Any = str) -> tuple[Any, ...]:
@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def write_plots(layout: str, ini: str, runs: dict[Any, Any], summary: dict[str, Any], out: str,
                 dims: tuple[int, ...], with_paper: bool = True, label: str = "") -> list[str]:
-    from deeplocnet.sim import plots_experiments as P
+    from deeplocnet.experiments import plots as P
 
     lay = load_layout(layout, ini)
     files = []

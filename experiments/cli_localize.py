@@ -15,9 +15,9 @@ import json
 import sys
 from typing import Any
 
-from deeplocnet.sim.experiments import Cell, json_clean, paper_comparable, run_grid, summarise
-from deeplocnet.sim.localize import ALGOS, MODES, PRESETS, LocalizeConfig, make_world
-from deeplocnet.sim.localize_models import resolve_classifier
+from deeplocnet.experiments.grid import Cell, json_clean, paper_comparable, run_grid, summarise
+from deeplocnet.experiments.localize import ALGOS, MODES, PRESETS, LocalizeConfig, make_world
+from deeplocnet.experiments.localize_models import resolve_classifier
 
 
 def add_common(parser: argparse.ArgumentParser) -> None:
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     if "ap_error_m" in s:
         out["ap_error_m"] = s["ap_error_m"]
     if args.plot:
-        from deeplocnet.sim.plots_experiments import trajectory_plot
+        from deeplocnet.experiments.plots import trajectory_plot
         out["plot"] = trajectory_plot(world.layout, runs, args.plot, dim=args.dim)
     if args.json:
         print(json.dumps(json_clean(out), indent=2))

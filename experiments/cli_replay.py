@@ -5,7 +5,7 @@
 
 ``--json`` prints ``trajectory`` (one (x, y) per wifi row, AP frame) and,
 with ground truth, ``ate_m`` and ``odometry_ate_m`` (RMSE after a Sim(2)
-Umeyama alignment onto the ground truth). See ``deeplocnet.sim.replay``.
+Umeyama alignment onto the ground truth). See ``deeplocnet.experiments.replay``.
 """
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from deeplocnet.sim.localize_models import resolve_classifier
-from deeplocnet.sim.replay import ReplayConfig, load_trial, replay
+from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.experiments.replay import ReplayConfig, replay
+from deeplocnet.sites.robot_trial import load_trial
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         if res.aligned is None or trial.ground_truth is None:
             raise ValueError("--plot needs --ground-truth (the trajectories are drawn aligned to it)")
-        from deeplocnet.sim.plots_experiments import replay_plot
+        from deeplocnet.experiments.plots import replay_plot
 
         name = f"{'FS' if args.algo == 'fastslam' else 'PF'}-{args.mode.upper()}"
         assert res.odometry_aligned is not None

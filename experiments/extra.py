@@ -1,10 +1,10 @@
 """Supplementary tables for docs/RESULTS.md: replay over modes and seeds, noise-reading study.
 
-    python -m deeplocnet.sim.experiments_extra replay --data ../shared/data/name-building \\
+    python -m deeplocnet.experiments.extra replay --data ../shared/data/name-building \\
         [--seeds 10] [--model default] [--out docs/results]
-    python -m deeplocnet.sim.experiments_extra sz-study --layout L.lay --ini L.ini \\
+    python -m deeplocnet.experiments.extra sz-study --layout L.lay --ini L.ini \\
         [--trials 30] [--model default] [--out docs/results]
-    python -m deeplocnet.sim.experiments_extra paired --table docs/results/table2.json --a mix --b sc
+    python -m deeplocnet.experiments.extra paired --table docs/results/table2.json --a mix --b sc
 
 ``replay``: trial 1 through PF and FastSLAM in every mode, ATE mean and std
 over seeds (Sim(2) and SE(2) alignment) beside odometry alone, plus a
@@ -26,10 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
-from deeplocnet.sim.localize import LocalizeConfig
-from deeplocnet.sim.localize_models import resolve_classifier
-from deeplocnet.sim.replay import ReplayConfig, load_trial, replay
+from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
+from deeplocnet.experiments.localize import LocalizeConfig
+from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.experiments.replay import ReplayConfig, replay
+from deeplocnet.sites.robot_trial import load_trial
 
 # label -> per-AP likelihood std range (m); "variance" is approximated by the std of its ends
 SZ_READINGS: dict[str, tuple[float, float]] = {
@@ -64,7 +65,7 @@ def replay_table(data_dir: str, *, seeds: int, model: str | None) -> dict[str, A
 
 def replay_figure(t: dict[str, Any], path: str) -> str:
     """Ground truth, odometry and FS-NC / FS-SC / FS-MIX (seed 0), each Sim(2)-aligned."""
-    from deeplocnet.sim.plots_experiments import replay_plot
+    from deeplocnet.experiments.plots import replay_plot
 
     trial, clf = t["trial"], t["clf"]
     lines: dict[str, np.ndarray] = {}
@@ -172,7 +173,7 @@ def splice(doc: str, blocks: dict[str, str]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m deeplocnet.sim.experiments_extra")
+    p = argparse.ArgumentParser(prog="python -m deeplocnet.experiments.extra")
     sub = p.add_subparsers(dest="what", required=True)
     r = sub.add_parser("replay")
     r.add_argument("--data", required=True, help="the name-building folder")

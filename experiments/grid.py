@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from deeplocnet.experiments.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
+from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.runtime import Classifier
-from deeplocnet.sim.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
-from deeplocnet.sim.localize_models import resolve_classifier
 
 __all__ = ["PAPER_TABLE2", "Cell", "grid_cells", "json_clean", "markdown_table", "paper_comparable",
            "run_grid", "summarise"]

@@ -1,6 +1,6 @@
 """Localisation in buildings the classifier never saw: each fold's model in its held-out layouts.
 
-    python -m deeplocnet.sim.experiments_heldout --fold-dir none=DIR_A --fold-dir distance=DIR_B \\
+    python -m deeplocnet.experiments.heldout --fold-dir none=DIR_A --fold-dir distance=DIR_B \\
         --layouts ../shared/data/layouts --folds 4 --trials 30 --out docs/results/heldout
 
 Each ``DIR`` holds the fold checkpoints ``python -m deeplocnet.train.crossval
@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from deeplocnet.sim.experiments import grid_cells, json_clean, run_grid, summarise
-from deeplocnet.sim.experiments_extra import paired_difference
+from deeplocnet.experiments.extra import paired_difference
+from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
+from deeplocnet.experiments.localize import PRESETS, LocalizeConfig
 from deeplocnet.sim.layout import shared_layouts
-from deeplocnet.sim.localize import PRESETS, LocalizeConfig
 
 
 def fold_lut(fold_dir: str, k: int, out: str, recipe: str, grid: int) -> str:
@@ -89,7 +89,7 @@ def markdown(table: dict[str, Any], recipes: list[str], seed: int = 0) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m deeplocnet.sim.experiments_heldout", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m deeplocnet.experiments.heldout", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--fold-dir", action="append", required=True, metavar="RECIPE=DIR",
                    help="fold checkpoints of one recipe (repeat; the first is the reference)")

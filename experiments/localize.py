@@ -44,9 +44,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.experiments.crlb import posterior_crlb, rss_crlb
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from deeplocnet.runtime.measurement import NLOS_MODELS
-from deeplocnet.sim.crlb import posterior_crlb, rss_crlb
 from deeplocnet.sim.layout import Layout, load_layout
 from deeplocnet.sim.propagation import PropagationParams, Propagator, fading_gain_db
 from deeplocnet.sim.trajectory import WalkGrid, random_walk, rx_height_range

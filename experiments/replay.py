@@ -30,180 +30,24 @@ estimate stays on the robot's floor; the reported trajectory is (x, y).
 
 from __future__ import annotations
 
-import csv
 import math
-import os
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from deeplocnet.experiments.alignment import ate, umeyama
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.sites.robot_trial import Trial, fresh_readings, new_scan_rows
 
-__all__ = ["ReplayConfig", "ReplayResult", "Trial", "ate", "fresh_readings", "initial_pose",
-           "load_trial", "new_scan_rows", "replay", "umeyama", "wifi_fixes"]
+__all__ = ["ReplayConfig", "ReplayResult", "initial_pose", "replay", "wifi_fixes"]
 
 # z is pinned: a motion std this small keeps the cloud on the robot's floor
 PINNED_Z_STD_M = 1e-3
 
 
-@dataclass
-class Trial:
-    """One recorded run: AP table, RSSI (NaN = not heard), odometry, ground truth."""
-
-    ap_names: list[str]
-    bssids: list[str]
-    ap_pos: NDArray[np.float64]              # (M, 3) metres, AP frame
-    rssi: NDArray[np.float64]                # (T, M) dBm, NaN = not heard
-    odom: NDArray[np.float64]                # (T, 3) odometry frame
-    ground_truth: NDArray[np.float64] | None  # (T, 3) map frame, or None
-
-
-def _read_rows(path: str | os.PathLike[str], width: int | None, what: str) -> NDArray[np.float64]:
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise OSError(f"{what} file {path!r} does not exist")
-    rows: list[list[float]] = []
-    with open(path, newline="") as fh:
-        for n, raw in enumerate(csv.reader(fh), start=1):
-            cells = [c.strip() for c in raw if c.strip() != ""]
-            if not cells:
-                continue
-            try:
-                rows.append([float(c) for c in cells])
-            except ValueError:
-                raise ValueError(f"{path}:{n}: non-numeric cell in {what} row {raw!r}") from None
-            if width is not None and len(cells) != width:
-                raise ValueError(f"{path}:{n}: {what} row has {len(cells)} columns, expected {width}")
-    if not rows:
-        raise ValueError(f"{path}: no rows in the {what} file")
-    return np.asarray(rows, dtype=np.float64)
-
-
-def _read_aps(path: str | os.PathLike[str]) -> tuple[list[str], list[str], NDArray[np.float64]]:
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise OSError(f"aps file {path!r} does not exist")
-    with open(path, newline="") as fh:
-        reader = csv.DictReader(fh)
-        need = {"column", "bssid", "x_m", "y_m", "z_m"}
-        if reader.fieldnames is None or not need <= set(reader.fieldnames):
-            raise ValueError(f"{path}: header {reader.fieldnames!r} must include {sorted(need)}")
-        table = list(reader)
-    if not table:
-        raise ValueError(f"{path}: no access points listed")
-    try:
-        cols = [int(r["column"]) for r in table]
-        pos = np.array([[float(r["x_m"]), float(r["y_m"]), float(r["z_m"])] for r in table])
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{path}: bad column or position value ({exc})") from None
-    if sorted(cols) != list(range(len(cols))):
-        raise ValueError(f"{path}: 'column' values must be 0..{len(cols) - 1} once each, got {cols}")
-    order = np.argsort(cols)
-    names = [table[i].get("name", "") or "" for i in order]
-    bssids = [table[i]["bssid"] for i in order]
-    return names, bssids, pos[order]
-
-
-def load_trial(
-    aps_csv: str | os.PathLike[str], wifi_csv: str | os.PathLike[str],
-    odom_csv: str | os.PathLike[str], ground_truth_csv: str | os.PathLike[str] | None = None,
-) -> Trial:
-    """Read the four files, check their shapes agree, map 0 dBm to NaN (not heard)."""
-    names, bssids, pos = _read_aps(aps_csv)
-    wifi = _read_rows(wifi_csv, len(names), "wifi")
-    odom = _read_rows(odom_csv, None, "odometry")
-    if odom.shape[1] not in (2, 3):
-        raise ValueError(f"{odom_csv}: odometry rows must have 2 or 3 columns, got {odom.shape[1]}")
-    if odom.shape[0] != wifi.shape[0]:
-        raise ValueError(f"{odom_csv}: {odom.shape[0]} odometry rows but {wifi.shape[0]} wifi rows")
-    odom3 = np.zeros((odom.shape[0], 3))
-    odom3[:, : odom.shape[1]] = odom
-    gt = None
-    if ground_truth_csv is not None:
-        g = _read_rows(ground_truth_csv, None, "ground truth")
-        if g.shape[0] != wifi.shape[0] or g.shape[1] not in (2, 3):
-            raise ValueError(f"{ground_truth_csv}: shape {g.shape}, expected ({wifi.shape[0]}, 2 or 3)")
-        gt = np.zeros((g.shape[0], 3))
-        gt[:, : g.shape[1]] = g
-    if np.any(wifi > 0):
-        raise ValueError(f"{wifi_csv}: positive RSSI values; dBm readings must be < 0 (0 = not heard)")
-    rssi = np.where(wifi == 0.0, np.nan, wifi)
-    return Trial(names, bssids, pos, rssi, odom3, gt)
-
-
-# -- alignment ------------------------------------------------------------------
-def umeyama(src: ArrayLike, dst: ArrayLike, *, with_scale: bool = True,
-            weights: ArrayLike | None = None) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
-    """Least-squares similarity ``dst ~ s R src + t`` (Umeyama 1991), any dim.
-
-    Returns ``(s, R, t)``; ``R`` is a proper rotation (det +1). ``weights``
-    (one per point, >= 0) weight the squared residuals.
-    """
-    a = np.asarray(src, dtype=np.float64)
-    b = np.asarray(dst, dtype=np.float64)
-    if a.shape != b.shape or a.ndim != 2 or a.shape[0] < 2:
-        raise ValueError(f"src {a.shape} and dst {b.shape} must be the same (n >= 2, dim) shape")
-    w = np.ones(a.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
-    if w.shape != (a.shape[0],) or np.any(w < 0) or w.sum() <= 0:
-        raise ValueError("weights must be one non-negative value per point, not all zero")
-    w = w / w.sum()
-    mu_a, mu_b = w @ a, w @ b
-    ac, bc = a - mu_a, b - mu_b
-    cov = (bc * w[:, None]).T @ ac                       # (dim, dim) cross-covariance
-    u, sing, vt = np.linalg.svd(cov)
-    fix = np.eye(a.shape[1])
-    if np.linalg.det(u) * np.linalg.det(vt) < 0:          # reflection -> rotation
-        fix[-1, -1] = -1.0
-    rot = u @ fix @ vt
-    var_a = float(w @ np.einsum("nd,nd->n", ac, ac))
-    s = float(np.trace(np.diag(sing) @ fix) / var_a) if with_scale and var_a > 0 else 1.0
-    t = mu_b - s * rot @ mu_a
-    return s, rot, t
-
-
-def ate(
-    estimate: ArrayLike, truth: ArrayLike, *, with_scale: bool = True,
-) -> tuple[float, NDArray[np.float64]]:
-    """Absolute trajectory error: RMSE after aligning ``estimate`` onto ``truth``.
-
-    Returns ``(rmse_m, aligned_estimate)``; Sim(2) with ``with_scale`` (the
-    default, as for trajectories from different frames), else SE(2).
-    """
-    e = np.asarray(estimate, dtype=np.float64)
-    g = np.asarray(truth, dtype=np.float64)
-    s, rot, t = umeyama(e, g, with_scale=with_scale)
-    aligned = s * e @ rot.T + t
-    return float(np.sqrt(np.mean(np.sum((aligned - g) ** 2, axis=1)))), aligned
-
-
 # -- WiFi-only initialisation ---------------------------------------------------
-def new_scan_rows(rssi: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """True where a row differs from the row before (NaN == NaN); row 0 is new if anything is heard."""
-    heard = ~np.isnan(rssi)
-    filled = np.where(heard, rssi, 0.0)
-    new = np.ones(rssi.shape[0], dtype=bool)
-    new[1:] = np.any((filled[1:] != filled[:-1]) | (heard[1:] != heard[:-1]), axis=1)
-    return new & heard.any(axis=1)
-
-
-def fresh_readings(rssi: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """True where an AP is heard with a value different from its previous reading.
-
-    A phone's scan list carries cached entries: an AP whose dBm is exactly
-    what it was at its last reading is taken as the old measurement, not a
-    new one (half-dB readings rarely repeat by chance).
-    """
-    fresh = np.zeros(rssi.shape, dtype=bool)
-    last = np.full(rssi.shape[1], np.nan)
-    for i, row in enumerate(rssi):
-        heard = ~np.isnan(row)
-        fresh[i] = heard & ~(row == last)
-        last = np.where(heard, row, last)
-    return fresh
-
-
 def wifi_fixes(rssi: NDArray[np.float64], ap_xy: NDArray[np.float64], *,
                power: float = 1.0) -> NDArray[np.float64]:
     """RSSI-weighted AP centroid per row, weights ``(10^(dBm/10))^power``; NaN rows stay NaN."""

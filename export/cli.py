@@ -23,7 +23,7 @@ import tempfile
 import time
 from typing import Any
 
-from deeplocnet.cli import guarded
+from deeplocnet.cli_support import guarded
 from deeplocnet.export._io import temp_name
 
 FORMATS = ("onnx", "npz", "lut")

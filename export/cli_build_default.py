@@ -21,15 +21,9 @@ import os
 import shlex
 import sys
 import time
-from typing import Any
 
-# The shipped recipe: network D, Table I, trained on every shared layout.
-DEFAULT_RECIPE: dict[str, Any] = {
-    "arch": "D", "epochs": 6, "batch_size": 2048, "learning_rate": 1e-3, "val_fraction": 0.05,
-    "patience": 2, "class_weight": "distance", "calibrate": "auto",
-}
-DEFAULT_SAMPLES = 2_000_000
-DEFAULT_SIMULATE_ARGS = ""
+from deeplocnet.cli_support import run_command
+from deeplocnet.train.recipe import DEFAULT_RECIPE, DEFAULT_SAMPLES, DEFAULT_SIMULATE_ARGS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,11 +49,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from deeplocnet.cli import main as cli_main
     from deeplocnet.export import default_model_path
+    from deeplocnet.export.from_checkpoint import export_files
     from deeplocnet.sim.dataset import load_pairs
     from deeplocnet.train.checkpoint import save_checkpoint
-    from deeplocnet.train.cli_train import export_files, fit_nlos_range_into
+    from deeplocnet.train.cli_train import fit_nlos_range_into
     from deeplocnet.train.data import describe
     from deeplocnet.train.metrics import json_safe
     from deeplocnet.train.trainer import train_classifier
@@ -78,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
         argv += shlex.split(args.simulate_args)
         if not args.quiet:
             print("deeplocnet " + " ".join(shlex.quote(a) for a in argv), file=sys.stderr)
-        if cli_main(argv) != 0:
+        if run_command("deeplocnet simulate", "deeplocnet.sim.cli_simulate", argv[1:],
+                       "simulate a labelled (de, dr, LOS) dataset") != 0:
             raise ValueError("simulation failed (see above)")
     t_sim = time.perf_counter() - t0
     pairs = load_pairs(data)

@@ -2,6 +2,7 @@
 
     stamp_meta("runtime/models/default_model.npz", "nlos_range", obj)   # meta["nlos_range"] = obj
     stamp_meta("runtime/models/default_lut.npz", "nlos_range", obj)     # meta["source"]["nlos_range"]
+    python -m deeplocnet.export.stamp --data all.npz default_model.npz default_lut.npz  # fit + stamp
 
 For a model fitted beside a shipped network (the NLOS range model of
 ``deeplocnet.train.nlos_range``) without retraining or re-tabulating it: a
@@ -16,8 +17,10 @@ was made from, docs/FORMATS.md), where ``Classifier`` looks for it.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
+import sys
 import zipfile
 from typing import Any
 
@@ -68,3 +71,36 @@ def stamp_meta(path: str | os.PathLike[str], key: str, value: Any) -> dict[str, 
         Classifier.load(tmp)  # the runtime still reads it (and validates a known key such as nlos_range)
     return {"path": path, "kind": kind, "compressed": compressed,
             "arrays": sorted(k for k in arrays if k != "meta")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Fit the NLOS range model (train/nlos_range.py) on ``--data`` and stamp it into FILES."""
+    from deeplocnet.sim.dataset import load_pairs
+    from deeplocnet.train import nlos_range as nr
+
+    ap = argparse.ArgumentParser(prog="python -m deeplocnet.export.stamp", description=main.__doc__)
+    ap.add_argument("--data", required=True, help="labelled pairs (data.npz from 'deeplocnet simulate')")
+    ap.add_argument("--max-distance", type=float, default=nr.DEFAULT_MAX_DISTANCE,
+                    help=f"fit on NLOS pairs with de <= this, m (default {nr.DEFAULT_MAX_DISTANCE:g})")
+    ap.add_argument("--degree", type=int, default=nr.DEFAULT_DEGREE)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("files", nargs="+", help="model.npz / lut.npz files to rewrite (meta only)")
+    args = ap.parse_args(argv)
+
+    def run() -> int:
+        model = nr.fit_nlos_range(load_pairs(args.data), max_distance=args.max_distance,
+                                  degree=args.degree, seed=args.seed)
+        files = [stamp_meta(f, nr.META_KEY, model.to_meta()) for f in args.files]
+        out = {"command": "stamp", "data": args.data, nr.META_KEY: model.to_meta(), "files": files}
+        print(json.dumps(jsonable(out), indent=1) if args.json else
+              "\n".join(f"stamped {f['path']} ({f['kind']})" for f in files))
+        return 0
+
+    from deeplocnet.cli_support import guarded
+
+    return guarded("python -m deeplocnet.export.stamp", run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

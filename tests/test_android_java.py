@@ -165,7 +165,7 @@ def test_java_matches_numpy_reference(files: dict[str, Any],
 
 def test_java_matches_runtime_classifier(files: dict[str, Any],
                                          java_out: dict[str, np.ndarray]) -> None:
-    runtime = pytest.importorskip("deeplocnet.runtime")
+    import deeplocnet.runtime as runtime
     if not hasattr(runtime, "Classifier"):
         pytest.skip("deeplocnet.runtime.Classifier has not landed yet")
     de, dr = _inputs()
@@ -202,9 +202,8 @@ def test_java_refuses_a_foreign_file(java_classes: Path, tmp_path: Path) -> None
 def test_java_reads_the_exporters_files(java_classes: Path, files: dict[str, Any],
                                         tmp_path: Path) -> None:
     """Files written by ``deeplocnet.export`` (not by this test) read the same in Java."""
-    npz = pytest.importorskip("deeplocnet.export.npz")
-    lut = pytest.importorskip("deeplocnet.export.lut")
-    runtime = pytest.importorskip("deeplocnet.runtime")
+    import deeplocnet.runtime as runtime
+    from deeplocnet.export import lut, npz
     model_path, fp16_path, lut_path = (tmp_path / n for n in ("m.npz", "m16.npz", "l.npz"))
     npz.write_model_npz(files["dir"] / "model.npz", model_path, fp16_path=fp16_path,
                         compressed=True)
@@ -220,7 +219,7 @@ def test_java_reads_the_exporters_files(java_classes: Path, files: dict[str, Any
 
 def test_java_matches_runtime_on_the_shipped_lut(java_classes: Path) -> None:
     """The shipped default_lut.npz (uint16, compressed) reads the same in Java as in the runtime."""
-    runtime = pytest.importorskip("deeplocnet.runtime")
+    import deeplocnet.runtime as runtime
     path = Path(runtime.__file__).parent / "models" / "default_lut.npz"
     if not path.is_file():
         pytest.skip(f"no default LUT shipped ({path})")

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from deeplocnet.android_stub import Bridge
-from deeplocnet.android_stub.bench import bench_bridge, synthetic_session
-from deeplocnet.android_stub.replay import load_xyz, replay, sim2_rmse, trial_lines
+from deeplocnet.bench.bridge import bench_bridge, synthetic_session
+from deeplocnet.experiments.android_replay import replay, sim2_rmse, trial_lines
+from deeplocnet.experiments.replay import ReplayConfig, initial_pose
+from deeplocnet.sites.robot_trial import load_trial
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +34,14 @@ def _check_poses(answers: list[dict[str, object]], n: int) -> None:
     assert [a["t"] for a in answers] == sorted(a["t"] for a in answers)  # type: ignore[type-var]
 
 
+def _xyz(path: Path) -> np.ndarray:
+    return np.loadtxt(path, delimiter=",", ndmin=2)
+
+
 def test_trial1_replay_gives_one_finite_pose_per_scan(building: Path) -> None:
     lines = trial_lines(building, mode="nc", n_particles=1000, seed=0)
     n_scans = sum(json.loads(line)["type"] == "scan" for _, line in lines)
-    assert n_scans == len(load_xyz(building / "trial1" / "odom.csv")) == 48
+    assert n_scans == len(_xyz(building / "trial1" / "odom.csv")) == 48
     res = replay(lines)
     assert res.errors == []
     _check_poses(res.answers, n_scans)
@@ -84,19 +90,18 @@ def test_trial1_throttled_replay_with_a_classifier_file(building: Path, tmp_path
 
 def test_trial1_throttled_replay_in_the_ap_frame_keeps_up_with_odometry(building: Path) -> None:
     """With the odometry placed in the AP frame (heading and start from WiFi alone, by
-    ``deeplocnet.sim.replay.initial_pose``) and the shipped classifier (sc), a scan every 4
+    ``deeplocnet.experiments.replay.initial_pose``) and the shipped classifier (sc), a scan every 4
     waypoints with 40 motion lines between scans beats the odometry alone and is no worse
     than scanning at every waypoint. Scanning at every waypoint stays within 10 % of the
     odometry: trial 1's WiFi rows repeat in blocks, so fresh information is scarce (nc, with
     no classifier, is about 1-2 m worse than odometry here and is not asserted)."""
-    sim_replay = pytest.importorskip("deeplocnet.sim.replay")
-    trial = sim_replay.load_trial(building / "aps.csv", building / "trial1" / "wifi.csv",
-                                  building / "trial1" / "odom.csv")
-    heading, start, _ = sim_replay.initial_pose(trial, sim_replay.ReplayConfig())
+    trial = load_trial(building / "aps.csv", building / "trial1" / "wifi.csv",
+                       building / "trial1" / "odom.csv")
+    heading, start, _ = initial_pose(trial, ReplayConfig())
     kw = {"odom_rotation_rad": heading, "initial_position": [float(start[0]), float(start[1])],
           "initial_std": 3.0, "measurement_std": 10.0, "mode": "sc"}
-    gt = load_xyz(building / "trial1" / "ground_truth.csv")[:, :2]
-    odom = load_xyz(building / "trial1" / "odom.csv")[:, :2]
+    gt = _xyz(building / "trial1" / "ground_truth.csv")[:, :2]
+    odom = _xyz(building / "trial1" / "odom.csv")[:, :2]
     rmse: dict[int, float] = {}
     odom_rmse: dict[int, float] = {}
     for every in (1, 4):

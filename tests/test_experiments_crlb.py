@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from deeplocnet.sim.crlb import fisher_information, posterior_crlb, rss_crlb, shadowing_b
+from deeplocnet.experiments.crlb import fisher_information, posterior_crlb, rss_crlb, shadowing_b
 
 
 def test_three_ap_hand_computed() -> None:

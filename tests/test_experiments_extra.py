@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from deeplocnet.sim.experiments_extra import paired, paired_markdown, splice
+from deeplocnet.experiments.extra import paired, paired_markdown, splice
 
 
 def _cell(mode: str, values: list[float]) -> dict[str, object]:
@@ -37,7 +37,7 @@ def test_heldout_runs_each_fold_model_in_its_own_layouts(shared_data, tmp_path, 
     pytest.importorskip("torch")
     import shutil
 
-    from deeplocnet.sim.experiments_heldout import main
+    from deeplocnet.experiments.heldout import main
     from deeplocnet.train.checkpoint import save_checkpoint
     from deeplocnet.train.crossval import layout_folds
     from deeplocnet.train.synthetic import separable_pairs

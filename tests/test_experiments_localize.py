@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from deeplocnet.sim.experiments import Cell, markdown_table, run_grid, summarise
-from deeplocnet.sim.localize import LocalizeConfig, draw_trial, make_world, run_trial
-from deeplocnet.sim.localize_models import ratio_rule_classifier
+from deeplocnet.experiments.grid import Cell, markdown_table, run_grid, summarise
+from deeplocnet.experiments.localize import LocalizeConfig, draw_trial, make_world, run_trial
+from deeplocnet.experiments.localize_models import ratio_rule_classifier
 
 
 @pytest.fixture(scope="module")

@@ -7,16 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from deeplocnet.sim.replay import (
-    ReplayConfig,
-    Trial,
-    ate,
-    fresh_readings,
-    load_trial,
-    new_scan_rows,
-    replay,
-    umeyama,
-)
+from deeplocnet.experiments.alignment import ate, umeyama
+from deeplocnet.experiments.replay import ReplayConfig, replay
+from deeplocnet.sites.robot_trial import Trial, fresh_readings, load_trial, new_scan_rows
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,8 @@ input transform, temperature, a description and SHA-256 of the training data
 and the validation metrics, plus the NLOS range model fitted on the same pairs
 (``train/nlos_range.py``: mix's learned q; ``--no-nlos-range`` skips it).
 ``--npz-out``/``--lut-out`` also export
-model.npz/lut.npz through ``deeplocnet.export``. Progress goes to stderr;
+model.npz/lut.npz: the command is registered through ``export/cli_train.py``,
+which passes the exporter in (train/ may not import export/). Progress goes to stderr;
 ``--json`` prints one JSON object (the validation metrics and the run) on stdout.
 """
 
@@ -19,6 +20,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 from deeplocnet.sim.dataset import FORMATS, load_pairs
@@ -65,7 +67,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
-def run(args: argparse.Namespace) -> int:
+Exporter = Callable[..., dict[str, Any]]
+
+
+def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
+    """Train, save the checkpoint; ``exporter(ckpt, npz_out=, lut_out=)`` writes the extra files."""
+    if exporter is None and (args.npz_out or args.lut_out):
+        raise ValueError("--npz-out/--lut-out need the export step: run it as 'deeplocnet train'")
     from deeplocnet.train.checkpoint import save_checkpoint
     from deeplocnet.train.data import describe, select_pairs
     from deeplocnet.train.metrics import json_safe
@@ -93,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
                            "training_data": ckpt["training_data"],
                            "validation": ckpt["metrics"], "nlos_range": nlos,
                            "seconds": round(time.perf_counter() - t0, 2)}
-    out.update(export_files(ckpt, npz_out=args.npz_out, lut_out=args.lut_out))
+    if exporter is not None:
+        out.update(exporter(ckpt, npz_out=args.npz_out, lut_out=args.lut_out))
     if not args.quiet:
         m = ckpt["metrics"]
         print(f"wrote {args.out}: validation accuracy {m['accuracy']:.4f}, balanced "
@@ -137,22 +146,3 @@ def fit_nlos_range_into(ckpt: dict[str, Any], pairs: Any, args: argparse.Namespa
         print(f"NLOS range model: {m['n_pairs']} NLOS pairs within {m['max_distance']:g}, "
               f"NLL {m['nll']:.4f} (fixed q {m['nll_fixed']:.4f})", file=sys.stderr)
     return dict(ckpt[META_KEY])
-
-
-def export_files(ckpt: dict[str, Any], *, npz_out: str | None, lut_out: str | None
-                 ) -> dict[str, Any]:
-    """model.npz / lut.npz through ``deeplocnet.export``; returns what was written."""
-    done: dict[str, Any] = {}
-    if npz_out is None and lut_out is None:
-        return done
-    from deeplocnet.export import load_source, write_lut, write_model_npz
-
-    model = load_source(ckpt)
-    if npz_out is not None:
-        write_model_npz(model, npz_out)
-        done["npz_out"] = npz_out
-    if lut_out is not None:
-        meta = write_lut(model, lut_out)
-        done["lut_out"] = lut_out
-        done["lut_max_error"] = meta.get("max_error")
-    return done

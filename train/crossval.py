@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 
 from deeplocnet.sim.dataset import FORMATS, load_pairs
-from deeplocnet.train.cli_build_default import DEFAULT_RECIPE
 from deeplocnet.train.models import ARCHITECTURES
+from deeplocnet.train.recipe import DEFAULT_RECIPE
 from deeplocnet.train.trainer import CLASS_WEIGHTS, DISTANCE_POWER
 
 

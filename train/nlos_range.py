@@ -6,7 +6,7 @@
 
     python -m deeplocnet.train.nlos_range fit --data all.npz --json [--plot band.png]
     python -m deeplocnet.train.nlos_range crossval --data all.npz --folds 4 --json
-    python -m deeplocnet.train.nlos_range stamp --data all.npz FILE.npz ...   # add to existing files
+    python -m deeplocnet.export.stamp --data all.npz FILE.npz ...   # add to existing files (export/)
     python -m deeplocnet.train.nlos_range attach --data all.npz --checkpoint in.pt --out out.pt
 
 This is the useful form of the paper's promised "ranging bias regression" (NOTES
@@ -315,19 +315,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m deeplocnet.train.nlos_range",
                                  description=__doc__.splitlines()[0] if __doc__ else None)
     sub = ap.add_subparsers(dest="cmd", required=True)
-    cmds = {n: sub.add_parser(n) for n in ("fit", "crossval", "stamp", "attach")}
+    cmds = {n: sub.add_parser(n) for n in ("fit", "crossval", "attach")}
     for p in cmds.values():
         p.add_argument("--data", required=True, help="labelled pairs (data.npz from 'deeplocnet simulate')")
         p.add_argument("--max-distance", type=float, default=DEFAULT_MAX_DISTANCE,
                        help=f"fit on NLOS pairs with de <= this, m (default {DEFAULT_MAX_DISTANCE:g})")
         p.add_argument("--seed", type=int, default=0)
         p.add_argument("--json", action="store_true")
-    for n in ("fit", "stamp", "attach"):
+    for n in ("fit", "attach"):
         cmds[n].add_argument("--degree", type=int, default=DEFAULT_DEGREE)
     cmds["fit"].add_argument("--plot", default=None, help="PNG of the learned band against the data")
     cmds["crossval"].add_argument("--folds", type=int, default=4)
     cmds["crossval"].add_argument("--degrees", default="2", help="comma list of degrees to compare")
-    cmds["stamp"].add_argument("files", nargs="+", help="model.npz / lut.npz files to rewrite (meta only)")
     cmds["attach"].add_argument("--checkpoint", required=True, help="model.pt to copy")
     cmds["attach"].add_argument("--out", required=True, help="the copy with nlos_range")
     args = ap.parse_args(argv)
@@ -360,10 +359,6 @@ def _run(args: argparse.Namespace) -> dict[str, Any]:
                            "at": at_distances(model)}
     if args.cmd == "fit" and args.plot:
         out["plot"] = plot_band(pairs, model, args.plot, max_distance=args.max_distance)
-    if args.cmd == "stamp":
-        from deeplocnet.export.stamp import stamp_meta
-
-        out["files"] = [stamp_meta(f, META_KEY, model.to_meta()) for f in args.files]
     if args.cmd == "attach":
         if os.path.abspath(args.out) == os.path.abspath(args.checkpoint):
             raise ValueError("--out must differ from --checkpoint (the original is kept)")
@@ -379,8 +374,7 @@ def _summary(out: dict[str, Any]) -> str:
     m = out[META_KEY]
     lines = [f"fitted on {m['n_pairs']} NLOS pairs: NLL {m['nll']:.4f} (fixed q {m['nll_fixed']:.4f}) nats"]
     lines += [f"  de {r['de_m']:5.1f} m: mu {r['mu']:.3f} sigma {r['sigma']:.3f}" for r in out["at"]]
-    for f in out.get("files", []):
-        lines.append(f"stamped {f['path']} ({f['kind']})")
+    lines += [f"stamped {f['path']} ({f['kind']})" for f in out.get("files", [])]
     if "checkpoint" in out:
         lines.append(f"wrote {out['checkpoint']}")
     return "\n".join(lines)

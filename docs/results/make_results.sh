@@ -23,9 +23,9 @@ deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odomet
 deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise --measurement-std 4,4 \
     --no-plots --out "$OUT/physical"
 # the three readings of the paper's measurement noise
-python -m deeplocnet.sim.experiments_extra sz-study "${OFFICE[@]}" --trials 30 --model "$M" --out "$OUT"
+python -m deeplocnet.experiments.extra sz-study "${OFFICE[@]}" --trials 30 --model "$M" --out "$OUT"
 # real trial 1: every mode, 10 seeds, three ranging models; figure
-python -m deeplocnet.sim.experiments_extra replay --data "$D" --seeds 10 --model "$M" --out "$OUT"
+python -m deeplocnet.experiments.extra replay --data "$D" --seeds 10 --model "$M" --out "$OUT"
 deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/trial1/odom.csv" \
     --ground-truth "$D/trial1/ground_truth.csv" --algo fastslam --mode sc --seed 0 --model "$M" \
     --json > "$OUT/replay_trial1_fs_sc.json"
@@ -34,11 +34,11 @@ start=$(date +%s.%N)
 deeplocnet demo --model "$M" --out "$OUT/demo.png" > "$OUT/demo.txt" 2>/dev/null || echo "demo exit status $?" >> "$OUT/demo.txt"
 echo "wall time of 'deeplocnet demo' (process start to exit): $(echo "$(date +%s.%N) - $start" | bc) s" >> "$OUT/demo.txt"
 # paired comparisons on the same 50 trials
-python -m deeplocnet.sim.experiments_extra paired --table "$OUT/table2.json" --a mix --b sc --out "$OUT"
-python -m deeplocnet.sim.experiments_extra paired --table "$OUT/table2.json" --a hc --b sc --out "$OUT"
-python -m deeplocnet.sim.experiments_extra paired --table "$OUT/odometry_noise/table2.json" --a mix --b sc \
+python -m deeplocnet.experiments.extra paired --table "$OUT/table2.json" --a mix --b sc --out "$OUT"
+python -m deeplocnet.experiments.extra paired --table "$OUT/table2.json" --a hc --b sc --out "$OUT"
+python -m deeplocnet.experiments.extra paired --table "$OUT/odometry_noise/table2.json" --a mix --b sc \
     --out "$OUT/odometry_noise"
-python -m deeplocnet.sim.experiments_extra paired --table "$OUT/physical/table2.json" --a mix --b sc \
+python -m deeplocnet.experiments.extra paired --table "$OUT/physical/table2.json" --a mix --b sc \
     --out "$OUT/physical"
 # mix with the learned NLOS range density (the mix cells only), paired against the fixed q above
 for pre in "paper:.:" "odometry_noise:odometry_noise:--odometry-noise" \
@@ -48,11 +48,11 @@ for pre in "paper:.:" "odometry_noise:odometry_noise:--odometry-noise" \
     # shellcheck disable=SC2086
     deeplocnet experiments "${OFFICE[@]}" --modes mix --trials 50 --seed 1 --model "$M" --nlos-model learned \
         $opts --no-plots --out "$OUT/mix_learned/$name"
-    python -m deeplocnet.sim.experiments_extra paired --table "$OUT/mix_learned/$name/table2.json" \
+    python -m deeplocnet.experiments.extra paired --table "$OUT/mix_learned/$name/table2.json" \
         --table-b "$OUT/$ref/table2.json" --a mix --b mix --names learned,fixed --out "$OUT/mix_learned/$name"
-    python -m deeplocnet.sim.experiments_extra paired --table "$OUT/mix_learned/$name/table2.json" \
+    python -m deeplocnet.experiments.extra paired --table "$OUT/mix_learned/$name/table2.json" \
         --table-b "$OUT/$ref/table2.json" --a mix --b sc --names learned-mix,sc --out "$OUT/mix_learned/$name"
 done
 bash docs/results/mix_learned/replay_trial1.sh > "$OUT/mix_learned/replay_trial1.txt"
 # and paste the tables into docs/RESULTS.md (between its BEGIN/END markers)
-python -m deeplocnet.sim.experiments_extra splice --doc docs/RESULTS.md --out "$OUT"
+python -m deeplocnet.experiments.extra splice --doc docs/RESULTS.md --out "$OUT"

@@ -15,7 +15,7 @@ for tx in 0 15 20; do for algo in pf fastslam; do for nm in fixed learned; do
 done; done; done | python -c "
 import sys
 import numpy as np
-from deeplocnet.sim.experiments_extra import paired_difference
+from deeplocnet.experiments.extra import paired_difference
 rows = {}
 for line in sys.stdin:
     tx, algo, nm, *v = line.split()
