@@ -18,10 +18,11 @@ in the same order. Units: metres, dBm, MHz. Probabilities are
 
 from deeplocnet.runtime.classifier import Classifier, LUTClassifier, MLPClassifier
 from deeplocnet.runtime.fastslam import FastSLAM
+from deeplocnet.runtime.floormap import FloorMap
 from deeplocnet.runtime.particle_filter import ParticleFilter
 from deeplocnet.runtime.ranging import RangingModel, free_space_loss_db
 
 __all__ = [
-    "Classifier", "FastSLAM", "LUTClassifier", "MLPClassifier", "ParticleFilter",
+    "Classifier", "FastSLAM", "FloorMap", "LUTClassifier", "MLPClassifier", "ParticleFilter",
     "RangingModel", "free_space_loss_db",
 ]

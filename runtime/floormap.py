@@ -1,0 +1,367 @@
+"""Floor maps for the filters: a fixed-size occupancy raster in a world frame.
+
+    fm = FloorMap(occupied, resolution=0.2, origin=(x0, y0), rotation=yaw)   # occupied: (H, W) bool
+    fm.reserve(3000)                            # scratch for calls of up to 3000 points, once
+    fm.occupied_at(x, y, out=hit)               # (n,) float64 world metres -> (n,) bool
+    fm.segment_blocked(x0, y0, x1, y1, out=hit) # True where the step touches an occupied cell
+    fm.sample_free(rng, out=xy)                 # (2, n) float64, stratified over the free cells
+    fm.bounds                                   # [[xmin, ymin], [xmax, ymax]] of the free cells
+
+Frames (ROS map_server's): cell ``(row, col)`` covers local ``[col, col + 1) x
+[row, row + 1)`` times ``resolution`` metres, so row 0 is the *bottom* of the
+map (row index grows with local y; an image's top row is the map's last row,
+so image readers flip rows). ``origin`` is the world position of the
+lower-left corner of cell (0, 0) and ``rotation`` the map's yaw in radians:
+``world = origin + R(rotation) @ local``. Points outside the raster, and
+NaN coordinates, count as occupied.
+
+Storage: one byte per cell (``np.bool_``) with a one-cell occupied border,
+so a lookup is an affine map, a clip and one ``np.take`` (bit-packing would
+save 7/8 of the bytes but cost a shift and a mask per lookup; a 240 m x 180 m
+floor at 0.2 m is 1.03 MiB as bytes, inside the 1.5 MiB budget with the
+scratch for 3000 points). Coordinates are float64: the flat cell index is
+formed in floating point and is exact below 2**53 cells.
+
+Memory: :meth:`reserve` sizes every scratch buffer; calls on up to that many
+points allocate nothing that grows with n (a call on more points works on
+temporaries that are not kept, as ``Classifier.reserve`` does). ``sample_free``
+(a start or a recovery, not a step) allocates ``(n,)`` temporaries and works
+over the raster in blocks of at most ``BLOCK_CELLS`` cells. Not thread-safe:
+the scratch is shared, as the classifier's is.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from deeplocnet.runtime import _checks
+
+__all__ = ["FloorMap"]
+
+# sub-steps of segment_blocked are at most half a cell apart (the issue's resolution / 2)
+SUBSTEP_CELLS = 0.5
+# (rows x points) elements per pass of segment_blocked: 16384 x 17 bytes = 272 KiB of scratch;
+# measured on 3000 points x 15 sub-steps, one pass per sub-step costs ~2x this (numpy's per-call
+# overhead on 3000-element arrays), bigger chunks gain < 20 % for 4x the bytes
+CHUNK_ELEMENTS = 16384
+# sample_free visits the raster in blocks of this many cells (bounds its temporaries)
+BLOCK_CELLS = 65536
+# sample_free keeps its in-cell jitter this far (in cells) from the cell's edges, so a sample
+# mapped back through the float transform stays in its own (free) cell
+_JITTER_EDGE = 1e-6
+
+
+class FloorMap:
+    """An occupancy raster with ``resolution`` (m/cell), ``origin`` (m) and ``rotation`` (rad).
+
+    Parameters
+    ----------
+    occupied : ``(H, W)`` bool (or 0/1) array, True where walking is impossible; row 0 is the
+        bottom of the map (local y grows with the row index).
+    resolution : cell size in metres, > 0.
+    origin : world ``(x, y)`` of the lower-left corner of cell (0, 0), metres.
+    rotation : yaw of the map in the world, radians (``world = origin + R @ local``).
+    max_substeps : cap on the sub-steps of one :meth:`segment_blocked` call (default 256); a
+        call whose longest segment would need more uses this many, spaced further apart.
+
+    Raises ``ValueError`` naming the parameter and the value for a bad argument, and for a
+    map with no free cell.
+    """
+
+    def __init__(
+        self, occupied: ArrayLike, *, resolution: float, origin: ArrayLike = (0.0, 0.0),
+        rotation: float = 0.0, max_substeps: int = 256,
+    ) -> None:
+        try:
+            occ = np.asarray(occupied)
+        except (TypeError, ValueError):
+            raise ValueError(f"occupied == {occupied!r}, must be an (H, W) bool array") from None
+        if occ.ndim != 2 or occ.shape[0] < 1 or occ.shape[1] < 1:
+            raise ValueError(f"occupied has shape {occ.shape}, must be (H, W) with H, W >= 1")
+        if occ.dtype != np.bool_:
+            if occ.dtype.kind not in "biuf" or not np.all((occ == 0) | (occ == 1)):
+                raise ValueError(f"occupied has dtype {occ.dtype} with values other than 0 and 1, "
+                                 "must be bool")
+            occ = occ != 0
+        h, w = int(occ.shape[0]), int(occ.shape[1])
+        if (h + 2) * (w + 2) >= 2**40:
+            raise ValueError(f"occupied has shape {occ.shape}, at most 2**40 cells supported")
+        self.resolution = _checks.positive_float("resolution", resolution)
+        self.origin = _checks.vector("origin", origin, 2)
+        try:
+            rot = float(rotation)
+        except (TypeError, ValueError):
+            raise ValueError(f"rotation == {rotation!r}, must be a finite number (radians)") from None
+        if not math.isfinite(rot):
+            raise ValueError(f"rotation == {rotation!r}, must be a finite number (radians)")
+        self.rotation = rot
+        self.max_substeps = _checks.positive_int("max_substeps", max_substeps)
+
+        # padded raster: a one-cell occupied border, so clipping any point into the padded
+        # range sends every outside (or NaN) point to an occupied cell
+        grid = np.ones((h + 2, w + 2), dtype=np.bool_)
+        grid[1:-1, 1:-1] = occ
+        grid.setflags(write=False)
+        self._grid = grid
+        self._flat = grid.ravel()
+        self._wp = float(w + 2)
+        self._amax = float(w + 1)   # last padded column / row (both borders)
+        self._bmax = float(h + 1)
+        self.occupied: NDArray[np.bool_] = grid[1:-1, 1:-1]   # read-only view, (H, W)
+
+        free = ~self.occupied
+        row_counts = free.sum(axis=1, dtype=np.int64)
+        self._row_cum = np.concatenate([[0], np.cumsum(row_counts)]).astype(np.int64)
+        self.n_free = int(self._row_cum[-1])
+        if self.n_free == 0:
+            raise ValueError(f"occupied: all {h * w} cells are occupied, the map has no free cell")
+
+        # world <- local: x = ox + r (c u - s v), y = oy + r (s u + c v), (u, v) in cells;
+        # cells (padded) <- world: a = (c dx + s dy) / r + 1, b = (-s dx + c dy) / r + 1
+        c, s = math.cos(rot), math.sin(rot)
+        if rot == 0.0:
+            c, s = 1.0, 0.0      # exact: the axis-aligned case skips the cross terms
+        self._c, self._s = c, s
+        inv = 1.0 / self.resolution
+        ox, oy = float(self.origin[0]), float(self.origin[1])
+        self._ka, self._kb = c * inv, s * inv        # a = ka x + kb y + a0
+        self._a0 = 1.0 - (c * ox + s * oy) * inv
+        self._b0 = 1.0 - (-s * ox + c * oy) * inv     # b = -kb x + ka y + b0
+        self._bounds = self._free_bounds(free)
+
+        self._capacity = 0
+        self._p: list[NDArray[np.float64]] = []              # per-point float64 buffers
+        self._pb = np.empty(0, dtype=np.bool_)
+        self._chunk = 0
+        self._ca = np.empty(0, dtype=np.float64)             # chunk buffers (rows x points)
+        self._cb = np.empty(0, dtype=np.float64)
+        self._cu = np.empty(0, dtype=np.bool_)
+        self._steps = np.arange(self.max_substeps + 1, dtype=np.float64)
+        self._t = np.empty(self.max_substeps + 1, dtype=np.float64)
+
+    # ------------------------------------------------------------------ description
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(H, W)`` cells."""
+        return (int(self.occupied.shape[0]), int(self.occupied.shape[1]))
+
+    @property
+    def free_fraction(self) -> float:
+        """Share of the raster's cells that are free, in (0, 1]."""
+        h, w = self.shape
+        return self.n_free / float(h * w)
+
+    @property
+    def bounds(self) -> NDArray[np.float64]:
+        """``[[xmin, ymin], [xmax, ymax]]``: the world-frame box of the free cells (a copy)."""
+        return self._bounds.copy()
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held: the padded raster, the per-row free counts and the reserved scratch."""
+        return int(self._grid.nbytes + self._row_cum.nbytes + sum(b.nbytes for b in self._p)
+                   + self._pb.nbytes + self._ca.nbytes + self._cb.nbytes + self._cu.nbytes
+                   + self._steps.nbytes + self._t.nbytes)
+
+    def __repr__(self) -> str:
+        h, w = self.shape
+        return (f"FloorMap({h}x{w} cells at {self.resolution:g} m, origin={self.origin.tolist()}, "
+                f"rotation={self.rotation:g}, free {self.free_fraction:.1%})")
+
+    def local_to_world(self, u: ArrayLike, v: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World ``(x, y)`` of local map coordinates ``(u, v)`` in metres (allocates; for tools)."""
+        ua, va = np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)
+        x = self.origin[0] + self._c * ua - self._s * va
+        y = self.origin[1] + self._s * ua + self._c * va
+        return x, y
+
+    def world_to_local(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Local map coordinates ``(u, v)`` in metres of world ``(x, y)`` (allocates; for tools)."""
+        dx = np.asarray(x, dtype=np.float64) - self.origin[0]
+        dy = np.asarray(y, dtype=np.float64) - self.origin[1]
+        return self._c * dx + self._s * dy, -self._s * dx + self._c * dy
+
+    # ------------------------------------------------------------------ scratch
+
+    def reserve(self, n: int) -> None:
+        """Size the scratch for calls on up to ``n`` points (the filters call this once)."""
+        n = _checks.positive_int("n", n)
+        if n > self._capacity:
+            self._p = [np.empty(n, dtype=np.float64) for _ in range(5)]
+            self._pb = np.empty(n, dtype=np.bool_)
+            self._capacity = n
+        chunk = max(CHUNK_ELEMENTS, n)
+        if chunk > self._chunk:
+            self._ca = np.empty(chunk, dtype=np.float64)
+            self._cb = np.empty(chunk, dtype=np.float64)
+            self._cu = np.empty(chunk, dtype=np.bool_)
+            self._chunk = chunk
+
+    def _point_buffers(self, n: int) -> tuple[list[NDArray[np.float64]], NDArray[np.bool_]]:
+        if n > self._capacity:      # beyond the reservation: temporaries, not kept
+            return [np.empty(n, dtype=np.float64) for _ in range(5)], np.empty(n, dtype=np.bool_)
+        return [b[:n] for b in self._p], self._pb[:n]
+
+    def _chunk_buffers(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        if max(CHUNK_ELEMENTS, n) > self._chunk:
+            size = max(CHUNK_ELEMENTS, n)
+            return np.empty(size), np.empty(size), np.empty(size, dtype=np.bool_)
+        return self._ca, self._cb, self._cu
+
+    # ------------------------------------------------------------------ lookups
+
+    def _cells(self, x: NDArray[np.float64], y: NDArray[np.float64], a: NDArray[np.float64],
+               b: NDArray[np.float64], tmp: NDArray[np.float64]) -> None:
+        """``a``, ``b`` <- padded cell coordinates of world ``(x, y)``, clipped into the padded
+        raster (fmax/fmin, not clip: NaN becomes 0, the occupied border)."""
+        np.multiply(x, self._ka, out=a)
+        if self._s != 0.0:
+            np.multiply(y, self._kb, out=tmp)
+            a += tmp
+            np.multiply(y, self._ka, out=b)
+            np.multiply(x, self._kb, out=tmp)
+            b -= tmp
+        else:
+            np.multiply(y, self._ka, out=b)
+        a += self._a0
+        b += self._b0
+        np.fmax(a, 0.0, out=a)
+        np.fmin(a, self._amax, out=a)
+        np.fmax(b, 0.0, out=b)
+        np.fmin(b, self._bmax, out=b)
+
+    def _lookup(self, a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.bool_]) -> None:
+        """``out`` <- occupancy at clipped padded coordinates; overwrites ``b`` (and ``a``)."""
+        np.floor(b, out=b)
+        b *= self._wp
+        b += a                      # floor(b) W + a: truncation below floors a (a >= 0)
+        idx = a.view(np.int64)      # a's values are dead: its bytes hold the flat index
+        np.copyto(idx, b, casting="unsafe")
+        # mode="clip": indices are in range by construction, and "raise" would buffer `out`
+        np.take(self._flat, idx, out=out, mode="clip")
+
+    @staticmethod
+    def _check(n: int, **arrays: NDArray[Any]) -> None:
+        for name, arr in arrays.items():
+            if arr.shape != (n,):
+                raise ValueError(f"{name} has shape {arr.shape}, must be ({n},) like out")
+
+    def occupied_at(self, x: NDArray[np.float64], y: NDArray[np.float64],
+                    out: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """``out`` <- True where world ``(x, y)`` (``(n,)`` float64, metres) is occupied or
+        outside the map; returns ``out``."""
+        n = out.shape[0]
+        self._check(n, x=x, y=y, out=out)
+        (a, b, tmp, _, _), _ = self._point_buffers(n)
+        self._cells(x, y, a, b, tmp)
+        self._lookup(a, b, out)
+        return out
+
+    def segment_blocked(self, x0: NDArray[np.float64], y0: NDArray[np.float64],
+                        x1: NDArray[np.float64], y1: NDArray[np.float64],
+                        out: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """``out`` <- True where the segment ``(x0, y0) -> (x1, y1)`` touches an occupied cell.
+
+        Checked at ``k + 1`` evenly spaced points including both ends, with ``k`` set by the
+        longest segment of the call so the spacing is at most ``resolution / 2`` (capped at
+        ``max_substeps``). So a segment crossing more than ``resolution / 2`` of occupied
+        cells in a row is always caught; one that only clips a wall's corner may not be. An
+        end outside the map (or NaN) blocks the segment. Returns ``out``.
+        """
+        n = out.shape[0]
+        self._check(n, x0=x0, y0=y0, x1=x1, y1=y1, out=out)
+        if n == 0:
+            return out
+        (a0, b0, da, db, tmp), hit = self._point_buffers(n)
+        self._cells(x0, y0, a0, b0, tmp)
+        self._cells(x1, y1, da, db, tmp)
+        da -= a0
+        db -= b0
+        np.hypot(da, db, out=tmp)
+        longest = float(tmp.max())          # finite: the clipped coordinates are
+        k = min(self.max_substeps, max(1, math.ceil(longest / SUBSTEP_CELLS)))
+        t = self._t[: k + 1]
+        np.multiply(self._steps[: k + 1], 1.0 / k, out=t)
+        t[k] = 1.0
+        ca, cb, cu = self._chunk_buffers(n)
+        rows = max(1, ca.shape[0] // n)
+        out[...] = False
+        for j0 in range(0, k + 1, rows):
+            j1 = min(k + 1, j0 + rows)
+            m = (j1 - j0) * n
+            a = ca[:m].reshape(j1 - j0, n)
+            b = cb[:m].reshape(j1 - j0, n)
+            u = cu[:m].reshape(j1 - j0, n)
+            tj = t[j0:j1, None]
+            np.multiply(tj, da, out=a)
+            a += a0
+            np.multiply(tj, db, out=b)
+            b += b0
+            self._lookup(a, b, u)
+            np.logical_or.reduce(u, axis=0, out=hit)   # np.any(axis=0) is 4x slower here
+            out |= hit
+        return out
+
+    # ------------------------------------------------------------------ sampling
+
+    def sample_free(self, rng: np.random.Generator, out: NDArray[np.float64]) -> None:
+        """``out`` (``(2, n)`` float64) <- world positions spread over the free cells.
+
+        Stratified: the free cells, in raster order, are cut into ``n`` equal shares by
+        systematic sampling from one uniform offset, so every free cell holds ``n / n_free``
+        samples to within one (none or one when ``n < n_free``); each sample is uniform
+        inside its cell, and the columns are shuffled so a sample's index says nothing about
+        where it is. Allocates ``(n,)`` temporaries.
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng == {rng!r}, must be a numpy.random.Generator")
+        if out.ndim != 2 or out.shape[0] != 2 or out.dtype != np.float64:
+            raise ValueError(f"out has shape {out.shape} and dtype {out.dtype}, must be (2, n) float64")
+        n = int(out.shape[1])
+        if n == 0:
+            return
+        f = self.n_free
+        pos = (np.arange(n, dtype=np.float64) + rng.random()) * (f / n)
+        k = np.minimum(pos.astype(np.int64), f - 1)     # sorted: the i-th share's cell, 0..f-1
+        h, w = self.shape
+        flat = np.empty(n, dtype=np.int64)
+        block_rows = max(1, BLOCK_CELLS // w)
+        occ_view = self.occupied
+        for r0 in range(0, h, block_rows):
+            r1 = min(h, r0 + block_rows)
+            lo, hi = int(self._row_cum[r0]), int(self._row_cum[r1])
+            i0, i1 = np.searchsorted(k, [lo, hi])
+            if i0 == i1:
+                continue
+            cells = np.flatnonzero(~occ_view[r0:r1])     # free cells of the block, raster order
+            flat[i0:i1] = cells[k[i0:i1] - lo] + r0 * w
+        rows, cols = np.divmod(flat, w)
+        rng.random(out=out)
+        out *= 1.0 - 2.0 * _JITTER_EDGE
+        out += _JITTER_EDGE
+        out[0] += cols
+        out[1] += rows
+        out *= self.resolution                              # local metres
+        u, v = out[0].copy(), out[1]
+        out[0] = self.origin[0] + self._c * u - self._s * v
+        out[1] = self.origin[1] + self._s * u + self._c * v
+        rng.shuffle(out, axis=1)
+
+    # ------------------------------------------------------------------ construction helpers
+
+    def _free_bounds(self, free: NDArray[np.bool_]) -> NDArray[np.float64]:
+        """World box of the free cells: the extremes of each free row's outer corners."""
+        h, w = free.shape
+        has = free.any(axis=1)
+        rows = np.flatnonzero(has).astype(np.float64)
+        first = np.argmax(free[has], axis=1).astype(np.float64)
+        last = (w - np.argmax(free[has, ::-1], axis=1)).astype(np.float64)   # one past the last
+        us = np.concatenate([first, last, first, last]) * self.resolution
+        vs = np.concatenate([rows, rows, rows + 1.0, rows + 1.0]) * self.resolution
+        x, y = self.local_to_world(us, vs)
+        return np.array([[x.min(), y.min()], [x.max(), y.max()]], dtype=np.float64)
