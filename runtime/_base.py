@@ -31,18 +31,45 @@ Behaviour notes (choices the paper leaves open):
   uniformly over ``bounds`` and every weight is reset to 1/N; the scan that
   caused it is not applied again. ``n_recoveries`` counts these.
 * Particles are clipped to ``bounds``, which keeps a huge motion step finite.
+
+Beyond the paper (issue 13; all off by default, and off they change no number):
+
+* ``pose=True``: per-particle heading offset, drift rate and odometry scale
+  (runtime/pose.py); ``predict_odometry(forward, left, dtheta)`` and
+  ``predict_step(length, heading)`` besides ``predict(delta)``;
+  ``estimate_heading()``.
+* ``floor_map``: a particle whose step ends in, or crosses, an occupied cell
+  loses ``wall_penalty`` in log-weight (``math.inf``: it dies, and the dead
+  are replaced by a resampling at once, so no live particle is ever across a
+  wall; if all die, the recovery rule above, re-scattering over the free
+  cells). Soft penalties resample on low ESS, as an update does. Default
+  bounds are the map's (x, y); a start without a position is stratified over
+  the free cells. The map acts on x and y only.
+* ``likelihood="db"``: the RSSI likelihood in dBm (runtime/db_likelihood.py).
+* Tempering of a global start: for the first ``temper_scans`` scans after a
+  start without a position (construction, reset, recovery), each scan's
+  log-likelihood is scaled by the largest beta in (0, 1] that keeps the ESS
+  at ``temper_ess`` x the ESS before the scan (bisection, 12 steps), so the
+  first readings cannot concentrate the cloud on a few particles of one mode
+  before motion and walls have spoken. Default (``None``): 5 scans with a
+  floor map and no initial position, otherwise none. ``temper_beta`` holds
+  the last factor used.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from deeplocnet.runtime import _checks
+from deeplocnet.runtime import _checks, db_likelihood
 from deeplocnet.runtime.classifier import Classifier
+from deeplocnet.runtime.db_likelihood import DEVICE_OFFSETS, LIKELIHOODS, DbModel
+from deeplocnet.runtime.floormap import FloorMap
 from deeplocnet.runtime.measurement import NLOS_DRAWS, NLOS_MODELS, MeasurementConfig
+from deeplocnet.runtime.pose import POSE_NOISE, PoseState, wrap
 from deeplocnet.runtime.ranging import RangingModel
 from deeplocnet.runtime.weights import ResampleWorkspace, normalise, systematic_indices
 
@@ -53,6 +80,9 @@ MIN_VALID_DBM = -150.0
 MIN_VARIANCE_M2 = 1e-6
 # ceiling on ranged distances (100 km): a tiny path-loss exponent must not turn -149 dBm into inf
 MAX_RANGE_M = 1e5
+# tempering: bisection steps for beta (2^-12 resolution) and the start's default length
+TEMPER_STEPS = 12
+DEFAULT_TEMPER_SCANS = 5
 
 PARAMETERS_DOC = """
     Parameters
@@ -82,9 +112,40 @@ PARAMETERS_DOC = """
         sigma(de), ``classifier.nlos_range``; refused if it has none).
     seed : an int, a ``np.random.Generator`` or None.
 
+    likelihood : "range" (default: the paper's, on distances ranged from dBm)
+        or "db" (runtime/db_likelihood.py: Gaussian or Student-t in dBm).
+    ref_dbm, path_loss_exponent : the dB model's level at 1 m (dBm) and
+        exponent, scalars or ``(M,)`` (an ``APMap``'s ``ref_dbm``, ``exponent``);
+        None (default) takes them from ``ranging`` (its level at 1 m, its n).
+    db_std : LOS residual std in dB, a scalar or ``(M,)`` (default 6).
+    db_dof : Student-t degrees of freedom (> 0) or None (default: Gaussian).
+    nlos_loss_db, nlos_db_std : NLOS: the extra loss (default 6 dB, >= 0) and
+        the NLOS branch's std (default 8 dB).
+    device_offset : "marginal" (default: a per-scan offset b ~ N(0,
+        offset_std_db^2) marginalised per particle) or "none".
+    offset_std_db : prior std of the device offset (default 6 dB).
+    db_min_distance_m : the model's distance clamp (default 1 m, as ``APMap``).
+    pose : per-particle heading offset, drift rate and scale (default False).
+    heading_std : the offset's random walk, rad per sqrt(unit) (default 0.005).
+    initial_heading_std : prior std of the offset, rad (default 0.05).
+    drift_std : the drift rate's random walk, rad/m per sqrt(unit) (default 0).
+    initial_drift_std : prior std of the drift rate, rad/m (default 0.01).
+    scale_std : the log-scale's random walk per sqrt(unit) (default 0.001).
+    initial_scale_std : prior std of the log-scale (default 0.02).
+    pose_noise : the walks' unit: "per_metre" (default) or "per_predict".
+    initial_heading : map-frame heading of the body at the start, rad, for
+        ``predict_odometry`` (default 0).
+    floor_map : a :class:`FloorMap` (runtime/floormap.py) or None.
+    wall_penalty : log-weight lost per blocked step, > 0 (default 10: a
+        crosser weighs 4.5e-5 of a non-crosser; ``math.inf`` = hard).
+    temper_scans : scans tempered after a global start (None: 5 with a floor
+        map and no initial position, else 0).
+    temper_ess : the tempered ESS target, a fraction of the ESS before the
+        scan (default 0.5).
+
     Attributes: ``nbytes``, ``particles`` ``(N, dim)``, ``w``, ``ess`` (before
     any resampling in the last update), ``n_used``, ``rejected_readings``,
-    ``n_resamples``, ``n_recoveries``.
+    ``n_resamples``, ``n_recoveries``, ``temper_beta``, ``heading_reference``.
 """
 
 
@@ -102,6 +163,15 @@ class FilterBase:
         resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
         range_gate: bool = False, nlos_draw: str = "per_pair", nlos_model: str = "fixed",
         seed: int | np.random.Generator | None = None,
+        likelihood: str = "range", ref_dbm: ArrayLike | None = None,
+        path_loss_exponent: ArrayLike | None = None, db_std: ArrayLike = 6.0,
+        db_dof: float | None = None, nlos_loss_db: float = 6.0, nlos_db_std: float = 8.0,
+        device_offset: str = "marginal", offset_std_db: float = 6.0, db_min_distance_m: float = 1.0,
+        pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
+        drift_std: float = 0.0, initial_drift_std: float = 0.01, scale_std: float = 0.001,
+        initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
+        floor_map: FloorMap | None = None, wall_penalty: float = 10.0,
+        temper_scans: int | None = None, temper_ess: float = 0.5,
     ) -> None:
         self.aps = _checks.points("aps", aps)
         self.n_aps, self.dim = self.aps.shape
@@ -125,6 +195,28 @@ class FilterBase:
         if seed is not None and not isinstance(seed, (int, np.integer, np.random.Generator)):
             raise ValueError(f"seed == {seed!r}, must be an int, a numpy Generator or None")
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        if floor_map is not None and not isinstance(floor_map, FloorMap):
+            raise ValueError(f"floor_map == {floor_map!r}, must be a FloorMap or None")
+        self.floor_map = floor_map
+        self.wall_penalty = _checks.penalty("wall_penalty", wall_penalty)
+        self.likelihood = _checks.choice("likelihood", likelihood, LIKELIHOODS)
+        self.db = self._db_model(ref_dbm, path_loss_exponent, db_std, db_dof, nlos_loss_db,
+                                 nlos_db_std, device_offset, offset_std_db, db_min_distance_m,
+                                 bool(range_gate))
+        self.pose = _checks.boolean("pose", pose)
+        pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
+            ("heading_std", heading_std), ("initial_heading_std", initial_heading_std),
+            ("drift_std", drift_std), ("initial_drift_std", initial_drift_std),
+            ("scale_std", scale_std), ("initial_scale_std", initial_scale_std))}
+        noise_unit = _checks.choice("pose_noise", pose_noise, POSE_NOISE)
+        self.initial_heading = wrap(_checks.finite_float("initial_heading", initial_heading))
+        self.heading_reference = self.initial_heading
+        self._temper_auto = temper_scans is None
+        self.temper_scans = (0 if temper_scans is None
+                             else _checks.non_negative_int("temper_scans", temper_scans))
+        self.temper_ess = _checks.fraction("temper_ess", temper_ess)
+        self.temper_beta = 1.0
+        self._temper_left = 0
         self.bounds = self._bounds(bounds)
         self.measurement = MeasurementConfig(
             mode=self.mode, classifier=classifier, sensing_range=self.sensing_range,
@@ -151,6 +243,12 @@ class FilterBase:
         reserve = getattr(classifier, "reserve", None)
         if callable(reserve) and self.mode != "nc":  # nc never calls the classifier
             reserve(m * n, m)                        # the LUT's scratch, sized now, not mid-run
+        # issue 13's state, allocated only when asked for (off, nbytes is what it was)
+        self._pose = PoseState(n, noise=noise_unit, **pose_kw) if self.pose else None
+        self._blocked = np.empty(n if floor_map is not None else 0, dtype=np.bool_)
+        if floor_map is not None:
+            floor_map.reserve(n)
+        self._nwork = np.empty((3, n) if self.db is not None else (0, 0), dtype=F32)
         self.rejected_readings = 0
         self.n_used = 0                              # APs used by the last update
         self.ess = float(n)
@@ -158,11 +256,44 @@ class FilterBase:
         self.n_recoveries = 0
         self._init_positions(initial_position, self.initial_std)
 
+    def _db_model(self, ref_dbm: ArrayLike | None, path_loss_exponent: ArrayLike | None,
+                  db_std: ArrayLike, db_dof: float | None, nlos_loss_db: float, nlos_db_std: float,
+                  device_offset: str, offset_std_db: float, db_min_distance_m: float,
+                  range_gate: bool) -> DbModel | None:
+        """The dB model's checked constants (validated even if unused: a typo must not pass)."""
+        m = self.n_aps
+        if ref_dbm is None:   # the ranging model's level at 1 m
+            ref = np.broadcast_to(self.ranging.rssi(1.0), (m,)).astype(np.float64)
+        else:
+            ref = _checks.finite_per_item("ref_dbm", ref_dbm, m)
+        if path_loss_exponent is None:
+            expo = np.broadcast_to(self.ranging.path_loss_exponent, (m,)).astype(np.float64)
+        else:
+            expo = _checks.per_item("path_loss_exponent", path_loss_exponent, m)
+        std = _checks.per_item("db_std", db_std, m)
+        dof = None if db_dof is None else _checks.positive_float("db_dof", db_dof)
+        loss = _checks.non_negative_float("nlos_loss_db", nlos_loss_db)
+        nstd = _checks.positive_float("nlos_db_std", nlos_db_std)
+        offset = _checks.choice("device_offset", device_offset, DEVICE_OFFSETS)
+        tau = _checks.positive_float("offset_std_db", offset_std_db)
+        dmin = _checks.positive_float("db_min_distance_m", db_min_distance_m)
+        if self.likelihood != "db":
+            return None
+        if range_gate:
+            raise ValueError("range_gate == True is for likelihood='range' (the paper's de <= R "
+                             "gate); the dB likelihood has none")
+        return DbModel.build(ref_dbm=ref, path_loss_exponent=expo, db_std=std, db_dof=dof,
+                             nlos_loss_db=loss, nlos_db_std=nstd, device_offset=offset,
+                             offset_std_db=tau, min_distance_m=dmin)
+
     # -- set-up ---------------------------------------------------------------
     def _bounds(self, bounds: ArrayLike | None) -> NDArray[np.float64]:
         if bounds is None:
             pad = self.sensing_range
-            return np.stack([self.aps.min(axis=0) - pad, self.aps.max(axis=0) + pad])
+            box = np.stack([self.aps.min(axis=0) - pad, self.aps.max(axis=0) + pad])
+            if self.floor_map is not None:   # the map's x, y; z as without a map
+                box[:, :2] = self.floor_map.bounds
+            return box
         try:
             b = np.asarray(bounds, dtype=np.float64)
         except (TypeError, ValueError):
@@ -174,8 +305,13 @@ class FilterBase:
         return b
 
     def _init_positions(self, initial_position: ArrayLike | None, initial_std: float) -> None:
+        if self._pose is not None:
+            self._pose.init(self.rng)
+        self.heading_reference = self.initial_heading
+        self._temper_left = 0
         if initial_position is None:  # global localisation: uniform over the bounds
-            self._uniform(self._pos)
+            self._uniform(self._pos)   # (over the free cells with a map)
+            self._temper_left = self._temper_start()
         else:
             start = _checks.vector("initial_position", initial_position, self.dim)
             self.rng.standard_normal(out=self._pos)
@@ -188,6 +324,8 @@ class FilterBase:
         lo, hi = self.bounds
         out *= (hi - lo)[:, None]
         out += lo[:, None]
+        if self.floor_map is not None:   # x, y stratified over the free cells; z stays uniform
+            self.floor_map.sample_free(self.rng, out[:2])
 
     def _clip(self) -> None:
         # particles stay inside the bounds: keeps a huge motion step finite
@@ -211,17 +349,24 @@ class FilterBase:
     def nbytes(self) -> int:
         """Bytes held by state and work buffers (sized once, in the constructor).
 
-        Includes the classifier's reserved scratch (shared, not doubled, if
-        several filters share one classifier: count it once yourself).
+        Includes the classifier's reserved scratch and the floor map (raster and
+        scratch), shared, not doubled, if several filters share one classifier
+        or map: count them once yourself.
         """
         own = sum(int(a.nbytes) for a in self._arrays()) + self._resample_ws.nbytes
         used = self.classifier is not None and self.mode != "nc"
         scratch = int(getattr(self.classifier, "nbytes", 0)) if used else 0
-        return own + scratch
+        floor = self.floor_map.nbytes if self.floor_map is not None else 0
+        return own + scratch + floor
 
     def _arrays(self) -> list[NDArray[Any]]:
+        extra: list[NDArray[Any]] = [self._blocked, self._nwork]
+        if self._pose is not None:
+            extra += self._pose.arrays
+        if self.db is not None:
+            extra += [self.db.ref_dbm, self.db.c10n, self.db.var]
         return [self._pos, self._pos_next, self._pos32, self.logw, self.w, self._noise,
-                self._ll, self._ll32, *self._pair, self._idx, self._var32]
+                self._ll, self._ll32, *self._pair, self._idx, self._var32, *extra]
 
     def reset(self, initial_position: ArrayLike | None = None, initial_std: float | None = None) -> None:
         """Start again as if just constructed (the generator carries on, counters restart).
@@ -233,7 +378,7 @@ class FilterBase:
             "initial_std", initial_std)
         if initial_position is not None:   # validate before touching any state
             _checks.vector("initial_position", initial_position, self.dim)
-        self._init_positions(initial_position, std)
+        self._init_positions(initial_position, std)   # also the pose and the tempering
         self._reset_maps()
         self.logw.fill(0.0)
         self.w.fill(1.0 / self.n_particles)
@@ -242,20 +387,126 @@ class FilterBase:
         self.ess = float(self.n_particles)
         self.n_resamples = 0
         self.n_recoveries = 0
+        self.temper_beta = 1.0
 
     def _reset_maps(self) -> None:
         pass
 
     def predict(self, delta: ArrayLike, motion_std: ArrayLike | None = None) -> None:
-        """Move every particle by ``delta`` (metres, ``(dim,)``) plus Gaussian noise."""
+        """Move every particle by ``delta`` (metres, ``(dim,)``, map frame) plus Gaussian noise.
+
+        With ``pose=True`` the x, y part is rotated by each particle's heading offset and
+        scaled by its scale; with a ``floor_map`` blocked steps are penalised.
+        """
         step = _checks.vector("delta", delta, self.dim)
         std = (self.motion_std if motion_std is None
                else _checks.per_item("motion_std", motion_std, self.dim))
+        if step[0] != 0.0 or step[1] != 0.0:
+            self.heading_reference = math.atan2(step[1], step[0])
+        if self._pose is None and self.floor_map is None:   # the paper's filter, as it always was
+            self.rng.standard_normal(out=self._noise)
+            self._noise *= std[:, None]
+            self._noise += step[:, None]
+            self._pos += self._noise
+            self._clip()
+            return
+        self._move(step, std)
+
+    def predict_odometry(self, forward: float, left: float, dtheta: float,
+                         motion_std: ArrayLike | None = None) -> None:
+        """Body-frame odometry: ``forward``, ``left`` metres and ``dtheta`` radians (CCW).
+
+        The body's map-frame heading is ``heading_reference`` (from ``initial_heading``,
+        integrated here); the displacement is taken at the mid-point heading
+        ``heading_reference + dtheta / 2``, then (with ``pose=True``) rotated by each
+        particle's offset and scaled. A 3D filter moves in x, y (z gets its motion noise).
+        """
+        f = _checks.finite_float("forward", forward)
+        lft = _checks.finite_float("left", left)
+        dth = _checks.finite_float("dtheta", dtheta)
+        psi = self.heading_reference + 0.5 * dth
+        c, s = math.cos(psi), math.sin(psi)
+        step = np.zeros(self.dim)
+        step[0], step[1] = f * c - lft * s, f * s + lft * c
+        self._predict_map_frame(step, motion_std)
+        self.heading_reference = wrap(self.heading_reference + dth)
+
+    def predict_step(self, length: float, heading: float, motion_std: ArrayLike | None = None) -> None:
+        """A pedestrian step of ``length`` metres (>= 0) along map-frame ``heading`` radians
+        (with ``pose=True``, up to each particle's offset and scale)."""
+        n = _checks.non_negative_float("length", length)
+        h = _checks.finite_float("heading", heading)
+        step = np.zeros(self.dim)
+        step[0], step[1] = n * math.cos(h), n * math.sin(h)
+        self._predict_map_frame(step, motion_std)
+        self.heading_reference = wrap(h)
+
+    def _predict_map_frame(self, step: NDArray[np.float64], motion_std: ArrayLike | None) -> None:
+        std = (self.motion_std if motion_std is None
+               else _checks.per_item("motion_std", motion_std, self.dim))
+        if self._pose is None and self.floor_map is None:
+            self.rng.standard_normal(out=self._noise)
+            self._noise *= std[:, None]
+            self._noise += step[:, None]
+            self._pos += self._noise
+            self._clip()
+            return
+        self._move(step, std)
+
+    def _move(self, step: NDArray[np.float64], std: NDArray[np.float64]) -> None:
+        """predict with the pose state and/or the floor map (draws: pose walk, then motion noise)."""
+        if self.floor_map is not None:
+            self._pos_next[:2] = self._pos[:2]       # where each step starts (free until resampling)
+        if self._pose is not None:
+            self._pose.walk(self.rng, math.hypot(step[0], step[1]))
         self.rng.standard_normal(out=self._noise)
         self._noise *= std[:, None]
-        self._noise += step[:, None]
+        if self._pose is not None:
+            self._pose.rotate_into(step[0], step[1], self._noise[0], self._noise[1])
+            if self.dim == 3:
+                self._noise[2] += step[2]
+        else:
+            self._noise += step[:, None]
         self._pos += self._noise
         self._clip()
+        if self.floor_map is not None:
+            self._walls()
+
+    def _walls(self) -> None:
+        """Penalise the particles whose step ended in, or crossed, an occupied cell."""
+        assert self.floor_map is not None
+        start = self._pos_next
+        blocked = self.floor_map.segment_blocked(start[0], start[1], self._pos[0], self._pos[1],
+                                                 out=self._blocked)
+        if not blocked.any():
+            return
+        np.subtract(self.logw, self.wall_penalty, out=self.logw, where=blocked)
+        self.ess = normalise(self.logw, self.w)
+        if self.ess == 0.0:
+            self._recover()
+        elif math.isinf(self.wall_penalty) or self.ess < self.resample_threshold * self.n_particles:
+            self._resample()    # hard walls: the dead are replaced at once
+
+    def estimate_heading(self) -> tuple[float, float]:
+        """Weighted circular mean and std (radians) of each particle's heading.
+
+        The heading is ``heading_reference`` (the body's odometry heading, the last step's
+        heading, or the last ``delta``'s direction) plus the particle's offset; the std is
+        the circular one, ``sqrt(-2 ln R)``. Without ``pose``: ``(heading_reference, 0.0)``.
+        """
+        if self._pose is None:
+            return self.heading_reference, 0.0
+        return self._pose.circular(self.w, self.heading_reference)
+
+    @property
+    def heading_offsets(self) -> NDArray[np.float64] | None:
+        """Per-particle heading offset (rad), drift rate (rad/m) and log-scale, ``(3, N)``:
+        a read-only view valid until the next predict or update (None without ``pose``)."""
+        if self._pose is None:
+            return None
+        view = self._pose.state.view()
+        view.flags.writeable = False
+        return view
 
     def update(self, rssi_dbm: ArrayLike) -> int:
         """Weight by one scan: ``(M,)`` dBm in ``aps`` order, NaN = not heard.
@@ -272,11 +523,17 @@ class FilterBase:
         self.n_used = int(idx.size)
         if idx.size == 0:
             return 0
-        # range only usable readings (a placeholder elsewhere: no overflow from absurd values)
-        dr = self.ranging.distance(np.where(valid, r, -60.0))
-        dr = np.minimum(np.broadcast_to(dr, r.shape)[idx], MAX_RANGE_M)
-        self._measure(idx, dr.astype(F32)[:, None])
+        if self.db is not None:
+            self._measure_db(idx, r[idx])
+        else:
+            # range only usable readings (a placeholder elsewhere: no overflow from absurd values)
+            dr = self.ranging.distance(np.where(valid, r, -60.0))
+            dr = np.minimum(np.broadcast_to(dr, r.shape)[idx], MAX_RANGE_M)
+            self._measure(idx, dr.astype(F32)[:, None])
         self._ll[...] = self._ll32                   # cast by assignment: no temporary
+        if self._temper_left > 0:
+            self._temper_left -= 1
+            self._temper()
         self.logw += self._ll
         self.ess = normalise(self.logw, self.w)
         if self.ess == 0.0:
@@ -305,6 +562,70 @@ class FilterBase:
         """``self._ll32`` <- the scan's log-likelihood per particle; ``dr`` is ``(k, 1)``."""
         raise NotImplementedError
 
+    def _measure_db(self, idx: NDArray[np.intp], r: NDArray[np.float64]) -> None:
+        """``self._ll32`` <- the dB likelihood per particle; ``r`` the ``(k,)`` readings (dBm)."""
+        raise NotImplementedError
+
+    def _p_los(self, de: NDArray[np.float32], e: NDArray[np.float32], idx: NDArray[np.intp],
+               r: NDArray[np.float64], inv_var: NDArray[Any], out: NDArray[np.float32],
+               tmp: NDArray[np.float32]) -> None:
+        """The classifier on (de, dr), dr the dB model inverted at the reading less the scan's
+        offset estimate (the weighted mean of each particle's LOS-only estimate)."""
+        assert self.db is not None and self.classifier is not None
+        b_scan = 0.0
+        tau2 = self.db.offset_var
+        if tau2 is not None:
+            num, den, b = self._nwork
+            db_likelihood.los_offset(e, inv_var, tau2, num, den, tmp)
+            np.divide(num, den, out=b)
+            self._ll[...] = b                       # float64, so the dot needs no cast buffer
+            b_scan = float(np.dot(self.w, self._ll))
+        dr = self.db.classifier_range(idx, r, b_scan)
+        res = self.classifier.p_los(de, dr, out=out)
+        if res is not None and res is not out:      # a user classifier may return, not write
+            np.copyto(out, res, casting="unsafe")
+
+    def _temper_start(self) -> int:
+        """Scans to temper after a start without a position."""
+        if self._temper_auto:
+            return DEFAULT_TEMPER_SCANS if self.floor_map is not None else 0
+        return self.temper_scans
+
+    def _temper(self) -> None:
+        """Scale ``self._ll`` by the largest beta in (0, 1] keeping ESS >= temper_ess x the prior's."""
+        ll, x, wt = self._ll, self._noise[0], self._noise[1]     # _noise: scratch outside predict
+        np.nan_to_num(ll, copy=False, nan=-np.inf, posinf=-np.inf)
+        target = self.temper_ess * self._ess_of(self.logw, x, wt)
+
+        def ess(beta: float) -> float:
+            np.multiply(ll, beta, out=x)
+            np.add(x, self.logw, out=x)
+            return self._ess_of(x, x, wt)
+
+        beta = 1.0
+        if ess(1.0) < target:
+            lo, hi = 0.0, 1.0
+            for _ in range(TEMPER_STEPS):
+                mid = 0.5 * (lo + hi)
+                if ess(mid) >= target:
+                    lo = mid
+                else:
+                    hi = mid
+            beta = lo if lo > 0.0 else hi / 2 ** TEMPER_STEPS   # never 0: 0 x -inf is NaN
+        self.temper_beta = beta
+        ll *= beta
+
+    @staticmethod
+    def _ess_of(logw: NDArray[np.float64], x: NDArray[np.float64], wt: NDArray[np.float64]) -> float:
+        """ESS of log-weights ``logw`` (``x`` and ``wt`` scratch; ``x`` may be ``logw``)."""
+        top = float(np.max(logw))
+        if not math.isfinite(top):
+            return 0.0
+        np.subtract(logw, top, out=x)
+        np.exp(x, out=wt)
+        total = float(wt.sum())
+        return total * total / float(np.dot(wt, wt))
+
     def _resample(self) -> None:
         self.n_resamples += 1
         systematic_indices(self.w, self.rng.random(), self._resample_ws, self._idx)
@@ -316,6 +637,8 @@ class FilterBase:
         np.take(self._pos, idx, axis=1, out=self._pos_next, mode="clip")
         self._pos, self._pos_next = self._pos_next, self._pos
         self._sync32()
+        if self._pose is not None:
+            self._pose.gather(idx)
 
     def _recover(self) -> None:
         """Every weight is zero: keep the cloud but re-scatter a share of it uniformly."""
@@ -333,9 +656,12 @@ class FilterBase:
         self.logw.fill(0.0)
         self.w.fill(1.0 / self.n_particles)
         self.ess = float(self.n_particles)
+        self._temper_left = self._temper_start()          # a partial global start
 
     def _reinit_particles(self, chosen: NDArray[np.intp], fresh: NDArray[np.float64]) -> None:
         self._pos[:, chosen] = fresh
+        if self._pose is not None:
+            self._pose.reinit(self.rng, chosen)
 
     def _distances(self, points: list[NDArray[np.float32]], k: int,
                    out: NDArray[np.float32], tmp: NDArray[np.float32]) -> NDArray[np.float32]:

@@ -126,3 +126,49 @@ def per_ap(name: str, value: NDArray[np.float64], n: int) -> None:
     """A model parameter that must be a scalar or one value per AP."""
     if value.ndim > 1 or (value.ndim == 1 and value.shape[0] not in (1, n)):
         raise ValueError(f"ranging.{name} has shape {value.shape}, must be a scalar or ({n},), one per AP")
+
+
+def finite_per_item(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+    """A finite scalar or a length-``n`` vector (any sign), as a float64 ``(n,)`` array."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be finite, a scalar or {n} values") from None
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} == {np.asarray(value).tolist()!r}, must be finite, a scalar or {n} values")
+    return a
+
+
+def finite_float(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be a finite number") from None
+    if not np.isfinite(v):
+        raise ValueError(f"{name} == {value!r}, must be finite")
+    return v
+
+
+def penalty(name: str, value: Any) -> float:
+    """A number > 0, ``math.inf`` allowed (hard)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} == {value!r}, must be a number > 0 (math.inf = hard)") from None
+    if not v > 0:   # NaN fails too
+        raise ValueError(f"{name} == {value!r}, must be > 0 (math.inf = hard)")
+    return v
+
+
+def non_negative_int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name} == {value!r}, must be an integer >= 0")
+    return int(value)
+
+
+def boolean(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} == {value!r}, must be True or False")
+    return bool(value)

@@ -38,11 +38,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from deeplocnet.runtime import _checks
+from deeplocnet.runtime import _checks, db_likelihood
 from deeplocnet.runtime._base import F32, PARAMETERS_DOC, FilterBase
-from deeplocnet.runtime.classifier import Classifier
 from deeplocnet.runtime.measurement import pair_loglik
-from deeplocnet.runtime.ranging import RangingModel
 
 # smallest AP-particle range used for the Jacobian (the direction is undefined at 0)
 MIN_RANGE_M = 0.1
@@ -71,24 +69,10 @@ class FastSLAM(FilterBase):
     )
     _n_pair_buffers = 6
 
-    def __init__(
-        self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, n_particles: int = 3000, mode: str = "nc",
-        classifier: Classifier | None = None, sensing_range: float = 15.0,
-        ranging: RangingModel | None = None, measurement_std: ArrayLike = 3.0,
-        motion_std: ArrayLike = 0.5, bounds: ArrayLike | None = None,
-        initial_position: ArrayLike | None = None, initial_std: float = 0.0,
-        resample_threshold: float = 0.5, recovery_fraction: float = 0.1,
-        range_gate: bool = False, nlos_draw: str = "per_pair", nlos_model: str = "fixed",
-        seed: int | np.random.Generator | None = None,
-    ) -> None:
+    def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, **options: Any) -> None:
+        """``options``: every keyword of :class:`ParticleFilter` (PARAMETERS_DOC), keyword-only."""
         _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0])  # before any allocation
-        super().__init__(
-            aps, n_particles=n_particles, mode=mode, classifier=classifier, sensing_range=sensing_range,
-            ranging=ranging, measurement_std=measurement_std, motion_std=motion_std, bounds=bounds,
-            initial_position=initial_position, initial_std=initial_std,
-            resample_threshold=resample_threshold, recovery_fraction=recovery_fraction,
-            range_gate=range_gate, nlos_draw=nlos_draw, nlos_model=nlos_model, seed=seed,
-        )
+        super().__init__(aps, **options)
         d, m, n = self.dim, self.n_aps, self.n_particles
         self._pk = packed_index(d)
         n_packed = d * (d + 1) // 2
@@ -218,6 +202,104 @@ class FastSLAM(FilterBase):
         # cancellation in the downdate, with a prior variance many orders above sigma^2, can
         # otherwise leave P indefinite and the next updates amplify it without bound
         for a in range(d):
+            for b in range(a + 1, d):
+                np.multiply(cov[pk[a][a]], cov[pk[b][b]], out=tmp)
+                np.sqrt(tmp, out=tmp)
+                np.minimum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
+                np.negative(tmp, out=tmp)
+                np.maximum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
+        for a in range(d):
+            self._mu[a][idx] = mu[a]
+        for c in range(n_packed):
+            self._cov[c][idx] = cov[c]
+
+    def _measure_db(self, idx: NDArray[np.intp], r: NDArray[np.float64]) -> None:
+        """The dB likelihood with the EKF in dB: h = ref - 10 n log10 max(|m - x|, d_min),
+        H = dh/dm = -10 n / ln 10 (m - x) / |m - x|^2 (0 inside the clamp, where h is flat),
+        S = H P H^T + var, the innovation the offset-corrected residual z (plus the expected
+        NLOS loss (1 - p) L in sc/mix), r = var / g as the range modes."""
+        db = self.db
+        assert db is not None
+        k, d, pk = idx.size, self.dim, self._pk
+        n_packed = len(self._cov)
+        mu = self._mu_w[:, :k]
+        cov = self._cov_w[:, :k]
+        for a in range(d):
+            np.take(self._mu[a], idx, axis=0, out=mu[a], mode="clip")
+        for c in range(n_packed):
+            np.take(self._cov[c], idx, axis=0, out=cov[c], mode="clip")
+        h_buf, e_buf, p_buf, out, t, u = (b[:k] for b in self._pair)
+        h = self._distances([mu[a] for a in range(d)], k, h_buf, u)
+        e = db_likelihood.residual(db, idx, r, h, e_buf)
+        # kappa = -10 n / (ln 10 max(h, d_min)^2), 0 where h < d_min
+        np.maximum(h, F32(db.min_distance_m), out=out)
+        np.square(out, out=out)
+        np.reciprocal(out, out=out)
+        out *= (db.c10n[idx] * F32(-1.0 / db_likelihood.LN10))[:, None]
+        np.greater_equal(h, F32(db.min_distance_m), out=u)
+        out *= u
+        H, ph = self._dir[:, :k], self._ph[:, :k]
+        for a in range(d):
+            np.subtract(mu[a], self._pos32[a], out=H[a])
+            H[a] *= out
+        for a in range(d):                                  # P H^T
+            np.multiply(cov[pk[a][0]], H[0], out=ph[a])
+            for b in range(1, d):
+                np.multiply(cov[pk[a][b]], H[b], out=u)
+                ph[a] += u
+        hph = t
+        np.multiply(ph[0], H[0], out=hph)
+        for a in range(1, d):
+            np.multiply(ph[a], H[a], out=u)
+            hph += u
+        np.maximum(hph, F32(0.0), out=hph)                  # >= 0 in exact arithmetic
+        var = db.var[idx][:, None]                          # (k, 1), floored
+        inv_s, inv_sn = H[0], H[1]                          # H is spent: its rows hold 1/S, 1/S_nlos
+        np.add(hph, var, out=inv_s)
+        np.reciprocal(inv_s, out=inv_s)
+        np.add(hph, F32(db.nlos_var), out=inv_sn)
+        np.reciprocal(inv_sn, out=inv_sn)
+        if self.mode != "nc":
+            self._p_los(h, e, idx, r, inv_s, p_buf, u)
+        db_likelihood.loglik(db, self.mode, e, p_buf, inv_s, inv_sn, var, out, t, u,
+                             self._nwork, self._ll32)
+        nu, p, mask = e, p_buf, t                           # e is now z, the corrected residual
+        if self.mode in ("nc", "hc"):
+            gain = u
+            np.copyto(gain, mask)
+        else:
+            np.subtract(F32(1.0), p, out=u)                 # p was clipped to [1e-6, 1 - 1e-6]
+            u *= F32(db.nlos_loss_db)
+            nu += u                                         # E[z | the mixture] = -(1 - p) L
+            np.equal(nu, nu, out=mask)                      # 0 where a NaN p_LOS reached nu
+            gain = u
+            np.fmax(p, F32(MIN_P_LOS), out=gain)            # fmax: NaN -> MIN_P_LOS, masked out
+            np.fmin(gain, F32(1.0), out=gain)
+            gain *= mask
+            if not np.isfinite(np.add.reduce(nu, axis=None)):
+                np.nan_to_num(nu, copy=False, nan=0.0)      # rare: a user classifier's NaN
+        # 1 / S_r with S_r = HPH^T + var / g; where g == 0 the update is skipped
+        inv_sr = out
+        np.reciprocal(inv_s, out=inv_sr)
+        inv_sr -= var                                       # HPH^T again
+        np.maximum(gain, F32(1e-12), out=gain)
+        np.divide(var, gain, out=gain)
+        inv_sr += gain
+        np.reciprocal(inv_sr, out=inv_sr)
+        inv_sr *= mask
+        nu *= inv_sr
+        tmp = u
+        for a in range(d):                                  # m += P H^T nu / S_r
+            np.multiply(ph[a], nu, out=tmp)
+            mu[a] += tmp
+            np.clip(mu[a], self._map_lo[a], self._map_hi[a], out=mu[a])
+        for a in range(d):                                  # P -= (P H^T)(P H^T)^T / S_r
+            for b in range(a, d):
+                np.multiply(ph[a], ph[b], out=tmp)
+                tmp *= inv_sr
+                cov[pk[a][b]] -= tmp
+            np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
+        for a in range(d):                                  # Cauchy-Schwarz, as in _measure
             for b in range(a + 1, d):
                 np.multiply(cov[pk[a][a]], cov[pk[b][b]], out=tmp)
                 np.sqrt(tmp, out=tmp)

@@ -1,0 +1,245 @@
+"""RSSI likelihood in dBm (``likelihood="db"``): log-distance model, LOS/NLOS mixture, device offset.
+
+    pf = ParticleFilter(aps, likelihood="db", mode="mix", classifier=clf,
+                        ref_dbm=-40.0, path_loss_exponent=2.0, db_std=6.0,   # scalars or (M,)
+                        device_offset="marginal", offset_std_db=6.0, seed=0)
+
+Per heard AP j and particle n at distance d = max(|x_n - a_j|, db_min_distance_m):
+
+    mu_j(d) = ref_dbm_j - 10 n_j log10(d / 1 m)          (the level at 1 m, the exponent)
+    e_jn    = rssi_j - mu_j(d)                           residual, dB
+    LOS:    e - b ~ N(0, db_std_j^2)           or Student-t with ``db_dof`` degrees of freedom
+    NLOS:   e - b ~ N(-nlos_loss_db, nlos_db_std^2)      (walls only take power away)
+
+``b`` is the scan's device offset (phones read several dB apart, and an uncalibrated
+``ref_dbm`` is the same thing seen from the AP side). Modes:
+
+    nc   LOS only
+    hc   pairs the classifier calls NLOS (p_LOS < 0.5) are dropped (they give exactly 0)
+    sc, mix   log(p N_LOS + (1 - p) N_NLOS): sc is mix here (the paper's sc mixes ranges)
+
+The classifier still decides from (de, dr): de the particle-AP distance, dr the same
+model inverted at the reading corrected by the scan's offset estimate,
+``dr_j = 10 ** ((ref_dbm_j - (rssi_j - b_scan)) / (10 n_j))``. ``b_scan`` is one number per
+scan (the weighted mean over particles of each particle's LOS-only offset estimate): a
+per-pair dr would double the classifier's cost (its LUT resolves dr once per AP).
+
+Device offset (``device_offset="marginal"``, prior b ~ N(0, offset_std_db^2)): per particle,
+b_n is the precision-weighted least-squares offset (each pair weighted by its expected
+precision: 1 / var for LOS, p / var + (1 - p) / var_nlos in sc/mix, where an NLOS pair
+says ``e + nlos_loss_db``), and the scan's log-likelihood is the Laplace form
+
+    sum_j ll_j(e_jn - b_n) - b_n^2 / (2 tau^2) - log(1 + tau^2 sum_j w_j) / 2
+
+which is the exact marginal over b for the Gaussian LOS model (nc and hc, where w_j is
+1 / var for the pairs kept); for the mixture and Student-t it is the Laplace
+approximation at the weighted estimate (measured against quadrature in
+tests/test_runtime_db.py). Chosen over a quadrature of the offset (every pair evaluated
+at several offsets: several times the cost) and over the profile maximum alone (no
+Occam factor: it would favour particles whose pairs are few or uncertain).
+``device_offset="none"``: b = 0.
+
+The Gaussian's normalising constant cancels between particles in the PF's nc/hc (one
+constant per AP), so they use the bare kernel, as the range modes do; FastSLAM passes the
+innovation variance S per pair and gets ``-log(S / var) / 2`` as well; mix carries both
+branches' ``-log(std)``. The mixture is summed exactly, in a form that needs one exp and
+one log per pair: ``m + log(q + (1 - q) exp(-|a - b|))``, m the larger branch and q its
+weight (p floored to [1e-6, 1 - 1e-6]), finite whatever the branches.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+F32 = np.float32
+LIKELIHOODS = ("range", "db")              # declared once: the filters' checks read them
+DEVICE_OFFSETS = ("marginal", "none")
+MIN_DB_VARIANCE = 1e-2                     # (0.1 dB)^2: keeps e^2 / var finite in float32
+P_FLOOR = 1e-6                             # p_LOS kept in [1e-6, 1 - 1e-6] in the mixture
+LN10 = math.log(10.0)
+
+
+@dataclass(frozen=True)
+class DbModel:
+    """The dB model's constants, per AP in float32 (``(M,)``), built once by the filter."""
+
+    ref_dbm: NDArray[np.float32]
+    c10n: NDArray[np.float32]              # 10 n_j
+    var: NDArray[np.float32]               # db_std_j^2, floored
+    dof: float | None                      # Student-t degrees of freedom; None = Gaussian
+    nlos_loss_db: float
+    nlos_var: float                        # nlos_db_std^2, floored
+    offset_var: float | None               # tau^2; None = no device offset
+    min_distance_m: float
+
+    @classmethod
+    def build(cls, *, ref_dbm: NDArray[np.float64], path_loss_exponent: NDArray[np.float64],
+              db_std: NDArray[np.float64], db_dof: float | None, nlos_loss_db: float,
+              nlos_db_std: float, device_offset: str, offset_std_db: float,
+              min_distance_m: float) -> DbModel:
+        return cls(
+            ref_dbm=ref_dbm.astype(F32), c10n=(10.0 * path_loss_exponent).astype(F32),
+            var=np.maximum(db_std**2, MIN_DB_VARIANCE).astype(F32), dof=db_dof,
+            nlos_loss_db=float(nlos_loss_db), nlos_var=max(float(nlos_db_std) ** 2, MIN_DB_VARIANCE),
+            offset_var=(float(offset_std_db) ** 2 if device_offset == "marginal" else None),
+            min_distance_m=float(min_distance_m),
+        )
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.ref_dbm.nbytes + self.c10n.nbytes + self.var.nbytes)
+
+    def classifier_range(self, idx: NDArray[np.intp], r: NDArray[np.float64], b_scan: float,
+                         ) -> NDArray[np.float32]:
+        """``(k, 1)`` dr for the classifier: the model inverted at ``r - b_scan`` (metres)."""
+        expo = (self.ref_dbm[idx].astype(np.float64) - (r - b_scan)) / self.c10n[idx]
+        dr = np.power(10.0, np.minimum(expo, 5.0))            # <= 100 km, as the range path's cap
+        return np.maximum(dr, 0.05).astype(F32)[:, None]
+
+
+def residual(model: DbModel, idx: NDArray[np.intp], r: NDArray[np.float64], de: NDArray[np.float32],
+             out: NDArray[np.float32]) -> NDArray[np.float32]:
+    """``out = r - mu(de)`` per pair, ``de`` ``(k, N)`` metres, ``r`` ``(k,)`` dBm."""
+    np.maximum(de, F32(model.min_distance_m), out=out)
+    np.log10(out, out=out)
+    out *= model.c10n[idx][:, None]
+    out += (r - model.ref_dbm[idx]).astype(F32)[:, None]    # e = r - ref + 10 n log10 d
+    return out
+
+
+def kernel(z: NDArray[np.float32], inv_var: NDArray[Any], dof: float | None,
+           out: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Bare log-kernel of the residual: Gaussian ``-z^2/(2 var)`` or Student-t
+    ``-(dof + 1)/2 log(1 + z^2 / (dof var))`` (no ``-log std``, no constant)."""
+    np.square(z, out=out)
+    out *= inv_var
+    if dof is None:
+        out *= F32(-0.5)
+    else:
+        out *= F32(1.0 / dof)
+        out += F32(1.0)
+        np.log(out, out=out)                               # log1p is 6x slower in float32 here
+        out *= F32(-0.5 * (dof + 1.0))
+    return out
+
+
+def los_offset(e: NDArray[np.float32], inv_var: NDArray[Any], tau2: float,
+               num: NDArray[np.float32], den: NDArray[np.float32], tmp: NDArray[np.float32],
+               ) -> None:
+    """Every pair as LOS: ``num = sum_j e inv_var``, ``den = 1/tau^2 + sum_j inv_var`` (per particle)."""
+    np.multiply(e, inv_var, out=tmp)
+    np.add.reduce(tmp, axis=0, out=num)
+    if inv_var.shape[1] == 1:
+        den.fill(F32(1.0 / tau2) + F32(inv_var.sum(dtype=F32)))
+    else:
+        np.add.reduce(inv_var, axis=0, out=den)
+        den += F32(1.0 / tau2)
+
+
+def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.float32],
+           inv_var: NDArray[Any], inv_varn: NDArray[Any], var_ref: NDArray[Any] | None,
+           out: NDArray[np.float32], t: NDArray[np.float32], u: NDArray[np.float32],
+           nwork: NDArray[np.float32], ll: NDArray[np.float32]) -> None:
+    """The scan's log-likelihood per particle into ``ll`` ``(N,)`` (float32).
+
+    ``e`` ``(k, N)``: residuals, turned into the offset-corrected residuals ``z`` (the
+    innovation FastSLAM's EKF needs). ``p``: p_LOS (hc/sc/mix), clipped in place to
+    [1e-6, 1 - 1e-6] in sc/mix. After the call ``t`` holds the kept-pair mask (1/0) for
+    nc/hc (the EKF update's). ``inv_var`` and ``inv_varn`` (LOS and NLOS precisions)
+    broadcast against ``e``: ``(k, 1)`` in the PF, ``(k, N)`` in FastSLAM, which passes
+    ``var_ref`` ``(k, 1)`` (nc/hc then add ``-log(var / var_ref) / 2``). ``nwork``:
+    ``(3, N)`` float32 scratch.
+    """
+    tau2 = model.offset_var
+    num, den, b = nwork[0], nwork[1], nwork[2]
+    if mode == "hc":
+        np.greater_equal(p, F32(0.5), out=t)                # 1 where LOS, 0 dropped
+    elif mode != "nc":
+        np.clip(p, F32(P_FLOOR), F32(1.0 - P_FLOOR), out=p)
+    if tau2 is not None:
+        if mode == "nc":
+            los_offset(e, inv_var, tau2, num, den, u)
+        elif mode == "hc":
+            np.multiply(t, inv_var, out=u)                  # kept precision
+            np.add.reduce(u, axis=0, out=den)
+            den += F32(1.0 / tau2)
+            u *= e
+            np.add.reduce(u, axis=0, out=num)
+        else:                                               # expected precision; NLOS says e + L
+            np.subtract(inv_var, inv_varn, out=t)
+            t *= p
+            t += inv_varn                                   # w = p/var + (1-p)/varn
+            np.add.reduce(t, axis=0, out=den)
+            den += F32(1.0 / tau2)
+            t *= e
+            np.subtract(F32(1.0), p, out=u)
+            u *= inv_varn
+            u *= F32(model.nlos_loss_db)
+            t += u                                          # w e + (1-p) L / varn
+            np.add.reduce(t, axis=0, out=num)
+        np.divide(num, den, out=b)
+        e -= b                                              # z = e - b
+    if mode in ("nc", "hc"):
+        kernel(e, inv_var, model.dof, out)
+        if var_ref is not None:                             # -log(var / var_ref)/2 = log(inv_var var_ref)/2
+            np.multiply(inv_var, var_ref, out=u)
+            np.log(u, out=u)
+            u *= F32(0.5)
+            out += u
+        if mode == "hc":
+            out *= t
+        else:
+            t.fill(1.0)
+    else:
+        _mixture(model, e, p, inv_var, inv_varn, out, t, u)
+    np.add.reduce(out, axis=0, out=ll)
+    if tau2 is not None:                                    # -b^2/(2 tau^2) - log(tau^2 den)/2
+        den *= F32(tau2)
+        np.log(den, out=den)
+        den *= F32(-0.5)
+        ll += den
+        np.square(b, out=num)
+        num *= F32(-0.5 / tau2)
+        ll += num
+
+
+def _add_half_log(x: NDArray[np.float32], inv_var: NDArray[Any], tmp: NDArray[np.float32]) -> None:
+    """``x += log(inv_var) / 2`` (the density's ``-log std``); a per-AP column costs k logs."""
+    if inv_var.shape == x.shape:
+        np.log(inv_var, out=tmp)
+        tmp *= F32(0.5)
+        x += tmp
+    else:
+        x += (F32(0.5) * np.log(inv_var)).astype(F32)
+
+
+def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv_var: NDArray[Any],
+             inv_varn: NDArray[Any], out: NDArray[np.float32], t: NDArray[np.float32],
+             u: NDArray[np.float32]) -> None:
+    """``out = log(p N(z; 0, var) + (1-p) N(z + L; 0, varn))`` per pair, exactly; ``z`` is consumed."""
+    kernel(z, inv_var, model.dof, out)
+    _add_half_log(out, inv_var, u)                          # a = LOS log-density (no 2 pi)
+    z += F32(model.nlos_loss_db)
+    kernel(z, inv_varn, model.dof, t)
+    _add_half_log(t, inv_varn, u)                           # b = NLOS log-density
+    # log(p e^a + (1-p) e^b) = m + log(q + (1-q) e^{-|a-b|}), m = max(a, b), q = the weight of m
+    np.subtract(t, out, out=u)                              # b - a
+    np.maximum(out, t, out=out)                             # m
+    np.greater(u, F32(0.0), out=z)                          # s = 1 where NLOS is the larger branch
+    np.abs(u, out=u)
+    np.negative(u, out=u)
+    np.exp(u, out=u)                                        # e^{-|a-b|} in (0, 1]
+    np.multiply(z, p, out=t)
+    t *= F32(-2.0)
+    z += t
+    z += p                                                  # q = p + s (1 - 2p)
+    np.subtract(F32(1.0), z, out=t)
+    t *= u
+    t += z
+    np.log(t, out=t)                                        # >= log(1e-6): finite
+    out += t
