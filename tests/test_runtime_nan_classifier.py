@@ -157,3 +157,21 @@ def test_classifier_returning_a_new_array_is_used(cls: type[ParticleFilter], mod
         runs.append((f.particles.copy(), f.w.copy()))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+@pytest.mark.parametrize("bad,n_bad", [(np.nan, None), (np.nan, 300), (np.inf, 300), (-3.0, 300)])
+@pytest.mark.parametrize("mode", ["hc", "sc", "mix"])
+@pytest.mark.parametrize("cls", [ParticleFilter, FastSLAM])
+def test_db_likelihood_keeps_state_finite_under_bad_p_los(cls: type[ParticleFilter], mode: str,
+                                                          bad: float, n_bad: int | None) -> None:
+    """The same faults through ``likelihood="db"`` (its own EKF in dB for FastSLAM)."""
+    f = cls(APS, n_particles=900, mode=mode, classifier=BadClassifier(bad, n_bad), likelihood="db",
+            seed=8, initial_position=[5.0, 5.0], initial_std=1.0, resample_threshold=1e-6)
+    for step in range(3):
+        f.predict([0.1, 0.0])
+        f.update(np.array(SCAN) - step)
+        if isinstance(f, FastSLAM):
+            assert_maps_sane(f)
+        assert np.isfinite(f.w).all() and f.w.sum() == pytest.approx(1.0)
+        mean, cov = f.estimate()
+        assert np.isfinite(mean).all() and np.isfinite(cov).all()
