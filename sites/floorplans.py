@@ -399,8 +399,8 @@ def _rings(p: str, index: int, geom: Any) -> list[NDArray[np.float64]] | None:
     """The rings of a Polygon / MultiPolygon geometry (lon, lat), None for other types."""
     if not isinstance(geom, dict) or geom.get("type") not in ("Polygon", "MultiPolygon"):
         return None
-    coords = geom.get("coordinates")
-    polys = coords if geom["type"] == "MultiPolygon" else [coords]
+    coords: Any = geom.get("coordinates")
+    polys: Any = coords if geom["type"] == "MultiPolygon" else [coords]
     out: list[NDArray[np.float64]] = []
     try:
         for poly in polys:
@@ -445,7 +445,7 @@ def read_geojson_floor(floor_dir: str | os.PathLike[str]) -> GeoFloor:
     scale = np.array([width, height]) / span
 
     def to_m(r: NDArray[np.float64]) -> NDArray[np.float64]:
-        return (r - ll_lo) * scale
+        return np.asarray((r - ll_lo) * scale, dtype=np.float64)
 
     shops: list[tuple[str, list[NDArray[np.float64]]]] = []
     for i, f in enumerate(feats[1:], start=1):
@@ -453,7 +453,7 @@ def read_geojson_floor(floor_dir: str | os.PathLike[str]) -> GeoFloor:
             continue
         rings = _rings(geo_path, i, f.get("geometry"))
         if rings:
-            props = f.get("properties") if isinstance(f.get("properties"), dict) else {}
+            props: Any = f.get("properties") if isinstance(f.get("properties"), dict) else {}
             shops.append((str(props.get("name", f"feature {i}")), [to_m(r) for r in rings]))
     return GeoFloor(path=d, width=width, height=height, outline=[to_m(r) for r in outline_ll], shops=shops)
 
