@@ -11,8 +11,9 @@ Per trace (only the part between its first and last waypoint):
 * Heading on straight segments: a segment between consecutive waypoints at least ``min_seg_m``
   long over which the step headings stay within ``max_spread_deg`` (circular std); its error is
   the length-weighted mean step heading minus the segment's bearing, wrapped to (-180, 180].
-  Reported raw (``heading_err_deg``), and after removing each trace's median offset
-  (``heading_err_detrended_deg``: what a filter with a heading-offset state faces).
+  Reported raw (``heading_err_abs_deg``; ``heading_offset_deg`` is the signed error), and after
+  removing the trace's median offset over its other segments (``heading_err_detrended_abs_deg``:
+  roughly what a filter with a heading-offset state faces).
 
 The streams are fed in time order, one second at a time (rotation first, then accelerometer),
 as a phone would hand them over.
@@ -37,14 +38,12 @@ CHUNK_S = 1.0
 
 
 def run_pdr(tr: PhoneTrace, k: float = WEINBERG_K, **detector: Any) -> tuple[PDR, NDArray[np.float64]]:
-    """Replay a trace through PDR; returns the PDR and its steps as ``(n, 5)``:
-    t, length, heading, a_max, a_min."""
+    """Replay a trace through PDR; returns the PDR and its steps as ``(n, 3)``: t, length, heading."""
     pdr = PDR(k=k, detector=StepDetector(**detector))
     acc, rot = tr.accel, tr.rotvec
     t_start = min(acc[0, 0] if len(acc) else np.inf, rot[0, 0] if len(rot) else np.inf)
     t_end = max(acc[-1, 0] if len(acc) else -np.inf, rot[-1, 0] if len(rot) else -np.inf)
     events: list[StepEvent] = []
-    swings: list[tuple[float, float]] = []
     ia = ir = 0
     edge = t_start
     while ia < len(acc) or ir < len(rot):
@@ -56,13 +55,11 @@ def run_pdr(tr: PhoneTrace, k: float = WEINBERG_K, **detector: Any) -> tuple[PDR
             pdr.feed_rotation(r[:, 0], r[:, 1], r[:, 2], r[:, 3])
         if ja > ia:
             a = acc[ia:ja]
-            ts, amax, amin = pdr.detector.feed(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
-            events += pdr.steps_from_detector(ts, amax, amin)
-            swings += list(zip(amax.tolist(), amin.tolist(), strict=True))
+            events += pdr.feed_accel(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
         ia, ir = ja, jr
         if edge > t_end + CHUNK_S:
             break
-    steps = np.array([(*e, *s) for e, s in zip(events, swings, strict=True)], dtype=np.float64).reshape(-1, 5)
+    steps = np.array(events, dtype=np.float64).reshape(-1, 3)
     return pdr, steps
 
 
@@ -79,7 +76,7 @@ def trace_report(tr: PhoneTrace, k: float = WEINBERG_K, min_seg_m: float = 3.0,
     dist = float(seg_len.sum())
     inside = (steps[:, 0] >= wp[0, 0]) & (steps[:, 0] <= wp[-1, 0])
     s = steps[inside]
-    swing4 = float(np.sum(np.sqrt(np.sqrt(np.maximum(s[:, 3] - s[:, 4], 0.0)))))
+    swing4 = float(s[:, 1].sum()) / k  # sum of (a_max - a_min)^(1/4)
     errs: list[float] = []
     for i in range(len(seg)):
         if seg_len[i] < min_seg_m:
@@ -135,10 +132,11 @@ def evaluate(paths: list[Path], k: float = WEINBERG_K, min_distance_m: float = 5
     err_det: list[float] = []
     for r in reps:
         e = np.array(r["heading_err_deg"])
-        if e.size:
-            err_raw += e.tolist()
-            off = float(np.median(e))
-            err_det += _wrap_deg(e - off).tolist()
+        err_raw += e.tolist()
+        # each segment against its trace's median offset over the *other* segments (leave one
+        # out: its own error must not set the offset); traces with one segment have none
+        for i in range(e.size if e.size >= 2 else 0):
+            err_det.append(float(_wrap_deg(e[i] - np.median(np.delete(e, i)))))
     raw = np.array(err_raw)
     return {
         "traces": len(reps),
