@@ -221,25 +221,24 @@ def _add_half_log(x: NDArray[np.float32], inv_var: NDArray[Any], tmp: NDArray[np
 def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv_var: NDArray[Any],
              inv_varn: NDArray[Any], out: NDArray[np.float32], t: NDArray[np.float32],
              u: NDArray[np.float32]) -> None:
-    """``out = log(p N(z; 0, var) + (1-p) N(z + L; 0, varn))`` per pair, exactly; ``z`` is consumed."""
+    """``out = log(p N(z; 0, var) + (1-p) N(z + L; 0, varn))`` per pair, exactly (``z``, ``p`` kept)."""
     kernel(z, inv_var, model.dof, out)
     _add_half_log(out, inv_var, u)                          # a = LOS log-density (no 2 pi)
-    z += F32(model.nlos_loss_db)
-    kernel(z, inv_varn, model.dof, t)
+    np.add(z, F32(model.nlos_loss_db), out=t)
+    kernel(t, inv_varn, model.dof, t)
     _add_half_log(t, inv_varn, u)                           # b = NLOS log-density
     # log(p e^a + (1-p) e^b) = m + log(q + (1-q) e^{-|a-b|}), m = max(a, b), q = the weight of m
     np.subtract(t, out, out=u)                              # b - a
     np.maximum(out, t, out=out)                             # m
-    np.greater(u, F32(0.0), out=z)                          # s = 1 where NLOS is the larger branch
+    np.greater(u, F32(0.0), out=t)                          # s = 1 where NLOS is the larger branch
+    t -= p
+    np.abs(t, out=t)                                        # q = |s - p|: p or 1 - p
     np.abs(u, out=u)
     np.negative(u, out=u)
-    np.exp(u, out=u)                                        # e^{-|a-b|} in (0, 1]
-    np.multiply(z, p, out=t)
-    t *= F32(-2.0)
-    z += t
-    z += p                                                  # q = p + s (1 - 2p)
-    np.subtract(F32(1.0), z, out=t)
+    np.exp(u, out=u)                                        # x = e^{-|a-b|} in (0, 1]
+    np.subtract(F32(1.0), u, out=u)                         # 1 - x
     t *= u
-    t += z
+    t -= u
+    t += F32(1.0)                                           # q (1 - x) + x = q + (1 - q) x
     np.log(t, out=t)                                        # >= log(1e-6): finite
     out += t
