@@ -267,15 +267,20 @@ def _image_path(yaml_path: str, image: Any) -> str:
     raise MapFormatError(f"{yaml_path}: image == {image!r}: no such file (nor {beside})")
 
 
-def floor_map_from_ros(yaml_path: str | os.PathLike[str], **kwargs: Any) -> FloorMap:
+def floor_map_from_ros(yaml_path: str | os.PathLike[str], *, coarsen: int = 1, **kwargs: Any) -> FloorMap:
     """A ROS map_server map (YAML + PGM/PNG) as a :class:`FloorMap`.
 
     The image named by ``image`` is looked up relative to the YAML's folder; if it does not
     exist there (an absolute path from another machine, say), the file with the same basename
-    beside the YAML is used. Unknown cells count as occupied. ``kwargs`` go to ``FloorMap``
-    (``max_substeps``).
+    beside the YAML is used. Unknown cells count as occupied. ``coarsen`` > 1 merges blocks of
+    ``coarsen x coarsen`` pixels into one cell, occupied if any pixel of the block is (so walls
+    never open; free space shrinks by under one coarse cell per side): a 0.05 m robot map at
+    ``coarsen=2`` costs a quarter of the bytes and half the sub-steps per metre of
+    ``segment_blocked``. ``kwargs`` go to ``FloorMap`` (``max_substeps``).
     """
     yp = os.fspath(yaml_path)
+    if isinstance(coarsen, bool) or not isinstance(coarsen, int) or coarsen < 1:
+        raise ValueError(f"coarsen == {coarsen!r}, must be an integer >= 1")
     doc = read_ros_yaml(yp)
     for key in ROS_KEYS:
         if key not in doc:
@@ -303,11 +308,23 @@ def floor_map_from_ros(yaml_path: str | os.PathLike[str], **kwargs: Any) -> Floo
     # Unknown cells (between the thresholds) count as occupied: the robot's laser never saw
     # them, so they lie outside the area anyone walked, and a particle there is lost.
     occupied = ~free[::-1]                  # image top row = the map's last row
+    if coarsen > 1:
+        occupied = _coarsen(occupied, coarsen)
     try:
-        return FloorMap(occupied, resolution=resolution, origin=(float(origin[0]), float(origin[1])),
-                        rotation=float(origin[2]), **kwargs)
+        return FloorMap(occupied, resolution=resolution * coarsen,
+                        origin=(float(origin[0]), float(origin[1])), rotation=float(origin[2]), **kwargs)
     except ValueError as exc:
         raise MapFormatError(f"{yp}: {img_path}: {exc}") from None
+
+
+def _coarsen(occ: NDArray[np.bool_], f: int) -> NDArray[np.bool_]:
+    """Blocks of ``f x f`` cells -> one cell, occupied if any is; the far edges pad occupied."""
+    h, w = occ.shape
+    hc, wc = -(-h // f), -(-w // f)
+    padded = np.ones((hc * f, wc * f), dtype=np.bool_)
+    padded[:h, :w] = occ
+    out: NDArray[np.bool_] = padded.reshape(hc, f, wc, f).any(axis=(1, 3))
+    return out
 
 
 # ----------------------------------------------------------------------------- PyLayers layouts

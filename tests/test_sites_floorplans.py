@@ -58,6 +58,16 @@ def test_real_ros_map() -> None:
     assert not _free(fm, [-14.2, 100.0], [0.0, 0.0]).any()   # outside the raster
     b = fm.bounds
     assert np.all(b[0] >= fm.origin - 1e-9) and np.all(b[1] <= fm.origin + [398 * 0.05, 1573 * 0.05])
+    coarse = floor_map_from_ros(NAME_YAML, coarsen=2)
+    assert coarse.shape == (787, 199) and coarse.resolution == 0.1
+    assert _free(coarse, gt[:, 0], gt[:, 1]).all()
+    assert coarse.nbytes < fm.nbytes / 3
+    # any-pooling never opens a wall: a coarse cell is free only where its four pixels are
+    fine = np.ones((787 * 2, 199 * 2), dtype=bool)
+    fine[:1573, :398] = fm.occupied
+    assert np.array_equal(coarse.occupied, fine.reshape(787, 2, 199, 2).any(axis=(1, 3)))
+    with pytest.raises(ValueError, match="coarsen == 0"):
+        floor_map_from_ros(NAME_YAML, coarsen=0)
 
 
 # ----------------------------------------------------------------------------- ROS: synthetic files
