@@ -145,7 +145,11 @@ PARAMETERS_DOC = """
 
     Attributes: ``nbytes``, ``particles`` ``(N, dim)``, ``w``, ``ess`` (before
     any resampling in the last update), ``n_used``, ``rejected_readings``,
-    ``n_resamples``, ``n_recoveries``, ``temper_beta``, ``heading_reference``.
+    ``n_resamples``, ``n_recoveries``, ``temper_beta``, ``heading_reference``,
+    ``log_evidence`` (the sum over updates and blocked steps of log sum_i w_i l_i,
+    the filter's estimate of log p(readings, walls kept | motion): what comparing
+    two AP-map registrations or models needs; tempered scans count tempered; -inf
+    once every particle was lost), ``ancestry`` (see :meth:`mark_ancestry`).
 """
 
 
@@ -240,6 +244,9 @@ class FilterBase:
         self._pair = [np.empty((m, n), dtype=F32) for _ in range(self._n_pair_buffers)]
         self._resample_ws = ResampleWorkspace(n)
         self._idx = np.empty(n, dtype=np.intp)
+        self._ancestry = np.arange(n, dtype=np.intp)   # see ancestry / mark_ancestry
+        self._anc_next = np.empty(n, dtype=np.intp)
+        self.log_evidence = 0.0                        # see the class docstring
         reserve = getattr(classifier, "reserve", None)
         if callable(reserve) and self.mode != "nc":  # nc never calls the classifier
             reserve(m * n, m)                        # the LUT's scratch, sized now, not mid-run
@@ -360,7 +367,7 @@ class FilterBase:
         return own + scratch + floor
 
     def _arrays(self) -> list[NDArray[Any]]:
-        extra: list[NDArray[Any]] = [self._blocked, self._nwork]
+        extra: list[NDArray[Any]] = [self._blocked, self._nwork, self._ancestry, self._anc_next]
         if self._pose is not None:
             extra += self._pose.arrays
         if self.db is not None:
@@ -388,6 +395,8 @@ class FilterBase:
         self.n_resamples = 0
         self.n_recoveries = 0
         self.temper_beta = 1.0
+        self.log_evidence = 0.0
+        self.mark_ancestry()
 
     def _reset_maps(self) -> None:
         pass
@@ -480,8 +489,11 @@ class FilterBase:
                                                  out=self._blocked)
         if not blocked.any():
             return
+        before = -math.log(float(self.w.max()))          # log sum exp(logw): its max is 0
         np.subtract(self.logw, self.wall_penalty, out=self.logw, where=blocked)
+        top = float(self.logw.max())
         self.ess = normalise(self.logw, self.w)
+        self._add_evidence(before, top)
         if self.ess == 0.0:
             self._recover()
         elif math.isinf(self.wall_penalty) or self.ess < self.resample_threshold * self.n_particles:
@@ -534,8 +546,7 @@ class FilterBase:
         if self._temper_left > 0:
             self._temper_left -= 1
             self._temper()
-        self.logw += self._ll
-        self.ess = normalise(self.logw, self.w)
+        self._weigh(self._ll)
         if self.ess == 0.0:
             self._recover()
         elif self.ess < self.resample_threshold * self.n_particles:
@@ -633,7 +644,39 @@ class FilterBase:
         self.logw.fill(0.0)
         self.w.fill(1.0 / self.n_particles)
 
+    def _weigh(self, ll: NDArray[np.float64]) -> None:
+        """``logw += ll``, normalised, with the scan's evidence added to ``log_evidence``."""
+        before = -math.log(float(self.w.max()))          # log sum exp(logw): its max is 0
+        self.logw += ll
+        top = float(self.logw.max())
+        self.ess = normalise(self.logw, self.w)
+        self._add_evidence(before, top)
+
+    def _add_evidence(self, before: float, top: float) -> None:
+        # log sum_i w_i l_i = (top + log sum exp(logw - top)) - log sum exp(logw_before), and the
+        # normalised weights' max is 1 / sum exp(logw - top), so no extra buffer is needed
+        if self.ess == 0.0 or not math.isfinite(top):
+            self.log_evidence = -math.inf
+        else:
+            self.log_evidence += top - math.log(float(self.w.max())) - before
+
+    def mark_ancestry(self) -> None:
+        """Start tracing ancestry here: ``ancestry[i]`` becomes ``i`` for every particle."""
+        self._ancestry[...] = self._resample_ws.rank
+        self._ancestry -= 1
+
+    @property
+    def ancestry(self) -> NDArray[np.intp]:
+        """For each particle, the index it had at the last :meth:`mark_ancestry` (or start),
+        through every resampling since: what an offline smoother needs to trace particle
+        histories back (a re-scattered particle keeps its slot's ancestor). Read-only view."""
+        view = self._ancestry.view()
+        view.flags.writeable = False
+        return view
+
     def _gather(self, idx: NDArray[np.intp]) -> None:
+        np.take(self._ancestry, idx, out=self._anc_next, mode="clip")
+        self._ancestry, self._anc_next = self._anc_next, self._ancestry
         np.take(self._pos, idx, axis=1, out=self._pos_next, mode="clip")
         self._pos, self._pos_next = self._pos_next, self._pos
         self._sync32()
