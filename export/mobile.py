@@ -1,6 +1,6 @@
 """Mobile extras: int8 weights (dynamic quantisation) and the ORT flatbuffer format.
 
-    quantize_int8("model.onnx", "model_int8.onnx")       # MatMulInteger, int8 weights
+    quantize_int8("model.onnx", "model_int8.onnx")       # MatMulInteger, 8-bit weights
     to_ort("model.onnx", "model.ort")                     # for onnxruntime-mobile
     compare(fp32_probs, int8_probs)                       # max |dp|, decisions flipped
 
@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 
 def quantize_int8(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike[str]) -> None:
-    """``onnxruntime.quantization.quantize_dynamic``, int8 per-channel weights; keeps metadata."""
+    """``onnxruntime.quantization.quantize_dynamic``, 8-bit (uint8) per-channel weights; keeps metadata."""
     import onnx
     from onnxruntime.quantization import QuantType, quantize_dynamic
 
@@ -32,9 +32,15 @@ def quantize_int8(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike
     level = root.level
     root.setLevel(logging.ERROR)  # it logs a pre-processing hint on the root logger
     try:
-        # per-channel scales: max |dp| 0.13 instead of 0.20 on a trained network D, same size
+        # uint8 weights (U8U8), per-channel scales. Not QInt8: onnxruntime's U8S8
+        # MatMulInteger kernel on x86-64 with AVX2 but no VNNI (VPMADDUBSW) adds pairs of
+        # u8*s8 products into int16 with saturation, and per-channel scales push weights to
+        # +-127, so the same file flipped 3.5 % of network D's decisions there (max |dp|
+        # 0.98) against 0.14 % in exact integer arithmetic (VNNI, ARM). U8U8 has no such
+        # path: 0.15 % flipped, max |dp| 0.094 on D on both kinds of CPU, same size.
+        # reduce_range (7-bit weights), onnxruntime's other remedy, costs accuracy everywhere.
         quantize_dynamic(
-            os.fspath(onnx_path), os.fspath(out_path), weight_type=QuantType.QInt8, per_channel=True
+            os.fspath(onnx_path), os.fspath(out_path), weight_type=QuantType.QUInt8, per_channel=True
         )
     finally:
         root.setLevel(level)
@@ -43,7 +49,7 @@ def quantize_int8(onnx_path: str | os.PathLike[str], out_path: str | os.PathLike
     for p in src.metadata_props:
         if p.key not in have:
             dst.metadata_props.add(key=p.key, value=p.value)
-    dst.metadata_props.add(key="quantization", value="dynamic int8 weights (QInt8, per channel)")
+    dst.metadata_props.add(key="quantization", value="dynamic 8-bit weights (QUInt8, per channel)")
     onnx.save_model(dst, os.fspath(out_path))
 
 
