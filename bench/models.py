@@ -11,9 +11,14 @@ builds network D (layers 2-10-20-50-100-200-1000-200-100-50-20-10-2) with
 seeded random weights and writes it as ``model.npz`` (docs/FORMATS.md,
 schema 1). The LUT is the shipped ``default_lut.npz`` when it loads, else a
 256 x 256 table uniform in log1p tabulated from the network.
-ONNX is written with ``onnx.helper`` straight from the arrays and torch is
-built from them, so the three backends run the same network. torch, onnx and
-onnxruntime are imported only inside the functions that need them.
+The numpy rows run the runtime's ``Classifier`` (the one numpy forward pass);
+torch is the exporter's own module (``export.torch_model.folded_module``).
+ONNX is written with ``onnx.helper`` straight from the arrays, the same graph
+the exporter's (transform, normalisation, MatMul/Add/Relu, Softmax): the
+exporter's ``torch.onnx.export`` takes about 9 s for network D, too slow for a
+benchmark's set-up, and ``tests/test_bench_models.py`` checks both against the
+runtime. torch, onnx and onnxruntime are imported only inside the functions
+that need them.
 """
 
 from __future__ import annotations
@@ -27,6 +32,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from deeplocnet.runtime.classifier import SCHEMA  # the file schema, defined once
 
 NETWORK_D = [2, 10, 20, 50, 100, 200, 1000, 200, 100, 50, 20, 10, 2]
 LUT_NODES = 256
@@ -55,14 +62,14 @@ def random_network(layers: list[int] = NETWORK_D, seed: int = 0) -> dict[str, An
     for i, (a, b) in enumerate(zip(layers[:-1], layers[1:], strict=True)):
         arrays[f"W{i}"] = (rng.standard_normal((a, b)) * np.sqrt(2.0 / a)).astype(np.float32)
         arrays[f"b{i}"] = (0.01 * rng.standard_normal(b)).astype(np.float32)
-    _spread_output(arrays, len(layers) - 2, rng)
     arrays["meta"] = {
-        "schema": 1, "kind": "mlp", "arch": "D", "layers": list(layers),
+        "schema": SCHEMA, "kind": "mlp", "arch": "D", "layers": list(layers),
         "parameters": n_parameters(layers), "units": "m", "input_transform": "log1p",
         "input_offset": INPUT_OFFSET, "input_scale": INPUT_SCALE, "temperature": 1.0,
         "training_data": {"description": "none: random weights for benchmarking", "sha256": ""},
         "metrics": {}, "version": "bench",
     }
+    _spread_output(arrays, len(layers) - 2, rng)
     return arrays
 
 
@@ -75,12 +82,11 @@ def _spread_output(arrays: dict[str, Any], last: int, rng: np.random.Generator) 
     should look like a trained model's. A linear change of the logit
     difference: z1 <- z0 + a (z1 - z0 - m).
     """
-    x = np.log1p(rng.random((2000, 2)) * 40.0) - np.asarray(INPUT_OFFSET)
-    h = x.astype(np.float32)
-    for i in range(last + 1):
-        h = h @ arrays[f"W{i}"] + arrays[f"b{i}"]
-        if i < last:
-            h = np.maximum(h, 0.0)
+    from deeplocnet.runtime.classifier import MLPClassifier
+
+    # the runtime's forward pass (the one numpy forward) on raw (de, dr) in [0, 40) m
+    h = MLPClassifier({k: v for k, v in arrays.items() if k != "meta"}, arrays["meta"], "<bench>").logits(
+        (rng.random((2000, 2)) * 40.0).astype(np.float32))
     d = h[:, 1] - h[:, 0]
     m, a = float(np.median(d)), 2.0 / max(float(np.std(d)), 1e-6)
     w, b = arrays[f"W{last}"], arrays[f"b{last}"]
@@ -104,7 +110,7 @@ def write_lut(model_path: Path, path: Path, nodes: int = LUT_NODES, d_max: float
     axis[0] = 0.0
     de, dr = np.meshgrid(axis, axis, indexing="ij")
     p = clf.p_los(de.astype(np.float32), dr.astype(np.float32))
-    meta = {"schema": 1, "kind": "lut", "axis_transform": "log1p", "max_error": None,
+    meta = {"schema": SCHEMA, "kind": "lut", "axis_transform": "log1p", "max_error": None,
             "source": clf.meta}
     np.savez(path, de_axis=axis, dr_axis=axis.copy(), p_los=p.astype(np.float32),
              meta=np.array(json.dumps(meta)))
@@ -219,30 +225,17 @@ def ort_session(arrays: dict[str, Any], threads: int) -> Any:
 
 
 def torch_module(arrays: dict[str, Any]) -> Any:
-    """A torch module computing ``probs`` from raw ``(batch, 2)`` float32 input."""
-    import torch
-    from torch import nn
+    """A torch module computing ``probs`` from raw ``(batch, 2)`` float32 input.
 
-    meta = arrays["meta"]
+    The exporter's module (``export.torch_model.folded_module``, the one that
+    becomes model.onnx) on these arrays: the torch row times what ships.
+    """
+    from deeplocnet.export.source import ExportModel
+    from deeplocnet.export.torch_model import folded_module
+
+    meta = dict(arrays["meta"])
+    for key, default in (("input_transform", "none"), ("input_offset", [0.0, 0.0]),
+                         ("input_scale", [1.0, 1.0])):
+        meta.setdefault(key, default)
     layers = _layers_of(arrays)
-    mods: list[nn.Module] = []
-    for i, (w, b) in enumerate(layers):
-        lin = nn.Linear(w.shape[0], w.shape[1])
-        with torch.no_grad():
-            lin.weight.copy_(torch.from_numpy(w.T.copy()))
-            lin.bias.copy_(torch.from_numpy(b))
-        mods.append(lin)
-        if i < len(layers) - 1:
-            mods.append(nn.ReLU())
-    net = nn.Sequential(*mods)
-    log1p = meta.get("input_transform", "none") == "log1p"
-    offset = torch.tensor(meta.get("input_offset", [0.0, 0.0]), dtype=torch.float32)
-    scale = torch.tensor(meta.get("input_scale", [1.0, 1.0]), dtype=torch.float32)
-
-    class Probs(nn.Module):
-        def forward(self, x: Any) -> Any:
-            if log1p:
-                x = torch.log1p(torch.clamp(x, min=0.0))
-            return torch.softmax(net((x - offset) / scale), dim=1)
-
-    return Probs().eval()
+    return folded_module(ExportModel([w for w, _ in layers], [b for _, b in layers], meta, "<bench>"))

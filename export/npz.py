@@ -2,7 +2,7 @@
 
     meta = write_model_npz(checkpoint_or_model, "model.npz")            # float32
     meta = write_model_npz(model, "model.npz", fp16_path="model_fp16.npz")
-    probs = predict_proba(model, de, dr)      # (n, 2) [p_LOS, p_NLOS], float32
+    probs = predict_proba(model, de, dr)      # (n, 2) [p_LOS, p_NLOS], float32, by the runtime
 
 Layout (docs/FORMATS.md, schema 1): ``W0..W{L-1}`` float32 ``(in, out)``,
 ``b0..b{L-1}`` float32 ``(out,)``, ReLU between layers, softmax at the end,
@@ -20,8 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import ExportModel, load_source
-
-F32 = np.float32
+from deeplocnet.runtime.classifier import MLPClassifier
 
 
 def model_arrays(model: ExportModel, dtype: type[np.floating[Any]] = np.float32) -> dict[str, Any]:
@@ -64,23 +63,16 @@ def _save(arrays: dict[str, Any], path: str | os.PathLike[str], compressed: bool
         (np.savez_compressed if compressed else np.savez)(f, **arrays)
 
 
+def runtime_classifier(source: ExportModel | dict[str, Any] | str | os.PathLike[str]) -> MLPClassifier:
+    """The runtime's ``MLPClassifier`` on exactly the arrays and meta ``model.npz`` would hold."""
+    model = load_source(source)
+    arrays = model_arrays(model)
+    meta = json.loads(str(arrays.pop("meta")))
+    return MLPClassifier(arrays, meta, model.origin)
+
+
 def predict_proba(
     source: ExportModel | dict[str, Any] | str | os.PathLike[str], de: ArrayLike, dr: ArrayLike
 ) -> NDArray[np.float32]:
-    """``(n, 2)`` float32 ``[p_LOS, p_NLOS]`` by a plain float32 numpy forward pass."""
-    model = load_source(source)
-    de_a = np.asarray(de, dtype=F32).ravel()
-    dr_a = np.asarray(dr, dtype=F32).ravel()
-    x = np.stack(np.broadcast_arrays(de_a, dr_a), axis=1)
-    if model.input_transform == "log1p":
-        x = np.log1p(np.maximum(x, F32(0.0)))  # negative distances clamp to 0, as the runtime
-    x = (x - model.input_offset) / model.input_scale
-    last = len(model.weights) - 1
-    for i, (w, b) in enumerate(zip(model.weights, model.biases, strict=True)):
-        x = x @ w + b
-        if i < last:
-            x = np.maximum(x, F32(0.0))
-    x = x - x.max(axis=1, keepdims=True)  # stable softmax
-    e = np.exp(x)
-    out: NDArray[np.float32] = (e / e.sum(axis=1, keepdims=True)).astype(F32)
-    return out
+    """``(n, 2)`` float32 ``[p_LOS, p_NLOS]`` by the runtime's forward pass (the one numpy forward)."""
+    return runtime_classifier(source).predict_proba(de, dr)

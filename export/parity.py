@@ -5,8 +5,9 @@
     rows = [check_npz(path, ref, x), check_onnx(path, ref, x), check_lut(path, model)]
     all(r.ok for r in rows)
 
-Bounds: torch vs onnxruntime vs numpy within ``PARITY_TOL`` (1e-5) on every
-probability; the LUT within the tolerance stored in its ``meta`` (2e-3) at
+Bounds: onnxruntime and numpy (the runtime's ``Classifier``, the one numpy
+forward pass) each within ``PARITY_TOL`` (1e-5) of torch on every probability;
+the LUT within the tolerance stored in its ``meta`` (2e-3) at
 fresh random points and at every cell centre (the export itself measured
 every node of the twice-refined grid); the
 ``parameters`` in ``meta`` equal to the arrays' sizes.
@@ -23,7 +24,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.export import lut as lutmod
-from deeplocnet.export.npz import predict_proba
 from deeplocnet.export.source import ExportModel, from_npz
 
 PARITY_TOL = 1e-5
@@ -93,14 +93,15 @@ def check_npz(
     bound: float | None = PARITY_TOL,
     label: str = "numpy vs torch",
 ) -> Check:
-    """The file as read back: this module's numpy forward and the runtime's reader vs ``ref``."""
+    """The file as the runtime reads it (``Classifier.load``, the one numpy forward pass) vs ``ref``.
+
+    ``from_npz`` validates the file as the exporter reads it back, too.
+    """
     from deeplocnet.runtime.classifier import Classifier
 
-    model = from_npz(os.fspath(path))
-    err_np = float(np.abs(predict_proba(model, x[:, 0], x[:, 1]) - ref).max())
-    err_rt = float(np.abs(Classifier.load(path).predict_proba(x[:, 0], x[:, 1]) - ref).max())
-    err = max(err_np, err_rt)
-    note = f"numpy {err_np:.2e}, runtime Classifier {err_rt:.2e}, {x.shape[0]} inputs"
+    from_npz(os.fspath(path))
+    err = float(np.abs(Classifier.load(path).predict_proba(x[:, 0], x[:, 1]) - ref).max())
+    note = f"runtime Classifier, {x.shape[0]} inputs"
     return Check(_name(path, name), _size(path), label, err, bound, bound is None or err <= bound, note)
 
 

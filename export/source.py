@@ -27,25 +27,13 @@ from numpy.typing import NDArray
 
 from deeplocnet import __version__
 from deeplocnet.export._io import jsonable
-from deeplocnet.runtime.classifier import SCHEMA  # the schema the runtime reads, defined once
+from deeplocnet.runtime.classifier import SCHEMA, TRANSFORMS  # what the runtime reads, defined once
 from deeplocnet.runtime.nlos_range import META_KEY as NLOS_RANGE_KEY
 from deeplocnet.runtime.nlos_range import NLOSRange
+from deeplocnet.train.checkpoint import FORMAT as CHECKPOINT_FORMAT
+from deeplocnet.train.checkpoint import REQUIRED_KEYS as CHECKPOINT_KEYS
+from deeplocnet.train.checkpoint import fold_temperature
 
-CHECKPOINT_FORMAT = "deeplocnet-checkpoint-1"
-TRANSFORMS = ("none", "log1p")
-CHECKPOINT_KEYS = (
-    "format",
-    "arch",
-    "layers",
-    "state_dict",
-    "input_transform",
-    "input_offset",
-    "input_scale",
-    "temperature",
-    "training_data",
-    "metrics",
-    "version",
-)
 F32 = np.float32
 
 
@@ -147,10 +135,8 @@ def from_checkpoint(ckpt: Any, origin: str = "<dict>") -> ExportModel:
     temperature = _positive(ckpt["temperature"], "temperature", origin)
     weights = [np.ascontiguousarray(m.T, dtype=F32) for m in mats]
     biases = [np.asarray(v, dtype=F32) for v in vecs]
-    # Fold calibration: softmax(z / T) == softmax(x W/T + b/T) on the last layer.
-    # Done in float64 so the folded float32 is the nearest to the exact value.
-    weights[-1] = (weights[-1].astype(np.float64) / temperature).astype(F32)
-    biases[-1] = (biases[-1].astype(np.float64) / temperature).astype(F32)
+    # Fold calibration into the last layer: the one fold (train/checkpoint.py says why float64)
+    weights[-1], biases[-1] = fold_temperature(weights[-1], biases[-1], temperature)
     meta = _meta(ckpt, layers, temperature, origin)
     model = ExportModel(weights, biases, meta, origin, checkpoint=ckpt)
     meta["parameters"] = model.parameters

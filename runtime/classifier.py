@@ -29,7 +29,7 @@ from deeplocnet.runtime.nlos_range import NLOSRange, from_classifier_meta
 F32 = np.float32
 SCHEMA = 1
 P_STEPS = 65535  # a uint16 p_los table stores round(p * P_STEPS)
-_TRANSFORMS = ("none", "log1p")
+TRANSFORMS = ("none", "log1p")  # input / axis transforms: the one list (train and export read it)
 
 
 class Classifier:
@@ -199,8 +199,8 @@ class MLPClassifier(Classifier):
             if isinstance(declared, bool) or not isinstance(declared, int) or declared != n_params:
                 raise ValueError(f"{path}: meta parameters == {declared!r}, arrays hold {n_params}")
         self.transform = str(meta.get("input_transform", "none"))
-        if self.transform not in _TRANSFORMS:
-            raise ValueError(f"{path}: input_transform == {self.transform!r}, must be one of {_TRANSFORMS}")
+        if self.transform not in TRANSFORMS:
+            raise ValueError(f"{path}: input_transform == {self.transform!r}, must be one of {TRANSFORMS}")
         self.offset = _meta_pair(path, meta, "input_offset", [0.0, 0.0])
         self.scale = _meta_pair(path, meta, "input_scale", [1.0, 1.0])
         if not np.all(self.scale > 0):
@@ -284,8 +284,8 @@ class LUTClassifier(Classifier):
         if table.min() < 0 or table.max() > 1:
             raise ValueError(f"{path}: p_los holds values outside [0, 1]")
         self.transform = str(meta.get("axis_transform", "none"))
-        if self.transform not in _TRANSFORMS:
-            raise ValueError(f"{path}: axis_transform == {self.transform!r}, must be one of {_TRANSFORMS}")
+        if self.transform not in TRANSFORMS:
+            raise ValueError(f"{path}: axis_transform == {self.transform!r}, must be one of {TRANSFORMS}")
         self.meta = meta
         self.nlos_range = from_classifier_meta(meta, path)
         self._by_dr = by_dr

@@ -204,3 +204,52 @@ def test_growing_one_axis_matches_a_direct_measurement() -> None:
     assert grown.max_error == pytest.approx(direct.max_error, abs=1e-7)
     assert grown.n_points == direct.n_points
     assert lut._grow_one_axis(p, square, 1e-9, rand) is None  # still over: no shortcut
+
+
+def test_trained_checkpoint_npz_and_onnx_agree(tmp_path) -> None:
+    """A trainer's checkpoint run by torch (as trained: logits / T), its model.npz run by the
+    runtime, its ONNX run by onnxruntime, and train's own inference of the checkpoint.
+
+    train's inference and model.npz are the same code (the runtime's ``MLPClassifier``) on
+    the same bytes (one temperature fold, ``train.checkpoint.fold_temperature``): equal to
+    the bit. torch and ONNX within ``parity.PARITY_TOL`` (1e-5) of them, because float32 is
+    all that differs: the three backends sum in different orders (numpy's BLAS, torch's
+    kernels, onnxruntime's MLAS) and torch divides the logits by T where the files carry W/T,
+    b/T rounded to float32. Each moves the logit difference by a few float32 ulps of its size
+    (|z / T| < 8 here: an ulp is at most 2^-21 = 4.8e-7), and the softmax's slope is at most
+    1/4, so the probabilities move by about 1e-6 (measured: 1.0e-6); 1e-5 leaves a factor 10
+    for other networks and platforms, and is 200 times below the LUT's bound (2e-3).
+    """
+    import dataclasses
+
+    import torch
+
+    from deeplocnet.train.checkpoint import build_network, checkpoint_arrays
+    from deeplocnet.train.inference import checkpoint_predictor
+    from deeplocnet.train.synthetic import separable_pairs
+    from deeplocnet.train.trainer import train_classifier
+    from deeplocnet.train.transform import InputTransform
+
+    pairs = separable_pairs(n=3000, seed=1)
+    flip = np.random.default_rng(0).random(len(pairs)) < 0.15   # label noise: a temperature near 1
+    pairs = dataclasses.replace(pairs, los=pairs.los ^ flip)
+    ckpt = train_classifier(pairs, arch="tiny", seed=0, epochs=4, batch_size=128, learning_rate=3e-3,
+                            calibrate="always", progress=False)
+    assert ckpt["temperature"] != 1.0          # the fold is exercised
+    model = load_source(ckpt)
+    w, b = checkpoint_arrays(ckpt)
+    for mine, exported_ in zip(w + b, model.weights + model.biases, strict=True):
+        np.testing.assert_array_equal(mine, exported_)           # one fold
+    write_model_npz(model, tmp_path / "model.npz")
+    write_onnx(model, tmp_path / "model.onnx")
+    x = parity.domain_inputs()
+    with torch.no_grad():
+        z = build_network(ckpt)(torch.from_numpy(InputTransform.from_meta(ckpt).apply(x[:, 0], x[:, 1])))
+        ref = torch.softmax(z / ckpt["temperature"], dim=1).numpy()
+    npz = Classifier.load(tmp_path / "model.npz").predict_proba(x[:, 0], x[:, 1])
+    np.testing.assert_array_equal(checkpoint_predictor(ckpt).predict_proba(x[:, 0], x[:, 1]), npz)
+    ort = onnx_predict(tmp_path / "model.onnx", x)
+    assert np.abs(npz - ref).max() <= parity.PARITY_TOL
+    assert np.abs(ort - ref).max() <= parity.PARITY_TOL
+    assert np.abs(ort - npz).max() <= parity.PARITY_TOL
+    assert ref[:, 0].min() < 0.1 and ref[:, 0].max() > 0.9   # not a constant network: the bounds bite

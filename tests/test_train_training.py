@@ -13,7 +13,7 @@ from deeplocnet.train.checkpoint import (  # noqa: E402
     load_checkpoint,
     save_checkpoint,
 )
-from deeplocnet.train.inference import NumpyMLP, load_predictor  # noqa: E402
+from deeplocnet.train.inference import checkpoint_predictor, load_predictor  # noqa: E402
 from deeplocnet.train.metrics import classification_metrics  # noqa: E402
 from deeplocnet.train.synthetic import separable_pairs  # noqa: E402
 from deeplocnet.train.trainer import (  # noqa: E402
@@ -23,6 +23,7 @@ from deeplocnet.train.trainer import (  # noqa: E402
     pair_weights,
     train_classifier,
 )
+from deeplocnet.train.transform import InputTransform  # noqa: E402
 
 KW = {"arch": "tiny", "epochs": 8, "batch_size": 128, "learning_rate": 3e-3, "progress": False}
 
@@ -34,7 +35,7 @@ def trained() -> dict:
 
 def test_learns_separable_rule(trained: dict) -> None:
     test = separable_pairs(n=2000, seed=2)
-    p = NumpyMLP.from_checkpoint(trained).predict_proba(test.de, test.dr)
+    p = checkpoint_predictor(trained).predict_proba(test.de, test.dr)
     m = classification_metrics(test.los, p[:, 0])
     assert m["balanced_accuracy"] > 0.95
     assert m["roc_auc"] > 0.98
@@ -62,15 +63,15 @@ def test_reload_gives_identical_outputs(trained: dict, tmp_path) -> None:
     with torch.no_grad():
         assert torch.equal(build_network(trained)(x), build_network(again)(x))
     de, dr = np.linspace(0.5, 40, 500), np.linspace(40, 0.5, 500)
-    a = NumpyMLP.from_checkpoint(trained).predict_proba(de, dr)
+    a = checkpoint_predictor(trained).predict_proba(de, dr)
     b = load_predictor(path).predict_proba(de, dr)
     assert np.array_equal(a, b)
 
 
 def test_numpy_matches_torch_with_temperature(trained: dict) -> None:
     pairs = separable_pairs(n=300, seed=3)
-    mlp = NumpyMLP.from_checkpoint(trained)
-    x = torch.from_numpy(mlp.transform.apply(pairs.de, pairs.dr))
+    mlp = checkpoint_predictor(trained)
+    x = torch.from_numpy(InputTransform.from_meta(trained).apply(pairs.de, pairs.dr))
     with torch.no_grad():
         ref = torch.softmax(build_network(trained)(x).double() / trained["temperature"], dim=1)
     assert np.allclose(mlp.predict_proba(pairs.de, pairs.dr), ref.numpy(), atol=1e-5)

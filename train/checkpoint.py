@@ -15,9 +15,12 @@ optional ``nlos_range`` (the NLOS range model, ``train/nlos_range.py``),
 which the exporters copy into the model's meta.
 
 ``model.npz`` and ``lut.npz`` are written by ``deeplocnet.export``
-(``write_model_npz``, ``write_lut``); ``checkpoint_arrays`` folds the
-temperature the same way (softmax(z / T) is the softmax of the last layer with
-``W`` and ``b`` divided by T) for numpy inference here.
+(``write_model_npz``, ``write_lut``). The temperature is folded into the last
+layer by :func:`fold_temperature` alone (softmax(z / T) is the softmax of the
+last layer with ``W`` and ``b`` divided by T): the exporter
+(``export/source.py``) and ``checkpoint_arrays`` (numpy inference here, through
+the runtime's ``MLPClassifier``) both call it, so the weights a check runs are
+the bytes ``model.npz`` holds.
 """
 
 from __future__ import annotations
@@ -29,10 +32,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet import __version__
+from deeplocnet.runtime.classifier import SCHEMA  # the schema the runtime reads, defined once
 from deeplocnet.train.models import PAPER_UNIT_COUNTS, parameter_count
 
 FORMAT = "deeplocnet-checkpoint-1"
-_REQUIRED = ("format", "arch", "layers", "state_dict", "input_transform", "input_offset",
+REQUIRED_KEYS = ("format", "arch", "layers", "state_dict", "input_transform", "input_offset",
              "input_scale", "temperature", "training_data", "metrics", "version")
 
 
@@ -77,7 +81,7 @@ def load_checkpoint(path: str) -> dict[str, Any]:
         raise ValueError(f"{path}: not a readable checkpoint ({exc})") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise ValueError(f"{path}: not a {FORMAT} file")
-    missing = [k for k in _REQUIRED if k not in ckpt]
+    missing = [k for k in REQUIRED_KEYS if k not in ckpt]
     if missing:
         raise ValueError(f"{path}: checkpoint lacks {', '.join(missing)}")
     return ckpt
@@ -92,17 +96,37 @@ def build_network(ckpt: dict[str, Any]) -> Any:
     return net.eval()
 
 
-def checkpoint_arrays(ckpt: dict[str, Any], *, fold_temperature: bool = True
+def fold_temperature(weight: NDArray[Any], bias: NDArray[Any], temperature: float
+                     ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """The last layer's ``(W / T, b / T)`` as float32: softmax(z / T) == softmax(x W/T + b/T).
+
+    The one temperature fold (the exporter and the checks here both call it).
+    The division is done in float64 and rounded to float32 once, so each folded
+    weight is the float32 nearest to the exact quotient of the trained float32
+    weight by T; dividing in float32 by ``float32(T)`` rounds T first and then
+    the quotient, and some of the folded weights (3 % to 25 % in the tests'
+    trained networks, about 10 % in the issue's count) land one unit in the
+    last place away. float64 is also what wrote the shipped
+    ``runtime/models/default_model.npz`` (and the LUT and ONNX made from it),
+    so those files stay what a re-export of their checkpoint gives.
+    """
+    t = float(temperature)
+    w = (np.asarray(weight, dtype=np.float32).astype(np.float64) / t).astype(np.float32)
+    b = (np.asarray(bias, dtype=np.float32).astype(np.float64) / t).astype(np.float32)
+    return w, b
+
+
+def checkpoint_arrays(ckpt: dict[str, Any], *, fold: bool = True
                       ) -> tuple[list[NDArray[np.float32]], list[NDArray[np.float32]]]:
     """Weights as ``(in, out)`` float32 and biases, temperature folded into the last layer."""
     sd = ckpt["state_dict"]
     names = sorted({k.rsplit(".", 1)[0] for k in sd}, key=lambda s: int(s))
-    weights = [sd[f"{n}.weight"].detach().cpu().numpy().T.astype(np.float32) for n in names]
-    biases = [sd[f"{n}.bias"].detach().cpu().numpy().astype(np.float32) for n in names]
-    t = float(ckpt["temperature"]) if fold_temperature else 1.0
-    if t != 1.0:
-        weights[-1] = (weights[-1] / np.float32(t)).astype(np.float32)
-        biases[-1] = (biases[-1] / np.float32(t)).astype(np.float32)
+    # C order, as model.npz stores them (the exporter writes np.ascontiguousarray)
+    weights = [np.ascontiguousarray(sd[f"{n}.weight"].detach().cpu().numpy().T, dtype=np.float32)
+               for n in names]
+    biases = [np.ascontiguousarray(sd[f"{n}.bias"].detach().cpu().numpy(), dtype=np.float32) for n in names]
+    if fold:
+        weights[-1], biases[-1] = fold_temperature(weights[-1], biases[-1], float(ckpt["temperature"]))
     layers = [weights[0].shape[0]] + [w.shape[1] for w in weights]
     if layers != list(ckpt["layers"]):
         raise ValueError(f"state_dict layers {layers} != checkpoint layers {ckpt['layers']}")
@@ -110,9 +134,9 @@ def checkpoint_arrays(ckpt: dict[str, Any], *, fold_temperature: bool = True
 
 
 def model_meta(ckpt: dict[str, Any]) -> dict[str, Any]:
-    """The ``meta`` JSON object of model.npz (schema 1) for this checkpoint."""
+    """The ``meta`` JSON object of model.npz (schema ``SCHEMA``) for this checkpoint."""
     return {
-        "schema": 1, "kind": "mlp", "arch": ckpt["arch"], "layers": list(ckpt["layers"]),
+        "schema": SCHEMA, "kind": "mlp", "arch": ckpt["arch"], "layers": list(ckpt["layers"]),
         "parameters": parameter_count(list(ckpt["layers"])),
         "paper_units": ckpt.get("paper_units"),
         "units": ckpt["training_data"].get("units", "m"),

@@ -16,15 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from typing import Any
 
 import numpy as np
 
 from deeplocnet.sim.dataset import load_pairs
 from deeplocnet.train.cli_train import add_data_arguments
-
-N_TIMING = 60_000
+from deeplocnet.train.inference import N_TIMING, time_inference
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,19 +34,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time-inference", action="store_true",
                         help=f"also time predict_proba on {N_TIMING} pairs")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-
-
-def time_inference(predictor: Any, *, n: int = N_TIMING, repeats: int = 5) -> float:
-    """Median seconds of one ``predict_proba`` call on ``n`` pairs (after a warm-up)."""
-    rng = np.random.default_rng(0)
-    de, dr = rng.uniform(0.5, 30.0, n), rng.uniform(0.5, 60.0, n)
-    predictor.predict_proba(de, dr)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        predictor.predict_proba(de, dr)
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def run(args: argparse.Namespace) -> int:

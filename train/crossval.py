@@ -10,28 +10,35 @@ never saw it. ``--split random``: one seeded ``--test-fraction`` of the pairs
 is the test set (the paper's protocol: the same buildings on both sides).
 
 Metrics are on test pairs with ``de <= --max-distance`` (15 m, the sensing
-range: the pairs the filter uses), per fold, per layout and pooled over all
+range: the pairs the filter uses; each fold's model runs through the runtime's
+``MLPClassifier``, as its model.npz would), per fold, per layout and pooled over all
 out-of-fold predictions (the top-level keys, as evaluate-classifier prints
 them); ``per_layout_band`` gives each layout's pairs and recall of each
 class per distance band (``--bands``: where the errors are). Training uses
-the shipped recipe (``DEFAULT_RECIPE`` of build-default-model) unless
+the shipped recipe (``train.recipe.DEFAULT_RECIPE``) unless
 overridden; ``--max-pairs`` subsamples each training set. One JSON object on stdout with ``--json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from deeplocnet.cli_support import guarded
 from deeplocnet.sim.dataset import FORMATS, load_pairs
+from deeplocnet.train.metrics import check_band_edges
 from deeplocnet.train.models import ARCHITECTURES
 from deeplocnet.train.recipe import DEFAULT_RECIPE
-from deeplocnet.train.trainer import CLASS_WEIGHTS, DISTANCE_POWER
+from deeplocnet.train.trainer import CALIBRATE, CLASS_WEIGHTS, DISTANCE_POWER
+
+SPLITS = ("layouts", "random")
 
 
 def layout_folds(names: list[str], folds: int) -> list[list[str]]:
@@ -42,13 +49,53 @@ def layout_folds(names: list[str], folds: int) -> list[list[str]]:
     return [names[i::folds] for i in range(folds)]
 
 
+@dataclass(frozen=True)
+class CrossvalConfig:
+    """What :func:`crossval` runs: the data, the split and the training recipe (typed, validated here)."""
+
+    data: str
+    arch: str
+    format: str = "auto"
+    split: str = "layouts"
+    folds: int = 4
+    test_fraction: float = 0.2
+    deduplicate: bool = False
+    max_distance: float | None = 15.0
+    max_pairs: int | None = None
+    bands: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0, 15.0)
+    seed: int = 0
+    epochs: int = DEFAULT_RECIPE["epochs"]
+    batch_size: int = DEFAULT_RECIPE["batch_size"]
+    lr: float = DEFAULT_RECIPE["learning_rate"]
+    patience: int = DEFAULT_RECIPE["patience"]
+    val_fraction: float = DEFAULT_RECIPE["val_fraction"]
+    class_weight: str = DEFAULT_RECIPE["class_weight"]
+    distance_power: float = DISTANCE_POWER
+    calibrate: str = DEFAULT_RECIPE["calibrate"]
+    val_layouts: int = 0
+    save_dir: str | None = None
+    time_inference: bool = False
+    quiet: bool = False
+
+    def __post_init__(self) -> None:
+        if self.split not in SPLITS:
+            raise ValueError(f"split == {self.split!r}, must be one of {SPLITS}")
+        check_band_edges(list(self.bands))
+
+
+# the recipe keys echoed in the output, as the command line names them
+RECIPE_KEYS = ("epochs", "batch_size", "lr", "patience", "val_fraction", "class_weight",
+               "distance_power", "calibrate", "max_pairs", "seed", "test_fraction")
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m deeplocnet.train.crossval", description=__doc__,
+    prog = "python -m deeplocnet.train.crossval"
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True)
     ap.add_argument("--format", default="auto", choices=FORMATS)
     ap.add_argument("--arch", required=True, choices=list(ARCHITECTURES))
-    ap.add_argument("--split", default="layouts", choices=["layouts", "random"])
+    ap.add_argument("--split", default="layouts", choices=SPLITS)
     ap.add_argument("--folds", type=int, default=4)
     ap.add_argument("--test-fraction", type=float, default=0.2)
     ap.add_argument("--deduplicate", action="store_true")
@@ -66,8 +113,7 @@ def main(argv: list[str] | None = None) -> int:
                     choices=list(CLASS_WEIGHTS))
     ap.add_argument("--distance-power", type=float, default=DISTANCE_POWER,
                     help=f"class weight distance: exponent of the per-bin weight (default {DISTANCE_POWER})")
-    ap.add_argument("--calibrate", default=DEFAULT_RECIPE["calibrate"],
-                    choices=["auto", "always", "never"])
+    ap.add_argument("--calibrate", default=DEFAULT_RECIPE["calibrate"], choices=list(CALIBRATE))
     ap.add_argument("--val-layouts", type=int, default=0, metavar="K",
                     help="validate (early stopping, calibration) on K whole training layouts of each "
                          "fold instead of a random share (default 0: random share)")
@@ -76,66 +122,66 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    try:
-        out = crossval(args)
-    except (ValueError, OSError) as exc:
-        print(f"crossval: error: {exc}", file=sys.stderr)
-        return 2
-    if args.json:
-        print(json.dumps(out))
-    else:
-        print(f"pooled: balanced accuracy {out['balanced_accuracy']:.4f}, ECE {out['ece']:.4f}, "
-              f"n {out['n']}")
-    return 0
+
+    def run() -> int:
+        try:
+            bands = tuple(float(v) for v in args.bands.split(","))
+        except ValueError:
+            raise ValueError(f"--bands == {args.bands!r}, must be comma-separated numbers") from None
+        fields = {f.name for f in dataclasses.fields(CrossvalConfig)} - {"bands"}
+        out = crossval(CrossvalConfig(bands=bands, **{k: getattr(args, k) for k in fields}))
+        if args.json:
+            print(json.dumps(out))
+        else:
+            print(f"pooled: balanced accuracy {out['balanced_accuracy']:.4f}, ECE {out['ece']:.4f}, "
+                  f"n {out['n']}")
+        return 0
+
+    return guarded(prog, run)
 
 
-def crossval(args: argparse.Namespace) -> dict[str, Any]:
+def crossval(cfg: CrossvalConfig) -> dict[str, Any]:
+    """Train and test every fold of ``cfg`` (module docstring): pooled, per-fold and per-layout metrics."""
     from deeplocnet.train.checkpoint import save_checkpoint
-    from deeplocnet.train.cli_evaluate import time_inference
     from deeplocnet.train.data import describe, select_pairs
-    from deeplocnet.train.inference import NumpyMLP
-    from deeplocnet.train.metrics import check_band_edges, classification_metrics, json_safe, recall_by_band
+    from deeplocnet.train.inference import checkpoint_predictor, time_inference
+    from deeplocnet.train.metrics import classification_metrics, json_safe, recall_by_band
     from deeplocnet.train.split import split_pairs
     from deeplocnet.train.trainer import train_classifier
 
-    try:
-        bands = [float(v) for v in args.bands.split(",")]
-    except ValueError:
-        raise ValueError(f"--bands == {args.bands!r}, must be comma-separated numbers") from None
-    check_band_edges(bands)
-    pairs = select_pairs(load_pairs(args.data, args.format), deduplicate_rows=args.deduplicate)
-    if args.split == "layouts":
-        groups: list[list[str] | None] = list(layout_folds(pairs.layout.tolist(), args.folds))
+    pairs = select_pairs(load_pairs(cfg.data, cfg.format), deduplicate_rows=cfg.deduplicate)
+    if cfg.split == "layouts":
+        groups: list[list[str] | None] = list(layout_folds(pairs.layout.tolist(), cfg.folds))
     else:
         groups = [None]
     los_all, p_all, lay_all, de_all, folds_out = [], [], [], [], []
     mlp = None
     for k, test_layouts in enumerate(groups):
         if test_layouts is None:
-            train, test = split_pairs(pairs, test_fraction=args.test_fraction, seed=args.seed)
+            train, test = split_pairs(pairs, test_fraction=cfg.test_fraction, seed=cfg.seed)
         else:
             train, test = split_pairs(pairs, test_layouts=test_layouts)
-        train = select_pairs(train, max_pairs=args.max_pairs, seed=args.seed)
-        test = select_pairs(test, max_distance=args.max_distance)
-        if not args.quiet:
+        train = select_pairs(train, max_pairs=cfg.max_pairs, seed=cfg.seed)
+        test = select_pairs(test, max_distance=cfg.max_distance)
+        if not cfg.quiet:
             print(f"fold {k + 1}/{len(groups)}: test {test_layouts or 'random'}; "
                   f"train {describe(train)}", file=sys.stderr)
         val_layouts = None
-        if args.val_layouts:
+        if cfg.val_layouts:
             # K of the fold's training layouts, picked by seed: buildings the model does not train on
             names = sorted(set(train.layout.tolist()))
-            pick = np.random.default_rng([args.seed, k]).permutation(len(names))[:args.val_layouts]
+            pick = np.random.default_rng([cfg.seed, k]).permutation(len(names))[:cfg.val_layouts]
             val_layouts = [names[i] for i in sorted(pick)]
         ckpt = train_classifier(
-            train, arch=args.arch, seed=args.seed, epochs=args.epochs, val_layouts=val_layouts,
-            batch_size=args.batch_size, learning_rate=args.lr, val_fraction=args.val_fraction,
-            patience=args.patience, class_weight=args.class_weight,
-            distance_power=args.distance_power, calibrate=args.calibrate,
-            data_description=describe(train), progress=not args.quiet)
-        if args.save_dir:
-            os.makedirs(args.save_dir, exist_ok=True)
-            save_checkpoint(ckpt, os.path.join(args.save_dir, f"{args.arch}_fold{k}.pt"))
-        mlp = NumpyMLP.from_checkpoint(ckpt)
+            train, arch=cfg.arch, seed=cfg.seed, epochs=cfg.epochs, val_layouts=val_layouts,
+            batch_size=cfg.batch_size, learning_rate=cfg.lr, val_fraction=cfg.val_fraction,
+            patience=cfg.patience, class_weight=cfg.class_weight,
+            distance_power=cfg.distance_power, calibrate=cfg.calibrate,
+            data_description=describe(train), progress=not cfg.quiet)
+        if cfg.save_dir:
+            os.makedirs(cfg.save_dir, exist_ok=True)
+            save_checkpoint(ckpt, os.path.join(cfg.save_dir, f"{cfg.arch}_fold{k}.pt"))
+        mlp = checkpoint_predictor(ckpt)
         p = mlp.predict_proba(test.de, test.dr)[:, 0]
         m = classification_metrics(test.los, p)
         m.update({"fold": k, "test_layouts": test_layouts or "random", "val_layouts": val_layouts,
@@ -147,7 +193,7 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
         p_all.append(p)
         lay_all.append(test.layout)
         de_all.append(test.de)
-        if not args.quiet:
+        if not cfg.quiet:
             print(f"fold {k + 1}: balanced accuracy {m['balanced_accuracy']:.4f}, "
                   f"ECE {m['ece']:.4f}", file=sys.stderr)
     los, p, lay, de = (np.concatenate(a) for a in (los_all, p_all, lay_all, de_all))
@@ -155,14 +201,13 @@ def crossval(args: argparse.Namespace) -> dict[str, Any]:
     names = sorted(set(lay.tolist()))
     out["per_layout"] = {name: classification_metrics(los[lay == name], p[lay == name]) for name in names}
     out["per_layout_band"] = {
-        name: recall_by_band(los[lay == name], p[lay == name], de[lay == name], bands) for name in names}
+        name: recall_by_band(los[lay == name], p[lay == name], de[lay == name], list(cfg.bands))
+        for name in names}
     assert mlp is not None
-    out.update({"arch": args.arch, "parameters": mlp.meta["parameters"], "split": args.split,
-                "data": args.data, "max_distance": args.max_distance, "folds": folds_out,
-                "recipe": {k: getattr(args, k) for k in (
-                    "epochs", "batch_size", "lr", "patience", "val_fraction", "class_weight",
-                    "distance_power", "calibrate", "max_pairs", "seed", "test_fraction")}})
-    if args.time_inference:
+    out.update({"arch": cfg.arch, "parameters": mlp.meta["parameters"], "split": cfg.split,
+                "data": cfg.data, "max_distance": cfg.max_distance, "folds": folds_out,
+                "recipe": {k: getattr(cfg, k) for k in RECIPE_KEYS}})
+    if cfg.time_inference:
         out["seconds_per_60000"] = time_inference(mlp)
     return json_safe(out)
 

@@ -3,22 +3,29 @@
     clf = load_predictor("model.pt")        # or model.npz, lut.npz
     p = clf.predict_proba(de, dr)           # (n, 2) [p_LOS, p_NLOS], de/dr raw metres
     clf.meta["arch"], clf.meta["parameters"]
+    clf = checkpoint_predictor(ckpt)        # a checkpoint dict, as the trainer returns it
+    time_inference(clf)                     # median seconds of predict_proba on 60,000 pairs
 
-A checkpoint is run through :class:`NumpyMLP` with its temperature folded
-into the last layer, exactly as ``model.npz`` stores it, so the numbers match
-what the phone computes. ``.npz`` files (model or LUT) go through the
-runtime's ``Classifier``: the code that ships is the code measured.
+Every file goes through the runtime's ``Classifier`` (``MLPClassifier`` for a
+checkpoint and a model.npz, ``LUTClassifier`` for a lut.npz): the code that
+ships is the code measured. A checkpoint's temperature is folded into its last
+layer by ``train.checkpoint.fold_temperature``, the fold the exporter uses, so
+a checkpoint here computes what its ``model.npz`` computes on the phone, to the
+bit. Probabilities are the runtime's float32, returned as float64.
 """
 
 from __future__ import annotations
 
 import os
+import time
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from deeplocnet.train.transform import InputTransform
+from deeplocnet.runtime.classifier import Classifier, MLPClassifier
+
+N_TIMING = 60_000  # pairs per timed call: 3000 particles x 20 APs
 
 
 class Predictor(Protocol):
@@ -27,56 +34,10 @@ class Predictor(Protocol):
     def predict_proba(self, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]: ...
 
 
-def _two_class(logit_los_minus_nlos: NDArray[np.float64]) -> NDArray[np.float64]:
-    # softmax over two logits == sigmoid of their difference; written stably
-    p_los = 0.5 * (1.0 + np.tanh(0.5 * logit_los_minus_nlos))
-    return np.stack([p_los, 1.0 - p_los], axis=1)
+class RuntimePredictor:
+    """The runtime's Classifier with the file's meta attached; float64 ``(n, 2)`` out."""
 
-
-class NumpyMLP:
-    """Linear/ReLU stack with softmax, weights ``(in, out)`` float32 as in model.npz."""
-
-    def __init__(self, *, weights: list[NDArray[np.float32]], biases: list[NDArray[np.float32]],
-                 transform: InputTransform, meta: dict[str, Any]) -> None:
-        if len(weights) != len(biases) or not weights:
-            raise ValueError(f"{len(weights)} weight matrices and {len(biases)} bias vectors")
-        for i, (w, b) in enumerate(zip(weights, biases, strict=True)):
-            if w.ndim != 2 or b.shape != (w.shape[1],):
-                raise ValueError(f"layer {i}: W {w.shape} and b {b.shape} do not fit")
-        self.weights = [np.ascontiguousarray(w, dtype=np.float32) for w in weights]
-        self.biases = [np.ascontiguousarray(b, dtype=np.float32) for b in biases]
-        self.transform = transform
-        self.meta = meta
-
-    @classmethod
-    def from_checkpoint(cls, ckpt: dict[str, Any]) -> NumpyMLP:
-        from deeplocnet.train.checkpoint import checkpoint_arrays, model_meta
-
-        w, b = checkpoint_arrays(ckpt, fold_temperature=True)
-        return cls(weights=w, biases=b, transform=InputTransform.from_meta(ckpt), meta=model_meta(ckpt))
-
-    def logits(self, de: ArrayLike, dr: ArrayLike, *, chunk: int = 65536) -> NDArray[np.float32]:
-        x = self.transform.apply(de, dr)
-        out = np.empty((x.shape[0], self.weights[-1].shape[1]), dtype=np.float32)
-        last = len(self.weights) - 1
-        for s in range(0, x.shape[0], chunk):
-            h = x[s:s + chunk]
-            for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-                h = h @ w + b
-                if i < last:
-                    np.maximum(h, 0.0, out=h)
-            out[s:s + chunk] = h
-        return out
-
-    def predict_proba(self, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
-        z = self.logits(de, dr).astype(np.float64)
-        return _two_class(z[:, 0] - z[:, 1])
-
-
-class _RuntimeAdapter:
-    """The runtime's Classifier with the file's meta attached."""
-
-    def __init__(self, clf: Any, meta: dict[str, Any]) -> None:
+    def __init__(self, clf: Classifier, meta: dict[str, Any]) -> None:
         self.clf, self.meta = clf, meta
 
     def predict_proba(self, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
@@ -84,15 +45,42 @@ class _RuntimeAdapter:
                                                  np.asarray(dr, np.float64)), dtype=np.float64)
 
 
-def load_predictor(path: str) -> Predictor:
+def checkpoint_classifier(ckpt: dict[str, Any], origin: str = "<checkpoint>") -> MLPClassifier:
+    """The runtime's ``MLPClassifier`` on a checkpoint's arrays (temperature folded) and meta."""
+    from deeplocnet.train.checkpoint import checkpoint_arrays, model_meta
+
+    weights, biases = checkpoint_arrays(ckpt)
+    arrays: dict[str, NDArray[Any]] = {f"W{i}": w for i, w in enumerate(weights)}
+    arrays.update({f"b{i}": b for i, b in enumerate(biases)})
+    return MLPClassifier(arrays, model_meta(ckpt), origin)
+
+
+def checkpoint_predictor(ckpt: dict[str, Any], origin: str = "<checkpoint>") -> RuntimePredictor:
+    """A :class:`Predictor` for a checkpoint dict (see :func:`checkpoint_classifier`)."""
+    clf = checkpoint_classifier(ckpt, origin)
+    return RuntimePredictor(clf, dict(clf.meta))
+
+
+def load_predictor(path: str) -> RuntimePredictor:
     """A predictor for ``model.pt``, ``model.npz`` or ``lut.npz`` (npz told apart by meta.kind)."""
     if not os.path.exists(path):
         raise ValueError(f"{path}: no such file")
     if path.endswith(".pt"):
         from deeplocnet.train.checkpoint import load_checkpoint
 
-        return NumpyMLP.from_checkpoint(load_checkpoint(path))
-    from deeplocnet.runtime.classifier import Classifier
-
+        return checkpoint_predictor(load_checkpoint(path), path)
     clf = Classifier.load(path)
-    return _RuntimeAdapter(clf, dict(clf.meta))
+    return RuntimePredictor(clf, dict(clf.meta))
+
+
+def time_inference(predictor: Predictor, *, n: int = N_TIMING, repeats: int = 5) -> float:
+    """Median seconds of one ``predict_proba`` call on ``n`` pairs (after a warm-up)."""
+    rng = np.random.default_rng(0)
+    de, dr = rng.uniform(0.5, 30.0, n), rng.uniform(0.5, 60.0, n)
+    predictor.predict_proba(de, dr)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        predictor.predict_proba(de, dr)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-TRANSFORMS = ("none", "log1p")
+from deeplocnet.runtime.classifier import TRANSFORMS  # the runtime reads these; one list
 
 
 def _forward(kind: str, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
