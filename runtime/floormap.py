@@ -341,7 +341,10 @@ class FloorMap:
             cells = np.flatnonzero(~occ_view[r0:r1])     # free cells of the block, raster order
             flat[i0:i1] = cells[k[i0:i1] - lo] + r0 * w
         rows, cols = np.divmod(flat, w)
-        rng.random(out=out)
+        if out.flags.c_contiguous:
+            rng.random(out=out)
+        else:                                               # Generator.random(out=) wants contiguous
+            out[...] = rng.random(out.shape)
         out *= 1.0 - 2.0 * _JITTER_EDGE
         out += _JITTER_EDGE
         out[0] += cols

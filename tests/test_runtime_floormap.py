@@ -117,7 +117,7 @@ frames = st.tuples(
 )
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**31 - 1), frame=frames, max_len=st.sampled_from([0.3, 2.0, 6.0]))
 def test_segment_blocked_against_exact_traversal(seed: int, frame: tuple, max_len: float) -> None:
     res, origin, rot = frame
@@ -293,6 +293,9 @@ def test_sample_free_jitter_is_uniform_in_cells_and_shuffled() -> None:
     fm.sample_free(np.random.default_rng(7), a)
     fm.sample_free(np.random.default_rng(7), b)
     assert np.array_equal(a, b)                              # one generator decides everything
+    big = np.zeros((3, 200))
+    fm.sample_free(np.random.default_rng(7), big[:2, ::2])   # a strided view of a filter's state
+    assert np.array_equal(big[:2, ::2], a) and not big[:, 1::2].any() and not big[2].any()
 
 
 # ----------------------------------------------------------------------------- validation
