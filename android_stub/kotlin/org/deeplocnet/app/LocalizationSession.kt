@@ -32,7 +32,7 @@ class LocalizationSession(
         onError = { e -> android.util.Log.w("DeepLocNet", e) },
     )
     private val scanner = WifiScanner(context, bridge::send)
-    private val steps = StepDetector(
+    private val steps = StepSensor(
         context.getSystemService(Context.SENSOR_SERVICE) as SensorManager, bridge::send,
         mapXBearingRad,
     )
