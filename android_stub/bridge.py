@@ -3,7 +3,7 @@
     from deeplocnet.android_stub.bridge import Bridge
     b = Bridge()
     b.handle('{"type":"config","aps":[{"bssid":"aa:bb:cc:dd:ee:01","x":0,"y":0}, ...]}')
-    b.handle('{"type":"step","t":1.0,"length":0.7,"heading_rad":0.0}')     # -> None
+    b.handle('{"type":"step","t":1.0,"length":0.7,"heading":0.0}')         # -> None
     b.handle('{"type":"scan","t":2.0,"results":[{"bssid":"aa:bb:cc:dd:ee:01",'
              '"level":-60,"frequency":2412}]}')
     # -> '{"t": 2.0, "x": ..., "y": ..., "z": null, "cov": [[...]], "n_used": 1, ...}'
@@ -23,6 +23,9 @@ summed displacement and a noise of ``motion_std * sqrt(path length)`` (plus
 distribution as one predict per line with variance proportional to its length, at a cost
 per motion line of a few float additions - so 50 Hz motion between throttled scans (Android
 9+: 4 scans per 2 minutes in the foreground) costs nothing and does not inflate the noise.
+A step line goes to the filter's ``predict_step`` at once, with a noise of
+``motion_std * sqrt(length)``: the same distribution as folding it into the scan's predict,
+and the runtime sees each step's heading.
 Each reading's ``frequency`` sets that AP's ranging frequency (FSPL depends on it).
 """
 
@@ -75,11 +78,13 @@ class Bridge:
         self.lines += 1
         try:
             answer = self.handle_message(parse_line(line))
+            # inside the guard: an answer holding inf or NaN (a runtime fault) is an error line
+            return None if answer is None else json.dumps(answer, allow_nan=False)
         except ProtocolError as exc:
-            answer = self._error(str(exc))
+            error = self._error(str(exc))
         except Exception as exc:  # noqa: BLE001 - the boundary must survive a runtime bug
-            answer = self._error(f"internal error: {type(exc).__name__}: {exc}")
-        return None if answer is None else json.dumps(answer, allow_nan=False)
+            error = self._error(f"internal error: {type(exc).__name__}: {exc}")
+        return json.dumps(error)
 
     def handle_message(self, msg: Message) -> dict[str, Any] | None:
         """The same on a parsed message; raises :class:`ProtocolError` on a bad one."""
@@ -95,8 +100,9 @@ class Bridge:
             self._move(np.asarray(msg.delta[: self.config.dim]))
             return None
         if isinstance(msg, Step):
-            d = [msg.length * math.cos(msg.heading_rad), msg.length * math.sin(msg.heading_rad), 0.0]
-            self._move(np.asarray(d[: self.config.dim]))
+            if msg.length > 0:  # noise motion_std * sqrt(length), as a motion line of that length
+                std = self._opts["motion_std"] * math.sqrt(msg.length)
+                self.filter.predict_step(msg.length, msg.heading, motion_std=std)
             return None
         return self._scan(msg)
 
@@ -170,7 +176,7 @@ class Bridge:
             flt.ranging = self._ranging_for(freq, opts)
             self._freq = freq
         # one predict for all the motion since the last scan (see the module docstring)
-        std = math.sqrt(opts["motion_floor_std"] ** 2 + opts["motion_std"] ** 2 * self._path)
+        std = math.hypot(opts["motion_floor_std"], opts["motion_std"] * math.sqrt(self._path))
         flt.predict(self._pending, motion_std=std)
         self._pending[:] = 0.0
         self._path = 0.0
@@ -210,7 +216,11 @@ def main(argv: list[str] | None = None) -> int:
               "deeplocnet.android_stub.protocol, android_stub/README.md)")
         return 0
     bridge = Bridge()
-    for line in sys.stdin:
+    # bytes in, decoded line by line: an invalid UTF-8 byte becomes U+FFFD in that line (an
+    # error answer or an unknown BSSID), where a strict text stream would end the session
+    stream = getattr(sys.stdin, "buffer", None)
+    for raw in stream if stream is not None else sys.stdin:
+        line = raw.decode("utf-8", errors="replace") if isinstance(raw, bytes) else raw
         if not line.strip():
             continue
         answer = bridge.handle(line)

@@ -1,7 +1,7 @@
 """The bridge's line protocol: parse and validate one JSON line into a typed message.
 
-    msg = parse_line('{"type":"step","t":12.5,"length":0.7,"heading_rad":1.57}')
-    # -> Step(t=12.5, length=0.7, heading_rad=1.57)
+    msg = parse_line('{"type":"step","t":12.5,"length":0.7,"heading":1.57}')
+    # -> Step(t=12.5, length=0.7, heading=1.57)
 
 A bad line raises :class:`ProtocolError` with a message naming the field and the bad
 value; the bridge turns it into ``{"error": ...}`` and carries on. Standard library only
@@ -13,10 +13,14 @@ Line types (units: metres, radians, dBm, MHz, seconds):
   (``pf``/``fastslam``), ``mode`` (``nc``/``hc``/``sc``/``mix``), ``n_particles``, ``seed``
   and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS` /
   :data:`CONFIG_CHOICES` (``nlos_model``: ``fixed``/``learned``, mix's NLOS density). Unknown keys are
-  refused (a typo in a config should not pass silently).
+  refused (a typo in a config should not pass silently). Numbers are held to physical ranges
+  (:data:`CONFIG_LIMITS`; coordinates within :data:`MAX_COORD_M` of the origin of a local
+  frame; ``n_particles x len(aps)`` at most :data:`MAX_PAIRS`), so a config cannot ask for
+  gigabytes or for a pose that overflows.
 - ``motion``: ``t``, ``dx``, ``dy``[, ``dz``]: a displacement in the map frame.
-- ``step``: ``t``, ``length``, ``heading_rad``: one PDR step, heading counter-clockwise from
-  the map's +x axis.
+- ``step``: ``t``, ``length``, ``heading``: one PDR step, heading in radians counter-clockwise
+  from the map's +x axis (the runtime's ``predict_step``); ``heading_rad``, the older name, is
+  read too.
 - ``scan``: ``t``, ``results``: list of ``{"bssid", "level", "frequency"}`` (Android
   ``ScanResult`` fields; other fields are ignored, ``frequency`` is optional).
 - ``reset``: back to the state right after the last config.
@@ -34,6 +38,14 @@ from typing import Any
 ALGOS = ("pf", "fastslam")
 # one motion or step line moves at most this far: more is a unit or frame bug, not walking
 MAX_MOVE_M = 1000.0
+# AP positions, bounds and initial_position in a local frame: |coordinate| <= 1000 km. The
+# runtime mirrors positions in float32 (6 cm resolution at 1e6 m); UTM-sized numbers belong
+# in a local frame anyway
+MAX_COORD_M = 1e6
+# n_particles x n_aps: the filters hold a few (M, N) float32 work arrays, about 22 bytes per
+# pair for a PF and 122 for a 3D FastSLAM (plus a LUT's scratch), so 1e6 pairs is some
+# 25-150 MB; the paper's 3000 particles x 45 APs are 135,000
+MAX_PAIRS = 1_000_000
 MODES = ("nc", "hc", "sc", "mix")
 # optional positive numbers in a config, with their meaning
 CONFIG_NUMBERS = {
@@ -47,6 +59,18 @@ CONFIG_NUMBERS = {
     "default_frequency_mhz": "used for readings without a frequency",
 }
 CONFIG_SIGNED = {"tx_power_dbm": "dBm, AP transmit power (EIRP)"}
+# (min, max) of each number above, in its unit; min is exclusive for the positive ones
+CONFIG_LIMITS = {
+    "sensing_range": (0.0, 1e4),          # WiFi is not heard kilometres away
+    "measurement_std": (0.0, 1e4),
+    "motion_std": (0.0, 100.0),
+    "motion_floor_std": (0.0, 1e3),
+    "initial_std": (0.0, MAX_COORD_M),
+    "ap_std": (0.0, 1e4),
+    "path_loss_exponent": (0.0, 10.0),    # 1.6-6 measured indoors
+    "default_frequency_mhz": (0.0, 1e5),  # up to 100 GHz
+    "tx_power_dbm": (-100.0, 100.0),
+}
 CONFIG_VECTORS = ("initial_position", "bounds")
 # optional string choices in a config: mix's NLOS range density (runtime/measurement.py)
 CONFIG_CHOICES = {"nlos_model": ("fixed", "learned")}
@@ -89,7 +113,7 @@ class Motion:
 class Step:
     t: float
     length: float
-    heading_rad: float
+    heading: float
 
 
 @dataclass(frozen=True)
@@ -130,12 +154,37 @@ def number(obj: dict[str, Any], key: str, where: str = "", *, required: bool = T
     v = obj[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ProtocolError(f"{where}{key} == {v!r}, must be a number")
-    f = float(v)
-    if not math.isfinite(f):
-        raise ProtocolError(f"{where}{key} == {v!r}, must be finite")
+    f = _finite(v)
+    if f is None:
+        raise ProtocolError(f"{where}{key} == {_short(v)}, must be finite")
     if positive and f <= 0:
         raise ProtocolError(f"{where}{key} == {v!r}, must be > 0")
     return f
+
+
+def _finite(v: int | float) -> float | None:
+    """``v`` as a finite float, or None (an int beyond 1e308 overflows float())."""
+    try:
+        f = float(v)
+    except OverflowError:
+        return None
+    return f if math.isfinite(f) else None
+
+
+def _short(v: Any) -> str:
+    """``repr(v)``, cut to 40 characters (a 400-digit integer need not be echoed)."""
+    text = repr(v)
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
+
+
+def _limited(obj: dict[str, Any], key: str, where: str = "") -> float:
+    """A config number inside its :data:`CONFIG_LIMITS` range."""
+    lo, hi = CONFIG_LIMITS[key]
+    v = _req(obj, key, where)
+    positive = key in CONFIG_NUMBERS
+    if not (lo < v <= hi if positive else lo <= v <= hi):
+        raise ProtocolError(f"{where}{key} == {v!r}, must be in {'(' if positive else '['}{lo:g}, {hi:g}]")
+    return v
 
 
 def _req(obj: dict[str, Any], key: str, where: str = "", **kw: Any) -> float:
@@ -148,7 +197,7 @@ def parse_line(line: str) -> Message:
     """One protocol line -> a message; raises :class:`ProtocolError` when it is bad."""
     try:
         obj = json.loads(line)
-    except (json.JSONDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:  # ValueError: also ints of more than 4300 digits
         raise ProtocolError(f"not JSON: {exc}") from None
     if not isinstance(obj, dict):
         raise ProtocolError(f"a line must be a JSON object, got {type(obj).__name__}")
@@ -166,12 +215,23 @@ def parse_line(line: str) -> Message:
         length = _req(obj, "length")
         if not 0 <= length <= MAX_MOVE_M:
             raise ProtocolError(f"length == {obj['length']!r}, must be in 0..{MAX_MOVE_M:g} m")
-        return Step(t, length, _req(obj, "heading_rad"))
+        return Step(t, length, _heading(obj))
     if kind == "scan":
         return _scan(obj)
     if kind == "reset":
         return Reset()
     raise ProtocolError(f"type == {kind!r}, must be one of config, motion, step, scan, reset")
+
+
+def _heading(obj: dict[str, Any]) -> float:
+    """A step's ``heading`` in radians (``heading_rad``, the older name, is read too)."""
+    given = [k for k in ("heading", "heading_rad") if obj.get(k) is not None]
+    if not given:
+        raise ProtocolError("heading is missing (radians, counter-clockwise from the map's +x axis)")
+    values = [_req(obj, k) for k in given]
+    if len(values) == 2 and values[0] != values[1]:
+        raise ProtocolError(f"heading == {values[0]!r} and heading_rad == {values[1]!r}: give one")
+    return values[0]
 
 
 def _scan(obj: dict[str, Any]) -> Scan:
@@ -202,7 +262,7 @@ def _config(obj: dict[str, Any]) -> Config:
         raise ProtocolError("config: every entry of aps must be an object")
     has_z = [a.get("z") is not None for a in aps]
     dim = obj.get("dim", 3 if all(has_z) else 2)
-    if dim not in (2, 3) or isinstance(dim, bool):
+    if type(dim) is not int or dim not in (2, 3):  # not 2.0, not True
         raise ProtocolError(f"config: dim == {dim!r}, must be 2 or 3")
     if dim == 3 and not all(has_z):
         raise ProtocolError(f"config: dim 3 needs z for every AP (missing at aps[{has_z.index(False)}])")
@@ -215,6 +275,9 @@ def _config(obj: dict[str, Any]) -> Config:
             raise ProtocolError(f"config: {where}bssid {bssid} is listed twice")
         seen.add(bssid)
         pos = tuple(_req(a, k, where) for k in ("x", "y", "z")[:dim])
+        for k, c in zip("xyz", pos, strict=False):
+            if abs(c) > MAX_COORD_M:
+                raise ProtocolError(f"config: {where}{k} == {c!r}, must be within +-{MAX_COORD_M:g} m")
         parsed.append(Ap(bssid, pos))
     algo = obj.get("algo", "pf")
     if algo not in ALGOS:
@@ -224,7 +287,10 @@ def _config(obj: dict[str, Any]) -> Config:
         raise ProtocolError(f"config: mode == {mode!r}, must be one of {', '.join(MODES)}")
     n = obj.get("n_particles", 1000)
     if isinstance(n, bool) or not isinstance(n, int) or not 0 < n <= 1_000_000:
-        raise ProtocolError(f"config: n_particles == {n!r}, must be an integer in 1..1000000")
+        raise ProtocolError(f"config: n_particles == {_short(n)}, must be an integer in 1..1000000")
+    if n * len(parsed) > MAX_PAIRS:
+        raise ProtocolError(f"config: n_particles == {n} x {len(parsed)} APs is {n * len(parsed)} "
+                            f"particle-AP pairs, at most {MAX_PAIRS} (memory)")
     seed = obj.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ProtocolError(f"config: seed == {seed!r}, must be a non-negative integer or null")
@@ -232,12 +298,9 @@ def _config(obj: dict[str, Any]) -> Config:
     if model is not None and not isinstance(model, str):
         raise ProtocolError(f"config: model == {model!r}, must be a path string")
     options: dict[str, Any] = {}
-    for key in CONFIG_NUMBERS:
+    for key in (*CONFIG_NUMBERS, *CONFIG_SIGNED):
         if obj.get(key) is not None:
-            options[key] = number(obj, key, "config: ", positive=True)
-    for key in CONFIG_SIGNED:
-        if obj.get(key) is not None:
-            options[key] = number(obj, key, "config: ")
+            options[key] = _limited(obj, key, "config: ")
     for key in CONFIG_VECTORS:
         if obj.get(key) is not None:
             options[key] = _vector(obj[key], key, dim)
@@ -253,11 +316,14 @@ def _vector(value: Any, key: str, dim: int) -> tuple[Any, ...]:
     """``initial_position`` is ``[x, y(, z)]``; ``bounds`` is ``[[min...], [max...]]``."""
     def row(v: Any) -> tuple[float, ...]:
         ok = isinstance(v, list) and len(v) == dim and all(
-            isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in v
+            isinstance(c, (int, float)) and not isinstance(c, bool) and _finite(c) is not None for c in v
         )
         if not ok:
-            raise ProtocolError(f"config: {key} == {value!r}, needs {dim} finite numbers per row")
-        return tuple(float(c) for c in v)
+            raise ProtocolError(f"config: {key} == {_short(value)}, needs {dim} finite numbers per row")
+        out = tuple(float(c) for c in v)
+        if max(abs(c) for c in out) > MAX_COORD_M:
+            raise ProtocolError(f"config: {key} == {_short(value)}, must be within +-{MAX_COORD_M:g} m")
+        return out
     if key == "initial_position":
         return row(value)
     if not isinstance(value, list) or len(value) != 2:
