@@ -14,6 +14,8 @@ Per trace (only the part between its first and last waypoint):
   Reported raw (``heading_err_abs_deg``; ``heading_offset_deg`` is the signed error), and after
   removing the trace's median offset over its other segments (``heading_err_detrended_abs_deg``:
   roughly what a filter with a heading-offset state faces).
+* ``dead_reckoning_err_m``: PDR alone started at the first waypoint (no map, no offset), the
+  error at every later waypoint (position interpolated at its time).
 
 The streams are fed in time order, one second at a time (rotation first, then accelerometer),
 as a phone would hand them over.
@@ -92,6 +94,13 @@ def trace_report(tr: PhoneTrace, k: float = WEINBERG_K, min_seg_m: float = 3.0,
         mean_h = math.atan2(float(np.sum(w * np.sin(h))), float(np.sum(w * np.cos(h))))
         errs.append(math.degrees(mean_h - math.atan2(seg[i, 1], seg[i, 0])))
     e = _wrap_deg(np.array(errs))
+    # dead reckoning alone from the first waypoint, heading as measured (no offset, no map):
+    # the error at every later waypoint, the position interpolated at its time
+    xy = wp[0, 1:] + np.cumsum(np.c_[s[:, 1] * np.cos(s[:, 2]), s[:, 1] * np.sin(s[:, 2])], axis=0)
+    tt = np.r_[wp[0, 0], s[:, 0]]
+    xy = np.vstack([wp[0, 1:], xy])
+    est = np.c_[np.interp(wp[1:, 0], tt, xy[:, 0]), np.interp(wp[1:, 0], tt, xy[:, 1])]
+    dr_err = np.hypot(*(est - wp[1:, 1:]).T)
     return {
         "trace": Path(tr.path).name.split(".")[0],
         "duration_s": float(wp[-1, 0] - wp[0, 0]),
@@ -102,6 +111,7 @@ def trace_report(tr: PhoneTrace, k: float = WEINBERG_K, min_seg_m: float = 3.0,
         "ratio_fixed": float(0.7 * inside.sum() / dist) if dist > 0 else math.nan,
         "k_fit": dist / swing4 if swing4 > 0 else math.nan,
         "heading_err_deg": e.tolist(),
+        "dr_err_m": dr_err.tolist(),
     }
 
 
@@ -152,7 +162,9 @@ def evaluate(paths: list[Path], k: float = WEINBERG_K, min_distance_m: float = 5
         "heading_offset_deg": _stats(raw),
         "heading_err_abs_deg": _stats(np.abs(raw)),
         "heading_err_detrended_abs_deg": _stats(np.abs(np.array(err_det))),
-        "per_trace": [{k2: v for k2, v in r.items() if k2 != "heading_err_deg"} for r in reps],
+        "dead_reckoning_err_m": _stats(np.concatenate([r["dr_err_m"] for r in reps])),
+        "per_trace": [{k2: v for k2, v in r.items() if k2 not in ("heading_err_deg", "dr_err_m")}
+                      for r in reps],
     }
 
 
@@ -173,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{rep['ratio']['median']:.3f} (p10-p90 {rep['ratio']['p10']:.3f}-{rep['ratio']['p90']:.3f}); "
               f"heading |err| median {rep['heading_err_abs_deg']['median']:.1f} deg "
               f"({rep['heading_segments']} straight segments), offset median "
-              f"{rep['heading_offset_deg']['median']:.1f} deg", file=sys.stderr)
+              f"{rep['heading_offset_deg']['median']:.1f} deg; dead reckoning from the first waypoint: "
+              f"mean {rep['dead_reckoning_err_m']['mean']:.1f} m", file=sys.stderr)
     if a.json:
         print(json.dumps(out))
     return 0
