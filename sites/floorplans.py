@@ -4,6 +4,7 @@
     fm = floor_map_from_layout(load_layout("TA-Office.lay"), resolution=0.2)   # PyLayers walls
     fm = floor_map_from_geojson("ilc2020/site1/F1", resolution=0.2)           # GeoJSON floor
     floor = read_geojson_floor("ilc2020/site1/F1")                 # its polygons in metres (plots)
+    img, extent = read_floor_image("ilc2020/site1/F1")             # plt.imshow(img, extent=extent)
 
 Every reader raises :class:`MapFormatError` (a ``ValueError``) with a one-line message naming
 the file and the field or value at fault: a missing, empty, truncated or non-image map file,
@@ -67,7 +68,8 @@ from deeplocnet.sim.layout import Layout
 
 __all__ = [
     "MapFormatError", "GeoFloor", "SHOP_MODES", "ROS_KEYS", "floor_map_from_ros", "floor_map_from_layout",
-    "floor_map_from_geojson", "read_geojson_floor", "read_ros_yaml", "read_pgm", "fill_polygons",
+    "floor_map_from_geojson", "read_geojson_floor", "read_floor_image", "read_ros_yaml", "read_pgm",
+    "fill_polygons",
 ]
 
 # what floor_map_from_geojson does with the shop polygons (see the module docstring)
@@ -167,7 +169,10 @@ def read_pgm(path: str | os.PathLike[str]) -> tuple[NDArray[np.uint16], int]:
     Row 0 is the image's top row, as stored.
     """
     p = os.fspath(path)
-    data = _read_bytes(p)
+    return _parse_pgm(p, _read_bytes(p))
+
+
+def _parse_pgm(p: str, data: bytes) -> tuple[NDArray[np.uint16], int]:
     if data[:2] not in (b"P5", b"P2"):
         raise MapFormatError(f"{p}: not a PGM image (starts with {data[:8]!r}, want P5 or P2)")
     magic = data[:2]
@@ -237,7 +242,7 @@ def _read_gray(p: str) -> NDArray[np.float64]:
     """Image values scaled to [0, 1] (0 = black), ``(rows, cols)``, top row first."""
     data = _read_bytes(p)
     if data[:2] in (b"P5", b"P2"):
-        arr, maxval = read_pgm(p)
+        arr, maxval = _parse_pgm(p, data)
         return arr.astype(np.float64) / maxval
     if data[:8] == b"\x89PNG\r\n\x1a\n":
         import matplotlib.image as mpimg  # the sim extra; only PNG needs it
@@ -473,6 +478,25 @@ def read_geojson_floor(floor_dir: str | os.PathLike[str]) -> GeoFloor:
             props: Any = f.get("properties") if isinstance(f.get("properties"), dict) else {}
             shops.append((str(props.get("name", f"feature {i}")), [to_m(r) for r in rings]))
     return GeoFloor(path=d, width=width, height=height, outline=[to_m(r) for r in outline_ll], shops=shops)
+
+
+def read_floor_image(
+    floor_dir: str | os.PathLike[str],
+) -> tuple[NDArray[Any], tuple[float, float, float, float]]:
+    """``floor_image.png`` of a floor folder and its extent ``(0, width, 0, height)`` in metres,
+    for ``plt.imshow(img, extent=extent)`` (the image's top row is north). Needs matplotlib."""
+    floor = read_geojson_floor(floor_dir)       # width and height, with the same checks
+    p = os.path.join(os.fspath(floor_dir), "floor_image.png")
+    data = _read_bytes(p)
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise MapFormatError(f"{p}: not a PNG image (starts with {data[:8]!r})")
+    import matplotlib.image as mpimg
+
+    try:
+        img = np.asarray(mpimg.imread(p))
+    except (OSError, ValueError, SyntaxError, zlib.error) as exc:
+        raise MapFormatError(f"{p}: damaged or truncated PNG ({type(exc).__name__}: {exc})") from None
+    return img, (0.0, floor.width, 0.0, floor.height)
 
 
 def fill_polygons(rings: list[NDArray[np.float64]], resolution: float, shape: tuple[int, int],

@@ -20,6 +20,7 @@ from deeplocnet.sites.floorplans import (
     floor_map_from_geojson,
     floor_map_from_layout,
     floor_map_from_ros,
+    read_floor_image,
     read_geojson_floor,
     read_pgm,
 )
@@ -320,6 +321,8 @@ def test_geojson_site1_f1_waypoints_walkable() -> None:
     cells = fill_polygons(rings, 0.2, fm.shape)
     assert fm.occupied[cells].mean() > 0.95, name
     assert floor_map_from_geojson(F1, shops="passable").free_fraction > fm.free_fraction + 0.2
+    img, extent = read_floor_image(F1)
+    assert img.ndim == 3 and extent == (0.0, info["width"], 0.0, info["height"])
 
 
 def _synthetic_floor(d: Path) -> None:
