@@ -4,8 +4,9 @@
     # -> Step(t=12.5, length=0.7, heading=1.57)
 
 A bad line raises :class:`ProtocolError` with a message naming the field and the bad
-value; the bridge turns it into ``{"error": ...}`` and carries on. Standard library only
-(this runs on the phone under Chaquopy).
+value; the bridge turns it into ``{"error": ...}`` and carries on. Standard library only,
+besides the choice lists it shares with the runtime (``ALGOS``, ``MODES``, ``NLOS_MODELS``,
+declared once there), which the phone carries anyway (this runs under Chaquopy).
 
 Line types (units: metres, radians, dBm, MHz, seconds):
 
@@ -35,7 +36,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-ALGOS = ("pf", "fastslam")
+from deeplocnet.runtime._checks import MODES  # the choice lists, declared once in the runtime
+from deeplocnet.runtime.algorithms import ALGOS
+from deeplocnet.runtime.measurement import NLOS_MODELS
+
 # one motion or step line moves at most this far: more is a unit or frame bug, not walking
 MAX_MOVE_M = 1000.0
 # AP positions, bounds and initial_position in a local frame: |coordinate| <= 1000 km. The
@@ -46,7 +50,6 @@ MAX_COORD_M = 1e6
 # pair for a PF and 122 for a 3D FastSLAM (plus a LUT's scratch), so 1e6 pairs is some
 # 25-150 MB; the paper's 3000 particles x 45 APs are 135,000
 MAX_PAIRS = 1_000_000
-MODES = ("nc", "hc", "sc", "mix")
 # optional positive numbers in a config, with their meaning
 CONFIG_NUMBERS = {
     "sensing_range": "metres, the paper's R",
@@ -73,7 +76,7 @@ CONFIG_LIMITS = {
 }
 CONFIG_VECTORS = ("initial_position", "bounds")
 # optional string choices in a config: mix's NLOS range density (runtime/measurement.py)
-CONFIG_CHOICES = {"nlos_model": ("fixed", "learned")}
+CONFIG_CHOICES = {"nlos_model": NLOS_MODELS}
 CONFIG_KEYS = {"type", "aps", "algo", "mode", "n_particles", "seed", "dim", "model",
                *CONFIG_NUMBERS, *CONFIG_SIGNED, *CONFIG_VECTORS, *CONFIG_CHOICES}
 

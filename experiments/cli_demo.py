@@ -20,6 +20,7 @@ from typing import Any
 from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.experiments.localize import LocalizeConfig
 from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sim.office import office_files
 
 
@@ -72,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         missing = str(exc).splitlines()[0]
         modes, clf_text = ("nc",), "none"
     cfg = LocalizeConfig.from_preset("paper", n_particles=args.particles, dim=2)
-    cells = grid_cells((2,), ("pf", "fastslam"), modes)
+    cells = grid_cells((2,), ALGOS, modes)
     runs = run_grid(layout, ini, cfg, cells, trials=args.trials, seed=args.seed, model=args.model,
                     jobs=args.jobs)
     summary = summarise(runs)

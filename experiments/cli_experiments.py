@@ -48,9 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=50, help="trials per cell (default 50)")
     parser.add_argument("--out", default="docs/results", help="output folder (default docs/results)")
     parser.add_argument("--dims", default="2,3", help="comma list of 2, 3 (default both)")
-    parser.add_argument("--algos", default="pf,fastslam", help="comma list (default pf,fastslam)")
-    parser.add_argument("--modes", default="nc,hc,sc,mix",
-                        help="comma list of nc, hc, sc, mix (default all four)")
+    parser.add_argument("--algos", default=",".join(ALGOS),
+                        help=f"comma list of {', '.join(ALGOS)} (default all)")
+    parser.add_argument("--modes", default=",".join(MODES),
+                        help=f"comma list of {', '.join(MODES)} (default all)")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     add_common(parser)
     parser.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")

@@ -18,6 +18,7 @@ from typing import Any
 from deeplocnet.experiments.grid import Cell, json_clean, paper_comparable, run_grid, summarise
 from deeplocnet.experiments.localize import ALGOS, MODES, PRESETS, LocalizeConfig, make_world
 from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.runtime.measurement import NLOS_DRAWS, NLOS_MODELS
 
 
 def add_common(parser: argparse.ArgumentParser) -> None:
@@ -34,10 +35,10 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--odometry-noise", action="store_true",
                         help="paper preset: also add the motion noise to the step fed "
                              "(the authors feed the true one)")
-    parser.add_argument("--nlos-draw", choices=("per_ap", "per_pair"), default=None,
+    parser.add_argument("--nlos-draw", choices=NLOS_DRAWS, default=None,
                         help="sc's dn: per particle-AP pair (default, Algorithm 1) or once per "
                              "AP and scan, shared by the particles")
-    parser.add_argument("--nlos-model", choices=("fixed", "learned"), default=None,
+    parser.add_argument("--nlos-model", choices=NLOS_MODELS, default=None,
                         help="mix's NLOS range density: fixed log(dr/de) ~ N(0.7, 0.6^2) (default) or "
                              "the classifier file's learned mu(de), sigma(de) (meta nlos_range)")
     parser.add_argument("--measurement-std", default=None, metavar="LO,HI",

@@ -30,6 +30,8 @@ from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summar
 from deeplocnet.experiments.localize import LocalizeConfig
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.replay import ReplayConfig, replay
+from deeplocnet.runtime._checks import MODES
+from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sites.robot_trial import load_trial
 
 # label -> per-AP likelihood std range (m); "variance" is approximated by the std of its ends
@@ -48,8 +50,8 @@ def replay_table(data_dir: str, *, seeds: int, model: str | None) -> dict[str, A
     rows: list[dict[str, Any]] = []
     odo: dict[str, float] = {}
     for tx in (0.0, 15.0, 20.0):
-        for algo in ("pf", "fastslam"):
-            for mode in ("nc", "hc", "sc", "mix"):
+        for algo in ALGOS:
+            for mode in MODES:
                 cfg = ReplayConfig(algo=algo, mode=mode, tx_power_dbm=tx)
                 res = [replay(trial, cfg, classifier=clf, seed=s) for s in range(seeds)]
                 sim2 = np.array([r.ate_m for r in res], dtype=float)
@@ -98,7 +100,7 @@ def sz_study(layout: str, ini: str, *, trials: int, model: str | None, seed: int
     out: dict[str, Any] = {}
     for label, rng in SZ_READINGS.items():
         cfg = LocalizeConfig.from_preset("paper", measurement_std_range_m=rng)
-        runs = run_grid(layout, ini, cfg, grid_cells((2,), ("pf", "fastslam"), ("nc", "hc", "sc")),
+        runs = run_grid(layout, ini, cfg, grid_cells((2,), ALGOS, ("nc", "hc", "sc")),
                         trials=trials, seed=seed, model=model, jobs=2)
         out[label] = {k: v["rmse_m"]["mean"] for k, v in summarise(runs).items()}
     return out

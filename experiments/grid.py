@@ -25,6 +25,7 @@ import numpy as np
 from deeplocnet.experiments.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.runtime import Classifier
+from deeplocnet.runtime.algorithms import ALGOS
 
 __all__ = ["PAPER_TABLE2", "Cell", "grid_cells", "json_clean", "markdown_table", "paper_comparable",
            "run_grid", "summarise"]
@@ -54,7 +55,7 @@ class Cell:
         return f"{self.dim}D {ALGO_LABEL[self.algo]}-{self.mode.upper()}"
 
 
-def grid_cells(dims: tuple[int, ...] = (2, 3), algos: tuple[str, ...] = ("pf", "fastslam"),
+def grid_cells(dims: tuple[int, ...] = (2, 3), algos: tuple[str, ...] = ALGOS,
                modes: tuple[str, ...] = ("nc", "hc", "sc")) -> list[Cell]:
     return [Cell(d, a, m) for d in dims for a in algos for m in modes]
 

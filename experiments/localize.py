@@ -46,6 +46,8 @@ from numpy.typing import NDArray
 
 from deeplocnet.experiments.crlb import posterior_crlb, rss_crlb
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime._checks import MODES  # the lists are the runtime's, declared once
+from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.sim.layout import Layout, load_layout
 from deeplocnet.sim.propagation import PropagationParams, Propagator, fading_gain_db
@@ -54,8 +56,6 @@ from deeplocnet.sim.trajectory import WalkGrid, random_walk, rx_height_range
 __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", "PRESETS"]
 
 PRESETS = ("paper", "realistic")
-ALGOS = ("pf", "fastslam")
-MODES = ("nc", "hc", "sc", "mix")
 
 
 @dataclass(frozen=True)

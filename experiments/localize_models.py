@@ -19,7 +19,7 @@ import tempfile
 
 import numpy as np
 
-from deeplocnet.runtime.classifier import Classifier
+from deeplocnet.runtime.classifier import SCHEMA, Classifier
 
 
 def ratio_rule_classifier(centre: float = 0.35, width: float = 0.15, n_nodes: int = 161,
@@ -32,7 +32,7 @@ def ratio_rule_classifier(centre: float = 0.35, width: float = 0.15, n_nodes: in
     de, dr = np.meshgrid(axis, axis, indexing="ij")
     ratio = np.log(np.maximum(dr, 0.05) / np.maximum(de, 0.05))
     p = 1.0 / (1.0 + np.exp(np.clip((ratio - centre) / width, -60, 60)))
-    meta = {"schema": 1, "kind": "lut", "axis_transform": "log1p", "max_error": 0.0,
+    meta = {"schema": SCHEMA, "kind": "lut", "axis_transform": "log1p", "max_error": 0.0,
             "source": {"arch": "ratio-rule stand-in", "centre": centre, "width": width}}
     # through a lut.npz file and Classifier.load: the public, validated path
     with tempfile.TemporaryDirectory() as tmp:

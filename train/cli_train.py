@@ -25,7 +25,7 @@ from typing import Any
 
 from deeplocnet.sim.dataset import FORMATS, load_pairs
 from deeplocnet.train.models import ARCHITECTURES
-from deeplocnet.train.trainer import CLASS_WEIGHTS
+from deeplocnet.train.trainer import CALIBRATE, CLASS_WEIGHTS
 
 
 def add_data_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--class-weight", default="distance", choices=list(CLASS_WEIGHTS),
                         help="distance (default, the shipped recipe): classes balanced halfway "
                              "within each distance bin; balanced: equal class weight; none")
-    parser.add_argument("--calibrate", default="auto", choices=["auto", "always", "never"],
+    parser.add_argument("--calibrate", default="auto", choices=CALIBRATE,
                         help="temperature scaling on the validation split (auto: if ECE > 0.05)")
     add_nlos_range_arguments(parser)
     parser.add_argument("--npz-out", default=None, help="also write model.npz here")
