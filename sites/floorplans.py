@@ -328,8 +328,7 @@ def _coarsen(occ: NDArray[np.bool_], f: int) -> NDArray[np.bool_]:
     hc, wc = -(-h // f), -(-w // f)
     padded = np.ones((hc * f, wc * f), dtype=np.bool_)
     padded[:h, :w] = occ
-    out: NDArray[np.bool_] = padded.reshape(hc, f, wc, f).any(axis=(1, 3))
-    return out
+    return np.asarray(padded.reshape(hc, f, wc, f).any(axis=(1, 3)), dtype=np.bool_)
 
 
 # ----------------------------------------------------------------------------- PyLayers layouts
