@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import deeplocnet.runtime
+from deeplocnet.cli_support import guarded
 
 # the bridge's modules; bench, replay and bundle are desktop tools
 BRIDGE_MODULES = ("__init__.py", "bridge.py", "protocol.py")
@@ -52,13 +53,17 @@ def bundle(dest: str | Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1 or args[0].startswith("-"):
-        print("usage: python -m deeplocnet.android_stub.bundle DEST   (e.g. app/src/main/python)")
-        return 2
-    files = bundle(args[0])
-    size = sum(p.stat().st_size for p in files)
-    print(f"{len(files)} files, {size / 1024:.0f} KiB under {args[0]}", file=sys.stderr)
-    return 0
+
+    def run() -> int:
+        if len(args) != 1 or args[0].startswith("-"):
+            print("usage: python -m deeplocnet.android_stub.bundle DEST   (e.g. app/src/main/python)")
+            return 2
+        files = bundle(args[0])
+        size = sum(p.stat().st_size for p in files)
+        print(f"{len(files)} files, {size / 1024:.0f} KiB under {args[0]}", file=sys.stderr)
+        return 0
+
+    return guarded("python -m deeplocnet.android_stub.bundle", run)
 
 
 if __name__ == "__main__":

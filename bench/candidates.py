@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from deeplocnet.cli_support import guarded
+
 F32 = np.float32
 
 
@@ -87,15 +89,36 @@ def lut_rows(lut: Any, m: int, n: int, rounds: int) -> list[dict[str, Any]]:
                  times, "tiled")]
 
 
+def former_coord(lut: Any, axis: int, d: Any, u: Any, lo: Any) -> None:
+    """A frozen copy of the runtime's ``LUTClassifier._coord`` as it was when ``dr_major`` was
+    adopted (``lo`` <- the cell's lower node as a float, ``u`` <- position in the cell), from the
+    table's public axes and transform: the baseline's arithmetic, whatever the runtime's becomes."""
+    nodes = np.asarray(lut.de_axis if axis == 0 else lut.dr_axis, dtype=np.float64)
+    t = np.log1p(nodes) if lut.transform == "log1p" else nodes
+    t0, inv_h, n = F32(t[0]), F32(1.0 / np.diff(t).mean()), int(nodes.size)
+    np.fmax(d, F32(0.0), out=u)
+    if lut.transform == "log1p":
+        np.log1p(u, out=u)
+    u -= t0
+    u *= inv_h
+    np.clip(u, F32(0.0), F32(n - 1), out=u)
+    np.floor(u, out=lo)
+    np.minimum(lo, F32(n - 2), out=lo)
+    u -= lo
+
+
 def former_rows(lut: Any, table: Any, de: Any, dr: Any, out: Any, work: dict[str, Any]) -> None:
     """The filters' LUT path before the dr-major table: columns gathered from a de-major table.
 
-    Kept as the baseline of the ``dr_major`` rows; ``table`` is the (n_de, n_dr)
-    row-major table, ``work`` preallocated buffers, so only the memory layout differs.
+    Kept as the baseline of the ``dr_major`` rows (a frozen copy of the former path, with
+    :func:`former_coord` for the cell arithmetic: no private runtime method); ``table`` is the
+    (n_de, n_dr) row-major table, ``work`` preallocated buffers, so only the memory layout differs.
     """
     k = de.shape[0]
     n_de = table.shape[0]
-    v, iv = lut._row_cells(dr)
+    v, lo_dr = np.empty(k, dtype=F32), np.empty(k, dtype=F32)   # per AP row: small temporaries
+    former_coord(lut, 1, dr.reshape(k), v, lo_dr)
+    iv = lo_dr.astype(np.intp)
     col, slope = work["col"][:n_de * k].reshape(n_de, k), work["slope"][:n_de * k].reshape(n_de, k)
     np.take(table, iv, axis=1, out=col, mode="clip")          # n_de values n_dr apart, per AP
     np.take(table, iv + 1, axis=1, out=slope, mode="clip")
@@ -105,7 +128,7 @@ def former_rows(lut: Any, table: Any, de: Any, dr: Any, out: Any, work: dict[str
     np.subtract(col[1:], col[:-1], out=slope[:-1])
     slope[-1] = 0.0
     fu, lo, g, node = work["fu"], work["lo"], work["g"], work["node"]
-    lut._coord(de, 0, fu, lo)
+    former_coord(lut, 0, de, fu, lo)
     lo *= F32(k)
     lo += work["row_index"][:k]
     node[...] = lo
@@ -245,24 +268,29 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", action="store_true")
     p.add_argument("--rounds", type=int, default=100, help="timed calls per variant (interleaved)")
     args = p.parse_args(argv)
-    from deeplocnet.bench.context import Context
 
-    ctx = Context(quick=False, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-cand-"))
-    configs = [("pf", 3000, 20, 2), ("fs", 3000, 20, 2), ("pf", 3000, 45, 3), ("fs", 3000, 45, 3)]
-    rows = run(configs, ctx.lut, rounds=args.rounds, files=ctx.files)
-    if args.json:
-        print(json.dumps(rows, indent=1))
+    def run() -> int:
+        from deeplocnet.bench.context import Context
+
+        ctx = Context(quick=False, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-cand-"))
+        configs = [("pf", 3000, 20, 2), ("fs", 3000, 20, 2), ("pf", 3000, 45, 3), ("fs", 3000, 45, 3)]
+        rows = run(configs, ctx.lut, rounds=args.rounds, files=ctx.files)
+        if args.json:
+            print(json.dumps(rows, indent=1))
+            return 0
+        print(f"{'id':40} {'runtime':>10} {'candidate':>10} {'speed-up':>9}")
+        for r in rows:
+            extra = f"  same values: {r['same_values']}" if "same_values" in r else ""
+            if "max_err" in r:
+                extra = (f"  table {r['table_mib_runtime']:.2f} -> {r['table_mib']:.2f} MiB, max err "
+                         f"{r['max_err_runtime']:.4f} -> {r['max_err']:.4f}")
+            if "ess_runtime" in r:
+                extra = f"  median ESS {r['ess_runtime']:.0f} -> {r['ess_candidate']:.0f}"
+            print(f"{r['id']:40} {r['runtime_ms']:8.3f}ms {r['candidate_ms']:8.3f}ms "
+                  f"{r['speedup']:8.2f}x{extra}")
         return 0
-    print(f"{'id':40} {'runtime':>10} {'candidate':>10} {'speed-up':>9}")
-    for r in rows:
-        extra = f"  same values: {r['same_values']}" if "same_values" in r else ""
-        if "max_err" in r:
-            extra = (f"  table {r['table_mib_runtime']:.2f} -> {r['table_mib']:.2f} MiB, max err "
-                     f"{r['max_err_runtime']:.4f} -> {r['max_err']:.4f}")
-        if "ess_runtime" in r:
-            extra = f"  median ESS {r['ess_runtime']:.0f} -> {r['ess_candidate']:.0f}"
-        print(f"{r['id']:40} {r['runtime_ms']:8.3f}ms {r['candidate_ms']:8.3f}ms {r['speedup']:8.2f}x{extra}")
-    return 0
+
+    return guarded(p.prog, run)
 
 
 if __name__ == "__main__":

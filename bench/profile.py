@@ -19,6 +19,8 @@ import sys
 import tempfile
 from typing import Any
 
+from deeplocnet.cli_support import guarded
+
 
 def hot_functions() -> list[Any]:
     from deeplocnet.runtime import _base, classifier, fastslam, measurement, particle_filter, weights
@@ -42,48 +44,52 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-lines", action="store_true", help="just run the loop (for py-spy)")
     args = p.parse_args(argv)
 
-    from deeplocnet.bench.context import Context
-    from deeplocnet.bench.scenario import make_scenario
-    from deeplocnet.bench.suite_filters import make_filter
+    def run() -> int:
 
-    ctx = Context(quick=True, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-profile-"))
-    sc = make_scenario(args.aps, args.dim)
-    f = make_filter(args.kind, sc, args.particles, args.mode, ctx.lut)
+        from deeplocnet.bench.context import Context
+        from deeplocnet.bench.scenario import make_scenario
+        from deeplocnet.bench.suite_filters import make_filter
 
-    def step(i: int) -> None:
-        delta, rssi = sc.step(i)
-        f.predict(delta)
-        f.update(rssi)
+        ctx = Context(quick=True, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-profile-"))
+        sc = make_scenario(args.aps, args.dim)
+        f = make_filter(args.kind, sc, args.particles, args.mode, ctx.lut)
 
-    for i in range(20):
-        step(i)
-    if args.no_lines:
+        def step(i: int) -> None:
+            delta, rssi = sc.step(i)
+            f.predict(delta)
+            f.update(rssi)
+
+        for i in range(20):
+            step(i)
+        if args.no_lines:
+            for i in range(args.steps):
+                step(i)
+            return 0
+        try:
+            from line_profiler import LineProfiler
+        except ImportError:
+            print("line_profiler is not installed: pip install -e '.[dev]'", file=sys.stderr)
+            return 2
+        lp = LineProfiler()
+        for fn in hot_functions():
+            lp.add_function(fn)
+        lp.enable_by_count()
         for i in range(args.steps):
             step(i)
+        lp.disable_by_count()
+        buf = io.StringIO()
+        lp.print_stats(stream=buf, output_unit=1e-6, stripzeros=True)
+        for line in buf.getvalue().splitlines():
+            cols = line.split()
+            if cols[:1] and cols[0].isdigit():          # a source line: keep hit lines above the share
+                hit = len(cols) > 5 and cols[1].isdigit()
+                if hit and float(cols[4]) >= args.min_share:
+                    print(line[:160])
+            elif line.startswith(("Total time", "Function")):
+                print(line)
         return 0
-    try:
-        from line_profiler import LineProfiler
-    except ImportError:
-        print("line_profiler is not installed: pip install -e '.[dev]'", file=sys.stderr)
-        return 2
-    lp = LineProfiler()
-    for fn in hot_functions():
-        lp.add_function(fn)
-    lp.enable_by_count()
-    for i in range(args.steps):
-        step(i)
-    lp.disable_by_count()
-    buf = io.StringIO()
-    lp.print_stats(stream=buf, output_unit=1e-6, stripzeros=True)
-    for line in buf.getvalue().splitlines():
-        cols = line.split()
-        if cols[:1] and cols[0].isdigit():          # a source line: keep hit lines above the share
-            hit = len(cols) > 5 and cols[1].isdigit()
-            if hit and float(cols[4]) >= args.min_share:
-                print(line[:160])
-        elif line.startswith(("Total time", "Function")):
-            print(line)
-    return 0
+
+    return guarded(p.prog, run)
 
 
 if __name__ == "__main__":

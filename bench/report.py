@@ -146,9 +146,25 @@ def markdown(report: dict[str, Any]) -> str:
     return "\n\n".join(parts) + "\n"
 
 
-if __name__ == "__main__":
+def main(argv: list[str] | None = None) -> int:
+    """``python -m deeplocnet.bench.report REPORT.json``: the report as markdown on stdout."""
     import json
     import sys
 
-    with open(sys.argv[1], encoding="utf-8") as fh:
-        print(markdown(json.load(fh)), end="")
+    from deeplocnet.cli_support import guarded
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m deeplocnet.bench.report REPORT.json", file=sys.stderr)
+        return 2
+
+    def run() -> int:
+        with open(args[0], encoding="utf-8") as fh:
+            print(markdown(json.load(fh)), end="")
+        return 0
+
+    return guarded("python -m deeplocnet.bench.report", run)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

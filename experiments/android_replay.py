@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.android_stub.bridge import Bridge
+from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.alignment import ate
 from deeplocnet.sites.robot_trial import Trial, load_trial
 
@@ -138,24 +139,28 @@ def main(argv: list[str] | None = None) -> int:
                    help="start in the AP frame (default: uniform over the building)")
     p.add_argument("--measurement-std", type=float, default=None)
     args = p.parse_args(argv)
-    extra: dict[str, Any] = {"odom_rotation_rad": args.rotation_rad}
-    if args.start:
-        extra.update(initial_position=list(args.start), initial_std=3.0)
-    if args.measurement_std:
-        extra["measurement_std"] = args.measurement_std
-    rows = []
-    for every in args.every:
-        runs = [summary(args.building, args.trial, every, args.motion_lines, mode=args.mode,
-                        n_particles=args.n_particles, seed=s, **extra)
-                for s in range(args.seeds)]
-        row = dict(runs[0])
-        row["rmse_m"] = float(np.median([r["rmse_m"] for r in runs]))
-        row["rmse_m_per_seed"] = [round(r["rmse_m"], 3) for r in runs]
-        rows.append(row)
-    json.dump({"trial": args.trial, "mode": args.mode, **extra, "results": rows}, sys.stdout,
-              indent=1)
-    print()
-    return 0
+
+    def run() -> int:
+        extra: dict[str, Any] = {"odom_rotation_rad": args.rotation_rad}
+        if args.start:
+            extra.update(initial_position=list(args.start), initial_std=3.0)
+        if args.measurement_std:
+            extra["measurement_std"] = args.measurement_std
+        rows = []
+        for every in args.every:
+            runs = [summary(args.building, args.trial, every, args.motion_lines, mode=args.mode,
+                            n_particles=args.n_particles, seed=s, **extra)
+                    for s in range(args.seeds)]
+            row = dict(runs[0])
+            row["rmse_m"] = float(np.median([r["rmse_m"] for r in runs]))
+            row["rmse_m_per_seed"] = [round(r["rmse_m"], 3) for r in runs]
+            rows.append(row)
+        json.dump({"trial": args.trial, "mode": args.mode, **extra, "results": rows}, sys.stdout,
+                  indent=1)
+        print()
+        return 0
+
+    return guarded(p.prog, run)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.experiments.localize import LocalizeConfig
 from deeplocnet.experiments.localize_models import resolve_classifier
@@ -199,66 +200,70 @@ def main(argv: list[str] | None = None) -> int:
         q.add_argument("--model", default=None)
         q.add_argument("--out", default="docs/results")
     args = p.parse_args(argv)
-    os.makedirs(args.out, exist_ok=True)
-    if args.what == "splice":
-        names = {"table2": "table2.md", "realistic": "realistic/table2.md", "sz": "sz_study.md",
-                 "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
-                 "demo": "demo.txt", "physical": "physical/table2.md",
-                 "physical_mix": "physical/paired_mix_vs_sc.md",
-                 "odometry_noise": "odometry_noise/table2.md",
-                 "odometry_noise_mix": "odometry_noise/paired_mix_vs_sc.md",
-                 "sc_per_ap": "sc_per_ap/table2.md", "heldout": "heldout/heldout.md",
-                 "heldout_realistic": "heldout_realistic/heldout.md"}
-        blocks = {}
-        for key, rel in names.items():
-            if not os.path.isfile(os.path.join(args.out, rel)):
-                continue
-            with open(os.path.join(args.out, rel)) as fh:
-                text = fh.read()
-            blocks[key] = f"```\n{text.strip()}\n```" if key == "demo" else text
-        with open(args.doc) as fh:
-            doc = fh.read()
-        with open(args.doc, "w") as fh:
-            fh.write(splice(doc, {k: v for k, v in blocks.items() if f"<!-- BEGIN {k} -->" in doc}))
-        print(f"refreshed {args.doc}")
+
+    def run() -> int:
+        os.makedirs(args.out, exist_ok=True)
+        if args.what == "splice":
+            names = {"table2": "table2.md", "realistic": "realistic/table2.md", "sz": "sz_study.md",
+                     "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
+                     "demo": "demo.txt", "physical": "physical/table2.md",
+                     "physical_mix": "physical/paired_mix_vs_sc.md",
+                     "odometry_noise": "odometry_noise/table2.md",
+                     "odometry_noise_mix": "odometry_noise/paired_mix_vs_sc.md",
+                     "sc_per_ap": "sc_per_ap/table2.md", "heldout": "heldout/heldout.md",
+                     "heldout_realistic": "heldout_realistic/heldout.md"}
+            blocks = {}
+            for key, rel in names.items():
+                if not os.path.isfile(os.path.join(args.out, rel)):
+                    continue
+                with open(os.path.join(args.out, rel)) as fh:
+                    text = fh.read()
+                blocks[key] = f"```\n{text.strip()}\n```" if key == "demo" else text
+            with open(args.doc) as fh:
+                doc = fh.read()
+            with open(args.doc, "w") as fh:
+                fh.write(splice(doc, {k: v for k, v in blocks.items() if f"<!-- BEGIN {k} -->" in doc}))
+            print(f"refreshed {args.doc}")
+            return 0
+        if args.what == "replay":
+            t = replay_table(args.data, seeds=args.seeds, model=args.model)
+            replay_figure(t, os.path.join(args.out, "replay_trial1.png"))
+            t.pop("trial")
+            t.pop("clf")
+            md = replay_markdown(t)
+            name = "replay_trial1"
+        elif args.what == "paired":
+            with open(args.table) as fh:
+                cells = json.load(fh)["cells"]
+            cells_b = None
+            if args.table_b is not None:
+                with open(args.table_b) as fh:
+                    cells_b = json.load(fh)["cells"]
+            names = None
+            if args.names is not None:
+                parts = [v.strip() for v in args.names.split(",")]
+                if len(parts) != 2 or not all(parts):
+                    raise ValueError(f"--names == {args.names!r}, must be two labels 'A,B'")
+                names = (parts[0], parts[1])
+            rows = paired(cells, args.a, args.b, cells_b=cells_b, names=names)
+            if not rows:
+                raise ValueError(f"no {args.a} / {args.b} pairs in {args.table}")
+            t = {"rows": rows} if args.table_b is None else {"rows": rows, "table": args.table,
+                                                              "table_b": args.table_b}
+            md = paired_markdown(rows)
+            name = f"paired_{rows[0]['a']}_vs_{rows[0]['b']}"
+        else:
+            t = sz_study(args.layout, args.ini, trials=args.trials, model=args.model, seed=args.seed)
+            md = sz_markdown(t, args.trials)
+            name = "sz_study"
+        with open(os.path.join(args.out, f"{name}.json"), "w") as fh:
+            json.dump(json_clean(t), fh, indent=1)
+        with open(os.path.join(args.out, f"{name}.md"), "w") as fh:
+            fh.write(md + "\n")
+        print(md)
         return 0
-    if args.what == "replay":
-        t = replay_table(args.data, seeds=args.seeds, model=args.model)
-        replay_figure(t, os.path.join(args.out, "replay_trial1.png"))
-        t.pop("trial")
-        t.pop("clf")
-        md = replay_markdown(t)
-        name = "replay_trial1"
-    elif args.what == "paired":
-        with open(args.table) as fh:
-            cells = json.load(fh)["cells"]
-        cells_b = None
-        if args.table_b is not None:
-            with open(args.table_b) as fh:
-                cells_b = json.load(fh)["cells"]
-        names = None
-        if args.names is not None:
-            parts = [v.strip() for v in args.names.split(",")]
-            if len(parts) != 2 or not all(parts):
-                raise SystemExit(f"--names == {args.names!r}, must be two labels 'A,B'")
-            names = (parts[0], parts[1])
-        rows = paired(cells, args.a, args.b, cells_b=cells_b, names=names)
-        if not rows:
-            raise SystemExit(f"no {args.a} / {args.b} pairs in {args.table}")
-        t = {"rows": rows} if args.table_b is None else {"rows": rows, "table": args.table,
-                                                          "table_b": args.table_b}
-        md = paired_markdown(rows)
-        name = f"paired_{rows[0]['a']}_vs_{rows[0]['b']}"
-    else:
-        t = sz_study(args.layout, args.ini, trials=args.trials, model=args.model, seed=args.seed)
-        md = sz_markdown(t, args.trials)
-        name = "sz_study"
-    with open(os.path.join(args.out, f"{name}.json"), "w") as fh:
-        json.dump(json_clean(t), fh, indent=1)
-    with open(os.path.join(args.out, f"{name}.md"), "w") as fh:
-        fh.write(md + "\n")
-    print(md)
-    return 0
+
+    return guarded(p.prog, run)
 
 
 if __name__ == "__main__":

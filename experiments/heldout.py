@@ -25,9 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.extra import paired_difference
 from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.experiments.localize import PRESETS, LocalizeConfig
+from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sim.layout import shared_layouts
 
 
@@ -45,26 +47,33 @@ def fold_lut(fold_dir: str, k: int, out: str, recipe: str, grid: int) -> str:
     return path
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
+def heldout_table(
+    recipes: dict[str, str], layouts_dir: str, *, out: str, folds: int = 4, only: list[str] | None = None,
+    algos: tuple[str, ...] = ALGOS, modes: tuple[str, ...] = ("hc", "sc"), trials: int = 30, seed: int = 1,
+    jobs: int = 2, lut_grid: int = 1025, preset: str = "paper", odometry_noise: bool = True,
+) -> dict[str, Any]:
+    """Per held-out layout and recipe (name -> fold folder), the summaries of the grid cells.
+
+    ``odometry_noise`` applies to the paper preset only (the realistic one has its own).
+    """
     from deeplocnet.train.crossval import layout_folds
 
-    recipes = dict(spec.split("=", 1) for spec in args.fold_dir)
-    files = {lay.stem: (str(lay), str(ini)) for lay, ini in shared_layouts(args.layouts)}
+    files = {lay.stem: (str(lay), str(ini)) for lay, ini in shared_layouts(layouts_dir)}
     names = sorted(files)
-    wanted = set(args.only.split(",")) if args.only else set(names)
-    noise = {"odometry_noise": True} if args.preset == "paper" and not args.no_odometry_noise else {}
-    base = LocalizeConfig.from_preset(args.preset, **noise)
-    cells = grid_cells(dims=(2,), algos=tuple(args.algos.split(",")), modes=tuple(args.modes.split(",")))
-    os.makedirs(args.out, exist_ok=True)
+    wanted = set(only) if only else set(names)
+    noise = {"odometry_noise": True} if preset == "paper" and odometry_noise else {}
+    base = LocalizeConfig.from_preset(preset, **noise)
+    cells = grid_cells(dims=(2,), algos=algos, modes=modes)
+    os.makedirs(out, exist_ok=True)
     table: dict[str, Any] = {}
-    for k, held_out in enumerate(layout_folds(names, args.folds)):
+    for k, held_out in enumerate(layout_folds(names, folds)):
         for name in [n for n in held_out if n in wanted]:
             lay, ini = files[name]
             table[name] = {}
             for recipe, fold_dir in recipes.items():
-                lut = fold_lut(fold_dir, k, args.out, recipe, args.lut_grid)
-                runs = run_grid(lay, ini, base, cells, trials=args.trials, seed=args.seed, model=lut,
-                                jobs=args.jobs, keep_trials=(), progress=False)
+                lut = fold_lut(fold_dir, k, out, recipe, lut_grid)
+                runs = run_grid(lay, ini, base, cells, trials=trials, seed=seed, model=lut,
+                                jobs=jobs, keep_trials=(), progress=False)
                 table[name][recipe] = summarise(runs, paper=False)
                 means = ", ".join(f"{c} {s['rmse_m']['mean']:.2f}" for c, s in table[name][recipe].items())
                 print(f"{name} ({recipe}, fold {k}): {means}", file=sys.stderr)
@@ -96,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--layouts", required=True, help="the folder of .lay/.ini pairs crossval used")
     p.add_argument("--folds", type=int, default=4)
     p.add_argument("--only", default=None, help="comma list of layouts to run (default all)")
-    p.add_argument("--algos", default="pf,fastslam")
+    p.add_argument("--algos", default=",".join(ALGOS))
     p.add_argument("--modes", default="hc,sc")
     p.add_argument("--trials", type=int, default=30)
     p.add_argument("--seed", type=int, default=1)
@@ -109,14 +118,23 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if any("=" not in s for s in args.fold_dir):
         p.error("--fold-dir must be RECIPE=DIR")
-    table = run(args)
-    md = markdown(table, [s.split("=", 1)[0] for s in args.fold_dir])
-    with open(os.path.join(args.out, "heldout.json"), "w") as fh:
-        json.dump(json_clean({"args": vars(args), "table": table}), fh, indent=1)
-    with open(os.path.join(args.out, "heldout.md"), "w") as fh:
-        fh.write(md + "\n")
-    print(md)
-    return 0
+
+    def run() -> int:
+        table = heldout_table(
+            dict(spec.split("=", 1) for spec in args.fold_dir), args.layouts, out=args.out,
+            folds=args.folds, only=args.only.split(",") if args.only else None,
+            algos=tuple(args.algos.split(",")), modes=tuple(args.modes.split(",")), trials=args.trials,
+            seed=args.seed, jobs=args.jobs, lut_grid=args.lut_grid, preset=args.preset,
+            odometry_noise=not args.no_odometry_noise)
+        md = markdown(table, [s.split("=", 1)[0] for s in args.fold_dir])
+        with open(os.path.join(args.out, "heldout.json"), "w") as fh:
+            json.dump(json_clean({"args": vars(args), "table": table}), fh, indent=1)
+        with open(os.path.join(args.out, "heldout.md"), "w") as fh:
+            fh.write(md + "\n")
+        print(md)
+        return 0
+
+    return guarded("python -m deeplocnet.experiments.heldout", run)
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.cli_support import guarded
 from deeplocnet.runtime.pdr import PDR, WEINBERG_K, StepDetector, StepEvent
 from deeplocnet.sites.phone_trace import PhoneTrace, list_traces, load_trace
 
@@ -175,21 +176,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
     ap.add_argument("--per-trace", action="store_true", help="include per-trace rows in the JSON")
     a = ap.parse_args(argv)
-    out: dict[str, Any] = {}
-    for floor in a.floor:
-        rep = evaluate(list_traces(floor), k=a.k)
-        if not a.per_trace:
-            rep.pop("per_trace")
-        out[floor] = rep
-        print(f"{floor}: {rep['traces']} traces, {rep['distance_m']:.0f} m; ratio median "
-              f"{rep['ratio']['median']:.3f} (p10-p90 {rep['ratio']['p10']:.3f}-{rep['ratio']['p90']:.3f}); "
-              f"heading |err| median {rep['heading_err_abs_deg']['median']:.1f} deg "
-              f"({rep['heading_segments']} straight segments), offset median "
-              f"{rep['heading_offset_deg']['median']:.1f} deg; dead reckoning from the first waypoint: "
-              f"mean {rep['dead_reckoning_err_m']['mean']:.1f} m", file=sys.stderr)
-    if a.json:
-        print(json.dumps(out))
-    return 0
+
+    def run() -> int:
+        out: dict[str, Any] = {}
+        for floor in a.floor:
+            rep = evaluate(list_traces(floor), k=a.k)
+            if not a.per_trace:
+                rep.pop("per_trace")
+            out[floor] = rep
+            print(f"{floor}: {rep['traces']} traces, {rep['distance_m']:.0f} m; ratio median "
+                  f"{rep['ratio']['median']:.3f} "
+                  f"(p10-p90 {rep['ratio']['p10']:.3f}-{rep['ratio']['p90']:.3f}); "
+                  f"heading |err| median {rep['heading_err_abs_deg']['median']:.1f} deg "
+                  f"({rep['heading_segments']} straight segments), offset median "
+                  f"{rep['heading_offset_deg']['median']:.1f} deg; dead reckoning from the first waypoint: "
+                  f"mean {rep['dead_reckoning_err_m']['mean']:.1f} m", file=sys.stderr)
+        if a.json:
+            print(json.dumps(out))
+        return 0
+
+    return guarded("python -m deeplocnet.experiments.pdr_eval", run)
 
 
 if __name__ == "__main__":

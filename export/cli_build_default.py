@@ -53,9 +53,9 @@ def run(args: argparse.Namespace) -> int:
     from deeplocnet.export.from_checkpoint import export_files
     from deeplocnet.sim.dataset import load_pairs
     from deeplocnet.train.checkpoint import save_checkpoint
-    from deeplocnet.train.cli_train import fit_nlos_range_into
     from deeplocnet.train.data import describe
     from deeplocnet.train.metrics import json_safe
+    from deeplocnet.train.nlos_range import fit_nlos_range_into
     from deeplocnet.train.trainer import train_classifier
 
     os.makedirs(args.work, exist_ok=True)
@@ -82,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
                             progress=not args.quiet, **recipe)
     ckpt["training"]["build"] = {"data": data, "layouts": args.layouts, "seed": args.seed,
                                  "samples": args.samples, "simulate_args": args.simulate_args}
-    nlos = fit_nlos_range_into(ckpt, pairs, args, quiet=args.quiet)   # mix's learned q, same pairs
+    nlos = None if args.no_nlos_range else fit_nlos_range_into(   # mix's learned q, same pairs
+        ckpt, pairs, max_distance=args.nlos_range_max_distance, seed=args.seed, quiet=args.quiet)
     pt = os.path.join(args.work, "default_model.pt")
     save_checkpoint(ckpt, pt)
     written = export_files(ckpt, npz_out=os.path.join(out_dir, "default_model.npz"),

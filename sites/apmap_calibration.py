@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.cli_support import guarded
 from deeplocnet.runtime.apmap import APMap, normalise_bssid
 
 LOSSES = ("huber", "cauchy", "ls")
@@ -506,32 +507,36 @@ def _main(argv: list[str] | None = None) -> int:
     ap_.add_argument("--losses", default="ls,huber,cauchy,huber-nlos0.5,cauchy-nlos0.7",
                      help="comma-separated; LOSS-nlosK sets nlos_k=K")
     args = ap_.parse_args(argv)
-    paths = trace_paths(args.floor)
-    traces = [load_trace(p) for p in paths]
-    ids = [_trace_id(p) for p in paths]
-    rng = np.random.default_rng(args.seed)
-    fold = rng.permutation(len(paths)) % args.folds
-    out: dict[str, Any] = {}
-    for name in args.losses.split(","):
-        loss, _, nk = name.partition("-nlos")
-        cfg = CalibrationConfig(loss=loss, nlos_k=float(nk) if nk else None)
-        res_all, n_ok, secs = [], [], []
-        for f in range(args.folds):
-            tr = [t for t, k in zip(traces, fold, strict=True) if k != f]
-            te = [t for t, k in zip(traces, fold, strict=True) if k == f]
-            t0 = time.perf_counter()
-            tr_ids = [i for i, k in zip(ids, fold, strict=True) if k != f]
-            amap = fit_apmap(survey_readings(tr, trace_ids=tr_ids), cfg)
-            secs.append(time.perf_counter() - t0)
-            res = residuals(amap, survey_readings(te))
-            res_all.append(res[np.isfinite(res)])
-            n_ok.append(int(amap.usable.sum()))
-        rr = np.concatenate(res_all)
-        out[name] = {"held_out_median_abs_residual_db": float(np.median(np.abs(rr))),
-                     "held_out_mean_residual_db": float(np.mean(rr)), "held_out_readings": int(rr.size),
-                     "bssids_ok_per_fold": n_ok, "fit_seconds_mean": float(np.mean(secs))}
-    print(json.dumps(out, indent=1))
-    return 0
+
+    def run() -> int:
+        paths = trace_paths(args.floor)
+        traces = [load_trace(p) for p in paths]
+        ids = [_trace_id(p) for p in paths]
+        rng = np.random.default_rng(args.seed)
+        fold = rng.permutation(len(paths)) % args.folds
+        out: dict[str, Any] = {}
+        for name in args.losses.split(","):
+            loss, _, nk = name.partition("-nlos")
+            cfg = CalibrationConfig(loss=loss, nlos_k=float(nk) if nk else None)
+            res_all, n_ok, secs = [], [], []
+            for f in range(args.folds):
+                tr = [t for t, k in zip(traces, fold, strict=True) if k != f]
+                te = [t for t, k in zip(traces, fold, strict=True) if k == f]
+                t0 = time.perf_counter()
+                tr_ids = [i for i, k in zip(ids, fold, strict=True) if k != f]
+                amap = fit_apmap(survey_readings(tr, trace_ids=tr_ids), cfg)
+                secs.append(time.perf_counter() - t0)
+                res = residuals(amap, survey_readings(te))
+                res_all.append(res[np.isfinite(res)])
+                n_ok.append(int(amap.usable.sum()))
+            rr = np.concatenate(res_all)
+            out[name] = {"held_out_median_abs_residual_db": float(np.median(np.abs(rr))),
+                         "held_out_mean_residual_db": float(np.mean(rr)), "held_out_readings": int(rr.size),
+                         "bssids_ok_per_fold": n_ok, "fit_seconds_mean": float(np.mean(secs))}
+        print(json.dumps(out, indent=1))
+        return 0
+
+    return guarded("python -m deeplocnet.sites.apmap_calibration", run)
 
 
 if __name__ == "__main__":

@@ -77,6 +77,7 @@ def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
     from deeplocnet.train.checkpoint import save_checkpoint
     from deeplocnet.train.data import describe, select_pairs
     from deeplocnet.train.metrics import json_safe
+    from deeplocnet.train.nlos_range import fit_nlos_range_into
     from deeplocnet.train.trainer import train_classifier
 
     pairs = select_pairs(
@@ -94,7 +95,8 @@ def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
         val_layouts=None if args.val_layouts is None else
         [v.strip() for v in args.val_layouts.split(",") if v.strip()],
         progress=not args.quiet)
-    nlos = fit_nlos_range_into(ckpt, pairs, args, quiet=args.quiet)
+    nlos = None if args.no_nlos_range else fit_nlos_range_into(
+        ckpt, pairs, max_distance=args.nlos_range_max_distance, seed=args.seed, quiet=args.quiet)
     save_checkpoint(ckpt, args.out)
     out: dict[str, Any] = {"out": args.out, "arch": args.arch, "parameters": ckpt["parameters"],
                            "paper_units": ckpt["paper_units"], "temperature": ckpt["temperature"],
@@ -122,27 +124,3 @@ def add_nlos_range_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nlos-range-max-distance", type=float, default=DEFAULT_MAX_DISTANCE,
                         help="fit it on NLOS pairs with de <= this "
                              "(default %(default)g m, the sensing range)")
-
-
-def fit_nlos_range_into(ckpt: dict[str, Any], pairs: Any, args: argparse.Namespace, *,
-                        quiet: bool) -> dict[str, Any] | None:
-    """Fit the NLOS range model on ``pairs`` and store it as ``ckpt["nlos_range"]`` (unless skipped).
-
-    Data it cannot be fitted on (no or too few NLOS pairs) skip it with a note on
-    stderr: the classifier is still worth having.
-    """
-    if args.no_nlos_range:
-        return None
-    from deeplocnet.train.nlos_range import META_KEY, fit_nlos_range
-
-    try:
-        model = fit_nlos_range(pairs, max_distance=args.nlos_range_max_distance, seed=args.seed)
-    except ValueError as exc:
-        print(f"note: no NLOS range model fitted ({exc})", file=sys.stderr)
-        return None
-    ckpt[META_KEY] = model.to_meta()
-    if not quiet:
-        m = ckpt[META_KEY]
-        print(f"NLOS range model: {m['n_pairs']} NLOS pairs within {m['max_distance']:g}, "
-              f"NLL {m['nll']:.4f} (fixed q {m['nll_fixed']:.4f})", file=sys.stderr)
-    return dict(ckpt[META_KEY])

@@ -56,6 +56,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet import __version__
+from deeplocnet.cli_support import guarded
 from deeplocnet.runtime.measurement import MeasurementConfig
 from deeplocnet.runtime.nlos_range import MAX_DEGREE, NLOSRange
 from deeplocnet.runtime.nlos_range import META_KEY as META_KEY
@@ -114,6 +115,27 @@ def fit_nlos_range(pairs: LabelledPairs, *, max_distance: float = DEFAULT_MAX_DI
             "training_data_sha256": pairs.fingerprint(), "seed": int(seed),
             "fitted_by": "deeplocnet.train.nlos_range", "version": __version__}
     return NLOSRange(model.mu, model.log_sigma, model.de_min, model.de_max, tuple(sorted(info.items())))
+
+
+def fit_nlos_range_into(ckpt: dict[str, Any], pairs: LabelledPairs, *,
+                        max_distance: float = DEFAULT_MAX_DISTANCE, seed: int = 0,
+                        quiet: bool = False) -> dict[str, Any] | None:
+    """Fit the NLOS range model on ``pairs`` and store it as ``ckpt["nlos_range"]``; its meta, or None.
+
+    Data it cannot be fitted on (no or too few NLOS pairs) skip it with a note on
+    stderr: the classifier is still worth having (``train`` and ``build-default-model``).
+    """
+    try:
+        model = fit_nlos_range(pairs, max_distance=max_distance, seed=seed)
+    except ValueError as exc:
+        print(f"note: no NLOS range model fitted ({exc})", file=sys.stderr)
+        return None
+    ckpt[META_KEY] = model.to_meta()
+    if not quiet:
+        m = ckpt[META_KEY]
+        print(f"NLOS range model: {m['n_pairs']} NLOS pairs within {m['max_distance']:g}, "
+              f"NLL {m['nll']:.4f} (fixed q {m['nll_fixed']:.4f})", file=sys.stderr)
+    return dict(ckpt[META_KEY])
 
 
 def fit_arrays(de: ArrayLike, y: ArrayLike, *, degree: int = DEFAULT_DEGREE,
@@ -330,14 +352,13 @@ def main(argv: list[str] | None = None) -> int:
     cmds["attach"].add_argument("--checkpoint", required=True, help="model.pt to copy")
     cmds["attach"].add_argument("--out", required=True, help="the copy with nlos_range")
     args = ap.parse_args(argv)
-    try:
+
+    def run() -> int:
         out = _run(args)
-    except (ValueError, OSError) as exc:
-        print(f"nlos_range: error: {exc}", file=sys.stderr)
-        return 2
-    text = json.dumps(out, indent=1)
-    print(text if args.json else _summary(out))
-    return 0
+        print(json.dumps(out, indent=1) if args.json else _summary(out))
+        return 0
+
+    return guarded(ap.prog, run)
 
 
 def _run(args: argparse.Namespace) -> dict[str, Any]:

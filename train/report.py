@@ -15,6 +15,8 @@ import json
 import sys
 from typing import Any
 
+from deeplocnet.cli_support import guarded
+
 HEADER = ("| row | arch | true params | float32 bytes | n | accuracy | balanced acc. | ROC AUC "
           "| ECE | LOS share | numpy ms / 60k |\n"
           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -38,15 +40,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m deeplocnet.train.report")
     ap.add_argument("items", nargs="+", help="LABEL=FILE.json pairs")
     args = ap.parse_args(argv)
-    print(HEADER)
-    for item in args.items:
-        label, sep, path = item.partition("=")
-        if not sep:
-            print(f"report: error: {item!r} is not LABEL=FILE.json", file=sys.stderr)
-            return 2
-        with open(path) as f:
-            print(row(label, json.load(f)))
-    return 0
+
+    def run() -> int:
+        print(HEADER)
+        for item in args.items:
+            label, sep, path = item.partition("=")
+            if not sep:
+                raise ValueError(f"{item!r} is not LABEL=FILE.json")
+            with open(path) as f:
+                print(row(label, json.load(f)))
+        return 0
+
+    return guarded(ap.prog, run)
 
 
 if __name__ == "__main__":

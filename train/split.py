@@ -18,6 +18,7 @@ import sys
 
 import numpy as np
 
+from deeplocnet.cli_support import guarded
 from deeplocnet.sim.dataset import FORMATS, LabelledPairs, load_pairs, save_pairs
 
 
@@ -56,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--train-out", required=True)
     ap.add_argument("--test-out", required=True)
     args = ap.parse_args(argv)
-    try:
+
+    def run() -> int:
         pairs = select_pairs(load_pairs(args.data, args.format), deduplicate_rows=args.deduplicate,
                              max_pairs=args.max_pairs, seed=args.seed)
         layouts = None if args.test_layouts is None else [
@@ -66,14 +68,13 @@ def main(argv: list[str] | None = None) -> int:
         for part, path in ((train, args.train_out), (test, args.test_out)):
             part.source = path
             save_pairs(path, part)
-    except (ValueError, OSError) as exc:
-        print(f"split: error: {exc}", file=sys.stderr)
-        return 2
-    print(json.dumps({"train": {"path": args.train_out, "n": len(train),
-                                "layouts": sorted(set(train.layout.tolist()))},
-                      "test": {"path": args.test_out, "n": len(test),
-                               "layouts": sorted(set(test.layout.tolist()))}}))
-    return 0
+        print(json.dumps({"train": {"path": args.train_out, "n": len(train),
+                                    "layouts": sorted(set(train.layout.tolist()))},
+                          "test": {"path": args.test_out, "n": len(test),
+                                   "layouts": sorted(set(test.layout.tolist()))}}))
+        return 0
+
+    return guarded(ap.prog, run)
 
 
 if __name__ == "__main__":
