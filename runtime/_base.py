@@ -371,7 +371,7 @@ class FilterBase:
         if self._pose is not None:
             extra += self._pose.arrays
         if self.db is not None:
-            extra += [self.db.ref_dbm, self.db.c10n, self.db.var]
+            extra += [self.db.ref_dbm, self.db.c10n, self.db.cn, self.db.var]
         return [self._pos, self._pos_next, self._pos32, self.logw, self.w, self._noise,
                 self._ll, self._ll32, *self._pair, self._idx, self._var32, *extra]
 

@@ -70,6 +70,7 @@ class DbModel:
 
     ref_dbm: NDArray[np.float32]
     c10n: NDArray[np.float32]              # 10 n_j
+    cn: NDArray[np.float32]                # 10 n_j / ln 10: the model in natural logs
     var: NDArray[np.float32]               # db_std_j^2, floored
     dof: float | None                      # Student-t degrees of freedom; None = Gaussian
     nlos_loss_db: float
@@ -84,6 +85,7 @@ class DbModel:
               min_distance_m: float) -> DbModel:
         return cls(
             ref_dbm=ref_dbm.astype(F32), c10n=(10.0 * path_loss_exponent).astype(F32),
+            cn=(10.0 / LN10 * path_loss_exponent).astype(F32),
             var=np.maximum(db_std**2, MIN_DB_VARIANCE).astype(F32), dof=db_dof,
             nlos_loss_db=float(nlos_loss_db), nlos_var=max(float(nlos_db_std) ** 2, MIN_DB_VARIANCE),
             offset_var=(float(offset_std_db) ** 2 if device_offset == "marginal" else None),
@@ -92,7 +94,7 @@ class DbModel:
 
     @property
     def nbytes(self) -> int:
-        return int(self.ref_dbm.nbytes + self.c10n.nbytes + self.var.nbytes)
+        return int(self.ref_dbm.nbytes + self.c10n.nbytes + self.cn.nbytes + self.var.nbytes)
 
     def classifier_range(self, idx: NDArray[np.intp], r: NDArray[np.float64], b_scan: float,
                          ) -> NDArray[np.float32]:
@@ -106,8 +108,8 @@ def residual(model: DbModel, idx: NDArray[np.intp], r: NDArray[np.float64], de: 
              out: NDArray[np.float32]) -> NDArray[np.float32]:
     """``out = r - mu(de)`` per pair, ``de`` ``(k, N)`` metres, ``r`` ``(k,)`` dBm."""
     np.maximum(de, F32(model.min_distance_m), out=out)
-    np.log10(out, out=out)
-    out *= model.c10n[idx][:, None]
+    np.log(out, out=out)                                    # float32 log10 costs 3.4x log here
+    out *= model.cn[idx][:, None]
     out += (r - model.ref_dbm[idx]).astype(F32)[:, None]    # e = r - ref + 10 n log10 d
     return out
 

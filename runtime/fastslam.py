@@ -235,7 +235,7 @@ class FastSLAM(FilterBase):
         np.maximum(h, F32(db.min_distance_m), out=out)
         np.square(out, out=out)
         np.reciprocal(out, out=out)
-        out *= (db.c10n[idx] * F32(-1.0 / db_likelihood.LN10))[:, None]
+        out *= (-db.cn[idx])[:, None]
         np.greater_equal(h, F32(db.min_distance_m), out=u)
         out *= u
         H, ph = self._dir[:, :k], self._ph[:, :k]

@@ -34,6 +34,7 @@ counting grow with the distance travelled, not with the rate at which motion arr
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,11 +54,14 @@ class PoseState:
         self.per_metre = noise == "per_metre"
         self.state = np.zeros((3, n))
         self._next = np.empty((3, n))
-        self._work = np.empty((3, n))     # cos, sin, scale (and noise draws before that)
+        self._work = np.empty((3, n))     # noise draws, products, the prior's fresh draws
+        # s cos(theta), s sin(theta) and theta in float32: float32 cos/sin/exp cost a fifth of
+        # float64's here, and a 6e-8 relative error in a displacement is far below any motion noise
+        self._trig = np.empty((3, n), dtype=np.float32)
 
     @property
     def nbytes(self) -> int:
-        return int(self.state.nbytes + self._next.nbytes + self._work.nbytes)
+        return int(sum(a.nbytes for a in self.arrays))
 
     def init(self, rng: np.random.Generator) -> None:
         """Every particle from the prior."""
@@ -79,8 +83,8 @@ class PoseState:
         self.state, self._next = self._next, self.state
 
     @property
-    def arrays(self) -> list[NDArray[np.float64]]:
-        return [self.state, self._next, self._work]
+    def arrays(self) -> list[NDArray[Any]]:
+        return [self.state, self._next, self._work, self._trig]
 
     def walk(self, rng: np.random.Generator, dist: float) -> None:
         """One predict's random walk; ``dist`` the nominal distance travelled (metres).
@@ -88,7 +92,7 @@ class PoseState:
         Leaves ``s cos(theta)``, ``s sin(theta)`` in the work rows for :meth:`rotate_into`.
         """
         theta, drift, logs = self.state
-        c, s, k = self._work
+        c = self._work[0]
         root_u = math.sqrt(dist) if self.per_metre else 1.0
         hs, ds, ss = self.walk_std
         if hs > 0.0 and root_u > 0.0:
@@ -106,16 +110,20 @@ class PoseState:
             rng.standard_normal(out=c)
             c *= ss * root_u
             logs += c
-        np.exp(logs, out=k)
-        np.cos(theta, out=c)
-        np.sin(theta, out=s)
-        c *= k
-        s *= k                              # c, s = s_n cos, s_n sin
+        c32, s32, t32 = self._trig
+        t32[...] = logs
+        np.exp(t32, out=t32)
+        c32[...] = theta
+        np.sin(c32, out=s32)
+        np.cos(c32, out=c32)
+        c32 *= t32
+        s32 *= t32                          # s_n cos theta_n, s_n sin theta_n
 
     def rotate_into(self, dx: float, dy: float, out_x: NDArray[np.float64],
                     out_y: NDArray[np.float64]) -> None:
         """``out += s R(theta) (dx, dy)`` per particle (after :meth:`walk`)."""
-        c, s, k = self._work
+        c, s = self._trig[0], self._trig[1]
+        k = self._work[0]
         np.multiply(c, dx, out=k)
         out_x += k
         np.multiply(s, dy, out=k)

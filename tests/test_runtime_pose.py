@@ -81,7 +81,7 @@ def test_pose_predict_variants_match_per_particle_loop(dim: int, unit: str,
             f.predict_step(length, h)
             heading = h
         ref_pos, ref_state = loop_predict(pos, state, rng, step, std, POSE_KW, unit == "per_metre")
-        np.testing.assert_allclose(f.particles, ref_pos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(f.particles, ref_pos, rtol=0, atol=1e-5)   # float32 trig
         np.testing.assert_allclose(f.heading_offsets, ref_state, rtol=0, atol=1e-12)
         assert f.heading_reference == pytest.approx((heading + math.pi) % (2 * math.pi) - math.pi)
 
