@@ -38,7 +38,8 @@ class WKNN:
         fp = np.asarray(fingerprints, dtype=np.float64)
         pos = np.asarray(positions, dtype=np.float64)
         if fp.ndim != 2 or fp.shape[1] != len(vocab):
-            raise ValueError(f"fingerprints has shape {fp.shape}, must be (F, {len(vocab)}) (one column per BSSID)")
+            raise ValueError(
+                f"fingerprints has shape {fp.shape}, must be (F, {len(vocab)}) (one column per BSSID)")
         if pos.shape != (fp.shape[0], 2) or not np.all(np.isfinite(pos)):
             raise ValueError(f"positions has shape {pos.shape}, must be finite ({fp.shape[0]}, 2)")
         if fp.shape[0] == 0:

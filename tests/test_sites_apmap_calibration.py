@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -138,3 +139,29 @@ def test_bad_config_and_empty():
         freq=np.zeros(0), cached=np.zeros(0, bool)))
     with pytest.raises(ValueError, match="no usable readings"):
         fit_apmap(survey_readings([empty]))
+
+
+F1 = Path("/work/shared/data/ilc2020/site1/F1")
+
+
+@pytest.mark.skipif(not F1.is_dir(), reason="site1/F1 data not present")
+def test_cli_calibrate(tmp_path, capsys):
+    import json
+
+    from deeplocnet.sites import cli_calibrate
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+
+    ids = [_trace_id(p) for p in trace_paths(F1)][:3]
+    out = tmp_path / "apmap.json"
+    assert cli_calibrate.main(["--floor", str(F1), "--traces", *ids, "--out", str(out), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    amap = APMap.load(out)
+    assert res["bssids"] == amap.n_aps > 50 and res["traces"] == 3
+    assert sum(res["quality"].values()) == amap.n_aps and res["quality"]["ok"] == int(amap.usable.sum())
+    assert amap.floor == "site1/F1" and amap.meta["trace_ids"] == ids
+    # errors: one line, exit 2
+    assert cli_calibrate.main(["--floor", str(F1), "--traces", "nope", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'nope' is not a trace" in err and "\n" not in err
+    assert cli_calibrate.main(["--floor", str(tmp_path / "none"), "--out", str(out)]) == 2
+    assert "no such folder" in capsys.readouterr().err

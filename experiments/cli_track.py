@@ -1,0 +1,113 @@
+"""``deeplocnet track``: track one phone trace with the runtime (or a baseline) and write the trajectory.
+
+    deeplocnet track --floor site1/F1 --apmap apmap.json --trace FILE [--algo pf|fastslam|pdr|apmodel|wknn]
+        [--start known|unknown] --out traj.csv [--plot traj.png] [--seed S] --json
+
+The trace's own stream drives it: PDR steps and fresh scans in time order, the
+floor's map (``geojson_map.json``) for the filters, the AP map's usable APs
+(``experiments/trace_filters.py``). ``wknn`` fingerprints on the floor's other
+traces (the AP map is not used). ``--out`` is CSV (``t_s,x_m,y_m``) or, ending
+in ``.tum``/``.txt``, TUM. With waypoints in the trace, the JSON carries the
+waypoint errors (``mean_m``, ``median_m``, ``p90_m``, ``n``) as
+``evaluate-traces`` scores them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from deeplocnet.experiments.traces import METHODS, STARTS, TraceEvalConfig
+
+PROG = "deeplocnet track"
+DESCRIPTION = "track a phone trace (PDR steps + WiFi scans) on a floor with a calibrated AP map"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    d = TraceEvalConfig()
+    parser.add_argument("--floor", required=True, help="floor folder (floor_info.json, geojson_map.json)")
+    parser.add_argument("--apmap", required=True, help="AP map JSON (deeplocnet calibrate)")
+    parser.add_argument("--trace", required=True, help="trace file (.txt or .txt.gz)")
+    parser.add_argument("--algo", choices=METHODS, default="pf")
+    parser.add_argument("--start", choices=STARTS, default=d.start)
+    parser.add_argument("--particles", type=int, default=d.n_particles)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", required=True, help="trajectory: .csv (t_s,x_m,y_m) or .tum/.txt (TUM)")
+    parser.add_argument("--plot", default=None, help="PNG: the trajectory and the waypoints over the floor")
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    from deeplocnet.experiments.traces import (
+        build_survey,
+        floor_bounds,
+        load_floor_map,
+        plot_tracks,
+        summary,
+        track_methods,
+        waypoint_errors,
+        write_track,
+    )
+    from deeplocnet.runtime.apmap import APMap
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+    from deeplocnet.sites.phone_trace import load_trace
+
+    floor = Path(args.floor)
+    if not floor.is_dir():
+        raise FileNotFoundError(f"--floor {args.floor}: no such folder")
+    if args.particles < 1:
+        raise ValueError(f"--particles == {args.particles}, must be >= 1")
+    out_path = Path(args.out)
+    if not out_path.parent.is_dir():
+        raise FileNotFoundError(f"--out {args.out}: folder {out_path.parent} does not exist")
+    amap = APMap.load(args.apmap)
+    trace = load_trace(args.trace, require_waypoints=args.start == "known")
+    if args.start == "known" and trace.waypoints.shape[0] == 0:
+        raise ValueError(f"{args.trace}: no waypoints, so no known start (use --start unknown)")
+    bounds = floor_bounds(floor)
+    cfg = TraceEvalConfig(start=args.start, methods=(args.algo,), n_particles=args.particles)
+    floor_map = load_floor_map(floor) if args.algo in ("pf", "fastslam") else None
+    survey = build_survey([], [], cfg, bounds, floor_map, floor=amap.floor, amap=amap)
+    if args.algo == "wknn" or args.start == "unknown":
+        from deeplocnet.experiments.wknn import WKNN
+
+        me = _trace_id(Path(args.trace))
+        others = [load_trace(p) for p in trace_paths(floor) if _trace_id(p) != me]
+        survey.wknn = WKNN.from_traces(others, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
+    if trace.waypoints.shape[0] == 0:   # unknown start without waypoints: time from the first scan
+        t0 = float(trace.wifi.t[0]) if trace.wifi.n_scans else 0.0
+        trace.waypoints = np.array([[t0, *bounds.mean(axis=0)]])
+    tracks, why = track_methods(trace, survey, cfg, np.random.default_rng(args.seed))
+    if args.algo in why:
+        raise ValueError(f"--algo {args.algo}: {why[args.algo]}")
+    track = tracks[args.algo]
+    res = {"algo": args.algo, "trace": _trace_id(Path(args.trace)), "start": args.start, "seed": args.seed,
+           "estimates": int(np.all(np.isfinite(track.xy), axis=1).sum()), "out": write_track(track, out_path)}
+    if trace.waypoints.shape[0] >= 2:
+        fallback = trace.waypoints[0, 1:] if args.start == "known" else bounds.mean(axis=0)
+        e, missing = waypoint_errors(track, trace.waypoints, fallback)
+        res["waypoint_errors"] = {**summary(e), "missing": bool(missing)}
+    if args.plot:
+        res["plot"] = plot_tracks(floor, [{"trace": res["trace"], "fold": "-", "waypoints": trace.waypoints,
+                                           "tracks": {args.algo: track}}], args.plot, bounds)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        err = res.get("waypoint_errors")
+        extra = f"; waypoint error mean {err['mean_m']:.2f} m, median {err['median_m']:.2f} m" if err else ""
+        print(f"{res['out']}: {res['estimates']} estimates ({args.algo}, {args.start} start){extra}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from deeplocnet.cli_support import run_command
+
+    return run_command(PROG, __name__, list(sys.argv[1:] if argv is None else argv), DESCRIPTION)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""The runtime filters on a phone trace: PDR steps + fresh scans in time order, floor map, AP map.
+
+    tr = filter_track(trace, steps, survey, algo="pf", start="known", start_xy=xy0,
+                      n_particles=1000, rng=np.random.default_rng(0))      # a Track
+
+Per trace, with the fold's calibrated map restricted to its usable APs:
+
+* ``ParticleFilter`` (``algo="pf"``) or ``FastSLAM`` (``"fastslam"``, the
+  calibrated positions as the prior map, ``ap_std`` m) with
+  ``likelihood="db"``: each AP's ``ref_dbm``, ``exponent`` and residual std
+  (floored at ``MIN_DB_STD``, then times ``DB_STD_SCALE``: the readings of one
+  scan are not independent, a wall shadows several at once, so the per-AP fit
+  std alone makes the filter too sure), Student-t with ``DB_DOF`` degrees of
+  freedom, the per-scan device offset marginalised (phones differ by several
+  dB); ``pose=True`` (the compass's offset to the map frame, its slow drift,
+  and the walker's step scale are per-particle states); the floor map's walls.
+* Events in time order: each step ``predict_step(length, heading)``, each scan
+  with at least one mapped fresh reading ``update(vector)``; the estimate
+  (weighted mean) is recorded after every event.
+* Known start: the particles start at the first waypoint (``START_STD_M``
+  spread) and events before its time are skipped. Unknown start: uniform over
+  the walkable cells (the filter's global start, tempered), every event used.
+
+The constants below were chosen on site1/F1 only (a handful of settings,
+``docs`` note in the report) and are used unchanged on every floor.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from deeplocnet.runtime.apmap import APMap
+
+ALGOS = ("pf", "fastslam")
+MIN_DB_STD = 4.0        # dB: the fit's robust std of a well-sampled AP is 3-5 dB
+DB_STD_SCALE = 1.5      # inflation for correlated errors within a scan
+DB_DOF = 4.0            # Student-t: NLOS readings 15 dB low must not kill a particle
+START_STD_M = 1.0       # m: the tapped first waypoint is a metre or so off
+MOTION_STD_M = 0.15     # m per step, per axis
+HEADING_STD = 0.03      # rad per sqrt(m): the compass offset wanders indoors (steel, escalators)
+INITIAL_HEADING_STD = 0.25  # rad: the compass-to-map offset at the start (about 15 deg)
+INITIAL_SCALE_STD = 0.1     # log-scale: step length varies about 10 % between walkers
+WALL_PENALTY = 10.0     # log-weight lost for a step into a shop or across a wall
+AP_STD_M = 3.0          # FastSLAM: prior std of a calibrated AP position
+
+
+def filter_options(amap: APMap) -> dict[str, Any]:
+    """The dB likelihood's per-AP arguments from a (usable-only) AP map."""
+    return {
+        "likelihood": "db", "ref_dbm": amap.ref_dbm, "path_loss_exponent": amap.exponent,
+        "db_std": np.maximum(amap.residual_std_db, MIN_DB_STD) * DB_STD_SCALE, "db_dof": DB_DOF,
+        "db_min_distance_m": amap.min_distance_m,
+    }
+
+
+def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArray[np.float64],
+                start_xy: NDArray[np.float64] | None, n_particles: int,
+                rng: np.random.Generator) -> Any:
+    """A ParticleFilter or FastSLAM over ``amap`` (usable APs only), set up as the module says."""
+    from deeplocnet.runtime.fastslam import FastSLAM
+    from deeplocnet.runtime.particle_filter import ParticleFilter
+
+    if algo not in ALGOS:
+        raise ValueError(f"algo == {algo!r}, must be one of {', '.join(ALGOS)}")
+    kw: dict[str, Any] = {
+        **filter_options(amap), "n_particles": n_particles, "mode": "nc", "motion_std": MOTION_STD_M,
+        "pose": True, "heading_std": HEADING_STD, "initial_heading_std": INITIAL_HEADING_STD,
+        "initial_scale_std": INITIAL_SCALE_STD, "seed": rng,
+        "initial_position": start_xy, "initial_std": START_STD_M if start_xy is not None else 0.0,
+    }
+    if floor_map is not None:
+        kw.update(floor_map=floor_map, wall_penalty=WALL_PENALTY)
+    else:
+        kw["bounds"] = bounds
+    if algo == "fastslam":
+        return FastSLAM(amap.positions, ap_std=AP_STD_M, **kw)
+    return ParticleFilter(amap.positions, **kw)
+
+
+def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: str, start: str,
+                 start_xy: NDArray[np.float64], n_particles: int, rng: np.random.Generator) -> Any:
+    """Track one trace (module docstring); returns an ``experiments.traces.Track``."""
+    from deeplocnet.experiments.traces import Track
+
+    amap = survey.amap.select(survey.amap.usable)
+    known = start == "known"
+    t0 = float(trace.waypoints[0, 0])
+    flt = make_filter(amap, algo=algo, floor_map=survey.floor_map, bounds=survey.bounds,
+                      start_xy=start_xy if known else None, n_particles=n_particles, rng=rng)
+    t_scan = np.asarray(trace.wifi.t, dtype=np.float64)
+    z = trace.wifi.matrix(amap.bssids, fresh_only=True) if t_scan.size else np.zeros((0, amap.n_aps))
+    has = np.isfinite(z).any(axis=1)
+    scans = np.flatnonzero(has & ((t_scan >= t0) if known else True))
+    st = steps[steps[:, 0] > t0] if known else steps
+    # merge: (time, kind, index); a scan at the same time as a step comes after it
+    ev_t = np.concatenate([st[:, 0], t_scan[scans]])
+    ev_kind = np.concatenate([np.zeros(st.shape[0], np.intp), np.ones(scans.size, np.intp)])
+    ev_idx = np.concatenate([np.arange(st.shape[0]), scans])
+    order = np.lexsort((ev_kind, ev_t))
+    out_t = np.empty(order.size + 1)
+    out_xy = np.empty((order.size + 1, 2))
+    mean, _ = flt.estimate()
+    out_t[0] = t0 if known else (float(ev_t[order[0]]) if order.size else t0)
+    out_xy[0] = mean[:2]
+    for i, e in enumerate(order, start=1):
+        if ev_kind[e] == 0:
+            s = st[ev_idx[e]]
+            flt.predict_step(float(s[1]), float(s[2]))
+        else:
+            flt.update(z[ev_idx[e]])
+        mean, _ = flt.estimate()
+        out_t[i] = ev_t[e]
+        out_xy[i] = mean[:2]
+    return Track(out_t, out_xy)

@@ -1,0 +1,480 @@
+"""Real phone traces: track one (``deeplocnet track``) and score methods by folds (``evaluate-traces``).
+
+    from deeplocnet.experiments.traces import TraceEvalConfig, evaluate_traces
+    out = evaluate_traces("site1/F1", TraceEvalConfig(folds=5, seed=0))     # the JSON object
+    out["methods"]["wknn"]["mean_m"]
+
+Protocol (issue 14, items 4-5):
+
+* The floor's traces are split into ``folds`` folds at random (``seed``).
+  For each fold the AP map is calibrated on the other folds' traces (all,
+  or ``survey_traces`` of them drawn at random) and every trace of the fold
+  is tracked by every method in ``methods`` on that same survey.
+* Error of a trace: at every waypoint after the first, the distance from the
+  waypoint to the method's estimate interpolated linearly in time at the
+  waypoint's time (clamped to the first/last estimate). A method that gave
+  no estimate for a trace (a trace without a usable scan, say) scores the
+  known start, or the floor's centre with an unknown start; ``missing``
+  counts them.
+* Methods (``METHODS``, declared once; argparse reads it):
+  ``pdr``  - the trace's own steps (``runtime.pdr.PDR``, Weinberg length,
+             heading from the rotation vector, no offset) from the start;
+  ``wknn`` - fingerprinting on the survey (``experiments.wknn``);
+  ``apmodel`` - the per-scan ML position on the calibrated map
+             (``experiments.apmodel``), usable APs only;
+  ``pf``, ``fastslam`` - the runtime filters fed the steps and the fresh
+             scans in time order with the floor map (``experiments.trace_filters``).
+* Start: ``known`` puts PDR and the filters at the first waypoint; with
+  ``unknown`` PDR starts at the first WKNN fix and the filters uniformly
+  over the walkable floor.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from deeplocnet.experiments.apmodel import APModelLocator
+from deeplocnet.experiments.wknn import WKNN
+from deeplocnet.runtime.apmap import APMap
+from deeplocnet.sites.apmap_calibration import (
+    CalibrationConfig,
+    _trace_id,
+    fit_apmap,
+    floor_id,
+    survey_readings,
+    trace_paths,
+)
+
+METHODS = ("pdr", "wknn", "apmodel", "pf", "fastslam")
+STARTS = ("known", "unknown")
+# methods whose estimate depends on the start (the per-scan ones do not)
+_STARTED = ("pdr", "pf", "fastslam")
+
+
+@dataclass(frozen=True)
+class TraceEvalConfig:
+    """Every choice of an evaluation, declared once (the CLI and the JSON ``config`` read it)."""
+
+    folds: int = 5
+    seed: int = 0
+    survey_traces: int | None = None
+    start: str = "known"
+    methods: tuple[str, ...] = METHODS
+    wknn_k: int = 5
+    missing_dbm: float = -100.0
+    apmodel_grid_m: float = 2.0
+    n_particles: int = 1000
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
+
+    def check(self) -> TraceEvalConfig:
+        if isinstance(self.folds, bool) or not isinstance(self.folds, int) or self.folds < 2:
+            raise ValueError(f"folds == {self.folds!r}, must be an integer >= 2")
+        st = self.survey_traces
+        if st is not None and (isinstance(st, bool) or not isinstance(st, int) or st < 1):
+            raise ValueError(f"survey_traces == {self.survey_traces!r}, must be an integer >= 1 (or all)")
+        if self.start not in STARTS:
+            raise ValueError(f"start == {self.start!r}, must be one of {', '.join(STARTS)}")
+        bad = [m for m in self.methods if m not in METHODS]
+        if bad or not self.methods:
+            raise ValueError(f"methods == {','.join(self.methods)!r}, must be some of {', '.join(METHODS)}")
+        self.calibration.check()
+        return self
+
+    def to_json(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["methods"] = list(self.methods)
+        d["calibration"]["exponent_range"] = list(self.calibration.exponent_range)
+        return d
+
+
+@dataclass
+class Track:
+    """A method's estimates: ``t (T,)`` s and ``xy (T, 2)`` m (NaN rows = no estimate at that time)."""
+
+    t: NDArray[np.float64]
+    xy: NDArray[np.float64]
+
+
+# -- scoring -------------------------------------------------------------------------
+
+def waypoint_errors(track: Track, waypoints: NDArray[np.float64], fallback: NDArray[np.float64]
+                    ) -> tuple[NDArray[np.float64], bool]:
+    """Errors ``(K-1,)`` m at waypoints 1..K-1 and whether ``fallback`` ((2,)) had to stand in.
+
+    The estimate is interpolated linearly in time at each waypoint's time,
+    held constant before the first and after the last finite estimate.
+    """
+    wp = waypoints[np.argsort(waypoints[:, 0], kind="stable")]
+    ok = np.all(np.isfinite(track.xy), axis=1) & np.isfinite(track.t)
+    t, xy = track.t[ok], track.xy[ok]
+    tw = wp[1:, 0]
+    if t.size == 0:
+        est = np.broadcast_to(fallback, (tw.size, 2))
+        missing = True
+    else:
+        order = np.argsort(t, kind="stable")
+        t, xy = t[order], xy[order]
+        est = np.column_stack([np.interp(tw, t, xy[:, 0]), np.interp(tw, t, xy[:, 1])])
+        missing = False
+    return np.hypot(est[:, 0] - wp[1:, 1], est[:, 1] - wp[1:, 2]), missing
+
+
+def summary(errors: NDArray[np.float64]) -> dict[str, Any]:
+    """``{"mean_m", "median_m", "p90_m", "n"}`` (NaN-free; ``n`` = 0 gives None values)."""
+    e = errors[np.isfinite(errors)]
+    if e.size == 0:
+        return {"mean_m": None, "median_m": None, "p90_m": None, "n": 0}
+    return {"mean_m": round(float(e.mean()), 4), "median_m": round(float(np.median(e)), 4),
+            "p90_m": round(float(np.percentile(e, 90)), 4), "n": int(e.size)}
+
+
+def fold_assignment(n: int, folds: int, seed: int) -> NDArray[np.intp]:
+    """``(n,)`` fold of each trace: a seeded permutation dealt round-robin (sizes differ by <= 1)."""
+    rng = np.random.default_rng(seed)
+    out = np.empty(n, dtype=np.intp)
+    out[rng.permutation(n)] = np.arange(n) % folds
+    return out
+
+
+# -- the floor -----------------------------------------------------------------------
+
+def floor_bounds(floor_dir: str | Path) -> NDArray[np.float64]:
+    """``[[0, 0], [width, height]]`` m from ``floor_info.json`` (the floor image's extent)."""
+    p = Path(floor_dir) / "floor_info.json"
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no such file (a floor folder holds floor_info.json)")
+    try:
+        info = json.loads(p.read_text(encoding="utf-8"))
+        w = float(info["map_info"]["width"])
+        h = float(info["map_info"]["height"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{p}: field map_info.width/height unreadable ({exc})") from None
+    if not (w > 0 and h > 0 and math.isfinite(w) and math.isfinite(h)):
+        raise ValueError(f"{p}: field map_info == {{'width': {w}, 'height': {h}}}, must be > 0")
+    return np.array([[0.0, 0.0], [w, h]])
+
+
+def load_floor_map(floor_dir: str | Path) -> Any | None:
+    """The floor's walkable map (A's ``sites.floorplans``), or None if that module is not there."""
+    try:
+        from deeplocnet.sites.floorplans import floor_map_from_geojson
+    except ImportError:
+        return None
+    return floor_map_from_geojson(floor_dir)
+
+
+# -- methods ---------------------------------------------------------------------------
+
+def steps_of(trace: Any) -> NDArray[np.float64]:
+    """The trace's PDR steps ``(n, 3)``: t s, length m, heading rad (map frame, no offset)."""
+    from deeplocnet.experiments.pdr_eval import run_pdr
+
+    return run_pdr(trace)[1]
+
+
+def pdr_track(steps: NDArray[np.float64], start_xy: NDArray[np.float64], start_t: float) -> Track:
+    """Dead reckoning from ``start_xy`` at ``start_t``: the steps after it, summed."""
+    s = steps[steps[:, 0] > start_t]
+    dx = s[:, 1] * np.cos(s[:, 2])
+    dy = s[:, 1] * np.sin(s[:, 2])
+    xy = np.vstack([start_xy[None, :], start_xy + np.column_stack([np.cumsum(dx), np.cumsum(dy)])])
+    return Track(np.concatenate([[start_t], s[:, 0]]), xy)
+
+
+@dataclass
+class Survey:
+    """What a fold's survey provides to the methods."""
+
+    amap: APMap
+    wknn: WKNN | None
+    apmodel: APModelLocator | None
+    bounds: NDArray[np.float64]
+    floor_map: Any | None
+    survey_ids: list[str]
+    calibration_s: float
+
+
+def build_survey(traces: Sequence[Any], ids: Sequence[str], cfg: TraceEvalConfig, bounds: NDArray[np.float64],
+                 floor_map: Any | None, floor: str = "", amap: APMap | None = None) -> Survey:
+    """Calibrate on ``traces`` (unless ``amap`` is given) and set up the survey-based methods."""
+    t0 = time.perf_counter()
+    if amap is None:
+        amap = fit_apmap(survey_readings(traces, fresh_only=cfg.calibration.fresh_only, trace_ids=list(ids)),
+                         cfg.calibration, floor=floor)
+    cal_s = time.perf_counter() - t0
+    need_wknn = "wknn" in cfg.methods or (cfg.start == "unknown" and "pdr" in cfg.methods)
+    wk = (WKNN.from_traces(traces, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
+          if need_wknn and len(traces) else None)
+    usable = amap.select(amap.usable)
+    apm = (APModelLocator(usable, bounds, grid_m=cfg.apmodel_grid_m)
+           if "apmodel" in cfg.methods and usable.n_aps > 0 else None)
+    return Survey(amap, wk, apm, bounds, floor_map, list(ids), cal_s)
+
+
+def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.random.Generator,
+                  methods: Sequence[str] | None = None, timing: dict[str, float] | None = None
+                  ) -> tuple[dict[str, Track], dict[str, str]]:
+    """Run ``methods`` on one trace; returns tracks and, for methods that could not run, why.
+
+    ``timing`` (optional) accumulates seconds per method under ``"<method>_s"``.
+    """
+    wp = trace.waypoints
+    start_t = float(wp[0, 0])
+    tracks: dict[str, Track] = {}
+    skipped: dict[str, str] = {}
+    t_scan = np.asarray(trace.wifi.t, dtype=np.float64)
+    want = list(methods or cfg.methods)
+    clock = timing if timing is not None else {}
+
+    def tick(name: str, t0: float) -> None:
+        clock[f"{name}_s"] = clock.get(f"{name}_s", 0.0) + time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    wknn_track = None
+    if survey.wknn is not None and ("wknn" in want or cfg.start == "unknown"):
+        wknn_track = Track(t_scan, survey.wknn.locate(trace.wifi.matrix(survey.wknn.vocab, fresh_only=True))
+                           if t_scan.size else np.zeros((0, 2)))
+    if "wknn" in want and wknn_track is not None:
+        tracks["wknn"] = wknn_track
+    tick("wknn", t0)
+    if "apmodel" in want:
+        t0 = time.perf_counter()
+        if survey.apmodel is None:
+            skipped["apmodel"] = "the AP map has no usable AP"
+        else:
+            z = trace.wifi.matrix(survey.apmodel.amap.bssids, fresh_only=True)
+            tracks["apmodel"] = Track(t_scan, survey.apmodel.locate(z) if t_scan.size else np.zeros((0, 2)))
+        tick("apmodel", t0)
+    t0 = time.perf_counter()
+    steps = steps_of(trace) if any(m in want for m in _STARTED) else np.zeros((0, 3))
+    start_xy = start_position(trace, cfg.start, wknn_track, survey.bounds)
+    if "pdr" in want:
+        tracks["pdr"] = pdr_track(steps, start_xy, start_t)
+    tick("pdr", t0)
+    for algo in ("pf", "fastslam"):
+        if algo not in want:
+            continue
+        t0 = time.perf_counter()
+        try:
+            from deeplocnet.experiments.trace_filters import filter_track
+        except ImportError as exc:
+            skipped[algo] = f"the filter API is not available ({exc})"
+            continue
+        tracks[algo] = filter_track(trace, steps, survey, algo=algo, start=cfg.start,
+                                    start_xy=wp[0, 1:].copy(), n_particles=cfg.n_particles, rng=rng)
+        tick(algo, t0)
+    return tracks, skipped
+
+
+def start_position(trace: Any, start: str, wknn_track: Track | None, bounds: NDArray[np.float64]
+                   ) -> NDArray[np.float64]:
+    """Known: the first waypoint. Unknown: the first WKNN fix, else the floor's centre."""
+    if start == "known":
+        return np.asarray(trace.waypoints[0, 1:], dtype=np.float64).copy()
+    if wknn_track is not None:
+        ok = np.all(np.isfinite(wknn_track.xy), axis=1)
+        if ok.any():
+            return wknn_track.xy[np.flatnonzero(ok)[0]].copy()
+    return bounds.mean(axis=0)
+
+
+# -- the evaluation ----------------------------------------------------------------------
+
+def evaluate_traces(floor_dir: str | Path, config: TraceEvalConfig | None = None, *,
+                    trace_ids: Sequence[str] | None = None, progress: bool = True,
+                    keep_tracks: int = 0) -> dict[str, Any]:
+    """Folds by trace on one floor; the JSON object of ``evaluate-traces`` (module docstring).
+
+    ``keep_tracks`` > 0 keeps that many traces' tracks (the first of fold 0,
+    1, ...) in ``out["_tracks"]`` for plots (not JSON; the CLI pops it).
+    """
+    from deeplocnet.sites.phone_trace import load_trace
+
+    cfg = (config or TraceEvalConfig()).check()
+    t_start = time.perf_counter()
+    bounds = floor_bounds(floor_dir)
+    paths = trace_paths(floor_dir, trace_ids)
+    traces, ids, bad = [], [], []
+    for p in _progress(paths, progress, "read traces"):
+        try:
+            tr = load_trace(p)
+        except ValueError as exc:  # TraceFormatError: nothing usable in that file
+            bad.append(f"{p.name}: {exc}")
+            continue
+        if tr.waypoints.shape[0] < 2:
+            bad.append(f"{p.name}: fewer than 2 waypoints")
+            continue
+        traces.append(tr)
+        ids.append(_trace_id(p))
+    if len(traces) < cfg.folds:
+        raise ValueError(f"{floor_dir}: {len(traces)} usable traces, fewer than folds == {cfg.folds}")
+    floor_map = load_floor_map(floor_dir) if any(m in cfg.methods for m in ("pf", "fastslam")) else None
+    fold = fold_assignment(len(traces), cfg.folds, cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    errors: dict[str, list[NDArray[np.float64]]] = {m: [] for m in cfg.methods}
+    missing = dict.fromkeys(cfg.methods, 0)
+    skipped: dict[str, str] = {}
+    per_trace: list[dict[str, Any]] = []
+    kept: list[dict[str, Any]] = []
+    timing = {"calibrate_s": 0.0, **{f"{m}_s": 0.0 for m in cfg.methods}}
+    bar = _bar(len(traces), progress)
+    floor = floor_id(floor_dir)
+    for f in range(cfg.folds):
+        train = np.flatnonzero(fold != f)
+        if cfg.survey_traces is not None and cfg.survey_traces < train.size:
+            train = np.sort(rng.choice(train, size=cfg.survey_traces, replace=False))
+        survey = build_survey([traces[i] for i in train], [ids[i] for i in train], cfg, bounds,
+                              floor_map, floor)
+        timing["calibrate_s"] += survey.calibration_s
+        for i in np.flatnonzero(fold == f):
+            tr = traces[i]
+            row: dict[str, Any] = {"trace": ids[i], "fold": f, "waypoints": int(tr.waypoints.shape[0] - 1)}
+            tracks, why = track_methods(tr, survey, cfg, rng, timing=timing)
+            skipped.update(why)
+            for m in cfg.methods:
+                if m not in tracks:
+                    continue
+                fallback = tr.waypoints[0, 1:] if cfg.start == "known" else bounds.mean(axis=0)
+                e, miss = waypoint_errors(tracks[m], tr.waypoints, fallback)
+                missing[m] += int(miss)
+                errors[m].append(e)
+                row[m] = round(float(e.mean()), 3)
+            per_trace.append(row)
+            if len(kept) < keep_tracks and not any(k["fold"] == f for k in kept):
+                kept.append({"trace": ids[i], "fold": f, "waypoints": tr.waypoints, "tracks": tracks})
+            bar.update(1)
+    bar.close()
+    methods_out: dict[str, Any] = {}
+    for m in cfg.methods:
+        if m in skipped and not errors[m]:
+            continue
+        e = np.concatenate(errors[m]) if errors[m] else np.zeros(0)
+        methods_out[m] = {**summary(e), "missing_traces": missing[m]}
+    out: dict[str, Any] = {
+        "methods": methods_out,
+        "traces": len(traces),
+        "waypoints": int(sum(tr.waypoints.shape[0] - 1 for tr in traces)),
+        "config": {**cfg.to_json(), "floor": floor, "floor_dir": str(floor_dir)},
+        "skipped_methods": skipped,
+        "bad_traces": bad,
+        "per_trace": per_trace,
+        "seconds": {k: round(v, 2) for k, v in timing.items()} | {
+            "total_s": round(time.perf_counter() - t_start, 2)},
+    }
+    if keep_tracks:
+        out["_tracks"] = kept
+        out["_errors"] = {m: np.concatenate(v) for m, v in errors.items() if v}
+    return out
+
+
+def _progress(items: Sequence[Any], on: bool, desc: str) -> Any:
+    if not on:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, file=sys.stderr, leave=False)
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _bar(total: int, on: bool) -> Any:
+    if not on:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="track traces", file=sys.stderr)
+
+
+# -- plots ---------------------------------------------------------------------------------
+
+def plot_cdf(errors: dict[str, NDArray[np.float64]], path: str | Path, title: str = "") -> str:
+    """Error CDF per method (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for m, e in errors.items():
+        e = np.sort(e[np.isfinite(e)])
+        if e.size:
+            ax.plot(e, np.arange(1, e.size + 1) / e.size, label=f"{m} (mean {e.mean():.1f} m)")
+    ax.set_xlabel("waypoint error (m)")
+    ax.set_ylabel("fraction of waypoints")
+    ax.set_xlim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return str(path)
+
+
+def plot_tracks(floor_dir: str | Path, kept: Sequence[dict[str, Any]], path: str | Path,
+                bounds: NDArray[np.float64] | None = None) -> str:
+    """A few traces' tracks over ``floor_image.png`` with their waypoints (PNG, one panel each)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    b = floor_bounds(floor_dir) if bounds is None else bounds
+    img_path = Path(floor_dir) / "floor_image.png"
+    img = plt.imread(img_path) if img_path.is_file() else None
+    n = max(len(kept), 1)
+    fig, axes = plt.subplots(1, n, figsize=(5.5 * n, 4.5), squeeze=False)
+    for ax, k in zip(axes[0], kept, strict=False):
+        if img is not None:
+            ax.imshow(img, extent=(b[0, 0], b[1, 0], b[0, 1], b[1, 1]), origin="upper", alpha=0.6)
+        wp = k["waypoints"]
+        ax.plot(wp[:, 1], wp[:, 2], "k.-", lw=2, label="waypoints")
+        for m, tr in k["tracks"].items():
+            ok = np.all(np.isfinite(tr.xy), axis=1)
+            ax.plot(tr.xy[ok, 0], tr.xy[ok, 1], "-", lw=1, label=m)
+        ax.set_title(f"{k['trace'][:10]}… (fold {k['fold']})")
+        # zoom on the walk: its waypoints and estimates, padded 10 m, within the floor
+        pts = np.vstack([wp[:, 1:]] + [t.xy[np.all(np.isfinite(t.xy), axis=1)] for t in k["tracks"].values()])
+        lo = np.maximum(pts.min(axis=0) - 10.0, b[0])
+        hi = np.minimum(pts.max(axis=0) + 10.0, b[1])
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def write_track(track: Track, path: str | Path) -> str:
+    """Write a track as CSV (``t_s,x_m,y_m``) or, for ``.tum``/``.txt``, TUM (``t x y z qx qy qz qw``)."""
+    p = Path(path)
+    ok = np.all(np.isfinite(track.xy), axis=1)
+    t, xy = track.t[ok], track.xy[ok]
+    with open(p, "w", encoding="utf-8") as f:
+        if p.suffix.lower() in (".tum", ".txt"):
+            for ti, (x, y) in zip(t.tolist(), xy.tolist(), strict=True):
+                f.write(f"{ti:.3f} {x:.4f} {y:.4f} 0 0 0 0 1\n")
+        else:
+            f.write("t_s,x_m,y_m\n")
+            for ti, (x, y) in zip(t.tolist(), xy.tolist(), strict=True):
+                f.write(f"{ti:.3f},{x:.4f},{y:.4f}\n")
+    return str(p)
+

@@ -1,0 +1,78 @@
+"""``deeplocnet calibrate``: fit an AP map from a floor's survey traces.
+
+    deeplocnet calibrate --floor site1/F1 [--traces ID ...] --out apmap.json [--json]
+
+Reads ``DIR/path_data_files/*.txt[.gz]`` (all traces, or those named by
+``--traces``: trace ids or file names), fits every BSSID heard in a fresh
+reading (``sites/apmap_calibration.py``) and writes the map (docs/FORMATS.md,
+"AP map"). ``--json`` prints one object: the counts per quality flag, the
+readings and traces used, the in-sample median absolute residual, seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from deeplocnet.runtime.apmap import QUALITY_FLAGS
+from deeplocnet.sites.apmap_calibration import LOSSES, CalibrationConfig, calibrate_floor
+
+PROG = "deeplocnet calibrate"
+DESCRIPTION = "fit an AP map (position, level at 1 m, exponent per BSSID) from survey traces"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    d = CalibrationConfig()
+    parser.add_argument("--floor", required=True, help="floor folder (path_data_files/, floor_info.json)")
+    parser.add_argument("--traces", nargs="+", default=None, metavar="ID",
+                        help="survey traces (ids or file names); default all of the floor")
+    parser.add_argument("--out", required=True, help="AP map JSON to write")
+    parser.add_argument("--loss", choices=LOSSES, default=d.loss, help="robust loss of the fit")
+    parser.add_argument("--min-readings", type=int, default=d.min_readings,
+                        help="fewer fresh readings than this: flagged few_readings")
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    floor = Path(args.floor)
+    if not floor.is_dir():
+        raise FileNotFoundError(f"--floor {args.floor}: no such folder")
+    out_path = Path(args.out)
+    if not out_path.parent.is_dir():
+        raise FileNotFoundError(f"--out {args.out}: folder {out_path.parent} does not exist")
+    cfg = CalibrationConfig(loss=args.loss, min_readings=args.min_readings).check()
+    t0 = time.perf_counter()
+    amap = calibrate_floor(floor, args.traces, cfg, progress=not args.json)
+    amap.save(out_path)
+    counts = Counter(amap.quality)
+    res: dict[str, Any] = {
+        "out": str(out_path), "floor": amap.floor, "bssids": amap.n_aps,
+        "quality": {q: counts.get(q, 0) for q in QUALITY_FLAGS},
+        "traces": amap.meta.get("traces"), "readings": amap.meta.get("readings"),
+        "in_sample_median_abs_residual_db": round(float(amap.meta["in_sample_median_abs_residual_db"]), 3),
+        "seconds": round(time.perf_counter() - t0, 2), "fit_seconds": amap.meta.get("seconds"),
+        "config": amap.meta.get("config"),
+    }
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"{out_path}: {amap.n_aps} BSSIDs, {counts.get('ok', 0)} ok "
+              f"({', '.join(f'{k} {v}' for k, v in counts.items() if k != 'ok')}); "
+              f"{res['readings']} readings of {res['traces']} traces; median |residual| "
+              f"{res['in_sample_median_abs_residual_db']:.2f} dB; {res['seconds']:.1f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from deeplocnet.cli_support import run_command
+
+    return run_command(PROG, __name__, list(sys.argv[1:] if argv is None else argv), DESCRIPTION)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

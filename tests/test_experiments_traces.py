@@ -1,0 +1,121 @@
+"""experiments/wknn.py, apmodel.py, traces.py: WKNN against a brute-force loop; a small real evaluation."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from deeplocnet.experiments.apmodel import APModelLocator
+from deeplocnet.experiments.traces import (
+    TraceEvalConfig,
+    Track,
+    evaluate_traces,
+    fold_assignment,
+    waypoint_errors,
+)
+from deeplocnet.experiments.wknn import EPS_DB, WKNN
+from deeplocnet.runtime.apmap import APMap
+
+F1 = Path(__file__).resolve().parents[2] / "shared" / "data" / "ilc2020" / "site1" / "F1"
+if not F1.is_dir():
+    F1 = Path("/work/shared/data/ilc2020/site1/F1")
+
+
+def _brute_wknn(fp, pos, q, k, missing):
+    out = []
+    for row in q:
+        if np.all(np.isnan(row)):
+            out.append([np.nan, np.nan])
+            continue
+        d = []
+        for f in range(fp.shape[0]):
+            s = 0.0
+            for v in range(fp.shape[1]):
+                a = missing if math.isnan(row[v]) else row[v]
+                b = missing if math.isnan(fp[f, v]) else fp[f, v]
+                s += (a - b) ** 2
+            d.append((math.sqrt(s), f))
+        d.sort()
+        wsum, x, y = 0.0, 0.0, 0.0
+        for dist, f in d[:k]:
+            w = 1.0 / (dist + EPS_DB)
+            wsum += w
+            x += w * pos[f, 0]
+            y += w * pos[f, 1]
+        out.append([x / wsum, y / wsum])
+    return np.array(out)
+
+
+def test_wknn_matches_brute_force():
+    rng = np.random.default_rng(0)
+    fp = rng.uniform(-95, -40, (30, 7))
+    fp[rng.random(fp.shape) < 0.4] = np.nan
+    pos = rng.uniform(0, 50, (30, 2))
+    q = rng.uniform(-95, -40, (9, 7))
+    q[rng.random(q.shape) < 0.4] = np.nan
+    q[3] = np.nan            # hears nothing: NaN estimate
+    q[4] = np.where(np.isnan(fp[5]), np.nan, fp[5])  # an exact fingerprint: its position dominates
+    model = WKNN(fp, pos, [f"b{i}" for i in range(7)], k=5, missing_dbm=-100.0)
+    got = model.locate(q)
+    ref = _brute_wknn(fp, pos, q, 5, -100.0)
+    np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9)
+    assert np.isnan(got[3]).all()
+    np.testing.assert_allclose(got[4], pos[5], atol=1e-3)
+    with pytest.raises(ValueError, match="k == 0"):
+        WKNN(fp, pos, [f"b{i}" for i in range(7)], k=0)
+
+
+def test_apmodel_finds_noise_free_position():
+    rng = np.random.default_rng(1)
+    m = 12
+    amap = APMap(bssids=[f"b{i}" for i in range(m)], positions=rng.uniform(0, 40, (m, 2)),
+                 ref_dbm=np.full(m, -40.0), exponent=np.full(m, 2.5), residual_std_db=np.full(m, 4.0),
+                 count=np.full(m, 50), quality=["ok"] * m)
+    truth = np.array([[12.3, 7.7], [30.1, 33.3]])
+    z = amap.predict_dbm(truth)
+    z[1, :4] = np.nan
+    z[0, 0] -= 15.0  # one NLOS reading: the Huber loss keeps the fix
+    loc = APModelLocator(amap, [[0, 0], [40, 40]], grid_m=2.0)
+    got = loc.locate(z)
+    err = np.hypot(*(got - truth).T)
+    # exact without noise up to the last patch step (0.125 m); a 15 dB NLOS loss moves it < 1.5 m
+    assert err[1] < 0.1 and err[0] < 1.5, err
+    assert np.isnan(loc.locate(np.full((1, m), np.nan))).all()
+
+
+def test_waypoint_errors_and_folds():
+    wp = np.array([[0.0, 0, 0], [10.0, 10, 0], [20.0, 10, 10]])
+    tr = Track(np.array([0.0, 5.0, 15.0, np.nan]), np.array([[0, 0], [5, 0], [10, 5], [1, 1]], dtype=float))
+    e, miss = waypoint_errors(tr, wp, np.zeros(2))
+    # at t=10: halfway between (5,0) and (10,5) = (7.5, 2.5); at t=20: held at (10, 5)
+    np.testing.assert_allclose(e, [math.hypot(2.5, 2.5), 5.0])
+    assert not miss
+    e2, miss2 = waypoint_errors(Track(np.zeros(0), np.zeros((0, 2))), wp, np.zeros(2))
+    assert miss2 and np.allclose(e2, [10.0, math.hypot(10, 10)])
+    f = fold_assignment(11, 5, 0)
+    assert sorted(np.bincount(f).tolist()) == [2, 2, 2, 2, 3]
+    assert (fold_assignment(11, 5, 0) == f).all()
+
+
+@pytest.mark.skipif(not F1.is_dir(), reason="site1/F1 data not present")
+def test_evaluate_six_real_traces(tmp_path):
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+
+    ids = [_trace_id(p) for p in trace_paths(F1)][:6]
+    t0 = time.perf_counter()
+    out = evaluate_traces(F1, TraceEvalConfig(folds=2, seed=0, methods=("pdr", "wknn", "apmodel")),
+                          trace_ids=ids, progress=False)
+    assert time.perf_counter() - t0 < 60
+    json.dumps(out, allow_nan=False)
+    assert out["traces"] == 6 and out["waypoints"] > 6
+    assert set(out["methods"]) == {"pdr", "wknn", "apmodel"}
+    for m, s in out["methods"].items():
+        assert s["n"] == out["waypoints"], m
+        for key in ("mean_m", "median_m", "p90_m"):
+            assert math.isfinite(s[key]) and 0 < s[key] < 100, (m, key, s[key])
+    assert out["config"]["folds"] == 2 and out["config"]["seed"] == 0
