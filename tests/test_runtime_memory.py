@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime.floormap import FloorMap
 
 KIB, MIB = 1024, 1024 * 1024
 
@@ -109,3 +110,81 @@ def test_fastslam_3d_45_aps_construction_budget(tmp_path: Path) -> None:
     finally:
         tracemalloc.stop()
     assert end - start < 64 * KIB and peak - start < 1 * MIB
+
+
+def office_map() -> FloorMap:
+    """40 m x 40 m at 0.2 m: outer walls and a cross of inner walls with 2 m doors."""
+    occ = np.zeros((200, 200), dtype=bool)
+    occ[[0, -1], :] = True
+    occ[:, [0, -1]] = True
+    occ[100, :] = occ[:, 100] = True
+    occ[100, 40:50] = occ[100, 150:160] = occ[40:50, 100] = occ[150:160, 100] = False
+    return FloorMap(occ, resolution=0.2, origin=(0.0, 0.0))
+
+
+@pytest.mark.parametrize("cls, mode", [(ParticleFilter, "mix"), (FastSLAM, "mix")])
+def test_pose_map_db_2000_steps_do_not_grow_memory(cls: type[ParticleFilter], mode: str,
+                                                   tmp_path: Path) -> None:
+    """Issue 13's filter (pose state, floor map, dB likelihood, a global start over the free
+    cells, tempered) and all three predict forms: the same budgets as the paper's filter."""
+    n_steps, warm = 2000, 20
+    aps, steps, scans = stream(n_steps + warm, 20, seed=1)
+    clf = make_lut(tmp_path / "lut.npz")
+    fm = office_map()
+    f = cls(aps, n_particles=3000, mode=mode, classifier=clf, likelihood="db", pose=True, floor_map=fm,
+            motion_std=0.3, seed=0)
+    bare = cls(aps, n_particles=3000, mode=mode, classifier=clf, likelihood="db", pose=True, seed=0)
+    assert f.nbytes - bare.nbytes == fm.nbytes + 3000   # the map (raster, scratch), the blocked flags
+
+    def step(t: int) -> None:
+        dx, dy = steps[t]
+        if t % 3 == 0:
+            f.predict(steps[t])
+        elif t % 3 == 1:
+            f.predict_odometry(float(np.hypot(dx, dy)), 0.0, 0.05)
+        else:
+            f.predict_step(float(np.hypot(dx, dy)), float(np.arctan2(dy, dx)))
+        f.update(scans[t])
+        f.estimate()
+        f.estimate_heading()
+
+    for t in range(warm):
+        step(t)
+    resamples = f.n_resamples
+    tracemalloc.start()
+    try:
+        start = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        for t in range(warm, warm + n_steps):
+            step(t)
+        end, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    growth, transient = end - start, peak - start
+    print(f"{cls.__name__} 3000x20 {mode} pose+map+db: nbytes {f.nbytes}, growth {growth} B over "
+          f"{n_steps} steps, peak transient {transient} B")
+    assert growth < 256 * KIB
+    assert transient < 3000 * 20 * 4
+    assert f.n_resamples > resamples and f.rejected_readings > 0
+    assert np.all(np.isfinite(f.estimate()[0])) and np.isfinite(f.estimate_heading()[0])
+    if isinstance(f, FastSLAM):
+        means, covs = f.particle_maps()
+        assert np.isfinite(means).all() and np.linalg.eigvalsh(covs).min() > 0
+
+
+def test_pose_map_db_construction_holds_what_nbytes_says(tmp_path: Path) -> None:
+    clf = make_lut(tmp_path / "lut.npz")
+    aps = np.random.default_rng(2).uniform(0, 40, (20, 2))
+    fm = office_map()
+    held = fm.nbytes
+    tracemalloc.start()
+    try:
+        start = tracemalloc.get_traced_memory()[0]
+        fs = FastSLAM(aps, ap_std=1.0, n_particles=3000, mode="mix", classifier=clf, likelihood="db",
+                      pose=True, floor_map=fm, seed=0)
+        end = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    # the map's raster existed before; its scratch was reserved by the filter
+    assert fs.nbytes > held + clf.table.nbytes
+    assert abs((end - start) - (fs.nbytes - clf.table.nbytes - held)) < 64 * KIB
