@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -308,76 +309,16 @@ def random_walk(
     spread as a fraction of ``step``; ``z_step`` the height change sd (m) per
     step in 3D. ``min_length`` (default 4 steps) is the shortest grid path
     accepted for a random goal when the reachable area allows it. A given
-    ``goal`` the start cannot reach raises ``ValueError``.
+    ``goal`` the start cannot reach raises ``ValueError``. The walk is the one
+    :func:`random_walks` steps (``_walk``), for one walker.
     """
     _check_walk(step, noise, z_step, max_steps, tries)
     zr = rx_height_range(lay, dim=dim, level=level, z=z)
     if grid is None:
         grid = WalkGrid(lay, z_range=zr, resolution=resolution)
-    sp, gp, poly = _plan(grid, rng, dim=dim, zr=zr, step=step, start=_point3(start, "start"),
-                         goal=_point3(goal, "goal"), min_length=min_length)
-    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    total = float(cum[-1])
-
-    def at(s: float) -> NDArray[np.float64]:
-        k = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1))
-        f = 0.0 if seg[k] == 0 else (s - cum[k]) / seg[k]
-        out: NDArray[np.float64] = poly[k] + min(max(f, 0.0), 1.0) * (poly[k + 1] - poly[k])
-        return out
-
-    pos = sp.copy()
-    s = 0.0
-    out = [pos.copy()]
-    (bx0, by0), (bx1, by1) = lay.bbox
-    # Invariant: ``pos`` is in plain sight of its anchor ``at(s)`` on the polyline, so
-    # moving back toward the anchor is always possible; any part of a free step is free.
-    while len(out) <= max_steps:
-        if s >= total - 1e-9 and np.linalg.norm(pos[:2] - gp[:2]) <= 1e-9:
-            break
-        s_next = min(s + step, total)
-        anchor = at(s_next)
-        za = pos[2]
-        last = s_next >= total - 1e-9
-        scales = noise * step * (1.0 - np.arange(tries) / tries)
-        off = rng.standard_normal((tries, 2)) * scales[:, None]
-        if last:
-            off[:] = 0.0   # the walk ends on the goal
-        tgt_xy = anchor[None, :] + off
-        tgt_xy[:, 0] = np.clip(tgt_xy[:, 0], bx0, bx1)
-        tgt_xy[:, 1] = np.clip(tgt_xy[:, 1], by0, by1)
-        if dim == 3:
-            cz = _z_candidates(rng, np.asarray(za), (tries,), z_step, zr)
-            if last and np.linalg.norm(pos[:2] - gp[:2]) <= step:
-                cz[:] = gp[2]
-        else:
-            cz = np.full(tries, zr[0])
-        cand = _toward(np.repeat(pos[None], tries, 0), np.column_stack([tgt_xy, cz]), step)
-        anc3 = np.column_stack([np.repeat(anchor[None], tries, 0), cand[:, 2]])
-        ok = grid.free(np.vstack([np.repeat(pos[None], tries, 0), anc3]), np.vstack([cand, cand]))
-        ok = ok[:tries] & ok[tries:]
-        if ok.any():
-            pos = cand[int(np.argmax(ok))]
-            s = s_next
-        else:
-            pos, s = _fallback(grid, pos, s, s_next, cum, at, step)
-        out.append(pos.copy())
-    return np.asarray(out)
-
-
-def _fallback(grid: WalkGrid, pos: NDArray[np.float64], s: float, s_next: float,
-              cum: NDArray[np.float64], at: Callable[[float], NDArray[np.float64]], step: float
-              ) -> tuple[NDArray[np.float64], float]:
-    """No noisy step is free: go to the farthest polyline vertex or point ahead in plain
-    sight, or else back toward the anchor ``at(s)`` (in sight by the invariant)."""
-    za = pos[2]
-    ahead = [s_next] + [float(c) for c in cum[::-1] if s < c < s_next]
-    pts = np.array([[*at(x), za] for x in ahead])
-    vis = grid.free(np.repeat(pos[None], len(ahead), 0), pts)
-    if vis.any():
-        k = int(np.argmax(vis))
-        return _toward(pos, pts[k], step), ahead[k]
-    return _toward(pos, np.array([*at(s), za]), step), s
+    plan = _plan(grid, rng, dim=dim, zr=zr, step=step, start=_point3(start, "start"),
+                 goal=_point3(goal, "goal"), min_length=min_length)
+    return _walk(lay, grid, rng, [plan], _WalkParams(dim, zr, step, noise, z_step, max_steps, tries))[0]
 
 
 def random_walks(
@@ -399,10 +340,11 @@ def random_walks(
 ) -> list[NDArray[np.float64]]:
     """``n`` random walks at once (a list of (T_i, 3) waypoint arrays), stepped in lockstep.
 
-    The same walk as ``random_walk`` (random starts; goals drawn from ``goals``
+    The walk of ``random_walk`` (random starts; goals drawn from ``goals``
     (G, 3) when given, else random), with every walker's step tested in one
-    vectorised call: much faster for datasets. Not draw-for-draw identical to
-    ``random_walk`` with the same generator.
+    vectorised call: much faster for datasets. The same code steps both; the
+    draws differ (all plans are drawn first, then each step's noise for every
+    walker at once), so this is not draw-for-draw ``random_walk`` run n times.
     """
     _check_walk(step, noise, z_step, max_steps, tries)
     if not (isinstance(n, int | np.integer) and n >= 0):
@@ -416,84 +358,156 @@ def random_walks(
                    min_length=min_length) for _ in range(int(n))]
     if not plans:
         return []
-    # Every polyline end to end; walker i's cumulative lengths are shifted by i * big so
-    # one searchsorted finds each walker's segment.
-    polys = [p[2] for p in plans]
-    sizes = np.array([len(p) for p in polys])
-    first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    poly = np.vstack(polys)
-    cums = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-            for p in polys]
-    total = np.array([c[-1] for c in cums])
-    big = 2.0 * float(total.max()) + 10.0
-    key = np.concatenate([c + i * big for i, c in enumerate(cums)])
-    cum_all = np.concatenate(cums)
-    seg_all = np.append(np.linalg.norm(np.diff(poly, axis=0), axis=1), 0.0)
+    return _walk(lay, grid, rng, plans, _WalkParams(dim, zr, step, noise, z_step, max_steps, tries))
 
-    def at(idx: NDArray[np.int64], s: NDArray[np.float64]) -> NDArray[np.float64]:
-        k = np.searchsorted(key, s + idx * big, side="right") - 1
-        k = np.clip(k, first[idx], first[idx] + sizes[idx] - 2)
-        f = np.where(seg_all[k] > 0, (s - cum_all[k]) / np.maximum(seg_all[k], 1e-300), 0.0)
+
+@dataclass(frozen=True)
+class _WalkParams:
+    dim: int
+    zr: tuple[float, float]
+    step: float
+    noise: float
+    z_step: float
+    max_steps: int
+    tries: int
+
+
+class _Polylines:
+    """Every walker's polyline end to end, and the point ``s`` metres along walker ``i``'s.
+
+    Walker i's cumulative lengths are shifted by ``i * big`` so that one
+    searchsorted finds each walker's segment.
+    """
+
+    def __init__(self, polys: list[NDArray[np.float64]]) -> None:
+        self.sizes = np.array([len(p) for p in polys])
+        self.first = np.concatenate([[0], np.cumsum(self.sizes)[:-1]])
+        self.poly = np.vstack(polys)
+        cums = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+                for p in polys]
+        self.total = np.array([c[-1] for c in cums])
+        self.big = 2.0 * float(self.total.max()) + 10.0
+        self.key = np.concatenate([c + i * self.big for i, c in enumerate(cums)])
+        self.cum_all = np.concatenate(cums)
+        self.seg_all = np.append(np.linalg.norm(np.diff(self.poly, axis=0), axis=1), 0.0)
+
+    def at(self, idx: NDArray[np.int64], s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(m, 2): the point ``s[j]`` metres along walker ``idx[j]``'s polyline (clamped to it)."""
+        k = np.searchsorted(self.key, s + idx * self.big, side="right") - 1
+        k = np.clip(k, self.first[idx], self.first[idx] + self.sizes[idx] - 2)
+        seg = self.seg_all[k]
+        f = np.where(seg > 0, (s - self.cum_all[k]) / np.maximum(seg, 1e-300), 0.0)
         f = np.clip(f, 0.0, 1.0)[:, None]
-        out: NDArray[np.float64] = poly[k] + f * (poly[k + 1] - poly[k])
+        out: NDArray[np.float64] = self.poly[k] + f * (self.poly[k + 1] - self.poly[k])
         return out
 
+    def cum(self, i: int) -> NDArray[np.float64]:
+        """Walker ``i``'s cumulative lengths at its polyline's vertices."""
+        lo = int(self.first[i])
+        out: NDArray[np.float64] = self.cum_all[lo:lo + int(self.sizes[i])]
+        return out
+
+
+def _walk(lay: Layout, grid: WalkGrid, rng: np.random.Generator,
+          plans: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]],
+          prm: _WalkParams) -> list[NDArray[np.float64]]:
+    """Step every planned walker (start, goal, polyline) to its goal, in lockstep (module doc).
+
+    Invariant: a walker is in plain sight of its anchor on the polyline, so moving back
+    toward the anchor is always possible; any part of a free step is free.
+    """
+    lines = _Polylines([p[2] for p in plans])
     goal_pts = np.array([p[1] for p in plans])
     pos = np.array([p[0] for p in plans])
     s = np.zeros(len(plans))
     paths: list[list[NDArray[np.float64]]] = [[q.copy()] for q in pos]
     active = np.arange(len(plans))
-    (bx0, by0), (bx1, by1) = lay.bbox
-    scales = noise * step * (1.0 - np.arange(tries) / tries)
     while active.size:
-        a = active
-        done = (s[a] >= total[a] - 1e-9) & (np.linalg.norm(pos[a, :2] - goal_pts[a, :2], axis=1)
-                                             <= 1e-9)
-        done |= np.array([len(paths[i]) > max_steps for i in a])
-        a = a[~done]
+        a = active[~_finished(active, s, pos, goal_pts, lines.total, paths, prm.max_steps)]
         if not a.size:
             break
-        m = a.size
-        s_next = np.minimum(s[a] + step, total[a])
-        anchor = at(a, s_next)                                              # (m, 2)
-        last = s_next >= total[a] - 1e-9
-        off = rng.standard_normal((m, tries, 2)) * scales[None, :, None]
-        off[last] = 0.0                                                     # end on the goal
-        tgt = anchor[:, None, :] + off
-        tgt[..., 0] = np.clip(tgt[..., 0], bx0, bx1)
-        tgt[..., 1] = np.clip(tgt[..., 1], by0, by1)
-        if dim == 3:
-            cz = _z_candidates(rng, pos[a, 2:3], (m, tries), z_step, zr)
-            near = last & (np.linalg.norm(pos[a, :2] - goal_pts[a, :2], axis=1) <= step)
-            cz[near] = goal_pts[a[near], 2:3]
-        else:
-            cz = np.full((m, tries), zr[0])
-        frm = np.repeat(pos[a][:, None, :], tries, axis=1)
-        cand = _toward(frm, np.concatenate([tgt, cz[..., None]], axis=2), step)
-        anc3 = np.concatenate([np.repeat(anchor[:, None, :], tries, axis=1), cand[..., 2:3]], axis=2)
-        p_all = np.concatenate([frm.reshape(-1, 3), anc3.reshape(-1, 3)])
-        q_all = np.concatenate([cand.reshape(-1, 3), cand.reshape(-1, 3)])
-        ok = grid.free(p_all, q_all).reshape(2, m, tries)
-        ok = ok[0] & ok[1]
+        s_next = np.minimum(s[a] + prm.step, lines.total[a])
+        anchor = lines.at(a, s_next)                                        # (m, 2)
+        last = s_next >= lines.total[a] - 1e-9
+        frm, cand = _candidates(lay, rng, pos[a], anchor, last, goal_pts[a], prm)
+        ok = _free_candidates(grid, frm, anchor, cand)
         has = ok.any(axis=1)
         pick = np.argmax(ok, axis=1)
         win = a[has]
         pos[win] = cand[np.flatnonzero(has), pick[has]]
         s[win] = s_next[has]
-        for j in np.flatnonzero(~has):                  # rare: the single-walker fallback
+        for j in np.flatnonzero(~has):                  # rare: no noisy step is free
             i = int(a[j])
-            lo, hi = int(first[i]), int(first[i] + sizes[i])
-            c_i = cum_all[lo:hi]
 
             def at_i(x: float, i: int = i) -> NDArray[np.float64]:
-                return at(np.array([i]), np.array([x]))[0]
+                return lines.at(np.array([i]), np.array([x]))[0]
 
-            pos[i], s[i] = _fallback(grid, pos[i].copy(), float(s[i]), float(s_next[j]), c_i,
-                                     at_i, step)
+            pos[i], s[i] = _fallback(grid, pos[i].copy(), float(s[i]), float(s_next[j]), lines.cum(i),
+                                     at_i, prm.step)
         for i in a:
             paths[i].append(pos[i].copy())
         active = a
     return [np.asarray(p_) for p_ in paths]
+
+
+def _finished(a: NDArray[np.int64], s: NDArray[np.float64], pos: NDArray[np.float64],
+              goal_pts: NDArray[np.float64], total: NDArray[np.float64],
+              paths: list[list[NDArray[np.float64]]], max_steps: int) -> NDArray[np.bool_]:
+    """(m,) True for walkers ``a`` standing on their goal at the polyline's end, or out of steps."""
+    done = (s[a] >= total[a] - 1e-9) & (np.linalg.norm(pos[a, :2] - goal_pts[a, :2], axis=1) <= 1e-9)
+    done |= np.array([len(paths[i]) > max_steps for i in a])
+    out: NDArray[np.bool_] = done
+    return out
+
+
+def _candidates(lay: Layout, rng: np.random.Generator, pos: NDArray[np.float64], anchor: NDArray[np.float64],
+                last: NDArray[np.bool_], goal: NDArray[np.float64], prm: _WalkParams,
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(from, candidates), each (m, tries, 3): ``tries`` noisy steps toward each anchor, the noise
+    shrinking with the try (none on the last step: the walk ends on the goal)."""
+    m, tries = pos.shape[0], prm.tries
+    scales = prm.noise * prm.step * (1.0 - np.arange(tries) / tries)
+    off = rng.standard_normal((m, tries, 2)) * scales[None, :, None]
+    off[last] = 0.0
+    tgt = anchor[:, None, :] + off
+    (bx0, by0), (bx1, by1) = lay.bbox
+    tgt[..., 0] = np.clip(tgt[..., 0], bx0, bx1)
+    tgt[..., 1] = np.clip(tgt[..., 1], by0, by1)
+    if prm.dim == 3:
+        cz = _z_candidates(rng, pos[:, 2:3], (m, tries), prm.z_step, prm.zr)
+        near = last & (np.linalg.norm(pos[:, :2] - goal[:, :2], axis=1) <= prm.step)
+        cz[near] = goal[near, 2:3]
+    else:
+        cz = np.full((m, tries), prm.zr[0])
+    frm = np.repeat(pos[:, None, :], tries, axis=1)
+    return frm, _toward(frm, np.concatenate([tgt, cz[..., None]], axis=2), prm.step)
+
+
+def _free_candidates(grid: WalkGrid, frm: NDArray[np.float64], anchor: NDArray[np.float64],
+                     cand: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """(m, tries) True where the step from ``frm`` is free and the anchor stays in sight."""
+    m, tries = cand.shape[:2]
+    anc3 = np.concatenate([np.repeat(anchor[:, None, :], tries, axis=1), cand[..., 2:3]], axis=2)
+    p_all = np.concatenate([frm.reshape(-1, 3), anc3.reshape(-1, 3)])
+    q_all = np.concatenate([cand.reshape(-1, 3), cand.reshape(-1, 3)])
+    ok = grid.free(p_all, q_all).reshape(2, m, tries)
+    out: NDArray[np.bool_] = ok[0] & ok[1]
+    return out
+
+
+def _fallback(grid: WalkGrid, pos: NDArray[np.float64], s: float, s_next: float,
+              cum: NDArray[np.float64], at: Callable[[float], NDArray[np.float64]], step: float
+              ) -> tuple[NDArray[np.float64], float]:
+    """No noisy step is free: go to the farthest polyline vertex or point ahead in plain
+    sight, or else back toward the anchor ``at(s)`` (in sight by the invariant)."""
+    za = pos[2]
+    ahead = [s_next] + [float(c) for c in cum[::-1] if s < c < s_next]
+    pts = np.array([[*at(x), za] for x in ahead])
+    vis = grid.free(np.repeat(pos[None], len(ahead), 0), pts)
+    if vis.any():
+        k = int(np.argmax(vis))
+        return _toward(pos, pts[k], step), ahead[k]
+    return _toward(pos, np.array([*at(s), za]), step), s
 
 
 def random_positions(

@@ -109,3 +109,17 @@ def test_batched_walks_obey_the_same_rules(shared_data: Path, dim: int) -> None:
     b = random_walks(lay, 5, np.random.default_rng(1), dim=dim, grid=grid, goals=goals)
     assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
     assert random_walks(lay, 0, rng) == []
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_walker_in_lockstep_is_the_single_walk(shared_data: Path, dim: int) -> None:
+    """One walk (issue 15): random_walks of one walker draws what random_walk draws, in order."""
+    from deeplocnet.sim.trajectory import random_walks
+
+    lay = load_layout(shared_data / "layouts" / "TA-Office.lay", shared_data / "layouts" / "TA-Office.ini")
+    grid = WalkGrid(lay, z_range=rx_height_range(lay, dim=dim))
+    for seed in range(3):
+        (batch,) = random_walks(lay, 1, np.random.default_rng(seed), dim=dim, grid=grid)
+        single = random_walk(lay, np.random.default_rng(seed), dim=dim, grid=grid)
+        assert len(single) > 2
+        np.testing.assert_array_equal(batch, single)
