@@ -276,6 +276,9 @@ def load_layout(
     ``ini_path=None`` looks for ``NAME.ini`` beside the ``.lay``; without one
     the layout has no APs. ``slab_loss_db`` overrides the loss (dB, at every
     frequency) of named slabs. ``max_storey_m`` caps a storey's height.
+    Steps: points, the file's own slabs and materials, segments (slabs not in
+    the file from ``slabDB.ini``), the materials they use (``matDB.ini``, then
+    the nominal table), doors, bounding box, storeys, then the APs.
     """
     lay = os.fspath(lay_path)
     if not os.path.isfile(lay):
@@ -286,126 +289,21 @@ def load_layout(
     for sec in ("points", "segments"):
         if not cp.has_section(sec):
             raise LayoutError(f"{lay}: [{sec}]: missing section")
-    name = Path(lay).stem
     notes: list[str] = []
-
-    points: dict[int, tuple[float, float]] = {}
-    for key, raw in cp["points"].items():
-        try:
-            pid = int(key)
-        except ValueError:
-            raise _bad(lay, "points", key, raw, "point ids must be integers") from None
-        points[pid] = _pair(lay, "points", key, raw, _literal(lay, "points", key, raw), "a point")
-
+    points = _read_points(lay, cp)
     # Slabs: the layout's own, then slabDB.ini; materials: own, then matDB.ini.
     dbd = os.fspath(db_dir) if db_dir is not None else os.path.dirname(os.path.abspath(lay))
-    slabs: dict[str, Slab] = {}
-    if cp.has_section("slabs"):
-        for key, raw in cp["slabs"].items():
-            slabs[key] = _parse_slab(lay, key, raw, _literal(lay, "slabs", key, raw))
-    props: dict[str, tuple[complex, float]] = {}
-    if cp.has_section("materials"):
-        for key, raw in cp["materials"].items():
-            props[key.upper()] = _material(lay, "materials", key, raw,
-                                           _literal(lay, "materials", key, raw))
-
-    xy, zz, slab_names, opening, door, ids = [], [], [], [], [], []
-    transition: list[bool] = []
-    db_slabs: dict[str, Slab] | None = None
-    for key, raw in cp["segments"].items():
-        v = _literal(lay, "segments", key, raw)
-        if not isinstance(v, dict):
-            raise _bad(lay, "segments", key, raw, "must be a dict with 'name', 'connect' and 'z'")
-        try:
-            sid = int(key)
-        except ValueError:
-            raise _bad(lay, "segments", key, raw, "segment ids must be integers") from None
-        sname = v.get("name")
-        if not isinstance(sname, str):
-            raise _bad(lay, "segments", key, raw, "'name' (the slab) must be a string")
-        conn = v.get("connect")
-        if (not isinstance(conn, list | tuple) or len(conn) != 2
-                or not all(isinstance(c, int) and not isinstance(c, bool) for c in conn)):
-            raise _bad(lay, "segments", key, raw, "'connect' must be two point ids")
-        for c in conn:
-            if c not in points:
-                raise _bad(lay, "segments", key, raw, f"'connect' names point {c}, not in [points]")
-        if "z" not in v:
-            raise _bad(lay, "segments", key, raw, "'z' (zmin, zmax) is missing")
-        z0, z1 = _pair(lay, "segments", key, raw, v["z"], "'z'")
-        if z1 < z0:
-            raise _bad(lay, "segments", key, raw, f"'z' has zmax {z1} < zmin {z0}")
-        if sname not in slabs:
-            if db_slabs is None:
-                dbp = os.path.join(dbd, "slabDB.ini")
-                db_slabs = _slab_db(dbp) if os.path.isfile(dbp) else {}
-            if sname not in db_slabs:
-                raise _bad(lay, "segments", key, raw,
-                           f"slab {sname!r} is not in [slabs] nor in {os.path.join(dbd, 'slabDB.ini')}")
-            slabs[sname] = db_slabs[sname]
-        p, q = points[conn[0]], points[conn[1]]
-        if p == q:
-            notes.append(f"segment {key} has zero length; skipped")
-            continue
-        xy.append((p, q))
-        zz.append((z0, z1))
-        slab_names.append(sname)
-        opening.append(mat.is_opening(slabs[sname].materials))
-        transition.append(bool(v.get("transition", False)))
-        door.append(bool(v.get("transition", False)) or "DOOR" in sname.upper())
-        ids.append(sid)
-
-    # Materials the slabs use: own, then matDB.ini, then the nominal table.
-    used = {m.upper() for s in set(slab_names) for m in slabs[s].materials}
-    missing = sorted(m for m in used if m not in props and m not in mat.NOMINAL_LOSS_DB_2G4)
-    if missing:
-        dbp = os.path.join(dbd, "matDB.ini")
-        db = _mat_db(dbp) if os.path.isfile(dbp) else {}
-        for m in missing:
-            if m not in db:
-                raise LayoutError(f"{lay}: [materials] {m}: material used by a slab is not in "
-                                  f"[materials] nor in {dbp}")
-            props[m] = db[m]
-
-    seg_xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2, 2)
-    seg_z = np.asarray(zz, dtype=np.float64).reshape(-1, 2)
-    is_open = np.asarray(opening, dtype=bool)
-    is_door = np.asarray(door, dtype=bool)
-    # A wall stacked with an opening on the same endpoints is a door with a gap (defstr).
-    if is_open.any():
-        open_keys = {tuple(sorted(map(tuple, seg_xy[i].tolist()))) for i in np.flatnonzero(is_open)}
-        for i in np.flatnonzero(~is_open):
-            if tuple(sorted(map(tuple, seg_xy[i].tolist()))) in open_keys:
-                is_door[i] = True
-    if doors_open and is_door.any():
-        is_open = is_open | is_door
-        notes.append("doors_open: doors are openings for radio")
-    if seg_xy.shape[0]:
-        flat = seg_xy.reshape(-1, 2)
-        bbox = np.stack([flat.min(axis=0), flat.max(axis=0)])
-    else:
-        pts = np.asarray(list(points.values()) or [(0.0, 0.0)], dtype=np.float64)
-        bbox = np.stack([pts.min(axis=0), pts.max(axis=0)])
-        notes.append("no walls")
-
-    indoor = None
-    if cp.has_section("indoor"):
-        sec = cp["indoor"]
-        try:
-            zf, zc = float(sec.get("zfloor", "nan")), float(sec.get("zceil", "nan"))
-        except ValueError:
-            raise _bad(lay, "indoor", "zfloor/zceil", f"{sec.get('zfloor')}/{sec.get('zceil')}",
-                       "must be numbers") from None
-        if math.isfinite(zf) and math.isfinite(zc):
-            indoor = (zf, zc)
-            if zc <= zf:
-                notes.append(f"[indoor] zceil {zc} <= zfloor {zf}; storeys taken from the walls")
-    levels = _storeys(seg_z, indoor, max_storey_m)
-
+    slabs, props = _own_slabs_and_materials(lay, cp)
+    segs = _read_segments(lay, cp, points, slabs, dbd, notes)
+    _add_used_materials(lay, slabs, segs.slab_names, props, dbd)
+    seg_xy = np.asarray(segs.xy, dtype=np.float64).reshape(-1, 2, 2)
+    seg_z = np.asarray(segs.z, dtype=np.float64).reshape(-1, 2)
+    is_open, is_door = _openings_and_doors(seg_xy, segs.opening, segs.door, doors_open, notes)
     lay_obj = Layout(
-        name=name, seg_xy=seg_xy, seg_z=seg_z, slab=np.asarray(slab_names, dtype=np.str_),
-        is_opening=is_open, is_door=is_door, seg_id=np.asarray(ids, dtype=np.int64),
-        slabs=slabs, material_props=props, bbox=bbox, levels=levels,
+        name=Path(lay).stem, seg_xy=seg_xy, seg_z=seg_z, slab=np.asarray(segs.slab_names, dtype=np.str_),
+        is_opening=is_open, is_door=is_door, seg_id=np.asarray(segs.ids, dtype=np.int64),
+        slabs=slabs, material_props=props, bbox=_bbox(seg_xy, points, notes),
+        levels=_storeys(seg_z, _indoor(lay, cp, notes), max_storey_m),
         ap_pos=np.zeros((0, 3)), ap_tx_dbm=np.zeros(0), ap_freq_mhz=np.zeros(0), ap_names=[],
         lay_path=lay, notes=notes, slab_loss_override_db=dict(slab_loss_db or {}),
     )
@@ -419,6 +317,161 @@ def load_layout(
     else:
         notes.append("no .ini: no access points")
     return lay_obj
+
+
+def _read_points(lay: str, cp: configparser.ConfigParser) -> dict[int, tuple[float, float]]:
+    """[points]: integer id -> (x, y)."""
+    points: dict[int, tuple[float, float]] = {}
+    for key, raw in cp["points"].items():
+        try:
+            pid = int(key)
+        except ValueError:
+            raise _bad(lay, "points", key, raw, "point ids must be integers") from None
+        points[pid] = _pair(lay, "points", key, raw, _literal(lay, "points", key, raw), "a point")
+    return points
+
+
+def _own_slabs_and_materials(lay: str, cp: configparser.ConfigParser
+                             ) -> tuple[dict[str, Slab], dict[str, tuple[complex, float]]]:
+    """The layout's own [slabs] and [materials] (material names upper-cased)."""
+    slabs: dict[str, Slab] = {}
+    if cp.has_section("slabs"):
+        for key, raw in cp["slabs"].items():
+            slabs[key] = _parse_slab(lay, key, raw, _literal(lay, "slabs", key, raw))
+    props: dict[str, tuple[complex, float]] = {}
+    if cp.has_section("materials"):
+        for key, raw in cp["materials"].items():
+            props[key.upper()] = _material(lay, "materials", key, raw,
+                                           _literal(lay, "materials", key, raw))
+    return slabs, props
+
+
+@dataclass
+class _Segments:
+    """The walls kept, in file order (zero-length segments dropped)."""
+
+    xy: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
+    z: list[tuple[float, float]] = field(default_factory=list)
+    slab_names: list[str] = field(default_factory=list)
+    opening: list[bool] = field(default_factory=list)
+    door: list[bool] = field(default_factory=list)
+    ids: list[int] = field(default_factory=list)
+
+
+def _read_segments(lay: str, cp: configparser.ConfigParser, points: dict[int, tuple[float, float]],
+                   slabs: dict[str, Slab], dbd: str, notes: list[str]) -> _Segments:
+    """[segments], each checked; a slab not in ``slabs`` is added from ``dbd``/slabDB.ini."""
+    segs = _Segments()
+    db_slabs: dict[str, Slab] | None = None
+    for key, raw in cp["segments"].items():
+        sid, sname, conn, zspan, v = _parse_segment(lay, key, raw, points)
+        if sname not in slabs:
+            if db_slabs is None:
+                dbp = os.path.join(dbd, "slabDB.ini")
+                db_slabs = _slab_db(dbp) if os.path.isfile(dbp) else {}
+            if sname not in db_slabs:
+                raise _bad(lay, "segments", key, raw,
+                           f"slab {sname!r} is not in [slabs] nor in {os.path.join(dbd, 'slabDB.ini')}")
+            slabs[sname] = db_slabs[sname]
+        p, q = points[conn[0]], points[conn[1]]
+        if p == q:
+            notes.append(f"segment {key} has zero length; skipped")
+            continue
+        segs.xy.append((p, q))
+        segs.z.append(zspan)
+        segs.slab_names.append(sname)
+        segs.opening.append(mat.is_opening(slabs[sname].materials))
+        segs.door.append(bool(v.get("transition", False)) or "DOOR" in sname.upper())
+        segs.ids.append(sid)
+    return segs
+
+
+def _parse_segment(lay: str, key: str, raw: str, points: dict[int, tuple[float, float]]
+                   ) -> tuple[int, str, tuple[int, int], tuple[float, float], dict[str, Any]]:
+    """One [segments] entry: (id, slab name, the two point ids, (zmin, zmax), the dict)."""
+    v = _literal(lay, "segments", key, raw)
+    if not isinstance(v, dict):
+        raise _bad(lay, "segments", key, raw, "must be a dict with 'name', 'connect' and 'z'")
+    try:
+        sid = int(key)
+    except ValueError:
+        raise _bad(lay, "segments", key, raw, "segment ids must be integers") from None
+    sname = v.get("name")
+    if not isinstance(sname, str):
+        raise _bad(lay, "segments", key, raw, "'name' (the slab) must be a string")
+    conn = v.get("connect")
+    if (not isinstance(conn, list | tuple) or len(conn) != 2
+            or not all(isinstance(c, int) and not isinstance(c, bool) for c in conn)):
+        raise _bad(lay, "segments", key, raw, "'connect' must be two point ids")
+    for c in conn:
+        if c not in points:
+            raise _bad(lay, "segments", key, raw, f"'connect' names point {c}, not in [points]")
+    if "z" not in v:
+        raise _bad(lay, "segments", key, raw, "'z' (zmin, zmax) is missing")
+    z0, z1 = _pair(lay, "segments", key, raw, v["z"], "'z'")
+    if z1 < z0:
+        raise _bad(lay, "segments", key, raw, f"'z' has zmax {z1} < zmin {z0}")
+    return sid, sname, (conn[0], conn[1]), (z0, z1), v
+
+
+def _add_used_materials(lay: str, slabs: dict[str, Slab], slab_names: list[str],
+                        props: dict[str, tuple[complex, float]], dbd: str) -> None:
+    """Materials the slabs use: own, then ``dbd``/matDB.ini, then the nominal table."""
+    used = {m.upper() for s in set(slab_names) for m in slabs[s].materials}
+    missing = sorted(m for m in used if m not in props and m not in mat.NOMINAL_LOSS_DB_2G4)
+    if missing:
+        dbp = os.path.join(dbd, "matDB.ini")
+        db = _mat_db(dbp) if os.path.isfile(dbp) else {}
+        for m in missing:
+            if m not in db:
+                raise LayoutError(f"{lay}: [materials] {m}: material used by a slab is not in "
+                                  f"[materials] nor in {dbp}")
+            props[m] = db[m]
+
+
+def _openings_and_doors(seg_xy: NDArray[np.float64], opening: list[bool], door: list[bool],
+                        doors_open: bool, notes: list[str]) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """(is_opening, is_door); a wall stacked with an opening on the same endpoints is a door
+    with a gap (defstr); ``doors_open`` makes the doors openings for radio."""
+    is_open = np.asarray(opening, dtype=bool)
+    is_door = np.asarray(door, dtype=bool)
+    if is_open.any():
+        open_keys = {tuple(sorted(map(tuple, seg_xy[i].tolist()))) for i in np.flatnonzero(is_open)}
+        for i in np.flatnonzero(~is_open):
+            if tuple(sorted(map(tuple, seg_xy[i].tolist()))) in open_keys:
+                is_door[i] = True
+    if doors_open and is_door.any():
+        is_open = is_open | is_door
+        notes.append("doors_open: doors are openings for radio")
+    return is_open, is_door
+
+
+def _bbox(seg_xy: NDArray[np.float64], points: dict[int, tuple[float, float]], notes: list[str]
+          ) -> NDArray[np.float64]:
+    """[[xmin, ymin], [xmax, ymax]] of the walls (of the points when there are none)."""
+    if seg_xy.shape[0]:
+        flat = seg_xy.reshape(-1, 2)
+        return np.stack([flat.min(axis=0), flat.max(axis=0)])
+    pts = np.asarray(list(points.values()) or [(0.0, 0.0)], dtype=np.float64)
+    notes.append("no walls")
+    return np.stack([pts.min(axis=0), pts.max(axis=0)])
+
+
+def _indoor(lay: str, cp: configparser.ConfigParser, notes: list[str]) -> tuple[float, float] | None:
+    """[indoor] (zfloor, zceil) when both are given."""
+    if not cp.has_section("indoor"):
+        return None
+    sec = cp["indoor"]
+    try:
+        zf, zc = float(sec.get("zfloor", "nan")), float(sec.get("zceil", "nan"))
+    except ValueError:
+        raise _bad(lay, "indoor", "zfloor/zceil", f"{sec.get('zfloor')}/{sec.get('zceil')}",
+                   "must be numbers") from None
+    if not (math.isfinite(zf) and math.isfinite(zc)):
+        return None
+    if zc <= zf:
+        notes.append(f"[indoor] zceil {zc} <= zfloor {zf}; storeys taken from the walls")
+    return zf, zc
 
 
 def _load_aps(lay: Layout, ini: str, fix_swapped: bool) -> None:
