@@ -44,7 +44,14 @@ Beyond the paper (issue 13; all off by default, and off they change no number):
   wall; if all die, the recovery rule above, re-scattering over the free
   cells). Soft penalties resample on low ESS, as an update does. Default
   bounds are the map's (x, y); a start without a position is stratified over
-  the free cells. The map acts on x and y only.
+  the free cells. The map acts on x and y only. The default penalty is soft,
+  3 (a crosser keeps e^-3 = 5 % of its weight), measured on a simulated
+  40 m office (four rooms, 2 m doors, odometry drifting 0.86 deg/m and 1 %
+  long, a 12-AP dB scan every 10 m, 2000 particles, 5 seeds): with a right
+  map, penalty 3 / 10 / inf gave 1.23 / 1.20 / 1.18 m mean error (0.4 m
+  misregistered: 1.09 / 1.05 / 1.04); with a door missing from the map (the
+  path crosses a wall) 1.27 / 5.14 / 6.00 m, inf needing a recovery in every
+  run. A wrong map costs hard walls far more than a right map gains.
 * ``likelihood="db"``: the RSSI likelihood in dBm (runtime/db_likelihood.py).
 * Tempering of a global start: for the first ``temper_scans`` scans after a
   start without a position (construction, reset, recovery), each scan's
@@ -136,8 +143,8 @@ PARAMETERS_DOC = """
     initial_heading : map-frame heading of the body at the start, rad, for
         ``predict_odometry`` (default 0).
     floor_map : a :class:`FloorMap` (runtime/floormap.py) or None.
-    wall_penalty : log-weight lost per blocked step, > 0 (default 10: a
-        crosser weighs 4.5e-5 of a non-crosser; ``math.inf`` = hard).
+    wall_penalty : log-weight lost per blocked step, > 0 (default 3: a
+        crosser keeps 5 % of its weight; ``math.inf`` = hard; see above).
     temper_scans : scans tempered after a global start (None: 5 with a floor
         map and no initial position, else 0).
     temper_ess : the tempered ESS target, a fraction of the ESS before the
@@ -174,7 +181,7 @@ class FilterBase:
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
         drift_std: float = 0.0, initial_drift_std: float = 0.01, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
-        floor_map: FloorMap | None = None, wall_penalty: float = 10.0,
+        floor_map: FloorMap | None = None, wall_penalty: float = 3.0,
         temper_scans: int | None = None, temper_ess: float = 0.5,
     ) -> None:
         self.aps = _checks.points("aps", aps)

@@ -124,9 +124,11 @@ def corridor_run(seed: int, **kw: Any) -> tuple[list[float], float]:
 
 
 def test_two_symmetric_corridors_keep_both_modes_until_a_reading_decides() -> None:
-    """Measured over 20 seeds (a 1 dB model, 2 dB readings, 1000 particles): without tempering a mode fell
-    below 20 % in 4 runs (worst 7.8 %), with the default (5 tempered scans, ESS >= 0.5 x the
-    prior's) in none (worst 23 %); the decisive scan decides in all 20 either way."""
+    """Measured over 20 seeds (a 1 dB model, 2 dB readings, 1000 particles, the default wall
+    penalty): without tempering a mode fell below 20 % in 3 runs (worst 14 %), with the
+    default (5 tempered scans, ESS >= 0.5 x the prior's) in none (worst 25 %); harder (0.5 dB
+    model, 500 particles): 19 of 20 against 2 of 20, and the decisive scan then picked the
+    wrong corridor in some untempered runs, in no tempered one."""
     for seed in range(6):
         shares, final = corridor_run(seed)
         assert min(shares) >= 0.2 and max(shares) <= 0.8, (seed, shares)
