@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -126,13 +127,61 @@ def train_classifier(
     threads: int = 2,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Train ``arch`` on ``pairs`` and return the checkpoint (see checkpoint.py)."""
+    """Train ``arch`` on ``pairs`` and return the checkpoint (see checkpoint.py).
+
+    Steps: check the recipe, split off the validation pairs, make the tensors,
+    fit with early stopping (:func:`_fit`), calibrate on the validation logits
+    (:func:`_calibrate`), assemble the checkpoint.
+    """
     import torch
-    from tqdm import tqdm
 
     from deeplocnet.train.models import build_mlp
 
     layers = layers_for(arch)
+    _check_recipe(epochs=epochs, batch_size=batch_size, learning_rate=learning_rate,
+                  val_fraction=val_fraction, patience=patience, class_weight=class_weight,
+                  calibrate=calibrate, distance_power=distance_power)
+    is_val = _validation_mask(pairs, seed=seed, val_fraction=val_fraction, val_layouts=val_layouts)
+    n_val = int(is_val.sum())
+
+    torch.set_num_threads(threads)
+    torch.manual_seed(seed)
+    torch.use_deterministic_algorithms(True)
+    gen = torch.Generator().manual_seed(seed)
+    val_idx, tr_idx = np.flatnonzero(is_val), np.flatnonzero(~is_val)
+
+    transform = InputTransform.fit(pairs.de[tr_idx], pairs.dr[tr_idx], kind=input_transform)
+    x_all = torch.from_numpy(transform.apply(pairs.de, pairs.dr))
+    y_all = torch.from_numpy((~pairs.los).astype(np.int64))  # class 0 = LOS, 1 = NLOS
+    w_all = torch.from_numpy(pair_weights(pairs.de, pairs.los, tr_idx, class_weight, distance_power))
+    train = _Part(x_all[tr_idx], y_all[tr_idx], w_all[tr_idx])
+    val = _Part(x_all[val_idx], y_all[val_idx], w_all[val_idx])
+
+    net = build_mlp(layers)
+    fit = _fit(net, train, val, gen, arch=arch, epochs=epochs, batch_size=batch_size,
+               learning_rate=learning_rate, patience=patience, progress=progress)
+    temperature, metrics, ece_raw = _calibrate(fit.val_logits, pairs.los[val_idx], calibrate)
+    metrics.update({"split": "validation", "ece_before_calibration": ece_raw,
+                    "best_epoch": fit.best_epoch, "epochs_run": len(fit.history)})
+    desc = data_description or pairs.describe()
+    return make_checkpoint(
+        arch=arch, layers=layers, state_dict=net.state_dict(),
+        transform_meta=transform.to_meta(), temperature=temperature,
+        training_data={"description": desc, "sha256": pairs.fingerprint(), "units": pairs.units},
+        metrics=metrics,
+        training={"seed": seed, "epochs": epochs, "batch_size": batch_size,
+                  "learning_rate": learning_rate, "val_fraction": val_fraction,
+                  "val_layouts": list(val_layouts or []), "patience": patience,
+                  "class_weight": class_weight, "calibrate": calibrate,
+                  **({"distance_power": distance_power} if class_weight == "distance" else {}),
+                  "optimizer": "Adam", "loss": "cross-entropy", "n_train": int(len(train.x)),
+                  "n_val": int(n_val), "parameters": parameter_count(layers),
+                  "seconds": round(fit.seconds, 2), "history": fit.history},
+    )
+
+
+def _check_recipe(*, epochs: int, batch_size: int, learning_rate: float, val_fraction: float,
+                  patience: int, class_weight: str, calibrate: str, distance_power: float) -> None:
     _check("epochs", epochs, epochs >= 1, ">= 1")
     _check("batch_size", batch_size, batch_size >= 1, ">= 1")
     _check("learning_rate", learning_rate, learning_rate > 0, "> 0")
@@ -141,6 +190,11 @@ def train_classifier(
     _check("class_weight", class_weight, class_weight in CLASS_WEIGHTS, f"one of {CLASS_WEIGHTS}")
     _check("calibrate", calibrate, calibrate in CALIBRATE, f"one of {CALIBRATE}")
     _check("distance_power", distance_power, 0 <= distance_power <= 1, "in [0, 1]")
+
+
+def _validation_mask(pairs: LabelledPairs, *, seed: int, val_fraction: float,
+                     val_layouts: list[str] | None) -> NDArray[np.bool_]:
+    """(n,) True for the validation pairs; both parts big enough and holding both classes."""
     n = len(pairs)
     if val_layouts:
         # validation = whole layouts the network never trains on, so early stopping and
@@ -156,22 +210,33 @@ def train_classifier(
         raise ValueError("the training data holds only one class (all LOS or all NLOS)")
     if pairs.los[is_val].all() or not pairs.los[is_val].any():
         raise ValueError("the validation split holds only one class")
+    out: NDArray[np.bool_] = is_val
+    return out
 
-    torch.set_num_threads(threads)
-    torch.manual_seed(seed)
-    torch.use_deterministic_algorithms(True)
-    gen = torch.Generator().manual_seed(seed)
-    val_idx, tr_idx = np.flatnonzero(is_val), np.flatnonzero(~is_val)
 
-    transform = InputTransform.fit(pairs.de[tr_idx], pairs.dr[tr_idx], kind=input_transform)
-    x_all = torch.from_numpy(transform.apply(pairs.de, pairs.dr))
-    y_all = torch.from_numpy((~pairs.los).astype(np.int64))  # class 0 = LOS, 1 = NLOS
-    x_tr, y_tr = x_all[tr_idx], y_all[tr_idx]
-    x_va, y_va = x_all[val_idx], y_all[val_idx]
-    w_all = torch.from_numpy(pair_weights(pairs.de, pairs.los, tr_idx, class_weight, distance_power))
-    w_tr, w_va = w_all[tr_idx], w_all[val_idx]
+@dataclass
+class _Part:
+    """Inputs, labels and loss weights of the training or the validation pairs (torch tensors)."""
 
-    net = build_mlp(layers)
+    x: Any
+    y: Any
+    w: Any
+
+
+@dataclass
+class _Fit:
+    history: list[dict[str, float]]
+    best_epoch: int
+    seconds: float
+    val_logits: Any   # the best network's validation logits (torch, (n_val, 2))
+
+
+def _fit(net: Any, train: _Part, val: _Part, gen: Any, *, arch: str, epochs: int, batch_size: int,
+         learning_rate: float, patience: int, progress: bool) -> _Fit:
+    """Adam on the weighted cross-entropy; early stopping on the validation loss (best state kept)."""
+    import torch
+    from tqdm import tqdm
+
     opt = torch.optim.Adam(net.parameters(), lr=learning_rate)
     per_pair = torch.nn.CrossEntropyLoss(reduction="none")
 
@@ -181,14 +246,14 @@ def train_classifier(
     def val_loss_and_logits() -> tuple[float, torch.Tensor]:
         net.eval()
         with torch.no_grad():
-            z = torch.cat([net(x_va[s:s + 65536]) for s in range(0, len(x_va), 65536)])
+            z = torch.cat([net(val.x[s:s + 65536]) for s in range(0, len(val.x), 65536)])
         net.train()
-        return float(loss_fn(z, y_va, w_va)), z
+        return float(loss_fn(z, val.y, val.w)), z
 
     history: list[dict[str, float]] = []
     best_loss, best_state, best_epoch, bad = math.inf, None, 0, 0
     t0 = time.perf_counter()
-    n_tr = len(x_tr)
+    n_tr = len(train.x)
     steps = (n_tr + batch_size - 1) // batch_size
     for epoch in range(1, epochs + 1):
         order = torch.randperm(n_tr, generator=gen)
@@ -198,7 +263,7 @@ def train_classifier(
         for k in bar:
             idx = order[k * batch_size:(k + 1) * batch_size]
             opt.zero_grad(set_to_none=True)
-            loss = loss_fn(net(x_tr[idx]), y_tr[idx], w_tr[idx])
+            loss = loss_fn(net(train.x[idx]), train.y[idx], train.w[idx])
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
@@ -220,31 +285,18 @@ def train_classifier(
     seconds = time.perf_counter() - t0
     assert best_state is not None
     net.load_state_dict(best_state)
-
     _, z_va = val_loss_and_logits()
+    return _Fit(history, best_epoch, seconds, z_va)
+
+
+def _calibrate(z_va: Any, los_va: NDArray[np.bool_], calibrate: str
+               ) -> tuple[float, dict[str, Any], float]:
+    """(temperature, validation metrics after it, ECE before it): T fitted when ``calibrate`` asks."""
     zd = (z_va[:, 0] - z_va[:, 1]).double().numpy()
-    los_va = pairs.los[val_idx]
     p_raw = 0.5 * (1.0 + np.tanh(0.5 * zd))
     ece_raw = expected_calibration_error(los_va, p_raw)
     temperature = 1.0
     if calibrate == "always" or (calibrate == "auto" and ece_raw > ECE_LIMIT):
         temperature = fit_temperature(zd, los_va)
     p_va = 0.5 * (1.0 + np.tanh(0.5 * zd / temperature))
-    metrics = classification_metrics(los_va, p_va)
-    metrics.update({"split": "validation", "ece_before_calibration": ece_raw,
-                    "best_epoch": best_epoch, "epochs_run": len(history)})
-    desc = data_description or pairs.describe()
-    return make_checkpoint(
-        arch=arch, layers=layers, state_dict=net.state_dict(),
-        transform_meta=transform.to_meta(), temperature=temperature,
-        training_data={"description": desc, "sha256": pairs.fingerprint(), "units": pairs.units},
-        metrics=metrics,
-        training={"seed": seed, "epochs": epochs, "batch_size": batch_size,
-                  "learning_rate": learning_rate, "val_fraction": val_fraction,
-                  "val_layouts": list(val_layouts or []), "patience": patience,
-                  "class_weight": class_weight, "calibrate": calibrate,
-                  **({"distance_power": distance_power} if class_weight == "distance" else {}),
-                  "optimizer": "Adam", "loss": "cross-entropy", "n_train": int(n_tr),
-                  "n_val": int(n_val), "parameters": parameter_count(layers),
-                  "seconds": round(seconds, 2), "history": history},
-    )
+    return temperature, classification_metrics(los_va, p_va), ece_raw
