@@ -161,12 +161,6 @@ def trajectory_plot_3d(lay: Layout, runs: dict[tuple[int, str, str], list[dict[s
     return _save(fig, path)
 
 
-def trajectory_plot_3d_top(lay: Layout, runs: dict[tuple[int, str, str], list[dict[str, Any]]],
-                           path: str | os.PathLike[str], *, trial: int = 0) -> str:
-    """Top view of the 3D runs (the plan view of ``trajectory_plot`` for dim 3)."""
-    return trajectory_plot(lay, runs, path, dim=3, trial=trial)
-
-
 def replay_plot(aligned: dict[str, np.ndarray], truth: np.ndarray, path: str | os.PathLike[str],
                 *, title: str) -> str:
     """Real trial: ground truth, and each trajectory after its Sim(2) alignment."""
