@@ -349,3 +349,36 @@ def test_db_defaults_follow_the_ranging_model() -> None:
     np.testing.assert_allclose(pf.db.ref_dbm, rm.rssi(1.0), rtol=1e-6)
     np.testing.assert_allclose(pf.db.c10n, 25.0)
     assert copy.copy(pf.db) == pf.db
+
+
+class NaNClassifier(AnalyticClassifier):
+    """NaN p_LOS on every third pair, out of range on others (a broken user classifier)."""
+
+    def p_los(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None = None,
+              ) -> NDArray[np.float32]:
+        p = super().p_los(de, dr)
+        flat = p.reshape(-1)
+        flat[::3] = np.nan
+        flat[1::7] = 1.5
+        flat[2::11] = -3.0
+        if out is None:
+            return p
+        out[...] = p
+        return out
+
+
+@pytest.mark.parametrize("mode", ["hc", "sc", "mix"])
+@pytest.mark.parametrize("offset", ["marginal", "none"])
+def test_nan_p_los_never_reaches_state(mode: str, offset: str) -> None:
+    sc = scenario(2, 8, seed=9)
+    for cls in (ParticleFilter, FastSLAM):
+        f = cls(sc["aps"], n_particles=60, mode=mode, likelihood="db", classifier=NaNClassifier(),
+                ref_dbm=sc["ref"], path_loss_exponent=sc["expo"], device_offset=offset, seed=1,
+                pose=True)
+        for _ in range(3):
+            f.predict([0.5, 0.0])
+            f.update(sc["rssi"])
+        assert np.all(np.isfinite(f.w)) and np.all(np.isfinite(f.particles))
+        if isinstance(f, FastSLAM):
+            means, covs = f.particle_maps()
+            assert np.isfinite(means).all() and np.isfinite(covs).all()
