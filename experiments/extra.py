@@ -53,7 +53,7 @@ def replay_table(data_dir: str, *, seeds: int, model: str | None) -> dict[str, A
     for tx in (0.0, 15.0, 20.0):
         for algo in ALGOS:
             for mode in MODES:
-                cfg = ReplayConfig(algo=algo, mode=mode, tx_power_dbm=tx)
+                cfg = ReplayConfig.from_preset("paper", algo=algo, mode=mode, tx_power_dbm=tx)
                 res = [replay(trial, cfg, classifier=clf, seed=s) for s in range(seeds)]
                 sim2 = np.array([r.ate_m for r in res], dtype=float)
                 se2 = np.array([r.ate_se2_m for r in res], dtype=float)
@@ -63,7 +63,7 @@ def replay_table(data_dir: str, *, seeds: int, model: str | None) -> dict[str, A
                              "ate_sim2_mean": float(sim2.mean()), "ate_sim2_std": float(sim2.std()),
                              "ate_se2_mean": float(se2.mean()), "ate_se2_std": float(se2.std())})
     return {"classifier": text, "seeds": seeds, "odometry_ate_m": odo, "rows": rows,
-            "config": ReplayConfig().__dict__, "trial": trial, "clf": clf}
+            "config": ReplayConfig.from_preset("paper").__dict__, "trial": trial, "clf": clf}
 
 
 def replay_figure(t: dict[str, Any], path: str) -> str:
@@ -74,7 +74,8 @@ def replay_figure(t: dict[str, Any], path: str) -> str:
     lines: dict[str, np.ndarray] = {}
     odo = None
     for mode in ("nc", "sc", "mix"):
-        res = replay(trial, ReplayConfig(algo="fastslam", mode=mode), classifier=clf, seed=0)
+        res = replay(trial, ReplayConfig.from_preset("paper", algo="fastslam", mode=mode), classifier=clf,
+                     seed=0)
         assert res.aligned is not None
         lines[f"FS-{mode.upper()} (ATE {res.ate_m:.2f} m)"] = res.aligned
         odo = res

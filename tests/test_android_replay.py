@@ -97,7 +97,7 @@ def test_trial1_throttled_replay_in_the_ap_frame_keeps_up_with_odometry(building
     no classifier, is about 1-2 m worse than odometry here and is not asserted)."""
     trial = load_trial(building / "aps.csv", building / "trial1" / "wifi.csv",
                        building / "trial1" / "odom.csv")
-    heading, start, _ = initial_pose(trial, ReplayConfig())
+    heading, start, _ = initial_pose(trial, ReplayConfig.from_preset("paper"))
     kw = {"odom_rotation_rad": heading, "initial_position": [float(start[0]), float(start[1])],
           "initial_std": 3.0, "measurement_std": 10.0, "mode": "sc"}
     gt = _xyz(building / "trial1" / "ground_truth.csv")[:, :2]

@@ -27,7 +27,7 @@ python -m deeplocnet.experiments.extra sz-study "${OFFICE[@]}" --trials 30 --mod
 # real trial 1: every mode, 10 seeds, three ranging models; figure
 python -m deeplocnet.experiments.extra replay --data "$D" --seeds 10 --model "$M" --out "$OUT"
 deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/trial1/odom.csv" \
-    --ground-truth "$D/trial1/ground_truth.csv" --algo fastslam --mode sc --seed 0 --model "$M" \
+    --ground-truth "$D/trial1/ground_truth.csv" --preset paper --algo fastslam --mode sc --seed 0 --model "$M" \
     --json > "$OUT/replay_trial1_fs_sc.json"
 # the demo, as a user runs it
 start=$(date +%s.%N)

@@ -8,7 +8,7 @@ for tx in 0 15 20; do for algo in pf fastslam; do for nm in fixed learned; do
   echo -n "$tx $algo $nm"
   for s in $(seq 0 9); do
     deeplocnet replay --aps $D/aps.csv --wifi $D/trial1/wifi.csv --odom $D/trial1/odom.csv \
-      --ground-truth $D/trial1/ground_truth.csv --algo $algo --mode mix --tx-power $tx --seed $s \
+      --ground-truth $D/trial1/ground_truth.csv --preset paper --algo $algo --mode mix --tx-power $tx --seed $s \
       --nlos-model $nm --json | python -c "import json, sys; print('', json.load(sys.stdin)['ate_m'], end='')"
   done
   echo

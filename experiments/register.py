@@ -1,0 +1,85 @@
+"""Register a recording's AP plan to a floor map from the run's own data.
+
+    reg, table = register(trial, floor_map, cfg, classifier=clf)
+    result = replay(trial, cfg, classifier=clf, floor_map=floor_map, registration=reg)
+
+Two stages, no ground truth anywhere:
+
+1. geometry (``sites.registration.footprint_candidates``): the rotations and
+   offsets that put the APs near the map's free space, best distinct ones first;
+2. evidence: each candidate's replay is run with ``particles`` particles for
+   ``seeds`` fixed seeds (the same seeds for every candidate, so their noise is
+   shared), and the candidate whose filter has the highest mean
+   ``log_evidence`` - the probability it gives the scans and to staying out of
+   the walls - wins. ``refine_rounds`` then try small turns and shifts of the
+   winner and keep a move while the evidence rises.
+
+The seeds are fixed, so the registration is a function of the recording, the
+map and the configuration: every replay seed and cell of a table can share it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from deeplocnet.experiments.replay import ReplayConfig, replay
+from deeplocnet.runtime import Classifier, FloorMap
+from deeplocnet.sites.registration import Registration, footprint_candidates
+from deeplocnet.sites.robot_trial import Trial
+
+__all__ = ["REGISTRATION_SEEDS", "register"]
+
+REGISTRATION_SEEDS = (1000, 1001, 1002)
+
+
+def _evidence(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, reg: Registration,
+              classifier: Classifier | None, particles: int, seeds: tuple[int, ...]) -> float:
+    ev = [replay(trial, cfg, classifier=classifier, seed=s, floor_map=floor_map, registration=reg,
+                 n_particles=particles).log_evidence for s in seeds]
+    return float(np.mean(ev)) if all(math.isfinite(e) for e in ev) else -math.inf
+
+
+def register(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, *, classifier: Classifier | None,
+             candidates: int = 8, particles: int = 3000, seeds: tuple[int, ...] = REGISTRATION_SEEDS,
+             refine_rounds: int = 1, turn_deg: float = 3.0, shift_m: float = 2.0,
+             progress: Any = None) -> tuple[Registration, list[dict[str, Any]]]:
+    """The best registration of ``trial.ap_pos`` onto ``floor_map`` and every candidate's score.
+
+    ``cfg`` is the replay's (its algorithm is replaced by the PF here: the evidence
+    compares registrations, and the PF is the cheaper filter). ``progress`` is
+    called with a one-line message per evaluated candidate.
+    """
+    if candidates < 1 or particles < 1 or not seeds:
+        raise ValueError(f"candidates == {candidates}, particles == {particles}, seeds == {seeds!r}: "
+                         "need at least one of each")
+    pf_cfg = replace(cfg, algo="pf")
+    table: list[dict[str, Any]] = []
+
+    def score(reg: Registration, stage: str) -> float:
+        ev = _evidence(trial, floor_map, pf_cfg, reg, classifier, particles, seeds)
+        table.append({"stage": stage, **reg.to_json(), "log_evidence": round(ev, 3)})
+        if progress is not None:
+            progress(f"registration {stage}: rotation {table[-1]['rotation_deg']:.1f} deg, offset "
+                     f"{table[-1]['offset_m']}, evidence {ev:.1f}")
+        return ev
+
+    cands = footprint_candidates(floor_map, trial.ap_pos[:, :2], keep=candidates)
+    scored = [(score(c, "candidate"), c) for c in cands]
+    best_ev, best = max(scored, key=lambda t: t[0])
+    pivot = trial.ap_pos[:, :2].mean(axis=0)
+    for _ in range(refine_rounds):
+        moves = [(math.radians(d), (0.0, 0.0)) for d in (-turn_deg, turn_deg)]
+        moves += [(0.0, off) for off in ((shift_m, 0.0), (-shift_m, 0.0), (0.0, shift_m), (0.0, -shift_m))]
+        improved = False
+        for turn, off in moves:
+            cand = best.moved(turn, off, pivot)
+            ev = score(cand, "refine")
+            if ev > best_ev:
+                best_ev, best, improved = ev, cand, True
+        if not improved:
+            break
+    return Registration(best.rotation_rad, best.offset, best_ev), table
