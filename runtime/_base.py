@@ -60,7 +60,13 @@ Beyond the paper (issue 13; all off by default, and off they change no number):
   first readings cannot concentrate the cloud on a few particles of one mode
   before motion and walls have spoken. Default (``None``): 5 scans with a
   floor map and no initial position, otherwise none. ``temper_beta`` holds
-  the last factor used.
+  the last factor used. Tempering scales the weights only: FastSLAM's AP-map
+  updates from a tempered scan are made in full. Measured on two symmetric
+  corridors (tests/test_runtime_map_filter.py): a mode fell below 20 % in 3
+  of 20 untempered runs and in none tempered (1 dB model, 1000 particles);
+  with 0.5 dB and 500 particles, 19 of 20 against 2 of 20. A fixed scan
+  count rather than a rule on the cloud's spread: tempering discards part of
+  each scan for good, so it is kept to the start.
 """
 
 from __future__ import annotations
