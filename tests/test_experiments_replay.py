@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +12,8 @@ import pytest
 from deeplocnet.experiments.alignment import ate, umeyama
 from deeplocnet.experiments.replay import ReplayConfig, replay
 from deeplocnet.sites.robot_trial import Trial, fresh_readings, load_trial, new_scan_rows
+
+PAPER_FS_NC_1000_ATE = 13.987599052564546
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +50,8 @@ def test_trial1_reads_and_flags_cached_scans(trial1: Trial) -> None:
 
 
 def test_replay_one_pose_per_row_and_beats_odometry(trial1: Trial) -> None:
-    res = replay(trial1, ReplayConfig(algo="fastslam", mode="nc", n_particles=1000), seed=0)
+    res = replay(trial1, ReplayConfig.from_preset("paper", algo="fastslam", mode="nc", n_particles=1000),
+                 seed=0)
     assert res.trajectory.shape == (48, 2)
     assert np.all(np.isfinite(res.trajectory))
     assert res.ate_m is not None and res.odometry_ate_m is not None
@@ -69,3 +74,59 @@ def test_bad_files_raise_one_line_errors(tmp_path: Path) -> None:
         load_trial(aps, tmp_path / "missing.csv", odom)
     with pytest.raises(ValueError, match="algo"):
         ReplayConfig(algo="ekf")
+
+
+def test_real_preset_on_the_map_beats_odometry_many_times(trial1: Trial, shared_data: Path) -> None:
+    """Trial 1 on its laser map with a given registration (the one `replay --map` finds:
+    280 deg, (-12.39, 56.95) m): PF-HC, 3000 particles, seed 0. Measured: online 1.76 m,
+    smoothed 0.86 m (Sim(2)); the odometry alone 15.63 m."""
+    from deeplocnet.runtime import Classifier
+    from deeplocnet.sites.floorplans import floor_map_from_ros
+    from deeplocnet.sites.registration import Registration
+
+    fm = floor_map_from_ros(shared_data / "name-building" / "map" / "NAME.yaml", coarsen=2)
+    reg = Registration(math.radians(280.0), (-12.391, 56.954))
+    res = replay(trial1, ReplayConfig(algo="pf", mode="hc"), classifier=Classifier.load_default(), seed=0,
+                 floor_map=fm, registration=reg, n_particles=3000)
+    assert res.frame == "map" and res.extra["height_m"] == 2.4
+    assert res.ate_m is not None and res.ate_m < 0.2 * res.odometry_ate_m
+    assert res.extra["smoothed_ate_m"] < 1.3
+    assert math.isfinite(res.log_evidence)
+
+
+def test_paper_preset_keeps_the_former_numbers(trial1: Trial) -> None:
+    """FS-NC, 1000 particles, seed 0 (the paper preset runs the former code path: FS-SC seed 0
+    gives docs/results/replay_trial1_fs_sc.json's 13.9183 m to the digit)."""
+    cfg = ReplayConfig.from_preset("paper", algo="fastslam", mode="nc", n_particles=1000)
+    assert replay(trial1, cfg, seed=0).ate_m == pytest.approx(PAPER_FS_NC_1000_ATE, abs=1e-9)
+
+
+def _cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    from deeplocnet.cli import main
+
+    rc = main(["replay", *args])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_cli_map_replay_writes_csv_and_tum(shared_data: Path, tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    d = shared_data / "name-building"
+    base = ["--aps", str(d / "aps.csv"), "--wifi", str(d / "trial1" / "wifi.csv"),
+            "--odom", str(d / "trial1" / "odom.csv")]
+    rc, out, _ = _cli([*base, "--map", str(d / "map" / "NAME.yaml"), "--registration", "280,-12.391,56.954",
+                       "--algo", "pf", "--mode", "nc", "--map-particles", "1500",
+                       "--out", str(tmp_path / "t.csv"), "--json"], capsys)
+    assert rc == 0
+    got = json.loads(out)
+    assert got["frame"] == "map" and len(got["trajectory"]) == 48 and "ate_m" not in got   # no truth
+    rows = (tmp_path / "t.csv").read_text().splitlines()
+    tum = (tmp_path / "t.tum").read_text().splitlines()
+    assert rows[0] == "t_s,x_m,y_m,heading_rad" and len(rows) == 49 and len(tum) == 48
+    x, y = (float(v) for v in rows[1].split(",")[1:3])
+    t, tx, ty, _z, qx, qy, qz, qw = (float(v) for v in tum[0].split())
+    assert (t, tx, ty) == (0.0, x, y) and qx == qy == 0.0 and qz**2 + qw**2 == pytest.approx(1.0, abs=1e-5)
+    rc, _, err = _cli([*base, "--map", str(tmp_path / "missing.yaml")], capsys)
+    assert rc == 2 and "missing.yaml" in err and len(err.strip().splitlines()) == 1
+    rc, _, err = _cli([*base, "--registration", "1,2"], capsys)
+    assert rc == 2 and "--registration" in err
