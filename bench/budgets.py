@@ -14,13 +14,12 @@ the margin. ``kind`` is ``timing`` or ``memory`` (deterministic);
 timings, ``--check`` at both. A budget whose row was not measured in a
 checked run fails too ("missing"), so a budget cannot go quietly unchecked.
 
-Python 3.11+ reads the file with ``tomllib``; on 3.10 a small reader for
-the subset the file uses (comments, ``key = value``, ``[[budget]]``) does.
+The file is read with ``tomllib`` (Python 3.11+) or ``tomli`` (3.10, a
+dependency there); it ships in the wheel as package data.
 """
 
 from __future__ import annotations
 
-import ast
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,39 +59,13 @@ class Verdict:
                 "gating": self.gating}
 
 
-def parse_subset(text: str) -> dict[str, Any]:
-    """TOML subset reader: top-level keys and ``[[name]]`` arrays of tables, scalar values."""
-    doc: dict[str, Any] = {}
-    table = doc
-    for n, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        if line.startswith("[[") and line.endswith("]]"):
-            table = {}
-            doc.setdefault(line[2:-2].strip(), []).append(table)
-            continue
-        key, sep, value = line.partition("=")
-        if not sep:
-            raise ValueError(f"budgets line {n}: expected key = value, got {raw!r}")
-        value = value.strip()
-        if value.startswith('"'):
-            end = value.index('"', 1)   # the file's strings hold no escaped quotes
-            table[key.strip()] = value[1:end]
-        else:
-            value = value.split("#", 1)[0].strip()
-            table[key.strip()] = {"true": True, "false": False}.get(value) if value in ("true", "false") \
-                else ast.literal_eval(value.replace("_", ""))
-    return doc
-
-
 def read(path: Path = PATH) -> dict[str, Any]:
     text = path.read_text(encoding="utf-8")
     if sys.version_info >= (3, 11):
         import tomllib
-
-        return tomllib.loads(text)
-    return parse_subset(text)
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+    return tomllib.loads(text)
 
 
 def load(path: Path = PATH) -> list[Budget]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
@@ -48,15 +47,6 @@ def test_ci_run_measures_every_gated_budget() -> None:
             assert b.id in quick, b.id
         else:
             assert b.id in SAMPLE_IDS, b.id
-
-
-def test_subset_reader_matches_tomllib() -> None:
-    if sys.version_info < (3, 11):
-        pytest.skip("tomllib is 3.11+")
-    import tomllib
-
-    text = budgets.PATH.read_text(encoding="utf-8")
-    assert budgets.parse_subset(text) == tomllib.loads(text)
 
 
 def _one(kind: str, metric: str) -> list[budgets.Budget]:
