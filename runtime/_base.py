@@ -142,7 +142,7 @@ PARAMETERS_DOC = """
     heading_std : the offset's random walk, rad per sqrt(unit) (default 0.005).
     initial_heading_std : prior std of the offset, rad (default 0.05).
     drift_std : the drift rate's random walk, rad/m per sqrt(unit) (default 0).
-    initial_drift_std : prior std of the drift rate, rad/m (default 0.01).
+    initial_drift_std : prior std of the drift rate, rad/m (default 0.02; see pose.py).
     scale_std : the log-scale's random walk per sqrt(unit) (default 0.001).
     initial_scale_std : prior std of the log-scale (default 0.02).
     pose_noise : the walks' unit: "per_metre" (default) or "per_predict".
@@ -185,7 +185,7 @@ class FilterBase:
         db_dof: float | None = None, nlos_loss_db: float = 6.0, nlos_db_std: float = 8.0,
         device_offset: str = "marginal", offset_std_db: float = 6.0, db_min_distance_m: float = 1.0,
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
-        drift_std: float = 0.0, initial_drift_std: float = 0.01, scale_std: float = 0.001,
+        drift_std: float = 0.0, initial_drift_std: float = 0.02, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
         floor_map: FloorMap | None = None, wall_penalty: float = 3.0,
         temper_scans: int | None = None, temper_ess: float = 0.5,

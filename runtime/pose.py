@@ -1,7 +1,7 @@
 """Per-particle pose state: heading offset, heading drift rate, odometry scale (fixed size, float64).
 
     pf = ParticleFilter(aps, pose=True, heading_std=0.005, initial_heading_std=0.05,
-                        initial_drift_std=0.01, initial_scale_std=0.02, seed=0)
+                        initial_drift_std=0.02, initial_scale_std=0.02, seed=0)
     pf.predict([dx, dy])                     # map-frame displacement, rotated and scaled per particle
     pf.predict_odometry(forward, left, dtheta)   # body frame (robot odometry), metres and radians
     pf.predict_step(length, heading)         # pedestrian step: metres, map-frame heading in radians
@@ -25,6 +25,17 @@ the default) or 1 (``"per_predict"``) and ``dist`` the nominal distance travelle
 motion noise). The prior: theta ~ N(0, initial_heading_std^2), drift ~ N(0,
 initial_drift_std^2), logs ~ N(0, initial_scale_std^2), drawn on construction, reset and
 for the particles a recovery re-scatters. A 3D filter's pose acts on x and y only.
+
+Priors for real data (the defaults are the robot's): the NAME building's robot odometry
+drifts about 0.86 deg/m (0.015 rad/m) and is 0.7 % long (issue 13's study of trial 1). On a
+simulated four-room office with that drift, 1 % scale error, 2 m doors, a 12-AP dB scan
+every 10 m, soft walls and 2000 particles (5 seeds), ``initial_drift_std`` 0.005 / 0.01 /
+0.02 / 0.04 rad/m gave 2.18 / 1.29 / 1.23 / 1.51 m mean error: too narrow a prior costs more
+than too wide, hence 0.02. A phone (``predict_step`` with runtime/pdr.py's steps) has no
+steady drift but a heading offset of about 10 deg (pdr.py's median error on straight
+segments) and step lengths within about 10 %: ``initial_heading_std=0.2``,
+``initial_drift_std=0.0``, ``initial_scale_std=0.1``, ``heading_std=0.01`` are the matching
+priors.
 
 Why a log-normal scale: the scale stays positive whatever the walk does, and a 2 % error
 is as likely either way. Why per metre by default: the errors of odometry and step
