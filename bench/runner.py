@@ -21,7 +21,7 @@ import tempfile
 import time
 from typing import Any
 
-from deeplocnet.bench import suite_classifier, suite_filters, suite_memory, suite_startup
+from deeplocnet.bench import suite_classifier, suite_filters, suite_memory, suite_real, suite_startup
 from deeplocnet.bench.context import Context
 from deeplocnet.bench.models import n_parameters
 
@@ -52,7 +52,7 @@ HEADLINE = {
 def catalogue() -> list[str]:
     """Every benchmark id a full (or quick) run can produce."""
     ids = suite_classifier.ids() + suite_filters.ids(False) + suite_filters.ids(True)
-    ids += suite_memory.ids(False) + suite_startup.ids()
+    ids += suite_memory.ids(False) + suite_startup.ids() + suite_real.ids()
     return sorted(set(ids))
 
 
@@ -103,7 +103,7 @@ def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, .
     info = machine()
     with tempfile.TemporaryDirectory(prefix="deeplocnet-bench-") as tmp:
         ctx = Context(quick=quick, threads=threads, workdir=tmp, only=only, scope=scope)
-        for suite in (suite_memory, suite_classifier, suite_filters, suite_startup):
+        for suite in (suite_memory, suite_classifier, suite_filters, suite_real, suite_startup):
             suite.run(ctx)
         classifier: dict[str, Any] | None = None
         if "files" in ctx.__dict__:          # built only if a suite needed a classifier
