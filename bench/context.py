@@ -26,7 +26,8 @@ from deeplocnet.bench.timing import Plan
 
 # in `--check memory` runs, these timing rows are still measured (a small sample)
 SAMPLE_IDS = ("pf.sc.2d.n3000.m20", "fs.sc.2d.n3000.m20", "ref.pf.sc.2d.n3000.m20",
-              "ref.fs.sc.2d.n3000.m20", "classifier.lut.b60000", "import.runtime")
+              "ref.fs.sc.2d.n3000.m20", "classifier.lut.b60000", "import.runtime",
+              "real.pf.sc.2d.n3000.m20")
 
 
 @dataclass
