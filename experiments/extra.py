@@ -212,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
                      "odometry_noise": "odometry_noise/table2.md",
                      "odometry_noise_mix": "odometry_noise/paired_mix_vs_sc.md",
                      "sc_per_ap": "sc_per_ap/table2.md", "heldout": "heldout/heldout.md",
-                     "heldout_realistic": "heldout_realistic/heldout.md"}
+                     "heldout_realistic": "heldout_realistic/heldout.md",
+                     "real_trial": "real_trial/real_trial.md"}
             blocks = {}
             for key, rel in names.items():
                 if not os.path.isfile(os.path.join(args.out, rel)):

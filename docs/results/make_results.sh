@@ -29,6 +29,8 @@ python -m deeplocnet.experiments.extra replay --data "$D" --seeds 10 --model "$M
 deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/trial1/odom.csv" \
     --ground-truth "$D/trial1/ground_truth.csv" --preset paper --algo fastslam --mode sc --seed 0 --model "$M" \
     --json > "$OUT/replay_trial1_fs_sc.json"
+# real trial 1 with the real-data defaults, without and with the floor map (issue 13), 10 seeds
+python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" --out "$OUT/real_trial"
 # the demo, as a user runs it
 start=$(date +%s.%N)
 deeplocnet demo --model "$M" --out "$OUT/demo.png" > "$OUT/demo.txt" 2>/dev/null || echo "demo exit status $?" >> "$OUT/demo.txt"
