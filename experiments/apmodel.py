@@ -10,7 +10,8 @@ the AP map's log-distance prediction, ``sigma_j`` its residual std and
 quadratically). Search: every node of a ``grid_m`` grid over ``bounds`` (the
 predictions on the grid are tabulated once per map, ``(G, M)`` float32),
 then two local refinements (a 9 x 9 patch at grid/4 and at grid/16 around
-the best node). Scans hearing fewer than ``min_aps`` mapped APs give NaN.
+the best node). Only the ``max_aps`` strongest mapped readings of a scan are
+used (``MAX_APS``); scans hearing fewer than ``min_aps`` mapped APs give NaN.
 """
 
 from __future__ import annotations
@@ -21,6 +22,10 @@ from numpy.typing import ArrayLike, NDArray
 from deeplocnet.runtime.apmap import APMap
 
 HUBER_K = 1.345
+# strongest readings used per scan: near APs carry the geometry (the model's slope is steep there) and
+# are less often behind walls. Measured on site1/F1 (2 folds, scan-time positions): all heard APs
+# (~200 a scan) mean 9.5 m, the strongest 40: 8.3 m, 20: 8.0 m.
+MAX_APS = 20
 
 
 def _huber(u: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -32,7 +37,8 @@ def _huber(u: NDArray[np.float64]) -> NDArray[np.float64]:
 class APModelLocator:
     """Per-scan ML positions on ``amap`` within ``bounds`` ``[[xmin, ymin], [xmax, ymax]]``."""
 
-    def __init__(self, amap: APMap, bounds: ArrayLike, *, grid_m: float = 2.0, min_aps: int = 3) -> None:
+    def __init__(self, amap: APMap, bounds: ArrayLike, *, grid_m: float = 2.0, min_aps: int = 3,
+                 max_aps: int | None = MAX_APS) -> None:
         b = np.asarray(bounds, dtype=np.float64)
         if b.shape != (2, 2) or not np.all(b[1] > b[0]):
             raise ValueError(f"bounds == {b.tolist()!r}, must be [[xmin, ymin], [xmax, ymax]] with min < max")
@@ -42,6 +48,7 @@ class APModelLocator:
         self.bounds = b
         self.grid_m = float(grid_m)
         self.min_aps = int(min_aps)
+        self.max_aps = None if max_aps is None else int(max_aps)
         xs = np.arange(b[0, 0], b[1, 0] + 1e-9, self.grid_m)
         ys = np.arange(b[0, 1], b[1, 1] + 1e-9, self.grid_m)
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
@@ -64,6 +71,8 @@ class APModelLocator:
             cols = np.flatnonzero(np.isfinite(z[s]))
             if cols.size < self.min_aps:
                 continue
+            if self.max_aps is not None and cols.size > self.max_aps:
+                cols = cols[np.argsort(-z[s, cols], kind="stable")[: self.max_aps]]
             out[s] = self._one(z[s, cols], cols)
         return out
 

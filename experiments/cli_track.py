@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = TraceEvalConfig(start=args.start, methods=(args.algo,), n_particles=args.particles)
     floor_map = load_floor_map(floor) if args.algo in ("pf", "fastslam") else None
     survey = build_survey([], [], cfg, bounds, floor_map, floor=amap.floor, amap=amap)
-    if args.algo == "wknn" or args.start == "unknown":
+    if args.algo == "wknn":
         from deeplocnet.experiments.wknn import WKNN
 
         me = _trace_id(Path(args.trace))

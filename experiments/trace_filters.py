@@ -15,14 +15,21 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   dB); ``pose=True`` (the compass's offset to the map frame, its slow drift,
   and the walker's step scale are per-particle states); the floor map's walls.
 * Events in time order: each step ``predict_step(length, heading)``, each scan
-  with at least one mapped fresh reading ``update(vector)``; the estimate
-  (weighted mean) is recorded after every event.
+  with at least one mapped fresh reading ``update(vector)`` with its
+  ``MAX_APS_PER_SCAN`` strongest mapped readings; the estimate (weighted mean)
+  is recorded after every event.
 * Known start: the particles start at the first waypoint (``START_STD_M``
-  spread) and events before its time are skipped. Unknown start: uniform over
-  the walkable cells (the filter's global start, tempered), every event used.
+  spread) and events before its time are skipped. Unknown start: around the
+  first scan's apmodel fix (``UNKNOWN_START_STD_M``; given by the caller), or
+  uniform over the walkable cells without one; every event used.
 
-The constants below were chosen on site1/F1 only (a handful of settings,
-``docs`` note in the report) and are used unchanged on every floor.
+The constants were chosen on site1/F1 only (folds 0 and 1 of 5, seed 0,
+known start, PF, 1000 particles; mean waypoint error; PDR alone 3.93 m,
+PDR + floor map + pose without WiFi 3.11 m) and are used unchanged on every
+floor. ``DB_STD_SCALE`` with all heard APs: 1.5 -> 4.64 m, 3 -> 3.96, 6 ->
+2.86, 10 -> 2.72, 15 -> 2.70; the strongest 30 with 6: 2.76 (and a third of
+the time). Student-t (4) vs Gaussian at 6: 2.86 vs 2.81. ``HEADING_STD``
+0.015 / 0.03 / 0.05: 2.93 / 2.86 / 2.87.
 """
 
 from __future__ import annotations
@@ -36,7 +43,9 @@ from deeplocnet.runtime.apmap import APMap
 
 ALGOS = ("pf", "fastslam")
 MIN_DB_STD = 4.0        # dB: the fit's robust std of a well-sampled AP is 3-5 dB
-DB_STD_SCALE = 1.5      # inflation for correlated errors within a scan
+DB_STD_SCALE = 6.0      # inflation for correlated errors within a scan (measured: see the docstring)
+MAX_APS_PER_SCAN = 30   # the strongest mapped readings of a scan that an update uses
+UNKNOWN_START_STD_M = 8.0   # m: spread around the first scan's apmodel fix (its typical error)
 DB_DOF = 4.0            # Student-t: NLOS readings 15 dB low must not kill a particle
 START_STD_M = 1.0       # m: the tapped first waypoint is a metre or so off
 MOTION_STD_M = 0.15     # m per step, per axis
@@ -56,9 +65,21 @@ def filter_options(amap: APMap) -> dict[str, Any]:
     }
 
 
+def strongest(z: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+    """``z`` ``(S, M)`` with all but each row's ``k`` strongest finite readings set to NaN."""
+    if z.shape[1] <= k:
+        return z
+    filled = np.where(np.isfinite(z), z, -np.inf)
+    keep = np.argpartition(-filled, k - 1, axis=1)[:, :k]
+    out = np.full_like(z, np.nan)
+    rows = np.arange(z.shape[0])[:, None]
+    out[rows, keep] = z[rows, keep]   # NaN stays NaN where a row has fewer than k readings
+    return out
+
+
 def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArray[np.float64],
                 start_xy: NDArray[np.float64] | None, n_particles: int,
-                rng: np.random.Generator) -> Any:
+                rng: np.random.Generator, start_std: float = START_STD_M) -> Any:
     """A ParticleFilter or FastSLAM over ``amap`` (usable APs only), set up as the module says."""
     from deeplocnet.runtime.fastslam import FastSLAM
     from deeplocnet.runtime.particle_filter import ParticleFilter
@@ -69,7 +90,7 @@ def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArra
         **filter_options(amap), "n_particles": n_particles, "mode": "nc", "motion_std": MOTION_STD_M,
         "pose": True, "heading_std": HEADING_STD, "initial_heading_std": INITIAL_HEADING_STD,
         "initial_scale_std": INITIAL_SCALE_STD, "seed": rng,
-        "initial_position": start_xy, "initial_std": START_STD_M if start_xy is not None else 0.0,
+        "initial_position": start_xy, "initial_std": start_std if start_xy is not None else 0.0,
     }
     if floor_map is not None:
         kw.update(floor_map=floor_map, wall_penalty=WALL_PENALTY)
@@ -89,9 +110,11 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     known = start == "known"
     t0 = float(trace.waypoints[0, 0])
     flt = make_filter(amap, algo=algo, floor_map=survey.floor_map, bounds=survey.bounds,
-                      start_xy=start_xy if known else None, n_particles=n_particles, rng=rng)
+                      start_xy=start_xy, n_particles=n_particles, rng=rng,
+                      start_std=START_STD_M if known else UNKNOWN_START_STD_M)
     t_scan = np.asarray(trace.wifi.t, dtype=np.float64)
     z = trace.wifi.matrix(amap.bssids, fresh_only=True) if t_scan.size else np.zeros((0, amap.n_aps))
+    z = strongest(z, MAX_APS_PER_SCAN)
     has = np.isfinite(z).any(axis=1)
     scans = np.flatnonzero(has & ((t_scan >= t0) if known else True))
     st = steps[steps[:, 0] > t0] if known else steps

@@ -25,8 +25,10 @@ Protocol (issue 14, items 4-5):
   ``pf``, ``fastslam`` - the runtime filters fed the steps and the fresh
              scans in time order with the floor map (``experiments.trace_filters``).
 * Start: ``known`` puts PDR and the filters at the first waypoint; with
-  ``unknown`` PDR starts at the first WKNN fix and the filters uniformly
-  over the walkable floor.
+  ``unknown`` both start at the first scan's ``apmodel`` fix (the calibrated
+  map and one scan: what an app without a start has), the filters with a
+  wide spread around it (``trace_filters.UNKNOWN_START_STD_M``); a trace
+  with no placeable scan starts the filters uniformly over the walkable floor.
 """
 
 from __future__ import annotations
@@ -203,6 +205,15 @@ class Survey:
     survey_ids: list[str]
     calibration_s: float
 
+    def locator(self, grid_m: float = 2.0) -> APModelLocator | None:
+        """The apmodel locator on the usable APs (built on first use), None if none is usable."""
+        if self.apmodel is None:
+            usable = self.amap.select(self.amap.usable)
+            if usable.n_aps == 0:
+                return None
+            self.apmodel = APModelLocator(usable, self.bounds, grid_m=grid_m)
+        return self.apmodel
+
 
 def build_survey(traces: Sequence[Any], ids: Sequence[str], cfg: TraceEvalConfig, bounds: NDArray[np.float64],
                  floor_map: Any | None, floor: str = "", amap: APMap | None = None) -> Survey:
@@ -212,7 +223,7 @@ def build_survey(traces: Sequence[Any], ids: Sequence[str], cfg: TraceEvalConfig
         amap = fit_apmap(survey_readings(traces, fresh_only=cfg.calibration.fresh_only, trace_ids=list(ids)),
                          cfg.calibration, floor=floor)
     cal_s = time.perf_counter() - t0
-    need_wknn = "wknn" in cfg.methods or (cfg.start == "unknown" and "pdr" in cfg.methods)
+    need_wknn = "wknn" in cfg.methods
     wk = (WKNN.from_traces(traces, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
           if need_wknn and len(traces) else None)
     usable = amap.select(amap.usable)
@@ -239,14 +250,11 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
     def tick(name: str, t0: float) -> None:
         clock[f"{name}_s"] = clock.get(f"{name}_s", 0.0) + time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    wknn_track = None
-    if survey.wknn is not None and ("wknn" in want or cfg.start == "unknown"):
-        wknn_track = Track(t_scan, survey.wknn.locate(trace.wifi.matrix(survey.wknn.vocab, fresh_only=True))
-                           if t_scan.size else np.zeros((0, 2)))
-    if "wknn" in want and wknn_track is not None:
-        tracks["wknn"] = wknn_track
-    tick("wknn", t0)
+    if "wknn" in want and survey.wknn is not None:
+        t0 = time.perf_counter()
+        q = trace.wifi.matrix(survey.wknn.vocab, fresh_only=True)
+        tracks["wknn"] = Track(t_scan, survey.wknn.locate(q) if t_scan.size else np.zeros((0, 2)))
+        tick("wknn", t0)
     if "apmodel" in want:
         t0 = time.perf_counter()
         if survey.apmodel is None:
@@ -257,9 +265,12 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
         tick("apmodel", t0)
     t0 = time.perf_counter()
     steps = steps_of(trace) if any(m in want for m in _STARTED) else np.zeros((0, 3))
-    start_xy = start_position(trace, cfg.start, wknn_track, survey.bounds)
+    start_xy = start_position(trace, cfg.start, survey) if any(m in want for m in _STARTED) else None
     if "pdr" in want:
-        tracks["pdr"] = pdr_track(steps, start_xy, start_t)
+        if start_xy is None:
+            skipped["pdr"] = "unknown start and no scan to take a first fix from"
+        else:
+            tracks["pdr"] = pdr_track(steps, start_xy, start_t)
     tick("pdr", t0)
     for algo in ("pf", "fastslam"):
         if algo not in want:
@@ -271,21 +282,31 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
             skipped[algo] = f"the filter API is not available ({exc})"
             continue
         tracks[algo] = filter_track(trace, steps, survey, algo=algo, start=cfg.start,
-                                    start_xy=wp[0, 1:].copy(), n_particles=cfg.n_particles, rng=rng)
+                                    start_xy=start_xy, n_particles=cfg.n_particles, rng=rng)
         tick(algo, t0)
     return tracks, skipped
 
 
-def start_position(trace: Any, start: str, wknn_track: Track | None, bounds: NDArray[np.float64]
-                   ) -> NDArray[np.float64]:
-    """Known: the first waypoint. Unknown: the first WKNN fix, else the floor's centre."""
+def start_position(trace: Any, start: str, survey: Survey) -> NDArray[np.float64] | None:
+    """Known: the first waypoint. Unknown: the first scan's apmodel fix on the survey's map
+    (what an app without a start has: the calibrated map and one scan), None without one."""
     if start == "known":
         return np.asarray(trace.waypoints[0, 1:], dtype=np.float64).copy()
-    if wknn_track is not None:
-        ok = np.all(np.isfinite(wknn_track.xy), axis=1)
-        if ok.any():
-            return wknn_track.xy[np.flatnonzero(ok)[0]].copy()
-    return bounds.mean(axis=0)
+    fix = first_fix(trace, survey)
+    return None if fix is None else fix[1]
+
+
+def first_fix(trace: Any, survey: Survey) -> tuple[float, NDArray[np.float64]] | None:
+    """``(t, xy)`` of the first scan the apmodel can place (>= 3 mapped fresh readings), or None."""
+    loc = survey.locator()
+    if loc is None or trace.wifi.n_scans == 0:
+        return None
+    z = trace.wifi.matrix(loc.amap.bssids, fresh_only=True)
+    for s in np.flatnonzero(np.isfinite(z).sum(axis=1) >= loc.min_aps)[:1]:
+        xy = loc.locate(z[s : s + 1])[0]
+        if np.all(np.isfinite(xy)):
+            return float(trace.wifi.t[s]), xy
+    return None
 
 
 # -- the evaluation ----------------------------------------------------------------------

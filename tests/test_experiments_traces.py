@@ -102,20 +102,47 @@ def test_waypoint_errors_and_folds():
     assert (fold_assignment(11, 5, 0) == f).all()
 
 
+def test_strongest_keeps_k_per_row():
+    from deeplocnet.experiments.trace_filters import strongest
+
+    z = np.array([[-50.0, np.nan, -70.0, -60.0, -90.0], [np.nan, np.nan, -80.0, np.nan, np.nan]])
+    got = strongest(z, 2)
+    np.testing.assert_array_equal(np.isfinite(got), [[True, False, False, True, False],
+                                                     [False, False, True, False, False]])
+    assert got[0, 0] == -50.0 and got[1, 2] == -80.0
+
+
 @pytest.mark.skipif(not F1.is_dir(), reason="site1/F1 data not present")
-def test_evaluate_six_real_traces(tmp_path):
+def test_evaluate_six_real_traces(tmp_path, capsys):
+    """The CLI on 6 real traces, 2 folds, every method: JSON shape, finite numbers, < 60 s."""
+    from deeplocnet.experiments import cli_evaluate_traces
+    from deeplocnet.experiments.traces import METHODS
     from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
 
     ids = [_trace_id(p) for p in trace_paths(F1)][:6]
     t0 = time.perf_counter()
-    out = evaluate_traces(F1, TraceEvalConfig(folds=2, seed=0, methods=("pdr", "wknn", "apmodel")),
-                          trace_ids=ids, progress=False)
+    rc = cli_evaluate_traces.main(["--floor", str(F1), "--traces", *ids, "--folds", "2", "--seed", "0",
+                                   "--particles", "300", "--plot-dir", str(tmp_path), "--json"])
+    assert rc == 0
     assert time.perf_counter() - t0 < 60
-    json.dumps(out, allow_nan=False)
+    out = json.loads(capsys.readouterr().out)
     assert out["traces"] == 6 and out["waypoints"] > 6
-    assert set(out["methods"]) == {"pdr", "wknn", "apmodel"}
+    assert set(out["methods"]) == set(METHODS) and not out["skipped_methods"]
     for m, s in out["methods"].items():
         assert s["n"] == out["waypoints"], m
         for key in ("mean_m", "median_m", "p90_m"):
             assert math.isfinite(s[key]) and 0 < s[key] < 100, (m, key, s[key])
     assert out["config"]["folds"] == 2 and out["config"]["seed"] == 0
+    assert (tmp_path / "error_cdf.png").stat().st_size > 0 and (tmp_path / "tracks.png").stat().st_size > 0
+
+
+def test_cli_errors(tmp_path, capsys):
+    from deeplocnet.experiments import cli_evaluate_traces, cli_track
+
+    assert cli_evaluate_traces.main(["--floor", str(tmp_path / "nope"), "--json"]) == 2
+    assert "no such folder" in capsys.readouterr().err
+    (tmp_path / "f").mkdir()
+    rc = cli_track.main(["--floor", str(tmp_path / "f"), "--apmap", str(tmp_path / "m.json"),
+                         "--trace", "x.txt", "--out", str(tmp_path / "t.csv")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "m.json: no such file" in err and "\n" not in err
