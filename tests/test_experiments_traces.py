@@ -12,9 +12,7 @@ import pytest
 
 from deeplocnet.experiments.apmodel import APModelLocator
 from deeplocnet.experiments.traces import (
-    TraceEvalConfig,
     Track,
-    evaluate_traces,
     fold_assignment,
     waypoint_errors,
 )
