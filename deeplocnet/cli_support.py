@@ -4,9 +4,11 @@ A leaf module: it imports the standard library only, so every folder's CLI
 (sim, sites, train, export, experiments, bench) may use it without importing
 the dispatcher (``deeplocnet/cli.py``) or each other.
 
-Errors a user can fix (bad file, bad value) are raised as ``ValueError`` or
-``OSError`` and printed as one line (exit 2); anything else prints one line
-too (exit 3). Set ``DEEPLOCNET_TRACEBACK=1`` to see the traceback.
+Errors a user can fix (bad file, bad value, an optional dependency not
+installed: ``ModuleNotFoundError`` naming the extra) are raised as
+``ValueError``, ``OSError`` or ``ModuleNotFoundError`` and printed as one
+line (exit 2); anything else prints one line too (exit 3). Set
+``DEEPLOCNET_TRACEBACK=1`` to see the traceback.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ __all__ = ["guarded", "run_command"]
 
 
 def guarded(prog: str, call: Callable[[], int | None]) -> int:
-    """Run ``call``; a user error (ValueError, OSError, KeyError) prints one line, exit 2.
+    """Run ``call``; a user error (ValueError, OSError, KeyError, a missing extra) prints one line, exit 2.
 
     Anything else (a bug or a library failure) also prints one line, exit 3;
     ``DEEPLOCNET_TRACEBACK=1`` re-raises instead, to see the traceback.
@@ -36,7 +38,7 @@ def guarded(prog: str, call: Callable[[], int | None]) -> int:
             raise
         text = str(exc).strip()
         msg = text.splitlines()[0][:300] if text else type(exc).__name__
-        if isinstance(exc, (ValueError, OSError, KeyError)):
+        if isinstance(exc, (ValueError, OSError, KeyError, ModuleNotFoundError)):  # missing extra
             print(f"{prog}: error: {msg}", file=sys.stderr)
             return 2
         print(f"{prog}: error: {type(exc).__name__}: {msg} "

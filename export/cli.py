@@ -16,15 +16,19 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import json
 import os
+import shutil
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from deeplocnet.cli_support import guarded
-from deeplocnet.export._io import temp_name
+from deeplocnet.export._io import jsonable, temp_name
 
 FORMATS = ("onnx", "npz", "lut")
 NAMES = {
@@ -41,7 +45,14 @@ NAMES = {
 def build_parser() -> argparse.ArgumentParser:
     from deeplocnet.export import lut
 
-    p = argparse.ArgumentParser(prog="export-model", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="export-model",
+        description=__doc__.splitlines()[0],
+        epilog="example: export-model --out-dir phone/   (the shipped network D: model.onnx, "
+        "model.npz, lut.npz, about a minute)\n"
+        "         export-model --checkpoint model.pt --out-dir phone/ --int8 --ort --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument(
         "--checkpoint",
         metavar="PATH",
@@ -75,7 +86,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--data", metavar="PATH", help="labelled pairs (data.npz): report each file's accuracy change"
     )
+    p.add_argument(
+        "--lut-rebuild",
+        action="store_true",
+        help="run the LUT grid search even when the shipped default_lut.npz is this model's table",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress lines or bars on stderr")
     return p
 
 
@@ -113,10 +130,74 @@ def resolve_source(arg: str | None) -> str:
 
 
 def _log(msg: str) -> None:
-    print(f"export-model: {msg}", file=sys.stderr, flush=True)
+    if not QUIET[0]:
+        print(f"export-model: {msg}", file=sys.stderr, flush=True)
+
+
+QUIET = [False]  # --quiet: no progress lines or bars, only the table (or the JSON)
+
+
+def lut_meta(path: str | os.PathLike[str]) -> dict[str, Any]:
+    import numpy as np
+
+    with np.load(path, allow_pickle=False) as z:
+        out: dict[str, Any] = json.loads(str(z["meta"]))
+    return out
+
+
+def shipped_lut(model: Any, src: str, args: argparse.Namespace) -> Path | None:
+    """The shipped ``default_lut.npz`` when it is the table this export would compute, else None.
+
+    That is when the source is the shipped default model, the shipped table was
+    made from it (its ``meta.source`` equals the model's meta) with the same
+    options (range, tolerance, grid, axis spacing), and ``--lut-rebuild`` is
+    not given. The grid search is deterministic (seed 0), so it would find the
+    same table; the copy is still checked against the network like a new one.
+    """
+    from deeplocnet.export.source import default_model_path
+
+    path = default_model_path().with_name("default_lut.npz")
+    if args.lut_rebuild or not path.is_file():
+        return None
+    if os.path.realpath(src) != os.path.realpath(default_model_path()):
+        return None
+    try:
+        meta = lut_meta(path)
+    except (OSError, ValueError, KeyError):
+        return None
+    want = {"de_max": args.de_max, "dr_max": args.dr_max, "tolerance": args.lut_tol}
+    if any(meta.get(k) != v for k, v in want.items()):
+        return None
+    if args.lut_grid is not None and meta.get("shape") != [args.lut_grid, args.lut_grid]:
+        return None
+    if args.lut_transform is not None and meta.get("axis_transform") != args.lut_transform:
+        return None
+    source = dict(model.meta)
+    source["parameters"] = model.parameters
+    if meta.get("source") != jsonable(source):
+        return None
+    return path
+
+
+def require_extras(formats: list[str], args: argparse.Namespace) -> None:
+    """One line naming the extra when torch (always) or onnx/onnxruntime (ONNX files) is missing."""
+    need = ["torch"]  # the reference outputs every file is checked against
+    if "onnx" in formats:
+        need += ["onnx", "onnxruntime", "onnxscript"]
+    missing = [m for m in need if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ModuleNotFoundError(
+            f"export-model needs {', '.join(missing)}, not installed here: "
+            'pip install "deeplocnet[export]"'
+        )
 
 
 def run(args: argparse.Namespace) -> int:
+    QUIET[0] = bool(args.quiet)
+    if args.quiet:
+        from deeplocnet.progress import set_quiet
+
+        set_quiet()
     formats = parse_formats(args.formats)
     if (args.int8 or args.ort) and "onnx" not in formats:
         raise ValueError("--int8 and --ort convert model.onnx: add onnx to --formats")
@@ -126,6 +207,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--lut-tol, --de-max and --dr-max must be > 0")
     if args.opset < 17:
         raise ValueError(f"--opset == {args.opset}, must be >= 17")
+    require_extras(formats, args)
     src = resolve_source(args.checkpoint)
 
     from deeplocnet.export.source import load_source
@@ -147,112 +229,158 @@ def run(args: argparse.Namespace) -> int:
     return 0 if report["ok"] else 1
 
 
+# the export measured every cell centre already (they are nodes of its twice-refined grid), so
+# the file check re-reads the written table through both readers at fresh random points and this
+# many of the centres: 300,000 network evaluations instead of 4.3 million for a 2049 x 2049 table
+CHECK_CENTRES = 200_000
+
+
+@dataclass
+class _Job:
+    """What the export steps share: the model, its reference outputs, the rows so far."""
+
+    model: Any
+    src: str
+    args: argparse.Namespace
+    temps: dict[str, str]
+    x: Any = None
+    ref: Any = None
+    fp32: Any = None  # onnxruntime's output on x, for the int8 comparison
+    rows: list[Any] = field(default_factory=list)
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def tmp(self, key: str) -> str:
+        self.temps[key] = temp_name(os.path.join(self.args.out_dir, NAMES[key]))
+        return self.temps[key]
+
+
 def _export(
     model: Any, src: str, formats: list[str], args: argparse.Namespace, temps: dict[str, str]
 ) -> dict[str, Any]:
+    """Write and check each requested file under a temp name; the report (not yet renamed)."""
     from deeplocnet.export import parity
-    from deeplocnet.export.lut import write_lut
-    from deeplocnet.export.npz import write_model_npz
-
-    def tmp(key: str) -> str:
-        temps[key] = temp_name(os.path.join(args.out_dir, NAMES[key]))
-        return temps[key]
 
     t0 = time.perf_counter()
-    x = parity.domain_inputs(de_max=args.de_max, dr_max=args.dr_max)
-    ref = parity.reference_probs(model, x)
-    rows: list[parity.Check] = []
-    extras: dict[str, Any] = {}
-    if "npz" in formats:
-        _log("writing model.npz")
-        write_model_npz(model, tmp("npz"))
-        rows.append(parity.check_parameters(temps["npz"], NAMES["npz"]))
-        rows.append(parity.check_npz(temps["npz"], ref, x, NAMES["npz"]))
-    if args.fp16:
-        import numpy as np
-
-        from deeplocnet.export.npz import _save, model_arrays
-
-        _save(model_arrays(model, np.float16), tmp("fp16"), compressed=False)
-        row = parity.check_npz(temps["fp16"], ref, x, NAMES["fp16"], bound=None, label="fp16 vs torch")
-        rows.append(row)
-        extras["fp16"] = {"max_abs_dp": row.max_error}
-    if "onnx" in formats:
-        from deeplocnet.export.onnx_export import onnx_predict, write_onnx
-
-        _log(f"writing model.onnx (opset {args.opset})")
-        write_onnx(model, tmp("onnx"), opset=args.opset)
-        rows.append(parity.check_onnx(temps["onnx"], ref, x, NAMES["onnx"]))
-        fp32 = onnx_predict(temps["onnx"], x)
-        if args.int8:
-            from deeplocnet.export.mobile import compare, quantize_int8
-
-            _log("quantising to model_int8.onnx")
-            quantize_int8(temps["onnx"], tmp("int8"))
-            row = parity.check_onnx(temps["int8"], ref, x, NAMES["int8"], bound=None, label="int8 vs torch")
-            got = onnx_predict(temps["int8"], x)
-            extras["int8"] = compare(fp32, got)
-            row.note = (
-                f"flipped {extras['int8']['flipped']:.3%} of decisions, "
-                f"mean |dp| {extras['int8']['mean_abs_dp']:.1e}"
-            )
-            rows.append(row)
-        if args.ort:
-            from deeplocnet.export.mobile import to_ort
-
-            _log("converting to model.ort")
-            to_ort(temps["onnx"], tmp("ort"))
-            rows.append(
-                parity.check_onnx(
-                    temps["ort"], ref, x, NAMES["ort"], full=False, ort_format=True, label="ort vs torch"
-                )
-            )
-            if args.int8:
-                to_ort(temps["int8"], tmp("int8_ort"))
-                rows.append(
-                    parity.check_onnx(
-                        temps["int8_ort"],
-                        ref,
-                        x,
-                        NAMES["int8_ort"],
-                        bound=None,
-                        full=False,
-                        ort_format=True,
-                        label="int8 ort vs torch",
-                    )
-                )
-    if "lut" in formats:
-        _log("tabulating lut.npz")
-        meta = write_lut(
-            model,
-            tmp("lut"),
-            de_max=args.de_max,
-            dr_max=args.dr_max,
-            tolerance=args.lut_tol,
-            grid=args.lut_grid,
-            axis_transform=args.lut_transform,
-            strict=False,
-        )
-        rows.append(parity.check_lut(temps["lut"], model, NAMES["lut"]))
-        extras["lut"] = {
-            k: meta[k] for k in ("shape", "axis_transform", "max_error", "tolerance", "de_max", "dr_max")
-        }
-    if args.data:
-        from deeplocnet.export.accuracy import file_accuracies
-
-        _log(f"accuracy on {args.data}")
-        files = {NAMES[k]: v for k, v in temps.items()}
-        extras["accuracy"] = file_accuracies(model, files, args.data)
+    job = _Job(model, src, args, temps)
+    job.x = parity.domain_inputs(de_max=args.de_max, dr_max=args.dr_max)
+    job.ref = parity.reference_probs(model, job.x)
+    steps = [
+        ("npz" in formats, _write_npz),
+        (args.fp16, _write_fp16),
+        ("onnx" in formats, _write_onnx),
+        ("onnx" in formats and args.int8, _write_int8),
+        ("onnx" in formats and args.ort, _write_ort),
+        ("lut" in formats, _write_lut),
+        (bool(args.data), _accuracy),
+    ]
+    for wanted, step in steps:
+        if wanted:
+            step(job)
     return {
-        "ok": all(r.ok for r in rows),
+        "ok": all(r.ok for r in job.rows),
         "source": src,
         "arch": model.meta.get("arch"),
         "parameters": model.parameters,
         "out_dir": os.path.abspath(args.out_dir),
-        "files": [r.as_dict() for r in rows],
+        "files": [r.as_dict() for r in job.rows],
         "seconds": round(time.perf_counter() - t0, 2),
-        **extras,
+        **job.extras,
     }
+
+
+def _write_npz(job: _Job) -> None:
+    from deeplocnet.export import parity
+    from deeplocnet.export.npz import write_model_npz
+
+    _log("writing model.npz")
+    write_model_npz(job.model, job.tmp("npz"))
+    job.rows.append(parity.check_parameters(job.temps["npz"], NAMES["npz"]))
+    job.rows.append(parity.check_npz(job.temps["npz"], job.ref, job.x, NAMES["npz"]))
+
+
+def _write_fp16(job: _Job) -> None:
+    import numpy as np
+
+    from deeplocnet.export import parity
+    from deeplocnet.export.npz import _save, model_arrays
+
+    _log("writing model_fp16.npz")
+    _save(model_arrays(job.model, np.float16), job.tmp("fp16"), compressed=False)
+    row = parity.check_npz(job.temps["fp16"], job.ref, job.x, NAMES["fp16"], bound=None,
+                           label="fp16 vs torch")
+    job.rows.append(row)
+    job.extras["fp16"] = {"max_abs_dp": row.max_error}
+
+
+def _write_onnx(job: _Job) -> None:
+    from deeplocnet.export import parity
+    from deeplocnet.export.onnx_export import onnx_predict, write_onnx
+
+    _log(f"writing model.onnx (opset {job.args.opset})")
+    write_onnx(job.model, job.tmp("onnx"), opset=job.args.opset)
+    job.rows.append(parity.check_onnx(job.temps["onnx"], job.ref, job.x, NAMES["onnx"]))
+    job.fp32 = onnx_predict(job.temps["onnx"], job.x)
+
+
+def _write_int8(job: _Job) -> None:
+    from deeplocnet.export import parity
+    from deeplocnet.export.mobile import compare, quantize_int8
+    from deeplocnet.export.onnx_export import onnx_predict
+
+    _log("quantising to model_int8.onnx")
+    quantize_int8(job.temps["onnx"], job.tmp("int8"))
+    row = parity.check_onnx(job.temps["int8"], job.ref, job.x, NAMES["int8"], bound=None,
+                            label="int8 vs torch")
+    job.extras["int8"] = compare(job.fp32, onnx_predict(job.temps["int8"], job.x))
+    row.note = (
+        f"flipped {job.extras['int8']['flipped']:.3%} of decisions, "
+        f"mean |dp| {job.extras['int8']['mean_abs_dp']:.1e}"
+    )
+    job.rows.append(row)
+
+
+def _write_ort(job: _Job) -> None:
+    from deeplocnet.export import parity
+    from deeplocnet.export.mobile import to_ort
+
+    pairs = [("onnx", "ort", "ort vs torch", parity.PARITY_TOL)]
+    if "int8" in job.temps:
+        pairs.append(("int8", "int8_ort", "int8 ort vs torch", None))
+    for src_key, key, label, bound in pairs:
+        _log(f"converting to {NAMES[key]}")
+        to_ort(job.temps[src_key], job.tmp(key))
+        job.rows.append(parity.check_onnx(job.temps[key], job.ref, job.x, NAMES[key], bound=bound,
+                                          full=False, ort_format=True, label=label))
+
+
+def _write_lut(job: _Job) -> None:
+    from deeplocnet.export import parity
+    from deeplocnet.export.lut import write_lut
+
+    args = job.args
+    shipped = shipped_lut(job.model, job.src, args)
+    if shipped is not None:
+        _log(f"lut.npz: the shipped table of this model ({shipped.name}, same options), re-checked")
+        shutil.copyfile(shipped, job.tmp("lut"))
+        meta = lut_meta(job.temps["lut"])
+    else:
+        _log("tabulating lut.npz (grid search; each stage shows a bar on a terminal)")
+        meta = write_lut(job.model, job.tmp("lut"), de_max=args.de_max, dr_max=args.dr_max,
+                         tolerance=args.lut_tol, grid=args.lut_grid, axis_transform=args.lut_transform,
+                         strict=False)
+    job.rows.append(parity.check_lut(job.temps["lut"], job.model, NAMES["lut"], max_centres=CHECK_CENTRES))
+    job.extras["lut"] = {
+        k: meta[k] for k in ("shape", "axis_transform", "max_error", "tolerance", "de_max", "dr_max")
+    }
+    job.extras["lut"]["reused_shipped"] = shipped is not None
+
+
+def _accuracy(job: _Job) -> None:
+    from deeplocnet.export.accuracy import file_accuracies
+
+    _log(f"accuracy on {job.args.data}")
+    files = {NAMES[k]: v for k, v in job.temps.items()}
+    job.extras["accuracy"] = file_accuracies(job.model, files, job.args.data)
 
 
 def _fmt(v: float | None) -> str:

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import TRANSFORMS, ExportModel, load_source
+from deeplocnet.progress import bar
 from deeplocnet.runtime.classifier import P_STEPS  # the format's uint16 scale: one definition
 
 DE_MAX_M = 60.0
@@ -98,13 +99,15 @@ def as_predictor(source: Any) -> tuple[PLos, dict[str, Any]]:
     return fn_model, meta
 
 
-def evaluate(fn: PLos, de: ArrayLike, dr: ArrayLike) -> NDArray[np.float64]:
-    """``fn`` over flat inputs in batches, as float64."""
+def evaluate(fn: PLos, de: ArrayLike, dr: ArrayLike, desc: str | None = None) -> NDArray[np.float64]:
+    """``fn`` over flat inputs in batches of ``BATCH``, as float64; ``desc``: a progress bar."""
     de_a = np.asarray(de, dtype=np.float64).ravel()
     dr_a = np.asarray(dr, dtype=np.float64).ravel()
     out = np.empty(de_a.size)
-    for s in range(0, de_a.size, BATCH):
-        out[s : s + BATCH] = np.asarray(fn(de_a[s : s + BATCH], dr_a[s : s + BATCH]), dtype=np.float64)
+    with bar(total=de_a.size if desc else None, desc=desc or "", unit="pt", disable=not desc) as b:
+        for s in range(0, de_a.size, BATCH):
+            out[s : s + BATCH] = np.asarray(fn(de_a[s : s + BATCH], dr_a[s : s + BATCH]), dtype=np.float64)
+            b.update(min(BATCH, de_a.size - s))
     return out
 
 
@@ -141,10 +144,37 @@ def make_axis(d_max: float, n: int, transform: str) -> NDArray[np.float64]:
     return axis
 
 
-def tabulate(fn: PLos, de_axis: NDArray[np.float64], dr_axis: NDArray[np.float64]) -> NDArray[np.float64]:
+def tabulate(
+    fn: PLos, de_axis: NDArray[np.float64], dr_axis: NDArray[np.float64], desc: str | None = None
+) -> NDArray[np.float64]:
     """p_LOS at every node, shape ``(len(de_axis), len(dr_axis))``, float64."""
     de, dr = np.meshgrid(de_axis, dr_axis, indexing="ij")
-    return evaluate(fn, de, dr).reshape(de.shape)
+    label = desc or f"lut {de_axis.size}x{dr_axis.size}"
+    return evaluate(fn, de, dr, desc=label).reshape(de.shape)
+
+
+def refine(
+    fn: PLos,
+    de_f: NDArray[np.float64],
+    dr_f: NDArray[np.float64],
+    table: NDArray[np.float64],
+    desc: str,
+) -> NDArray[np.float64]:
+    """p_LOS on the twice-refined axes ``(de_f, dr_f)``, reusing ``table`` at the even nodes.
+
+    A ``2n - 1`` axis uniform in the transformed coordinate holds the ``n``
+    axis's nodes at its even indices, so only the other three quarters of the
+    refined nodes (edge midpoints and cell centres) need the network.
+    """
+    out = np.empty((de_f.size, dr_f.size))
+    out[::2, ::2] = table
+    de_m, dr_m = np.meshgrid(de_f[1::2], dr_f, indexing="ij")  # odd rows: every column
+    de_e, dr_e = np.meshgrid(de_f[::2], dr_f[1::2], indexing="ij")  # even rows: odd columns
+    values = evaluate(fn, np.concatenate([de_m.ravel(), de_e.ravel()]),
+                      np.concatenate([dr_m.ravel(), dr_e.ravel()]), desc=desc)
+    out[1::2, :] = values[: de_m.size].reshape(de_m.shape)
+    out[::2, 1::2] = values[de_m.size :].reshape(de_e.shape)
+    return out
 
 
 def interpolate(
@@ -270,7 +300,7 @@ def _full(
     # the grid refined twice: its nodes are this grid's nodes, edge midpoints, cell centres
     de_f = make_axis(de_max, 2 * shape[0] - 1, transform)
     dr_f = make_axis(dr_max, 2 * shape[1] - 1, transform)
-    fine = (de_f, dr_f, tabulate(fn, de_f, dr_f))
+    fine = (de_f, dr_f, refine(fn, de_f, dr_f, table, f"lut {shape[0]}x{shape[1]} check"))
     return _measure(transform, de_a, dr_a, table, fine, rand)
 
 

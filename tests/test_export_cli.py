@@ -192,3 +192,28 @@ def test_console_script_one_line_error(tmp_path: Path) -> None:
                                  str(tmp_path / "o")], capture_output=True, text=True, check=False)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.strip() == f"export-model: error: {tmp_path / 'x.pt'}: no such file"
+
+
+def test_without_torch_one_line_names_the_extra(tmp_path: Path, capsys, monkeypatch) -> None:
+    real = cli.importlib.util.find_spec
+    monkeypatch.setattr(cli.importlib.util, "find_spec", lambda name: None if name == "torch" else real(name))
+    code, stdout, err = _run(capsys, "--out-dir", str(tmp_path / "o"))
+    line = _error_line(err)
+    assert code == 2 and stdout == "" and 'pip install "deeplocnet[export]"' in line and "torch" in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_shipped_table_is_reused_only_when_it_is_this_exports_table(checkpoint: Path) -> None:
+    shipped = source.default_model_path()
+    model = source.load_source(shipped)
+
+    def args(*extra: str):
+        return cli.build_parser().parse_args(["--out-dir", "x", *extra])
+
+    assert cli.shipped_lut(model, str(shipped), args()) == shipped.with_name("default_lut.npz")
+    assert cli.shipped_lut(model, str(shipped), args("--lut-rebuild")) is None
+    assert cli.shipped_lut(model, str(shipped), args("--lut-tol", "1e-3")) is None
+    assert cli.shipped_lut(model, str(shipped), args("--de-max", "30")) is None
+    assert cli.shipped_lut(model, str(shipped), args("--lut-grid", "257")) is None
+    other = source.load_source(checkpoint)
+    assert cli.shipped_lut(other, str(checkpoint), args()) is None

@@ -30,10 +30,11 @@ ALLOWED: dict[str, set[str]] = {
     "experiments": {"runtime", "sim", "sites", "train", "export", "android_stub", "experiments"},
     "bench": set(ORDER),
 }
-# the leaf CLI helpers every CLI may use: standard library only
-LEAF = "cli_support"
+# the leaf helpers every folder but the runtime may use: deeplocnet/NAME.py -> the third-party
+# modules it may import (lazily) besides the standard library
+LEAVES: dict[str, set[str]] = {"cli_support": set(), "progress": {"tqdm"}, "output": set()}
 for name in ORDER[1:]:
-    ALLOWED[name].add(LEAF)
+    ALLOWED[name] |= set(LEAVES)
 RUNTIME_THIRD_PARTY = {"numpy"}
 
 
@@ -80,10 +81,12 @@ def test_each_folder_imports_only_the_layers_before_it(folder: str) -> None:
     assert not bad, f"{folder}/ imports against docs/ARCHITECTURE.md:\n" + "\n".join(bad)
 
 
-def test_the_cli_helpers_are_a_leaf() -> None:
-    tree = ast.parse((REPO / "deeplocnet" / f"{LEAF}.py").read_text(encoding="utf-8"))
-    outside = [n for _, n in _imports(tree) if n.split(".")[0] not in sys.stdlib_module_names]
-    assert not outside, f"deeplocnet/{LEAF}.py must import the standard library only: {outside}"
+@pytest.mark.parametrize("leaf", sorted(LEAVES))
+def test_the_shared_helpers_are_leaves(leaf: str) -> None:
+    tree = ast.parse((REPO / "deeplocnet" / f"{leaf}.py").read_text(encoding="utf-8"))
+    outside = [n for _, n in _imports(tree)
+               if n.split(".")[0] not in sys.stdlib_module_names | LEAVES[leaf]]
+    assert not outside, f"deeplocnet/{leaf}.py must import the standard library only: {outside}"
 
 
 def test_every_package_folder_is_checked() -> None:
@@ -101,6 +104,7 @@ def test_every_package_folder_is_checked() -> None:
     ("android_stub", "from deeplocnet.sim.layout import load_layout\n", "deeplocnet.sim.layout"),
     ("export", "from deeplocnet import experiments\n", "deeplocnet.experiments"),
     ("runtime", "from deeplocnet.cli_support import guarded\n", "deeplocnet.cli_support"),
+    ("runtime", "from deeplocnet.progress import bar\n", "deeplocnet.progress"),
 ])
 def test_the_checker_catches_a_planted_bad_import(tmp_path: Path, folder: str, source: str,
                                                   expect: str) -> None:
@@ -124,6 +128,7 @@ def test_the_checker_passes_allowed_imports(tmp_path: Path, folder: str, source:
 
 def test_no_test_skips_over_a_missing_in_repo_module() -> None:
     """``importorskip("deeplocnet...")`` would turn a rename into a silent skip."""
+    pattern = r"importorskip\(\s*[\"']deeplocnet"
     bad = [f.name for f in sorted((REPO / "tests").glob("test_*.py"))
-           if f.name != "test_layers.py" and re.search(r"importorskip\(\s*[\"']deeplocnet", f.read_text(encoding="utf-8"))]
+           if f.name != "test_layers.py" and re.search(pattern, f.read_text(encoding="utf-8"))]
     assert not bad, bad
