@@ -28,9 +28,10 @@ import numpy as np
 
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register
-from deeplocnet.experiments.replay import ALGOS, PRESETS, ReplayConfig, ReplayResult, replay
+from deeplocnet.experiments.replay import PRESETS, ReplayConfig, ReplayResult, replay
 from deeplocnet.experiments.trajectory_io import write_trajectory
 from deeplocnet.runtime._checks import MODES
+from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.sites.floorplans import floor_map_from_ros
 from deeplocnet.sites.registration import Registration

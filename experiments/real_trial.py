@@ -27,7 +27,8 @@ import numpy as np
 from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register
-from deeplocnet.experiments.replay import ALGOS, ReplayConfig, ReplayResult, replay
+from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, replay
+from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sites.floorplans import floor_map_from_ros
 from deeplocnet.sites.robot_trial import Trial, load_trial
 

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from deeplocnet.experiments.alignment import ate, umeyama
 from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel
 from deeplocnet.runtime._checks import MODES
+from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.db_likelihood import LIKELIHOODS
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.runtime.ranging import free_space_loss_db
@@ -50,7 +51,6 @@ __all__ = ["PRESETS", "ReplayConfig", "ReplayResult", "initial_pose", "replay", 
            "wifi_fixes"]
 
 PRESETS = ("real", "paper")
-ALGOS = ("pf", "fastslam")
 # z is pinned: a motion std this small keeps the cloud on the robot's floor
 PINNED_Z_STD_M = 1e-3
 # an AP more than this above or below the robot is on another floor (storeys are ~3 m)
