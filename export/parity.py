@@ -9,8 +9,13 @@ Bounds: onnxruntime and numpy (the runtime's ``Classifier``, the one numpy
 forward pass) each within ``PARITY_TOL`` (1e-5) of torch on every probability;
 the LUT within the tolerance stored in its ``meta`` (2e-3) at
 fresh random points and at every cell centre (the export itself measured
-every node of the twice-refined grid); the
-``parameters`` in ``meta`` equal to the arrays' sizes.
+every node of the twice-refined grid), or within the caller's ``tolerance``,
+with its stated ``max_error`` no more than ``STATED_SLACK`` below what is
+measured here; the ``parameters`` in ``meta`` equal to the arrays' sizes;
+ONNX at opset ``MIN_OPSET`` or newer with the contract's signature and
+metadata. A file a reader refuses (the exporter's, the runtime's,
+onnxruntime's) gives a failing row naming the refusal, not an exception:
+every check is meant to be handed bad files (tests/test_export_parity_bad_files.py).
 """
 
 from __future__ import annotations
@@ -28,6 +33,10 @@ from deeplocnet.export.source import ExportModel, from_npz
 
 PARITY_TOL = 1e-5
 N_PARITY = 100_000
+# a LUT's stated max_error may be this much below the error measured here: the export measured
+# the twice-refined nodes and its own random points, this check other random points, which on a
+# coarse grid can find up to 4 % more (17x17: 1.038x; the grids the export picks: 1.000x)
+STATED_SLACK = 1.25
 
 
 @dataclass
@@ -99,10 +108,22 @@ def check_npz(
     """
     from deeplocnet.runtime.classifier import Classifier
 
-    from_npz(os.fspath(path))
-    err = float(np.abs(Classifier.load(path).predict_proba(x[:, 0], x[:, 1]) - ref).max())
+    try:
+        from_npz(os.fspath(path))
+    except ValueError as exc:
+        return _refused(path, name, label, bound, f"the exporter's reader refuses it: {exc}")
+    try:
+        clf = Classifier.load(path)
+    except ValueError as exc:
+        return _refused(path, name, label, bound, f"the runtime Classifier refuses it: {exc}")
+    err = float(np.abs(clf.predict_proba(x[:, 0], x[:, 1]) - ref).max())
     note = f"runtime Classifier, {x.shape[0]} inputs"
     return Check(_name(path, name), _size(path), label, err, bound, bound is None or err <= bound, note)
+
+
+def _refused(path: str | os.PathLike[str], name: str | None, label: str, bound: float | None,
+             why: str) -> Check:
+    return Check(_name(path, name), _size(path), label, None, bound, False, why)
 
 
 def check_onnx(
@@ -127,7 +148,10 @@ def check_onnx(
 
     problems = []
     if full:
-        proto = check_onnx_file(path)
+        try:
+            proto = check_onnx_file(path)
+        except Exception as exc:  # noqa: BLE001 - onnx raises DecodeError, ValidationError, ...
+            return _refused(path, name, label, bound, f"onnx refuses it: {type(exc).__name__}: {exc}")
         g = proto.graph
         opset = max((o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")), default=0)
         if opset < MIN_OPSET:
@@ -142,12 +166,19 @@ def check_onnx(
         props = {p.key for p in proto.metadata_props}
         if "deeplocnet_meta" not in props or "parameters" not in props:
             problems.append("metadata_props lack the meta")
-    sess = session(path, ort_format=ort_format)
-    got = onnx_predict(sess, x)
+    try:  # onnxruntime's errors are plain Exception subclasses (Fail, InvalidArgument, ...)
+        sess = session(path, ort_format=ort_format)
+        got = onnx_predict(sess, x)
+    except Exception as exc:  # noqa: BLE001
+        return _refused(path, name, label, bound, "; ".join(
+            [*problems, f"onnxruntime refuses it: {type(exc).__name__}: {exc}"]))
     err = float(np.abs(got - ref).max())
     # a batch of one: the dynamic dimension really is dynamic
-    got1 = onnx_predict(sess, x[:1])
-    err = max(err, float(np.abs(got1 - ref[:1]).max()))
+    try:
+        got1 = onnx_predict(sess, x[:1])
+        err = max(err, float(np.abs(got1 - ref[:1]).max()))
+    except Exception as exc:  # noqa: BLE001
+        problems.append(f"a batch of 1 fails: {type(exc).__name__}")
     what = "full checker ok" if full else "ORT format loads"
     note = "; ".join(problems) or f"{what}, {x.shape[0]} inputs"
     ok = (bound is None or err <= bound) and not problems
@@ -161,21 +192,30 @@ def check_lut(
     n_random: int = N_PARITY,
     seed: int = 7,
     max_centres: int | None = None,
+    tolerance: float | None = None,
 ) -> Check:
     """The LUT against the network at fresh random points and every cell centre.
 
     Uses :func:`deeplocnet.export.lut.interpolate` (independent of the
     runtime's arithmetic) and also the runtime's reader; both must be within
-    the ``tolerance`` the file states, and so must its stored ``max_error``.
-    ``max_centres`` checks a seeded sample of the centres instead of all.
+    ``tolerance`` (default: the one the file states), and so must its stored
+    ``max_error``, which must also be true: at least the error measured here
+    over ``STATED_SLACK``. ``max_centres`` checks a seeded sample of the
+    centres instead of all.
     """
     from deeplocnet.runtime.classifier import Classifier
 
-    with np.load(path, allow_pickle=False) as z:
-        de_a, dr_a, table = z["de_axis"], z["dr_axis"], z["p_los"]
-        meta = json.loads(str(z["meta"]))
-    transform = meta["axis_transform"]
-    tol = float(meta.get("tolerance", lutmod.TOLERANCE))
+    label = "lut vs network"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            de_a, dr_a, table = z["de_axis"], z["dr_axis"], z["p_los"]
+            meta = json.loads(str(z["meta"]))
+        transform = meta["axis_transform"]
+        tol = float(meta.get("tolerance", lutmod.TOLERANCE)) if tolerance is None else float(tolerance)
+        clf = Classifier.load(path)
+    except (KeyError, TypeError, ValueError, OSError) as exc:
+        return _refused(path, name, label, tolerance, f"the runtime Classifier or this check refuses it: "
+                        f"{type(exc).__name__}: {exc}")
     de_r, dr_r = lutmod.random_points(float(de_a[-1]), float(dr_a[-1]), n_random, seed)
     # every cell centre (the export measured nodes, edge midpoints and other random points)
     u = [lutmod.forward(transform, a) for a in (de_a, dr_a)]
@@ -189,13 +229,18 @@ def check_lut(
     fn, _ = lutmod.as_predictor(model)
     truth = lutmod.evaluate(fn, de, dr)
     err_ref = float(np.abs(lutmod.interpolate(de_a, dr_a, table, transform, de, dr) - truth).max())
-    rt = Classifier.load(path).predict_proba(de, dr)[:, 0].astype(np.float64)
+    rt = clf.predict_proba(de, dr)[:, 0].astype(np.float64)
     err_rt = float(np.abs(rt - truth).max())
     err = max(err_ref, err_rt)
-    stated = float(meta.get("max_error", np.inf))
-    ok = err <= tol and stated <= tol
+    stated_v = meta.get("max_error")
+    is_number = isinstance(stated_v, (int, float)) and not isinstance(stated_v, bool)
+    stated = float(stated_v) if is_number else np.inf
+    honest = bool(np.isfinite(stated)) and err <= STATED_SLACK * stated + 1e-6
+    ok = err <= tol and stated <= tol and honest
     note = (
         f"{table.shape[0]}x{table.shape[1]} {transform}, stated {stated:.2e}, "
         f"runtime {err_rt:.2e}, {de.size} points"
     )
-    return Check(_name(path, name), _size(path), "lut vs network", err, tol, ok, note)
+    if not honest:
+        note += f"; the stated max_error is false: {err:.2e} measured"
+    return Check(_name(path, name), _size(path), label, err, tol, ok, note)
