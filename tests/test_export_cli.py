@@ -158,6 +158,17 @@ def test_unknown_format_names_it(checkpoint: Path, tmp_path: Path, capsys) -> No
     assert not (tmp_path / "o").exists()
 
 
+def _obey_file_modes() -> None:
+    """``preexec_fn``: drop CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH from the bounding set, so
+    the exec'd child obeys file modes even as root (Linux; the CI runner is not root anyway)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    for cap in (1, 2):  # CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH (linux/capability.h)
+        if libc.prctl(24, cap, 0, 0, 0) != 0:  # PR_CAPBSET_DROP
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP) refused")
+
+
 @pytest.mark.parametrize("how", ["under a file", "is a file", "read-only"])
 def test_unwritable_out_dir(how: str, checkpoint: Path, tmp_path: Path, capsys) -> None:
     blocker = tmp_path / "blocker"
@@ -167,11 +178,22 @@ def test_unwritable_out_dir(how: str, checkpoint: Path, tmp_path: Path, capsys) 
     elif how == "is a file":
         out = blocker
     else:
-        if os.geteuid() == 0:
-            pytest.skip("root can write to read-only folders")
         out = tmp_path / "ro"
         out.mkdir()
         out.chmod(0o500)
+        if os.geteuid() == 0:   # root writes anywhere: run the command without that privilege
+            argv = [sys.executable, "-m", "deeplocnet.export.cli", "--checkpoint", str(checkpoint),
+                    "--out-dir", str(out)]
+            try:
+                proc = subprocess.run(argv, capture_output=True, text=True, timeout=300,
+                                      preexec_fn=_obey_file_modes, check=False)
+            except subprocess.SubprocessError as exc:   # no CAP_SETPCAP in this container
+                pytest.skip(f"cannot drop root's file-mode override here: {exc}")
+            assert proc.returncode == 2 and proc.stdout == "", proc.stderr
+            line = _error_line(proc.stderr)
+            assert "--out-dir" in line and str(out) in line and "ermission denied" in line
+            assert list(out.iterdir()) == []
+            return
     code, _, err = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(out))
     assert code == 2 and "--out-dir" in _error_line(err) and str(out) in err
 
