@@ -10,8 +10,11 @@ registered to the map from the run's own data (printed; ``--registration
 DEG,X,Y`` gives one instead) and the filter runs in the map's frame from an
 unknown start. ``--preset paper`` is the paper's filter as first replayed here.
 Ground truth, when given, is only used for scoring (ATE after Umeyama alignment,
-Sim(2) and SE(2)). ``--json`` prints the trajectory (filtered, one pose per row)
-and the smoothed one. See ``deeplocnet.experiments.replay`` and docs/FORMATS.md.
+Sim(2) and SE(2)). The reported trajectory (``--estimate``) is the smoothed one
+(the final particles' histories: a replay has the whole recording) or, with
+``--preset paper``, the online one (the filter's estimate at each row, what a
+device shows); ``--json`` carries both and both ATEs. See
+``deeplocnet.experiments.replay`` and docs/FORMATS.md.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register
-from deeplocnet.experiments.replay import PRESETS, ReplayConfig, ReplayResult, replay
+from deeplocnet.experiments.replay import ESTIMATES, PRESETS, ReplayConfig, ReplayResult, replay
 from deeplocnet.experiments.trajectory_io import write_trajectory
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
@@ -43,7 +46,7 @@ OVERRIDES = {
     "ap_std": "ap_std_m", "tx_power": "tx_power_dbm", "path_loss_exponent": "path_loss_exponent",
     "bounds_pad": "bounds_pad_m", "nlos_model": "nlos_model", "likelihood": "likelihood",
     "db_std": "db_std_db", "height": "height_m", "wall_penalty": "wall_penalty",
-    "map_particles": "map_particles", "heading_std": "heading_std_deg",
+    "map_particles": "map_particles", "heading_std": "heading_std_deg", "estimate": "estimate",
 }
 
 
@@ -100,6 +103,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="mix's NLOS range density (likelihood range): fixed (default) or learned")
     parser.add_argument("--all-readings", action="store_true",
                         help="feed every row's readings, cached repeats included")
+    parser.add_argument("--estimate", choices=ESTIMATES, default=None,
+                        help="trajectory reported and written: smoothed (real preset: the final "
+                             "particles' histories, offline) or online (paper preset: each row's estimate)")
     parser.add_argument("--out", default=None,
                         help="write the trajectory as CSV (t,x,y,heading) and TUM text beside it (.tum)")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -142,8 +148,12 @@ def _plot(args: argparse.Namespace, trial: Trial, res: ReplayResult, fm: Any,
 
         assert res.smoothed is not None and reg is not None
         truth = trial.ground_truth[:, :2] if trial.ground_truth is not None else None
-        ate = f" (ATE {res.ate_m:.2f} m)" if res.ate_m is not None else ""
-        lines = {f"{name} online{ate}": res.trajectory, f"{name} smoothed": res.smoothed}
+        def label(key: str) -> str:
+            v = res.extra.get(f"{key}_ate_m")
+            return f"{name} {key}" + (f" (ATE {v:.2f} m)" if v is not None else "")
+
+        assert res.online is not None
+        lines = {label("online"): res.online, label("smoothed"): res.smoothed}
         return map_trajectory_plot(fm, lines, args.plot, truth=truth, aps=reg.apply(trial.ap_pos[:, :2]),
                                    title=f"real trial, {name} on the floor map (map frame, no alignment)")
     if res.aligned is None or trial.ground_truth is None:
@@ -204,8 +214,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"final position ({last[0]:.2f}, {last[1]:.2f}) m in the {res.frame} frame; "
           f"log evidence {res.log_evidence:.1f}")
     if res.ate_m is not None:
-        print(f"ATE online: {res.ate_m:.2f} m Sim(2), {res.ate_se2_m:.2f} m SE(2); smoothed: "
-              f"{res.extra['smoothed_ate_m']:.2f} / {res.extra['smoothed_ate_se2_m']:.2f} m "
+        x = res.extra
+        print(f"ATE ({cfg.estimate}, reported): {res.ate_m:.2f} m Sim(2), {res.ate_se2_m:.2f} m SE(2); "
+              f"online {x['online_ate_m']:.2f} / {x['online_ate_se2_m']:.2f} m, smoothed "
+              f"{x['smoothed_ate_m']:.2f} / {x['smoothed_ate_se2_m']:.2f} m "
               f"(odometry alone: {res.odometry_ate_m:.2f} / {res.odometry_ate_se2_m:.2f} m)")
     for f in out.get("files", []) + ([out["plot"]] if "plot" in out else []):
         print(f"wrote {f}")

@@ -41,8 +41,8 @@ def _stats(results: list[ReplayResult]) -> dict[str, float]:
         return round(float(a.mean()), 3), round(float(a.std()), 3)
 
     out: dict[str, float] = {}
-    for key, vals in (("online_sim2", [r.ate_m for r in results]),
-                      ("online_se2", [r.ate_se2_m for r in results]),
+    for key, vals in (("online_sim2", [r.extra["online_ate_m"] for r in results]),
+                      ("online_se2", [r.extra["online_ate_se2_m"] for r in results]),
                       ("smoothed_sim2", [r.extra["smoothed_ate_m"] for r in results]),
                       ("smoothed_se2", [r.extra["smoothed_ate_se2_m"] for r in results])):
         out[f"{key}_mean"], out[f"{key}_std"] = pair([float(v) for v in vals])
@@ -94,7 +94,7 @@ def _figure(t: dict[str, Any], path: str) -> str | None:
     res, reg = t["_figure"]
     trial = t["_trial"]
     return map_trajectory_plot(
-        t["_map"], {f"PF-HC online (ATE {res.ate_m:.2f} m)": res.trajectory,
+        t["_map"], {f"PF-HC online (ATE {res.extra['online_ate_m']:.2f} m)": res.online,
                     f"PF-HC smoothed (ATE {res.extra['smoothed_ate_m']:.2f} m)": res.smoothed},
         path, truth=trial.ground_truth[:, :2], aps=reg.apply(trial.ap_pos[:, :2]),
         title="real trial, PF-HC seed 0 on the laser map (map frame; AP plan registered from the run)")

@@ -2,7 +2,7 @@
 
     trial = load_trial("aps.csv", "trial1/wifi.csv", "trial1/odom.csv", "trial1/ground_truth.csv")
     result = replay(trial, ReplayConfig(algo="fastslam", mode="sc"), classifier=clf, seed=0)
-    result.trajectory        # (T, 2) one pose per wifi row, in the AP frame (metres)
+    result.trajectory        # (T, 2) one pose per wifi row (metres): smoothed, or online (paper)
     result.ate_m             # RMSE after a Sim(2) alignment to the ground truth
     result.odometry_ate_m    # the same for the raw odometry
 
@@ -51,6 +51,9 @@ __all__ = ["PRESETS", "ReplayConfig", "ReplayResult", "initial_pose", "replay", 
            "wifi_fixes"]
 
 PRESETS = ("real", "paper")
+# a replay has the whole recording: "smoothed" reports the final particles' histories (the
+# best estimate of the path), "online" the filter's estimate at each row (what a device shows)
+ESTIMATES = ("smoothed", "online")
 # z is pinned: a motion std this small keeps the cloud on the robot's floor
 PINNED_Z_STD_M = 1e-3
 # an AP more than this above or below the robot is on another floor (storeys are ~3 m)
@@ -119,6 +122,7 @@ class ReplayConfig:
     floor_loss_db: float = 15.0       # APs on another floor (ITU-R P.1238, office, one floor)
     wall_penalty: float = 10.0        # with a map: log-weight lost by a step through a wall
     map_particles: int = 10000        # with a map and no start: the global start needs more
+    estimate: str = "smoothed"        # the trajectory reported: "smoothed" (offline) or "online"
 
     def __post_init__(self) -> None:
         _choice("preset", self.preset, PRESETS)
@@ -126,6 +130,7 @@ class ReplayConfig:
         _choice("mode", self.mode, MODES)
         _choice("nlos_model", self.nlos_model, NLOS_MODELS)
         _choice("likelihood", self.likelihood, LIKELIHOODS)
+        _choice("estimate", self.estimate, ESTIMATES)
         for name in ("n_particles", "map_particles"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -156,7 +161,7 @@ class ReplayConfig:
         _choice("preset", name, PRESETS)
         if name == "paper":
             return {"preset": "paper", "likelihood": "range", "pose": False, "motion_std_m": 1.0,
-                    "height_m": 0.0, "floor_loss_db": 0.0}
+                    "height_m": 0.0, "floor_loss_db": 0.0, "estimate": "online"}
         return {"preset": "real"}
 
     def motion(self, on_map: bool) -> tuple[float, float, float]:
@@ -179,7 +184,7 @@ def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
 
 @dataclass
 class ReplayResult:
-    trajectory: NDArray[np.float64]          # (T, 2) filtered estimate per row (what a device has)
+    trajectory: NDArray[np.float64]          # (T, 2) the reported one: config.estimate's
     odometry_in_ap_frame: NDArray[np.float64]  # (T, 2) odometry placed by the WiFi-only fit
     used_rows: NDArray[np.bool_]             # rows whose scan was fed to the filter
     heading_rad: float
@@ -193,6 +198,7 @@ class ReplayResult:
     odometry_aligned: NDArray[np.float64] | None = None
     smoothed: NDArray[np.float64] | None = None         # (T, 2) offline: the final particles' histories
     headings: NDArray[np.float64] | None = None         # (T,) filtered heading, rad (the filter's frame)
+    online: NDArray[np.float64] | None = None           # (T, 2) the filter's estimate at each row
     log_evidence: float = 0.0
     frame: str = "ap"                        # "ap" (the AP plan's) or "map" (the floor map's)
     extra: dict[str, Any] = field(default_factory=dict)
@@ -208,8 +214,11 @@ class ReplayResult:
             "log_evidence": round(self.log_evidence, 4) if math.isfinite(self.log_evidence) else None,
             "config": asdict(self.config),
         }
-        if self.smoothed is not None:
-            out["smoothed"] = np.round(self.smoothed, 4).tolist()
+        out["estimate"] = self.config.estimate
+        for key in ("online", "smoothed"):
+            arr = getattr(self, key)
+            if arr is not None:
+                out[key] = np.round(arr, 4).tolist()
         if self.ate_m is not None:
             out["ate_m"] = round(self.ate_m, 4)
             out["odometry_ate_m"] = round(float(self.odometry_ate_m or 0.0), 4)
@@ -304,7 +313,9 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
     filt = _make_filter(cfg, aps, height, start, classifier, seed, floor_map, n_particles, trial)
     traj, smoothed, headings = _run(filt, steps, rssi, use)
     odo_placed = trial.odom[:, :2] @ rot.T + ((start - rot @ trial.odom[0, :2]) if not on_map else 0.0)
-    res = ReplayResult(traj, odo_placed, use, heading, start, cfg, smoothed=smoothed, headings=headings,
+    primary = smoothed if cfg.estimate == "smoothed" else traj
+    res = ReplayResult(primary, odo_placed, use, heading, start, cfg, smoothed=smoothed, headings=headings,
+                       online=traj,
                        log_evidence=float(filt.log_evidence), frame="map" if on_map else "ap")
     res.extra["height_m"] = height
     if registration is not None:
@@ -393,6 +404,8 @@ def _score(res: ReplayResult, trial: Trial) -> None:
     res.odometry_ate_m, res.odometry_aligned = ate(trial.odom[:, :2], gt)
     res.ate_se2_m = ate(res.trajectory, gt, with_scale=False)[0]
     res.odometry_ate_se2_m = ate(trial.odom[:, :2], gt, with_scale=False)[0]
-    if res.smoothed is not None:
-        res.extra["smoothed_ate_m"] = round(ate(res.smoothed, gt)[0], 4)
-        res.extra["smoothed_ate_se2_m"] = round(ate(res.smoothed, gt, with_scale=False)[0], 4)
+    for key in ("online", "smoothed"):
+        arr = getattr(res, key)
+        if arr is not None:
+            res.extra[f"{key}_ate_m"] = round(ate(arr, gt)[0], 4)
+            res.extra[f"{key}_ate_se2_m"] = round(ate(arr, gt, with_scale=False)[0], 4)

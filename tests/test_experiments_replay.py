@@ -79,7 +79,7 @@ def test_bad_files_raise_one_line_errors(tmp_path: Path) -> None:
 def test_real_preset_on_the_map_beats_odometry_many_times(trial1: Trial, shared_data: Path) -> None:
     """Trial 1 on its laser map with a given registration (the one `replay --map` finds:
     280 deg, (-12.39, 56.95) m): PF-HC, 3000 particles, seed 0. Measured: online 1.76 m,
-    smoothed 0.86 m (Sim(2)); the odometry alone 15.63 m."""
+    smoothed 0.86 m (Sim(2), reported); the odometry alone 15.63 m."""
     from deeplocnet.runtime import Classifier
     from deeplocnet.sites.floorplans import floor_map_from_ros
     from deeplocnet.sites.registration import Registration
@@ -89,8 +89,8 @@ def test_real_preset_on_the_map_beats_odometry_many_times(trial1: Trial, shared_
     res = replay(trial1, ReplayConfig(algo="pf", mode="hc"), classifier=Classifier.load_default(), seed=0,
                  floor_map=fm, registration=reg, n_particles=3000)
     assert res.frame == "map" and res.extra["height_m"] == 2.4
-    assert res.ate_m is not None and res.ate_m < 0.2 * res.odometry_ate_m
-    assert res.extra["smoothed_ate_m"] < 1.3
+    assert res.ate_m is not None and round(res.ate_m, 4) == res.extra["smoothed_ate_m"] < 1.3   # reported
+    assert res.extra["online_ate_m"] < 0.15 * res.odometry_ate_m
     assert math.isfinite(res.log_evidence)
 
 
