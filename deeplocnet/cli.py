@@ -33,7 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "experiments": ("deeplocnet.experiments.cli_experiments", "the paper's Table II grid, with plots"),
     "replay": ("deeplocnet.experiments.cli_replay", "replay a recorded trial (wifi.csv, odom.csv)"),
     "demo": ("deeplocnet.experiments.cli_demo", "the Office 2D grid on the shipped model, in minutes"),
-    "calibrate": ("deeplocnet.sites.cli_calibrate", "fit an AP map (apmap.json) from a floor's survey traces"),
+    "calibrate": ("deeplocnet.sites.cli_calibrate", "fit an AP map (apmap.json) from survey traces"),
     "track": ("deeplocnet.experiments.cli_track", "track one phone trace on its floor (PDR + WiFi + map)"),
     "evaluate-traces": ("deeplocnet.experiments.cli_evaluate_traces",
                         "K-fold evaluation of a floor's traces: PDR, WKNN, AP model, PF, FastSLAM"),
