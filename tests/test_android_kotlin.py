@@ -39,10 +39,13 @@ def _stdlib() -> str:
 
 
 @pytest.fixture(scope="module")
-def classes(pytestconfig: pytest.Config) -> str:
-    """The compiled classes' classpath (compiled once per source version)."""
+def classes(pytestconfig: pytest.Config, tmp_path_factory: pytest.TempPathFactory) -> str:
+    """The compiled classes' classpath (compiled once per source version; in pytest's cache,
+    or a temporary folder when the cache plugin is off)."""
     digest = hashlib.sha256(KT.read_bytes()).hexdigest()[:16]
-    out = Path(pytestconfig.cache.mkdir("kotlin_step_detector")) / digest
+    cache = getattr(pytestconfig, "cache", None)
+    root = cache.mkdir("kotlin_step_detector") if cache is not None else tmp_path_factory.mktemp("kotlin")
+    out = Path(root) / digest
     if not (out / "org/deeplocnet/app/StepDetectorKt.class").is_file():
         tmp = out.with_name(digest + ".tmp")
         shutil.rmtree(tmp, ignore_errors=True)
