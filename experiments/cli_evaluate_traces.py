@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from deeplocnet.experiments.traces import METHODS, STARTS, TraceEvalConfig, evaluate_traces
+from deeplocnet.experiments.traces import HEADINGS, METHODS, STARTS, TraceEvalConfig, evaluate_traces
 
 PROG = "deeplocnet evaluate-traces"
 DESCRIPTION = "folds by trace on a phone-trace floor: pdr, wknn, apmodel, pf, fastslam waypoint errors"
@@ -53,6 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--survey-traces", type=_survey, default=None, metavar="N|all",
                         help="calibrate each fold on N traces drawn from the other folds (default all)")
     parser.add_argument("--start", choices=STARTS, default=d.start)
+    parser.add_argument("--heading", choices=HEADINGS, default=d.heading,
+                        help="step headings: gyro (aligned to the compass at the start) or compass")
     parser.add_argument("--methods", type=_methods, default=d.methods, help=f"default {','.join(METHODS)}")
     parser.add_argument("--particles", type=int, default=d.n_particles)
     parser.add_argument("--seed", type=int, default=d.seed)
@@ -73,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
     if plot_dir is not None:
         plot_dir.mkdir(parents=True, exist_ok=True)
     cfg = TraceEvalConfig(folds=args.folds, seed=args.seed, survey_traces=args.survey_traces,
-                          start=args.start, methods=args.methods, n_particles=args.particles).check()
+                          start=args.start, heading=args.heading, methods=args.methods,
+                          n_particles=args.particles).check()
     out = evaluate_traces(floor, cfg, trace_ids=args.traces, progress=True, keep_tracks=3 if plot_dir else 0)
     tracks = out.pop("_tracks", None)
     errors = out.pop("_errors", None)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deeplocnet.experiments.traces import METHODS, STARTS, TraceEvalConfig
+from deeplocnet.experiments.traces import HEADINGS, METHODS, STARTS, TraceEvalConfig
 
 PROG = "deeplocnet track"
 DESCRIPTION = "track a phone trace (PDR steps + WiFi scans) on a floor with a calibrated AP map"
@@ -34,6 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trace", required=True, help="trace file (.txt or .txt.gz)")
     parser.add_argument("--algo", choices=METHODS, default="pf")
     parser.add_argument("--start", choices=STARTS, default=d.start)
+    parser.add_argument("--heading", choices=HEADINGS, default=d.heading,
+                        help="step headings: gyro (aligned to the compass at the start) or compass")
     parser.add_argument("--particles", type=int, default=d.n_particles)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True, help="trajectory: .csv (t_s,x_m,y_m) or .tum/.txt (TUM)")
@@ -69,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     if args.start == "known" and trace.waypoints.shape[0] == 0:
         raise ValueError(f"{args.trace}: no waypoints, so no known start (use --start unknown)")
     bounds = floor_bounds(floor)
-    cfg = TraceEvalConfig(start=args.start, methods=(args.algo,), n_particles=args.particles)
+    cfg = TraceEvalConfig(start=args.start, heading=args.heading, methods=(args.algo,),
+                          n_particles=args.particles)
     floor_map = load_floor_map(floor) if args.algo in ("pf", "fastslam") else None
     survey = build_survey([], [], cfg, bounds, floor_map, floor=amap.floor, amap=amap)
     if args.algo == "wknn":

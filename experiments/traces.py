@@ -17,8 +17,10 @@ Protocol (issue 14, items 4-5):
   known start, or the floor's centre with an unknown start; ``missing``
   counts them.
 * Methods (``METHODS``, declared once; argparse reads it):
-  ``pdr``  - the trace's own steps (``runtime.pdr.PDR``, Weinberg length,
-             heading from the rotation vector, no offset) from the start;
+  ``pdr``  - the trace's own steps (``runtime.pdr.PDR``, Weinberg length;
+             heading ``gyro``: the integrated gyroscope aligned to the compass
+             over the first 3 s, ``experiments.gyro_heading``; or ``compass``:
+             the rotation vector's) from the start, no correction;
   ``wknn`` - fingerprinting on the survey (``experiments.wknn``);
   ``apmodel`` - the per-scan ML position on the calibrated map
              (``experiments.apmodel``), usable APs only;
@@ -59,6 +61,7 @@ from deeplocnet.sites.apmap_calibration import (
 
 METHODS = ("pdr", "wknn", "apmodel", "pf", "fastslam")
 STARTS = ("known", "unknown")
+HEADINGS = ("gyro", "compass")  # step headings: experiments.gyro_heading, or the runtime PDR's compass
 # methods whose estimate depends on the start (the per-scan ones do not)
 _STARTED = ("pdr", "pf", "fastslam")
 
@@ -71,6 +74,7 @@ class TraceEvalConfig:
     seed: int = 0
     survey_traces: int | None = None
     start: str = "known"
+    heading: str = "gyro"
     methods: tuple[str, ...] = METHODS
     wknn_k: int = 5
     missing_dbm: float = -100.0
@@ -86,6 +90,8 @@ class TraceEvalConfig:
             raise ValueError(f"survey_traces == {self.survey_traces!r}, must be an integer >= 1 (or all)")
         if self.start not in STARTS:
             raise ValueError(f"start == {self.start!r}, must be one of {', '.join(STARTS)}")
+        if self.heading not in HEADINGS:
+            raise ValueError(f"heading == {self.heading!r}, must be one of {', '.join(HEADINGS)}")
         bad = [m for m in self.methods if m not in METHODS]
         if bad or not self.methods:
             raise ValueError(f"methods == {','.join(self.methods)!r}, must be some of {', '.join(METHODS)}")
@@ -177,11 +183,20 @@ def load_floor_map(floor_dir: str | Path) -> Any | None:
 
 # -- methods ---------------------------------------------------------------------------
 
-def steps_of(trace: Any) -> NDArray[np.float64]:
-    """The trace's PDR steps ``(n, 3)``: t s, length m, heading rad (map frame, no offset)."""
+def steps_of(trace: Any, heading: str = "gyro") -> NDArray[np.float64]:
+    """The trace's PDR steps ``(n, 3)``: t s, length m, heading rad (map frame, no offset).
+
+    Steps and lengths from ``runtime.pdr.PDR``; the heading its compass one, or
+    (``"gyro"``) the integrated gyroscope aligned to the compass at the start.
+    """
     from deeplocnet.experiments.pdr_eval import run_pdr
 
-    return run_pdr(trace)[1]
+    steps = run_pdr(trace)[1]
+    if heading == "gyro":
+        from deeplocnet.experiments.gyro_heading import with_gyro_heading
+
+        steps = with_gyro_heading(steps, trace)
+    return steps
 
 
 def pdr_track(steps: NDArray[np.float64], start_xy: NDArray[np.float64], start_t: float) -> Track:
@@ -264,7 +279,7 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
             tracks["apmodel"] = Track(t_scan, survey.apmodel.locate(z) if t_scan.size else np.zeros((0, 2)))
         tick("apmodel", t0)
     t0 = time.perf_counter()
-    steps = steps_of(trace) if any(m in want for m in _STARTED) else np.zeros((0, 3))
+    steps = steps_of(trace, cfg.heading) if any(m in want for m in _STARTED) else np.zeros((0, 3))
     start_xy = start_position(trace, cfg.start, survey) if any(m in want for m in _STARTED) else None
     if "pdr" in want:
         if start_xy is None:

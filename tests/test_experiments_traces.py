@@ -144,3 +144,26 @@ def test_cli_errors(tmp_path, capsys):
                          "--trace", "x.txt", "--out", str(tmp_path / "t.csv")])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "m.json: no such file" in err and "\n" not in err
+
+
+def test_gyro_heading_on_a_synthetic_turn():
+    """A phone held flat turning at 0.5 rad/s after 4 s, compass reading 0.3 rad off throughout:
+    the gyro heading follows the turn and takes the compass's offset from the first 3 s."""
+    from types import SimpleNamespace
+
+    from deeplocnet.experiments.gyro_heading import gyro_heading, with_gyro_heading
+
+    t = np.arange(0, 10, 0.02)
+    true_h = np.where(t < 4, 0.0, 0.5 * (t - 4))
+    rate = np.where(t < 4, 0.0, 0.5)
+    # compass: Android azimuth = pi/2 - heading; rotation vector about z by -azimuth (quaternion)
+    comp = true_h + 0.3
+    az = np.pi / 2 - comp
+    rv = np.column_stack([t, np.zeros_like(t), np.zeros_like(t), np.sin(-az / 2), np.zeros_like(t)])
+    tr = SimpleNamespace(gyro=np.column_stack([t, 0 * t, 0 * t, rate, 0 * t]),
+                         accel=np.column_stack([t, 0 * t, 0 * t, 9.81 + 0 * t, 0 * t]), rotvec=rv)
+    tg, h = gyro_heading(tr)
+    np.testing.assert_allclose(h, true_h + 0.3, atol=0.02)
+    steps = np.column_stack([[1.0, 6.0], [0.7, 0.7], [9.0, 9.0]])
+    np.testing.assert_allclose(with_gyro_heading(steps, tr)[:, 2], [0.3, 1.3], atol=0.02)
+    assert gyro_heading(SimpleNamespace(gyro=np.zeros((0, 5)), accel=tr.accel, rotvec=rv)) is None
