@@ -118,3 +118,24 @@ def test_crossval_validates_on_whole_training_layouts(tmp_path, capsys) -> None:
         assert len(fold["val_layouts"]) == 1 and fold["val_layouts"][0] not in fold["test_layouts"]
         # one of the fold's two training layouts: about half of its training pairs
         assert 0.3 < fold["validation"]["n"] / fold["n_train"] < 0.7
+
+
+def test_a_constant_classifier_is_flagged(tmp_path, capsys) -> None:
+    """A learning rate of 30 kills every ReLU: the network says one class everywhere (balanced
+    accuracy 0.500), which is warned on stderr (even with --quiet) and recorded in the JSON."""
+    save_pairs(tmp_path / "c.npz", separable_pairs(n=1000, seed=8))
+    assert main(["train", "--data", str(tmp_path / "c.npz"), "--arch", "tiny", "--epochs", "2",
+                 "--lr", "30", "--seed", "0", "--out", str(tmp_path / "c.pt"),
+                 "--quiet", "--no-nlos-range", "--json"]) == 0
+    cap = capsys.readouterr()
+    out = json.loads(cap.out.strip().splitlines()[-1])
+    assert out["constant_classifier"] is True and "balanced accuracy" in out["warnings"][0]
+    assert "warning: the classifier is constant" in cap.err
+
+
+def test_evaluate_accepts_the_default_model(tmp_path, capsys) -> None:
+    save_pairs(tmp_path / "t.npz", separable_pairs(n=500, seed=9))
+    assert main(["evaluate-classifier", "--model", "default", "--data", str(tmp_path / "t.npz"),
+                 "--json"]) == 0
+    r = _json(capsys)
+    assert r["kind"] == "lut" and r["arch"] == "D" and r["n"] == 500

@@ -1,11 +1,12 @@
 """``deeplocnet evaluate-classifier``: how good is a classifier on labelled pairs?
 
     deeplocnet evaluate-classifier --model model.pt --data test.npz --max-distance 15 --json
-    deeplocnet evaluate-classifier --model runtime/models/default_lut.npz --data test.npz
+    deeplocnet evaluate-classifier --model default --data test.npz   # the shipped default_lut.npz
 
 ``--model`` is a checkpoint (run in numpy with its temperature folded, as
 model.npz would be), a model.npz or a lut.npz (both through the runtime's
-``Classifier``). Reports ``accuracy``, ``balanced_accuracy``, ``confusion``
+``Classifier``), or ``default``: the shipped ``default_lut.npz``, as in
+``localize``, ``experiments`` and ``replay``. Reports ``accuracy``, ``balanced_accuracy``, ``confusion``
 (TP/FP/TN/FN, LOS positive), ``roc_auc``, ``ece`` (10-bin, of p_LOS),
 ``nll``, ``los_share`` and ``n``; ``--time-inference`` adds the median time
 of ``predict_proba`` on 60,000 pairs (3000 particles x 20 APs).
@@ -26,7 +27,9 @@ from deeplocnet.train.inference import N_TIMING, time_inference
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--model", required=True, help="model.pt, model.npz or lut.npz")
+    parser.add_argument("--model", required=True,
+                        help="model.pt, model.npz, lut.npz, or 'default' (the shipped default_lut.npz, "
+                             "what localize, experiments and replay use by default)")
     add_data_arguments(parser)
     parser.add_argument("--max-distance", type=float, default=None,
                         help="only pairs with de <= this (the sensing range, e.g. 15 m)")
@@ -36,12 +39,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
+def shipped_path() -> str:
+    """``--model default``: the shipped table the runtime loads (``Classifier.load_default()``)."""
+    from importlib import resources
+
+    return str(resources.files("deeplocnet.runtime").joinpath("models/default_lut.npz"))
+
+
 def run(args: argparse.Namespace) -> int:
     from deeplocnet.train.data import describe, select_pairs
     from deeplocnet.train.inference import load_predictor
     from deeplocnet.train.metrics import classification_metrics, json_safe
 
-    predictor = load_predictor(args.model)
+    predictor = load_predictor(shipped_path() if args.model == "default" else args.model)
     pairs = select_pairs(
         load_pairs(args.data, args.format), layouts=args.layouts,
         exclude_layouts=args.exclude_layouts, max_distance=args.max_distance,

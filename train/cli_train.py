@@ -103,6 +103,10 @@ def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
                            "training_data": ckpt["training_data"],
                            "validation": ckpt["metrics"], "nlos_range": nlos,
                            "seconds": round(time.perf_counter() - t0, 2)}
+    out["warnings"] = constant_warnings(ckpt["metrics"])
+    out["constant_classifier"] = bool(out["warnings"])
+    for w in out["warnings"]:  # shown even with --quiet: it is a result, not progress
+        print(f"deeplocnet train: warning: {w}", file=sys.stderr)
     if exporter is not None:
         out.update(exporter(ckpt, npz_out=args.npz_out, lut_out=args.lut_out))
     if not args.quiet:
@@ -113,6 +117,19 @@ def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
     if args.json:
         print(json.dumps(json_safe(out)))
     return 0
+
+
+# balanced accuracy within this of 0.5 is chance: the network says one class (or guesses)
+CONSTANT_EPS = 0.01
+
+
+def constant_warnings(metrics: dict[str, Any]) -> list[str]:
+    """A warning when the validation balanced accuracy is at chance (a constant classifier)."""
+    bal = metrics.get("balanced_accuracy")
+    if bal is None or not bal == bal or bal > 0.5 + CONSTANT_EPS:  # None / NaN: nothing to judge
+        return []
+    return [f"the classifier is constant or at chance: validation balanced accuracy {bal:.3f} "
+            f"<= {0.5 + CONSTANT_EPS:.2f} (more epochs, more data or --class-weight balanced)"]
 
 
 def add_nlos_range_arguments(parser: argparse.ArgumentParser) -> None:
