@@ -1,7 +1,11 @@
 """``deeplocnet experiments``: the paper's Table II grid with plots, written to ``--out``.
 
     deeplocnet experiments --layout TA-Office.lay --ini TA-Office.ini [--trials 50] \\
-        [--out docs/results] [--modes nc,hc,sc,mix] [--dims 2,3] [--jobs 2] [--json]
+        [--out DIR] [--modes nc,hc,sc,mix] [--dims 2,3] [--jobs 2] [--json]
+
+``--out`` defaults to a new ``experiments-YYYYmmdd-HHMMSS`` folder in the
+working directory (never docs/results: the committed tables are rebuilt by
+docs/results/make_results.sh, which names its folders).
 
 Writes ``table2.md`` (ours beside the paper), ``table2.json`` (every
 per-trial RMSE and the config), ``box_{2d,3d}.png`` (RMSE over trials, the
@@ -46,7 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--layout", required=True, help="PyLayers .lay floor plan")
     parser.add_argument("--ini", required=True, help="PyLayers .ini with the access points")
     parser.add_argument("--trials", type=int, default=50, help="trials per cell (default 50)")
-    parser.add_argument("--out", default="docs/results", help="output folder (default docs/results)")
+    parser.add_argument("--out", default=None,
+                        help="output folder (default: a new experiments-YYYYmmdd-HHMMSS folder in the "
+                             "working directory; the committed tables are in docs/results)")
     parser.add_argument("--dims", default="2,3", help="comma list of 2, 3 (default both)")
     parser.add_argument("--algos", default=",".join(ALGOS),
                         help=f"comma list of {', '.join(ALGOS)} (default all)")
@@ -56,6 +62,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common(parser)
     parser.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+
+
+def new_out_dir(prefix: str = "experiments") -> str:
+    """A folder name in the working directory that does not exist yet: PREFIX-YYYYmmdd-HHMMSS[-k]."""
+    base = f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
+    name, k = base, 1
+    while os.path.exists(name):
+        k += 1
+        name = f"{base}-{k}"
+    return name
 
 
 def write_plots(layout: str, ini: str, runs: dict[Any, Any], summary: dict[str, Any], out: str,
@@ -95,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
     with_paper = paper_comparable(world.layout.name, cfg)
     summary = summarise(runs, paper=with_paper)
     table = markdown_table(summary, n_trials=args.trials, with_paper=with_paper)
+    args.out = args.out or new_out_dir()
     os.makedirs(args.out, exist_ok=True)
     config = {**cfg.to_json(), "layout": args.layout, "ini": args.ini, "trials": args.trials,
               "seed": args.seed, "classifier": clf_text, "jobs": args.jobs,

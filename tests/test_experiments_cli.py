@@ -70,6 +70,20 @@ def test_experiments_writes_table_and_plots(office: list[str], tmp_path: Path,
     assert "2D PF-SC" in capsys.readouterr().out
 
 
+def test_experiments_out_defaults_to_a_new_folder_here(office: list[str], tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "docs" / "results").mkdir(parents=True)
+    for _ in range(2):  # a second run in the same second gets its own folder too
+        assert main(["experiments", *office, "--trials", "1", "--particles", "50", "--dims", "2",
+                     "--modes", "nc", "--jobs", "1", "--no-plots"]) == 0
+    made = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("experiments-"))
+    assert len(made) == 2 and all((tmp_path / m / "table2.json").is_file() for m in made)
+    assert not any((tmp_path / "docs" / "results").iterdir())
+    capsys.readouterr()
+
+
 def test_replay_cli(shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     d = shared_data / "name-building"
     t = d / "trial1"
