@@ -368,7 +368,8 @@ def _write_lut(job: _Job) -> None:
         meta = write_lut(job.model, job.tmp("lut"), de_max=args.de_max, dr_max=args.dr_max,
                          tolerance=args.lut_tol, grid=args.lut_grid, axis_transform=args.lut_transform,
                          strict=False)
-    job.rows.append(parity.check_lut(job.temps["lut"], job.model, NAMES["lut"], max_centres=CHECK_CENTRES))
+    job.rows.append(parity.check_lut(job.temps["lut"], job.model, NAMES["lut"], max_centres=CHECK_CENTRES,
+                                     tolerance=args.lut_tol))  # the bound asked for, not the file's
     job.extras["lut"] = {
         k: meta[k] for k in ("shape", "axis_transform", "max_error", "tolerance", "de_max", "dr_max")
     }
