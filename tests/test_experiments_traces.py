@@ -167,3 +167,26 @@ def test_gyro_heading_on_a_synthetic_turn():
     steps = np.column_stack([[1.0, 6.0], [0.7, 0.7], [9.0, 9.0]])
     np.testing.assert_allclose(with_gyro_heading(steps, tr)[:, 2], [0.3, 1.3], atol=0.02)
     assert gyro_heading(SimpleNamespace(gyro=np.zeros((0, 5)), accel=tr.accel, rotvec=rv)) is None
+
+
+@pytest.mark.skipif(not F1.is_dir(), reason="site1/F1 data not present")
+def test_cli_track_real_trace(tmp_path, capsys):
+    from deeplocnet.experiments import cli_track
+    from deeplocnet.sites import cli_calibrate
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+
+    paths = trace_paths(F1)[:5]
+    amap = tmp_path / "apmap.json"
+    assert cli_calibrate.main(["--floor", str(F1), "--traces", *[_trace_id(p) for p in paths[1:]],
+                               "--out", str(amap), "--json"]) == 0
+    capsys.readouterr()
+    for algo, out in (("pf", "traj.csv"), ("fastslam", "traj.tum")):
+        rc = cli_track.main(["--floor", str(F1), "--apmap", str(amap), "--trace", str(paths[0]), "--algo", algo,
+                             "--particles", "300", "--out", str(tmp_path / out), "--json"])
+        assert rc == 0
+        res = json.loads(capsys.readouterr().out)
+        assert res["algo"] == algo and res["estimates"] > 10
+        assert math.isfinite(res["waypoint_errors"]["mean_m"]) and res["waypoint_errors"]["mean_m"] < 30
+    rows = (tmp_path / "traj.csv").read_text().splitlines()
+    assert rows[0] == "t_s,x_m,y_m" and len(rows) > 10
+    assert len((tmp_path / "traj.tum").read_text().splitlines()[0].split()) == 8
