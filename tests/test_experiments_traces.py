@@ -181,8 +181,8 @@ def test_cli_track_real_trace(tmp_path, capsys):
                                "--out", str(amap), "--json"]) == 0
     capsys.readouterr()
     for algo, out in (("pf", "traj.csv"), ("fastslam", "traj.tum")):
-        rc = cli_track.main(["--floor", str(F1), "--apmap", str(amap), "--trace", str(paths[0]), "--algo", algo,
-                             "--particles", "300", "--out", str(tmp_path / out), "--json"])
+        rc = cli_track.main(["--floor", str(F1), "--apmap", str(amap), "--trace", str(paths[0]),
+                             "--algo", algo, "--particles", "300", "--out", str(tmp_path / out), "--json"])
         assert rc == 0
         res = json.loads(capsys.readouterr().out)
         assert res["algo"] == algo and res["estimates"] > 10
