@@ -200,20 +200,31 @@ def test_reset_replays_identically() -> None:
     assert answers(b, lines) == first  # time restarts too: t = 1.0 is accepted again
 
 
-def test_classified_modes_without_a_model_say_so_and_nc_still_works(tmp_path: Path) -> None:
+@pytest.mark.parametrize("shipped", [False, True])
+def test_classified_modes_without_a_model_say_so_and_nc_still_works(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shipped: bool
+) -> None:
+    """Both branches, whatever this checkout ships: no default model (a clear error naming the
+    way out) and a default model (used for sc/hc without a "model" key)."""
     from deeplocnet.runtime import Classifier
+
+    lut = Classifier.load(_lut(tmp_path / "shipped.npz"))
+
+    def load_default() -> Classifier:
+        if not shipped:
+            raise FileNotFoundError("no default model is shipped at runtime/models/default_lut.npz")
+        return lut
+
+    monkeypatch.setattr(Classifier, "load_default", staticmethod(load_default))
     b = Bridge()
-    try:
-        Classifier.load_default()
-        has_default = True
-    except (OSError, ValueError):
-        has_default = False
     for mode in ("sc", "hc"):
         out = json.loads(b.handle(config(mode=mode)) or "")
-        if has_default:
+        if shipped:
             assert out["ok"] == "config" and out["mode"] == mode
+            assert b.filter is not None and b.filter.classifier is lut
         else:
             assert "classifier" in out["error"] and "'nc'" in out["error"]
+            assert "the shipped default model" in out["error"] and "no default model" in out["error"]
     assert json.loads(b.handle(config(mode="nc")) or "")["mode"] == "nc"
     assert "x" in json.loads(b.handle(scan(1.0)) or "")
 
