@@ -300,13 +300,22 @@ def test_other_inconsistencies_are_refused(tmp_path: Path) -> None:
     refuse(tmp_path / "k.npz", "JSON")
 
 
-def test_load_default_is_clear_when_nothing_is_shipped() -> None:
-    try:
-        clf = Classifier.load_default()
-    except FileNotFoundError as exc:
-        assert "no default model is shipped" in str(exc)
-    else:  # once the training issue ships one, it must be the fast LUT form
-        assert isinstance(clf, LUTClassifier)
+def test_load_default_is_clear_when_nothing_is_shipped(tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """Both branches in every checkout: the package's models folder is pointed at an empty
+    folder (nothing shipped), then at one holding a model file of the wrong form."""
+    import deeplocnet.runtime.classifier as classifier_module
+
+    monkeypatch.setattr(classifier_module.resources, "files", lambda package: tmp_path)
+    with pytest.raises(FileNotFoundError, match="no default model is shipped.*build-default-model"):
+        Classifier.load_default()
+    (tmp_path / "models").mkdir()
+    np.savez(tmp_path / "models" / "default_lut.npz", W0=np.zeros((2, 2), np.float32),
+             b0=np.zeros(2, np.float32), meta=np.array(json.dumps({"schema": 1, "kind": "mlp"})))
+    with pytest.raises(ValueError, match="must be a lut file"):
+        Classifier.load_default()       # the shipped default must be the fast LUT form
+    monkeypatch.undo()
+    assert isinstance(Classifier.load_default(), LUTClassifier)   # what this checkout ships
 
 
 def test_reads_what_export_writes(tmp_path: Path) -> None:
