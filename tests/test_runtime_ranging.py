@@ -36,10 +36,16 @@ def test_fspl_numbers_by_hand() -> None:
 
 
 def test_paper_printed_formula_is_not_what_we_compute() -> None:
-    # the paper's garbled d = 1/20 * 10^(|RSSI| - K - 20 log10 f) is absurd at -60 dBm
+    # the paper's garbled d = 1/20 * 10^(|RSSI| - K - 20 log10 f) is absurd at -60 dBm (4e-42 m);
+    # what we compute is FSPL solved for d: d_km = 10^((|RSSI| - K - 20 log10 f) / 20), 9.798 m
     rm = RangingModel()
     garbled = 1 / 20 * 10 ** (60 - 32.44 - 20 * math.log10(2437))
-    assert abs(float(rm.distance(-60.0)) - garbled) > 1.0
+    fixed_km = 10 ** ((60 - 32.44 - 20 * math.log10(2437)) / 20)
+    assert garbled < 1e-40 and fixed_km * 1000.0 == pytest.approx(9.798, abs=1e-3)
+    assert float(rm.distance(-60.0)) == pytest.approx(fixed_km * 1000.0, rel=1e-12)
+    for level in (-35.0, -80.0, -95.0):       # the erratum holds across the range, not at one point
+        want_km = 10 ** ((-level - 32.44 - 20 * math.log10(2437)) / 20)
+        assert float(rm.distance(level)) == pytest.approx(want_km * 1000.0, rel=1e-12)
 
 
 def test_log_distance_form_for_other_exponents() -> None:
