@@ -39,8 +39,16 @@ def _walls(ax: Any, lay: Layout) -> None:
                 ls=":" if door else "-", zorder=1)
 
 
+def _extent(points: list[np.ndarray], margin: float = 1.0) -> tuple[tuple[float, float], tuple[float, float]]:
+    """x and y limits covering every point drawn (NaN rows ignored), ``margin`` metres around."""
+    xy = np.concatenate([np.asarray(p, dtype=float)[:, :2].reshape(-1, 2) for p in points if p is not None])
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+    return (float(x0) - margin, float(x1) + margin), (float(y0) - margin, float(y1) + margin)
+
+
 def box_plot(summary: dict[str, dict[str, Any]], path: str | os.PathLike[str], *, dim: int,
-             with_paper: bool = True, title: str | None = None) -> str:
+             with_paper: bool = True, title: str | None = None, layout_name: str = "TA-Office") -> str:
     """RMSE over trials per cell of one dimension, with the paper's mean as a black tick."""
     cells = [(k, s) for k, s in summary.items() if s["dim"] == dim]
     fig, ax = plt.subplots(figsize=(1.1 * len(cells) + 2.0, 4.0))
@@ -57,14 +65,14 @@ def box_plot(summary: dict[str, dict[str, Any]], path: str | os.PathLike[str], *
         ax.plot(i, s["rmse_m"]["mean"], "wD", mec="k", ms=5, label="ours (mean)" if i == 1 else None)
     n = len(data[0]) if data else 0
     ax.set_ylabel("RMSE over a walk (m)")
-    ax.set_title(title or f"{dim}D Office: localisation RMSE over {n} trials")
+    ax.set_title(title or f"{dim}D {layout_name}: localisation RMSE over {n} trials")
     ax.grid(axis="y", alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     return _save(fig, path)
 
 
 def error_plot(runs: dict[tuple[int, str, str], list[dict[str, Any]]], path: str | os.PathLike[str],
-               *, dim: int, trial: int = 0) -> str:
+               *, dim: int, trial: int = 0, layout_name: str = "TA-Office") -> str:
     """Error of the estimate at each waypoint, one run, PF and FastSLAM side by side."""
     algos = [a for a in ("pf", "fastslam") if any(k[0] == dim and k[1] == a for k in runs)]
     fig, axes = plt.subplots(len(algos), 1, figsize=(7.0, 2.8 * len(algos)), squeeze=False,
@@ -76,21 +84,32 @@ def error_plot(runs: dict[tuple[int, str, str], list[dict[str, Any]]], path: str
             e = rows[trial]["errors_m"]
             ax.plot(np.arange(e.size), e, "-o", ms=3, color=MODE_COLOURS.get(mode),
                     label=f"{mode.upper()} (RMSE {rows[trial]['rmse_m']:.2f} m)")
-        ax.set_title(f"{dim}D Office, {ALGO_LABEL[algo]}, trial {trial}: error per waypoint", fontsize=10)
-        ax.set_ylabel("error (m)")
+        ax.set_title(f"{dim}D {layout_name}, {ALGO_LABEL[algo]}, trial {trial}: error per waypoint",
+                     fontsize=10)
+        ax.set_ylabel("position error (m)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    axes[-1, 0].set_xlabel("waypoint")
+    axes[-1, 0].set_xlabel("waypoint (index along the walk)")
     return _save(fig, path)
 
 
 def trajectory_plot(lay: Layout, runs: dict[tuple[int, str, str], list[dict[str, Any]]],
                     path: str | os.PathLike[str], *, dim: int = 2, trial: int = 0) -> str:
-    """Plan view per algorithm: walls, true APs (and FastSLAM's estimates), truth and estimates."""
+    """Plan view per algorithm: walls, true APs (and FastSLAM's estimates), truth and estimates.
+
+    Titled with the layout's name; the axes (metres, equal aspect) cover
+    everything drawn: walls, APs, FastSLAM's AP priors and final estimates,
+    the truth and every estimate, with 1 m around.
+    """
     algos = [a for a in ("pf", "fastslam") if any(k[0] == dim and k[1] == a for k in runs)]
-    (x0, y0), (x1, y1) = lay.bbox
-    # axes drawn at equal aspect: size the figure to the plan so rows do not float apart
-    row_h = 7.0 * (y1 - y0 + 4.0) / (x1 - x0 + 4.0) + 0.6
+    drawn = [lay.seg_xy.reshape(-1, 2), lay.ap_pos]
+    for (d, _a, _m), rows in runs.items():
+        if d == dim and "estimate" in rows[trial]:
+            r = rows[trial]
+            drawn += [r["truth"], r["estimate"], r.get("ap_prior"), r.get("ap_estimates")]
+    (x0, x1), (y0, y1) = _extent(drawn)
+    # axes drawn at equal aspect: size the figure to what is drawn so rows do not float apart
+    row_h = 7.0 * (y1 - y0) / (x1 - x0) + 0.8
     fig, axes = plt.subplots(len(algos), 1, figsize=(9.0, row_h * len(algos)), squeeze=False,
                              layout="constrained")
     for ax, algo in zip(axes[:, 0], algos, strict=True):
@@ -115,10 +134,12 @@ def trajectory_plot(lay: Layout, runs: dict[tuple[int, str, str], list[dict[str,
                     label="truth")
             ax.plot(*truth[0, :2], "o", color="limegreen", ms=9, mec="k", zorder=5)
             ax.plot(*truth[-1, :2], "o", color="red", ms=9, mec="k", zorder=5)
-        ax.set_xlim(x0 - 2, x1 + 2)
-        ax.set_ylim(y0 - 2, y1 + 2)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
         ax.set_aspect("equal")
-        ax.set_title(f"{dim}D Office, {ALGO_LABEL[algo]}, trial {trial} (green start, red goal)",
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(f"{dim}D {lay.name}, {ALGO_LABEL[algo]}, trial {trial} (green start, red goal)",
                      fontsize=10)
         ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     return _save(fig, path)
@@ -144,18 +165,24 @@ def trajectory_plot_3d(lay: Layout, runs: dict[tuple[int, str, str], list[dict[s
         c = MODE_COLOURS.get(mode)
         ax.plot(est[:, 0], est[:, 1], est[:, 2], "-", color=c, lw=1.2)
         ax2.plot(est[:, 2], "-o", ms=3, color=c, label=f"{mode.upper()} {r['rmse_m']:.2f} m")
+    zs = [zf, zc]
     if truth is not None:
         ax.plot(truth[:, 0], truth[:, 1], truth[:, 2], "-", color="tab:blue", lw=2.4)
         ax2.plot(truth[:, 2], "-", color="tab:blue", lw=2.4, label="truth")
-    ax.set_zlim(zf, zc)
+    for (d, a, _m), rows in runs.items():  # heights drawn, so an estimate off the storey shows
+        if d == 3 and a == algo and "estimate" in rows[trial]:
+            z = rows[trial]["estimate"][:, 2]
+            zs += [float(np.nanmin(z)), float(np.nanmax(z))]
+    z_lo, z_hi = min(zs + [float(lay.ap_pos[:, 2].min())]), max(zs + [float(lay.ap_pos[:, 2].max())])
+    ax.set_zlim(z_lo, z_hi)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
-    ax.set_title(f"3D Office, {ALGO_LABEL[algo]}, trial {trial}", fontsize=10)
-    ax2.set_ylim(zf - 0.5, zc + 0.5)
-    ax2.set_xlabel("waypoint")
+    ax.set_title(f"3D {lay.name}, {ALGO_LABEL[algo]}, trial {trial}", fontsize=10)
+    ax2.set_ylim(z_lo - 0.5, z_hi + 0.5)
+    ax2.set_xlabel("waypoint (index along the walk)")
     ax2.set_ylabel("height z (m)")
-    ax2.set_title("height per waypoint (storey 0-3 m)", fontsize=10)
+    ax2.set_title(f"height per waypoint (storey {zf:g}-{zc:g} m)", fontsize=10)
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
     return _save(fig, path)
