@@ -83,8 +83,8 @@ def write_plots(layout: str, ini: str, runs: dict[Any, Any], summary: dict[str, 
     for d in dims:
         n = len(next(iter(summary.values()))["rmse_m"]["per_trial"])
         files.append(P.box_plot(summary, os.path.join(out, f"box_{d}d.png"), dim=d, with_paper=with_paper,
-                                title=f"{d}D Office{label}: localisation RMSE over {n} trials"))
-        files.append(P.error_plot(runs, os.path.join(out, f"errors_{d}d.png"), dim=d))
+                                title=f"{d}D {lay.name}{label}: localisation RMSE over {n} trials"))
+        files.append(P.error_plot(runs, os.path.join(out, f"errors_{d}d.png"), dim=d, layout_name=lay.name))
     if 2 in dims:
         files.append(P.trajectory_plot(lay, runs, os.path.join(out, "traj_2d.png"), dim=2))
     if 3 in dims:
