@@ -78,17 +78,25 @@ def test_layouts_without_aps_or_walls_are_skipped(layouts: dict[str, Layout]) ->
         simulate_pairs(layouts["defstr"], 10, np.random.default_rng(0), dim=5)
 
 
+# Share of pairs whose Bresenham label differs from the exact one, as measured with the seeds
+# below (rng 4, 1500 receivers each; 0.25 m cells): the test allows 1.3x these (issue 18: it
+# allowed 5 %, several times what is measured, so a grid that had got worse passed).
+MEASURED_DISAGREEMENT = {"TA-Office": 0.0094, "homeK_vf": 0.0301, "defstr": 0.0091,
+                         "11Dbibli voxels": 0.0167, "11Dbibli plan": 0.269}
+
+
 def test_exact_and_bresenham_agree_mostly(layouts: dict[str, Layout]) -> None:
     rng = np.random.default_rng(4)
     for name in ("TA-Office", "homeK_vf", "defstr"):
         lay = layouts[name]
         stats = label_agreement(lay, random_positions(lay, 1500, rng))
-        assert stats["agreement"] > 0.95, (name, stats)
+        assert 1 - stats["agreement"] <= 1.3 * MEASURED_DISAGREEMENT[name], (name, stats)
     # Voxels: 3D data in a two-storey plan agree far better than with the plan view.
     bib = layouts["11Dbibli"]
     rx3 = random_positions(bib, 1500, rng, dim=3)
     plan, vox = (label_agreement(bib, rx3, dim=d)["agreement"] for d in (2, 3))
-    assert vox > 0.95 and vox > plan + 0.1
+    assert 1 - vox <= 1.3 * MEASURED_DISAGREEMENT["11Dbibli voxels"]
+    assert 1 - plan >= MEASURED_DISAGREEMENT["11Dbibli plan"] / 1.3   # the plan view misses floors
     g3 = OccupancyGrid(bib, dim=3)
     assert g3.los_pairs([[3.0, 2.0, 1.2]], [[3.0, 5.0, 1.2]]).tolist() == [True]
     assert g3.los_pairs([[3.0, 2.0, 1.2]], [[3.0, 2.0, 5.0]]).tolist() == [False]   # the floor
