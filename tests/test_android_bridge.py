@@ -40,6 +40,7 @@ def answers(bridge: Bridge, lines: list[str]) -> list[dict[str, Any]]:
 
 
 def test_scan_answers_a_finite_pose_near_the_truth() -> None:
+    """Five noiseless scans at (4, 6), seed 7: 0.137 m off measured; allowed 1.3x that."""
     b = Bridge()
     ok = json.loads(b.handle(config()) or "")
     assert ok["ok"] == "config" and ok["dim"] == 2 and ok["n_aps"] == 5 and ok["nbytes"] > 0
@@ -48,7 +49,7 @@ def test_scan_answers_a_finite_pose_near_the_truth() -> None:
     last = poses[-1]
     assert set(last) >= {"t", "x", "y", "z", "cov", "n_used"}
     assert last["z"] is None and last["n_used"] == 5 and last["n_unknown"] == 0
-    assert math.dist((last["x"], last["y"]), (4.0, 6.0)) < 1.0
+    assert math.dist((last["x"], last["y"]), (4.0, 6.0)) < 1.3 * 0.137
     cov = np.array(last["cov"])
     assert cov.shape == (2, 2) and np.all(np.linalg.eigvalsh(cov) >= 0)
 
@@ -238,6 +239,11 @@ def _lut(path: Path) -> Path:
     return path
 
 
+# metres off (4, 6) after four noiseless scans, seed 7, as measured; the test allows 1.3x
+MEASURED_MODEL_ERROR = {("sc", "pf"): 0.538, ("sc", "fastslam"): 0.540, ("hc", "pf"): 1.534,
+                        ("hc", "fastslam"): 1.479}
+
+
 @pytest.mark.parametrize("mode", ["sc", "hc"])
 @pytest.mark.parametrize("algo", ["pf", "fastslam"])
 def test_classified_modes_with_a_model_file(tmp_path: Path, mode: str, algo: str) -> None:
@@ -246,7 +252,7 @@ def test_classified_modes_with_a_model_file(tmp_path: Path, mode: str, algo: str
     assert out["ok"] == "config", out
     poses = answers(b, [scan(float(t)) for t in range(1, 5)])
     assert all(math.isfinite(p["x"]) and math.isfinite(p["y"]) for p in poses)
-    assert math.dist((poses[-1]["x"], poses[-1]["y"]), (4.0, 6.0)) < 3.0
+    assert math.dist((poses[-1]["x"], poses[-1]["y"]), (4.0, 6.0)) < 1.3 * MEASURED_MODEL_ERROR[mode, algo]
 
 
 def test_parse_line_types() -> None:
