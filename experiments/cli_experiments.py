@@ -121,8 +121,17 @@ def run(args: argparse.Namespace) -> int:
         if cfg.nlos_model != "fixed" and "mix" in modes:
             extra += f", mix's NLOS range density {cfg.nlos_model}"
         lo, hi = cfg.measurement_std_range_m
-        fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}{extra}, likelihood std "
-                 f"U[{lo:g}, {hi:g}] m, {cfg.n_particles} particles, seed {args.seed}, "
+        lik = (f"likelihood std U[{lo:g}, {hi:g}] m" if cfg.likelihood == "range" else
+               f"dB likelihood (LOS std {cfg.db_std:g} dB, "
+               f"NLOS -{cfg.nlos_loss_db:g} / {cfg.nlos_db_std:g} dB)")
+        if cfg.floor_map:
+            lik += f", the layout's walls ({cfg.map_resolution_m:g} m cells, penalty {cfg.wall_penalty:g})"
+        if cfg.pose:
+            lik += ", pose state"
+        if cfg.unheard_penalty > 0:
+            lik += f", sensing-range evidence ({cfg.unheard_penalty:g} / {cfg.heard_penalty:g})"
+        fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}{extra}, {lik}, "
+                 f"{cfg.n_particles} particles, seed {args.seed}, "
                  f"{wall:.0f} s on {args.jobs} processes.\n")
     with open(os.path.join(args.out, "table2.json"), "w") as fh:
         json.dump(json_clean({"config": config, "cells": summary}), fh, indent=1)

@@ -1,7 +1,8 @@
 """``deeplocnet localize``: simulated localisation trials for one (algo, mode, dim).
 
     deeplocnet localize --layout TA-Office.lay --ini TA-Office.ini --algo pf --mode sc \\
-        --dim 2 --trials 10 --seed 1 [--preset paper|realistic] [--particles N] [--json] [--plot out.png]
+        --dim 2 --trials 10 --seed 1 [--preset paper|realistic|realistic-nomap] [--particles N] \\
+        [--json] [--plot out.png]
 
 ``--json`` prints one object: ``rmse_m`` {mean, median, std, per_trial},
 ``crlb_m`` (mean over waypoints and trials), ``rmse_over_crlb``, ``config``
@@ -24,13 +25,16 @@ from deeplocnet.runtime.measurement import NLOS_DRAWS, NLOS_MODELS
 def add_common(parser: argparse.ArgumentParser) -> None:
     """Options shared by ``localize``, ``experiments`` and ``demo``."""
     parser.add_argument("--preset", choices=PRESETS, default="paper",
-                        help="paper: Table III, known start (default); realistic: unknown start, drift")
+                        help="paper: Table III, known start (default); realistic: unknown start, "
+                             "drifting odometry, a scan every 5 steps, and a filter with the layout's "
+                             "walls, the pose state and the dB likelihood; realistic-nomap: the same "
+                             "walks with the former realistic filter (no map, no pose, range likelihood)")
     parser.add_argument("--particles", type=int, default=None, help="particles (default 3000)")
     parser.add_argument("--model", default=None,
                         help="classifier: model.npz / lut.npz path, 'default' (the shipped model, "
                              "the default) or 'ratio-rule' (an analytic stand-in)")
     parser.add_argument("--scan-every", type=int, default=None,
-                        help="a scan at every k-th waypoint (paper 1, realistic 5)")
+                        help="a scan at every k-th waypoint (paper 1, realistic and realistic-nomap 5)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the trials (default 1)")
     parser.add_argument("--odometry-noise", action="store_true",
                         help="paper preset: also add the motion noise to the step fed "

@@ -205,7 +205,8 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         os.makedirs(args.out, exist_ok=True)
         if args.what == "splice":
-            names = {"table2": "table2.md", "realistic": "realistic/table2.md", "sz": "sz_study.md",
+            names = {"table2": "table2.md", "realistic": "realistic/table2.md",
+                 "realistic_nomap": "realistic_nomap/table2.md", "sz": "sz_study.md",
                      "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
                      "demo": "demo.txt", "physical": "physical/table2.md",
                      "physical_mix": "physical/paired_mix_vs_sc.md",

@@ -11,7 +11,9 @@ saw fold k's layouts. Each model is tabulated once into a LUT (cached in
 enforced here: the error is printed), then runs the same seeded trials
 (``deeplocnet experiments`` cells, paper preset with odometry noise by
 default, or ``--preset realistic``) in each of its held-out layouts. The table compares the first
-recipe against the others, paired on the same walks.
+recipe against the others, paired on the same walks; with several presets
+(``--preset realistic-nomap,realistic``) every (recipe, preset) is a column and the first
+is the reference.
 """
 
 from __future__ import annotations
@@ -111,22 +113,36 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--lut-grid", type=int, default=1025)
-    p.add_argument("--preset", choices=PRESETS, default="paper")
+    p.add_argument("--preset", default="paper",
+                   help=f"one of {', '.join(PRESETS)}, or a comma list of them: each runs on the same "
+                        "walks and the table compares them (the first is the reference), e.g. "
+                        "realistic-nomap,realistic")
     p.add_argument("--no-odometry-noise", action="store_true",
                    help="paper preset: feed the true step (the authors' code)")
     p.add_argument("--out", default="docs/results/heldout")
     args = p.parse_args(argv)
     if any("=" not in s for s in args.fold_dir):
         p.error("--fold-dir must be RECIPE=DIR")
+    presets = [q.strip() for q in args.preset.split(",") if q.strip()]
+    if not presets or any(q not in PRESETS for q in presets) or len(set(presets)) < len(presets):
+        p.error(f"--preset == {args.preset!r}, must be one or more of {', '.join(PRESETS)} (no repeats)")
 
     def run() -> int:
-        table = heldout_table(
-            dict(spec.split("=", 1) for spec in args.fold_dir), args.layouts, out=args.out,
-            folds=args.folds, only=args.only.split(",") if args.only else None,
-            algos=tuple(args.algos.split(",")), modes=tuple(args.modes.split(",")), trials=args.trials,
-            seed=args.seed, jobs=args.jobs, lut_grid=args.lut_grid, preset=args.preset,
-            odometry_noise=not args.no_odometry_noise)
-        md = markdown(table, [s.split("=", 1)[0] for s in args.fold_dir])
+        recipes = [s.split("=", 1)[0] for s in args.fold_dir]
+        table: dict[str, Any] = {}
+        for preset in presets:   # the same walks under each preset; columns "RECIPE PRESET" if several
+            part = heldout_table(
+                dict(spec.split("=", 1) for spec in args.fold_dir), args.layouts, out=args.out,
+                folds=args.folds, only=args.only.split(",") if args.only else None,
+                algos=tuple(args.algos.split(",")), modes=tuple(args.modes.split(",")), trials=args.trials,
+                seed=args.seed, jobs=args.jobs, lut_grid=args.lut_grid, preset=preset,
+                odometry_noise=not args.no_odometry_noise)
+            for name, by_recipe in part.items():
+                for recipe, summary in by_recipe.items():
+                    key = recipe if len(presets) == 1 else f"{recipe} {preset}"
+                    table.setdefault(name, {})[key] = summary
+        columns = [r if len(presets) == 1 else f"{r} {q}" for q in presets for r in recipes]
+        md = markdown(table, columns)
         with open(os.path.join(args.out, "heldout.json"), "w") as fh:
             json.dump(json_clean({"args": vars(args), "table": table}), fh, indent=1)
         with open(os.path.join(args.out, "heldout.md"), "w") as fh:

@@ -38,24 +38,62 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.experiments.crlb import posterior_crlb, rss_crlb
+from deeplocnet.experiments.unheard import unheard_filter
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from deeplocnet.runtime._checks import MODES  # the lists are the runtime's, declared once
 from deeplocnet.runtime.algorithms import ALGOS
+from deeplocnet.runtime.floormap import FloorMap
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.sim.layout import Layout, load_layout
 from deeplocnet.sim.propagation import PropagationParams, Propagator, fading_gain_db
 from deeplocnet.sim.trajectory import WalkGrid, random_walk, rx_height_range
+from deeplocnet.sites.floorplans import floor_map_from_layout
 
 __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", "PRESETS"]
 
-PRESETS = ("paper", "realistic")
+PRESETS = ("paper", "realistic", "realistic-nomap")
+LIKELIHOODS = ("range", "db")
+
+
+# The realistic preset's filter (issue 13): one frozen set, chosen by measurement on the Office,
+# Luebbers, homeK_vf and TC1_METIS (20 walks each, shipped classifier) and checked on the other
+# seven layouts; never tuned per building. Why each (docs/RESULTS.md, "Realistic preset"):
+# * floor map: the layout's walls at 0.1 m, a soft penalty of 0.5 per blocked step. The simulated
+#   walker keeps within 0.3 m of a wall 29-41 % of the time and touches a wall cell in 12-25 % of
+#   its steps at 0.2 m (7-19 % at 0.1 m; the raster's walls are 1-2 cells thick), so hard walls
+#   (or 3, 10) pull the estimate off the walls the truth hugs and, when every particle is blocked,
+#   trigger the runtime's recovery (a 10 % re-scatter): 0.1-0.5 m worse than 0.5. 0.1 m cells
+#   against 0.2 m: TC1_METIS -0.2 m, the Office unchanged.
+# * pose: the per-particle heading offset with the world's own drift statistics (2 deg per 2 m
+#   step -> 0.025 rad/sqrt(m), a bias of up to 1 deg per step -> drift prior 0.005 rad/m, 5 % scale);
+#   measured neutral (+-0.05 m) here, where a scan every 10 m pins the heading poorly.
+# * likelihood "db": the simulator's own path loss (P_tx and FSPL at each AP's frequency, n = 2,
+#   from the ranging model), LOS std 3.5 dB (the simulator's LOS residual: 2.6-3.6 dB by layout),
+#   NLOS -6 dB / 8 dB (the runtime's; 10 / 10 no better), no device offset (the simulator has
+#   none; "marginal" costs 0.1-0.8 m in HC). The range likelihood: SC 2-4x worse.
+# * no tempering: the runtime's default (5 scans with a map) costs 0.1-0.4 m; with the sensing-
+#   range evidence below the first scan is the best one there is.
+# * the sensing-range evidence (experiments/unheard.py): an AP not heard costs 8 in log-weight at
+#   < R - 1.3 m (ramp from R - 0.3 m), a heard one at > R + 1.3 m (R = 15 m, the paper's, the
+#   simulated device's hard cut): the largest single gain (Office PF-HC 3.3 -> 2.0 m, SC 4.0 ->
+#   1.9 m with 3 / 1 m; 8 / 0.3 m a further 0.05-0.15 m in the Office, TC1_METIS, Luebbers).
+# * motion std 0.3 m per axis per step (the world's white odometry noise is at most 0.3).
+REALISTIC_FILTER: dict[str, Any] = {
+    "floor_map": True, "map_resolution_m": 0.1, "wall_penalty": 0.5,
+    "pose": True, "heading_std": 0.025, "initial_heading_std": 0.05, "initial_drift_std": 0.005,
+    "initial_scale_std": 0.05, "scale_std": 0.0,
+    "likelihood": "db", "db_std": 3.5, "db_dof": None, "nlos_loss_db": 6.0, "nlos_db_std": 8.0,
+    "device_offset": "none", "temper_scans": 0, "temper_ess": 0.5,
+    "unheard_penalty": 8.0, "unheard_margin_m": 0.3, "heard_penalty": 8.0,
+    "filter_motion_std_m": 0.3,
+}
 
 
 @dataclass(frozen=True)
@@ -85,6 +123,27 @@ class LocalizeConfig:
     range_gate: bool = False                  # Algorithm 1's de <= R gate on particles
     nlos_draw: str = "per_pair"               # sc's dn: per pair (Algorithm 1) or "per_ap" (shared)
     nlos_model: str = "fixed"                 # mix's q: the fixed constants or the classifier's "learned"
+    # issue 13 (the realistic preset): the layout's walls, the pose state, the dB likelihood
+    floor_map: bool = False                   # the layout's walls as the filter's FloorMap
+    map_resolution_m: float = 0.2             # its cell size
+    wall_penalty: float = math.inf            # log-weight lost by a step into / across a wall
+    pose: bool = False                        # per-particle heading offset, drift rate, scale
+    heading_std: float = 0.0                  # offset random walk, rad / sqrt(m)
+    initial_heading_std: float = 0.0          # prior std of the offset, rad
+    initial_drift_std: float = 0.0            # prior std of the drift rate, rad / m
+    initial_scale_std: float = 0.0            # prior std of the log-scale
+    scale_std: float = 0.0                    # log-scale random walk per sqrt(m)
+    likelihood: str = "range"                 # "range" (the paper's) or "db" (dBm, runtime/db_likelihood)
+    db_std: float = 6.0                       # db: LOS residual std, dB
+    db_dof: float | None = None               # db: Student-t degrees of freedom; None = Gaussian
+    nlos_loss_db: float = 6.0                 # db: NLOS extra loss, dB
+    nlos_db_std: float = 8.0                  # db: NLOS branch std, dB
+    device_offset: str = "none"               # db: "none" (the simulator has none) or "marginal"
+    temper_scans: int | None = None           # None: the runtime's default (5 with a map, global start)
+    temper_ess: float = 0.5
+    unheard_penalty: float = 0.0              # log-weight per AP not heard within R (experiments/unheard)
+    unheard_margin_m: float = 1.0             # ... counted only closer than R - this
+    heard_penalty: float = 0.0                # log-weight per AP heard but farther than R + margin
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -95,18 +154,32 @@ class LocalizeConfig:
             raise ValueError(f"mode == {self.mode!r}, must be one of {MODES}")
         if self.nlos_model not in NLOS_MODELS:
             raise ValueError(f"nlos_model == {self.nlos_model!r}, must be one of {NLOS_MODELS}")
+        if self.likelihood not in LIKELIHOODS:
+            raise ValueError(f"likelihood == {self.likelihood!r}, must be one of {LIKELIHOODS}")
+        if self.device_offset not in ("none", "marginal"):
+            raise ValueError(f"device_offset == {self.device_offset!r}, must be 'none' or 'marginal'")
+        if not (self.wall_penalty > 0 and not math.isnan(self.wall_penalty)):
+            raise ValueError(f"wall_penalty == {self.wall_penalty!r}, must be > 0 (math.inf: hard)")
+        if self.temper_scans is not None and not (isinstance(self.temper_scans, int)
+                                                  and self.temper_scans >= 0):
+            raise ValueError(f"temper_scans == {self.temper_scans!r}, must be an integer >= 0 or None")
+        if not 0 < self.temper_ess <= 1:
+            raise ValueError(f"temper_ess == {self.temper_ess!r}, must be in (0, 1]")
         if self.dim not in (2, 3):
             raise ValueError(f"dim == {self.dim!r}, must be 2 or 3")
         if not (isinstance(self.n_particles, int) and self.n_particles > 0):
             raise ValueError(f"n_particles == {self.n_particles!r}, must be an integer > 0")
         if not (isinstance(self.scan_every, int) and self.scan_every >= 1):
             raise ValueError(f"scan_every == {self.scan_every!r}, must be an integer >= 1")
-        for name in ("step_m", "motion_std_max_m", "sensing_range_m"):
+        for name in ("step_m", "motion_std_max_m", "sensing_range_m", "map_resolution_m", "db_std",
+                     "nlos_db_std"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and > 0")
         for name in ("min_walk_m", "ap_noise_max_m", "ap_noise_ball_m", "heading_drift_deg",
-                     "heading_bias_deg", "scale_error"):
+                     "heading_bias_deg", "scale_error", "heading_std", "initial_heading_std",
+                     "initial_drift_std", "initial_scale_std", "scale_std", "nlos_loss_db",
+                     "unheard_penalty", "unheard_margin_m", "heard_penalty"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and >= 0")
@@ -114,7 +187,7 @@ class LocalizeConfig:
         if not (0 < lo <= hi and math.isfinite(hi)):
             raise ValueError(
                 f"measurement_std_range_m == {self.measurement_std_range_m!r}, need 0 < lo <= hi")
-        for name in ("filter_motion_std_m", "shadowing_sigma_db"):
+        for name in ("filter_motion_std_m", "shadowing_sigma_db", "db_dof"):
             f = getattr(self, name)
             if f is not None and not (math.isfinite(f) and f > 0):
                 raise ValueError(f"{name} == {f!r}, must be > 0 or None")
@@ -124,14 +197,17 @@ class LocalizeConfig:
         """The fields a preset sets (the rest keep their defaults)."""
         if name == "paper":
             return {"preset": "paper"}
-        if name == "realistic":
-            return {
-                "preset": "realistic", "known_start": False, "scan_every": 5, "odometry_noise": True,
+        if name in ("realistic", "realistic-nomap"):
+            # the world (the same walks, RSSI and odometry under both names)
+            world = {
+                "preset": name, "known_start": False, "scan_every": 5, "odometry_noise": True,
                 "heading_drift_deg": 2.0, "heading_bias_deg": 1.0, "scale_error": 0.05,
                 "motion_std_max_m": 0.3, "filter_motion_std_m": 0.5,
                 "measurement_std_range_m": (5.0, 5.0), "ap_noise_max_m": 0.0,
                 "ap_noise_ball_m": 0.8,
             }
+            # realistic-nomap: the former realistic preset's filter, kept for the comparison
+            return world if name == "realistic-nomap" else {**world, **REALISTIC_FILTER}
         raise ValueError(f"preset == {name!r}, must be one of {PRESETS}")
 
     @classmethod
@@ -145,6 +221,8 @@ class LocalizeConfig:
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
         d["measurement_std_range_m"] = list(self.measurement_std_range_m)
+        if math.isinf(self.wall_penalty):
+            d["wall_penalty"] = "inf"                # hard walls (JSON has no infinity)
         return d
 
 
@@ -161,6 +239,16 @@ class World:
     ranging: RangingModel
     effective_sigma_db: float                 # shadowing + LOS fading spread, for the CRLB
     source: str
+    floor_maps: dict[float, FloorMap] = field(default_factory=dict)   # by resolution, built once
+
+    def floor_map(self, resolution: float) -> FloorMap:
+        """The layout's walls (doors and openings passable) as a FloorMap, built once per resolution.
+
+        Shared by every trial of this world (its scratch is sized for the largest filter).
+        """
+        if resolution not in self.floor_maps:
+            self.floor_maps[resolution] = floor_map_from_layout(self.layout, resolution=resolution)
+        return self.floor_maps[resolution]
 
 
 def effective_sigma_db(params: PropagationParams, n: int = 20000) -> float:
@@ -277,6 +365,32 @@ class TrialResult:
     ap_prior: NDArray[np.float64] | None = None
 
 
+def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
+    """The filter keywords of issue 13's parts a config switches on (none: the paper's filter).
+
+    Only what is on is passed, so a config with all of it off builds exactly the filter it
+    always did. With the map, the particles' x, y bounds are the map's free cells' box.
+    """
+    kw: dict[str, Any] = {}
+    if cfg.floor_map:
+        fm = world.floor_map(cfg.map_resolution_m)
+        bounds = world.bounds.copy()
+        bounds[:, :2] = fm.bounds                      # the map acts on x, y; z as without it
+        kw.update(floor_map=fm, wall_penalty=cfg.wall_penalty, bounds=bounds)
+    if cfg.pose:
+        kw.update(pose=True, heading_std=cfg.heading_std, initial_heading_std=cfg.initial_heading_std,
+                  drift_std=0.0, initial_drift_std=cfg.initial_drift_std, scale_std=cfg.scale_std,
+                  initial_scale_std=cfg.initial_scale_std, pose_noise="per_metre")
+    if cfg.floor_map or cfg.pose:
+        kw.update(temper_scans=cfg.temper_scans, temper_ess=cfg.temper_ess)
+    if cfg.likelihood == "db":
+        # in simulation the dB model is the simulator's own path loss: the level at 1 m and the
+        # exponent of the ranging model (P_tx, FSPL at each AP's frequency), taken by the filter
+        kw.update(likelihood="db", db_std=cfg.db_std, db_dof=cfg.db_dof, nlos_loss_db=cfg.nlos_loss_db,
+                  nlos_db_std=cfg.nlos_db_std, device_offset=cfg.device_offset)
+    return kw
+
+
 def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
               classifier: Classifier | None) -> TrialResult:
     """Draw trial ``trial`` and run the configured filter over it."""
@@ -297,11 +411,18 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
         initial_position=tw.path[0] if cfg.known_start else None, initial_std=0.0,
         range_gate=cfg.range_gate, nlos_draw=cfg.nlos_draw, nlos_model=cfg.nlos_model, seed=filter_rng,
     )
+    kw.update(filter_extras(world, cfg))
     filt: ParticleFilter | FastSLAM
+    pf_cls: Any = ParticleFilter
+    fs_cls: Any = FastSLAM
+    if cfg.unheard_penalty > 0:          # the "not heard" evidence (experiments/unheard.py)
+        pf_cls, fs_cls = unheard_filter(ParticleFilter), unheard_filter(FastSLAM)
+        kw.update(unheard_penalty=cfg.unheard_penalty, unheard_margin_m=cfg.unheard_margin_m,
+                  heard_penalty=cfg.heard_penalty)
     if cfg.algo == "fastslam":
-        filt = FastSLAM(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
+        filt = fs_cls(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
     else:
-        filt = ParticleFilter(world.ap_true, **kw)
+        filt = pf_cls(world.ap_true, **kw)
     est = np.empty_like(tw.path)
     for t in range(tw.path.shape[0]):
         if t > 0:
