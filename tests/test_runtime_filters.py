@@ -53,10 +53,11 @@ def run(f: ParticleFilter, c: dict[str, Any]) -> NDArray[np.float64]:
     return np.array(errs)
 
 
-# stated bounds: RMSE over steps 5..40 (metres); measured about half of each with these seeds
+# RMSE over steps 5..40 (metres) measured with these seeds (PF nc 0.753, sc 0.535, hc 1.131;
+# FastSLAM nc 1.132, sc 0.969); the bounds are 1.3x those (issue 18: they were 2-3x)
 @pytest.mark.parametrize("cls, mode, bound", [
-    (ParticleFilter, "nc", 1.5), (ParticleFilter, "sc", 1.5), (ParticleFilter, "hc", 1.5),
-    (FastSLAM, "nc", 2.0), (FastSLAM, "sc", 2.0),
+    (ParticleFilter, "nc", 1.3 * 0.753), (ParticleFilter, "sc", 1.3 * 0.535),
+    (ParticleFilter, "hc", 1.3 * 1.131), (FastSLAM, "nc", 1.3 * 1.132), (FastSLAM, "sc", 1.3 * 0.969),
 ])
 def test_tracks_a_straight_corridor_walk(cls: type[ParticleFilter], mode: str, bound: float,
                                          lut: Classifier) -> None:
@@ -76,6 +77,7 @@ def test_tracks_a_straight_corridor_walk(cls: type[ParticleFilter], mode: str, b
 
 
 def test_global_localisation_from_uniform_start() -> None:
+    """The last 10 errors are at most 0.416 m (measured, seed 1); allowed 1.3x that."""
     c = corridor(1)
     pf = ParticleFilter(c["aps"], n_particles=2000, measurement_std=3.0, motion_std=0.2, seed=1)
     lo, hi = pf.bounds
@@ -83,10 +85,11 @@ def test_global_localisation_from_uniform_start() -> None:
     np.testing.assert_allclose(hi, c["aps"].max(axis=0) + 15.0)
     assert pf.estimate()[1][0, 0] > 100.0            # starts spread over the padded AP box
     errs = run(pf, c)
-    assert np.all(errs[-10:] < 1.5), errs[-10:]
+    assert np.all(errs[-10:] < 1.3 * 0.416), errs[-10:]
 
 
 def test_fastslam_improves_the_ap_map() -> None:
+    """Mean AP error 1.654 m in the prior, 1.038 m after the walk (measured, seed 2)."""
     c = corridor(2, steps=40)
     prior = c["aps"] + c["rng"].normal(0, 1.5, c["aps"].shape)
     fs = FastSLAM(prior, ap_std=1.5, n_particles=1000, measurement_std=3.0, motion_std=0.2,
@@ -95,7 +98,7 @@ def test_fastslam_improves_the_ap_map() -> None:
     mean, cov = fs.ap_estimates()
     before = np.linalg.norm(prior - c["aps"], axis=1).mean()
     after = np.linalg.norm(mean - c["aps"], axis=1).mean()
-    assert after < before
+    assert after < before and after < 1.3 * 1.038
     assert cov.shape == (len(prior), 2, 2) and np.all(np.linalg.eigvalsh(cov) > 0)
 
 
@@ -285,11 +288,12 @@ def test_reset(cls: type[ParticleFilter]) -> None:
 
 
 def test_3d_filters_run(lut: Classifier) -> None:
+    """Errors after 8 scans, seed 6: PF 1.13-1.14 m, FastSLAM 1.543 m (measured); 1.3x allowed."""
     rng = np.random.default_rng(6)
     aps = rng.uniform(0, 20, (8, 3))
     truth = np.array([10.0, 10.0, 3.0])
     rm = RangingModel()
-    for cls in FILTERS:
+    for cls, measured in zip(FILTERS, (1.136, 1.543), strict=True):
         f = cls(aps, n_particles=3000, mode="sc", classifier=lut, measurement_std=1.0, seed=6)
         assert f.dim == 3
         for _ in range(8):
@@ -297,7 +301,7 @@ def test_3d_filters_run(lut: Classifier) -> None:
             f.update(rm.rssi(np.linalg.norm(aps - truth, axis=1)) + rng.normal(0, 1, 8))
         mean, cov = f.estimate()
         assert mean.shape == (3,) and cov.shape == (3, 3)
-        assert np.linalg.norm(mean - truth) < 2.0
+        assert np.linalg.norm(mean - truth) < 1.3 * measured
 
 
 def test_tiny_path_loss_exponent_stays_finite() -> None:
