@@ -27,8 +27,30 @@ def test_runtime_imports_numpy_only() -> None:
 
 
 def test_public_names() -> None:
-    import deeplocnet.runtime as rt
+    """The documented names are exported, each the object its home module defines (not a
+    stale copy or a stand-in), with the class relations the docs rely on (issue 18: the test
+    only asked hasattr)."""
+    import importlib
 
-    names = ("Classifier", "FastSLAM", "ParticleFilter", "RangingModel", "LUTClassifier", "MLPClassifier")
-    for name in names:
-        assert hasattr(rt, name), name
+    import deeplocnet.runtime as rt
+    from deeplocnet.runtime._base import FilterBase
+
+    homes = {"Classifier": "classifier", "LUTClassifier": "classifier", "MLPClassifier": "classifier",
+             "FastSLAM": "fastslam", "ParticleFilter": "particle_filter", "RangingModel": "ranging",
+             "free_space_loss_db": "ranging"}
+    assert set(homes) <= set(rt.__all__)
+    star: dict[str, object] = {}
+    exec("from deeplocnet.runtime import *", star)
+    assert set(star) - {"__builtins__"} == set(rt.__all__)
+    for name in rt.__all__:
+        obj = getattr(rt, name)
+        assert obj.__module__.startswith("deeplocnet.runtime."), name
+        assert (obj.__doc__ or "").strip(), f"{name} has no docstring"
+    for name, home in homes.items():
+        assert getattr(rt, name) is getattr(importlib.import_module(f"deeplocnet.runtime.{home}"), name)
+    assert issubclass(rt.LUTClassifier, rt.Classifier) and issubclass(rt.MLPClassifier, rt.Classifier)
+    assert issubclass(rt.ParticleFilter, FilterBase) and issubclass(rt.FastSLAM, FilterBase)
+    assert callable(getattr(rt.Classifier, "load_default", None))
+    for method in ("predict", "update", "estimate", "reset"):
+        assert callable(getattr(rt.ParticleFilter, method)), method
+    assert callable(rt.FastSLAM.ap_estimates)
