@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -23,7 +24,7 @@ def test_localize_json_schema(office: list[str], capsys: pytest.CaptureFixture[s
     out = json.loads(capsys.readouterr().out)
     assert set(out["rmse_m"]) == {"mean", "median", "std", "per_trial"}
     assert len(out["rmse_m"]["per_trial"]) == 2
-    assert out["rmse_m"]["mean"] < 3.0            # measured 1.86 m on these two seeded walks
+    assert out["rmse_m"]["mean"] < 1.3 * 1.859    # measured 1.859 m on these two seeded walks
     assert out["crlb_m"] > 0 and out["rmse_over_crlb"] > 0
     assert set(out["ap_error_m"]) == {"prior", "final"}
     cfg = out["config"]
@@ -65,6 +66,15 @@ def test_experiments_writes_table_and_plots(office: list[str], tmp_path: Path,
     assert "| 3D FS-SC |" in table and "3.32" in table       # the paper's number beside ours
     data = json.loads((tmp_path / "table2.json").read_text())
     assert len(data["cells"]) == 8
+    # and ours, as computed (issue 18: only the paper's were checked): each row's bold mean is
+    # the JSON's, within 1.3x of what these seeds gave (2D PF/FS nc, sc; then 3D)
+    measured = {"2D PF-NC": 3.25, "2D PF-SC": 0.95, "2D FS-NC": 1.19, "2D FS-SC": 0.86,
+                "3D PF-NC": 1.51, "3D PF-SC": 0.93, "3D FS-NC": 1.14, "3D FS-SC": 0.81}
+    for cell, want in measured.items():
+        row = re.search(rf"\| {cell} \| \*\*([0-9.]+)\*\*", table)
+        assert row is not None, cell
+        assert float(row.group(1)) == pytest.approx(data["cells"][cell]["rmse_m"]["mean"], abs=0.006)
+        assert float(row.group(1)) <= 1.3 * want, (cell, row.group(1))
     for name in ("box_2d", "box_3d", "errors_2d", "errors_3d", "traj_2d", "traj_3d", "traj_3d_top"):
         assert (tmp_path / f"{name}.png").stat().st_size > 5_000, name
     assert "2D PF-SC" in capsys.readouterr().out
@@ -107,6 +117,11 @@ def test_demo_small(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     for row in ("PF-NC", "PF-HC", "PF-SC", "FS-NC", "FS-HC", "FS-SC"):
         assert f"| {row} |" in text
     assert "1.59" in text and "6.92" in text                  # paper's numbers beside ours
+    # and ours (issue 18: only the paper's were checked): measured with these seeds, 1.3x allowed
+    measured = {"PF-NC": 3.25, "PF-HC": 0.09, "PF-SC": 0.95, "FS-NC": 1.19, "FS-HC": 0.09, "FS-SC": 0.86}
+    for row, want in measured.items():
+        got = re.search(rf"\| {row} \| ([0-9.]+) \|", text)
+        assert got is not None and float(got.group(1)) <= 1.3 * want + 0.005, (row, got)
     assert png.stat().st_size > 10_000
 
 
