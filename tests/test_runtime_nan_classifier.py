@@ -175,3 +175,23 @@ def test_db_likelihood_keeps_state_finite_under_bad_p_los(cls: type[ParticleFilt
         assert np.isfinite(f.w).all() and f.w.sum() == pytest.approx(1.0)
         mean, cov = f.estimate()
         assert np.isfinite(mean).all() and np.isfinite(cov).all()
+
+
+@pytest.mark.parametrize("likelihood", ["range", "db"])
+@pytest.mark.parametrize("cls", [ParticleFilter, FastSLAM])
+def test_tempered_global_start_with_pose_stays_finite_under_nan_p_los(cls: type[ParticleFilter],
+                                                                     likelihood: str) -> None:
+    """The tempering bisection (a global start) and the pose state see the NaN weights too."""
+    f = cls(APS, n_particles=900, mode="mix", classifier=BadClassifier(np.nan, 300), likelihood=likelihood,
+            seed=9, temper_scans=5, pose=True)
+    for step in range(4):
+        f.predict([0.3, 0.1])
+        f.update(np.array(SCAN) - step)
+        f.predict_step(0.5, 0.3)
+        mean, cov = f.estimate()
+        assert np.isfinite(mean).all() and np.isfinite(cov).all() and np.isfinite(f.w).all()
+        # the NaN particles count as lost, not as making every beta fail: the scans are tempered
+        # (beta 0.09-1 measured), not all but ignored (beta 2^-24 if one NaN spoiled the ESS)
+        assert 0.05 < f.temper_beta <= 1.0
+        if isinstance(f, FastSLAM):
+            assert_maps_sane(f)
