@@ -22,6 +22,8 @@ import subprocess
 import sys
 from typing import Any
 
+from deeplocnet.cli_support import deprecated_alias
+
 WORKER_ENV = "DEEPLOCNET_BENCH_WORKER"
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
                "NUMEXPR_NUM_THREADS")
@@ -39,7 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated id prefixes to run, e.g. pf.sc,memory.fs")
     parser.add_argument("--budgets", default=None, metavar="TOML",
                         help="budget file (default bench/budgets.toml)")
-    parser.add_argument("--output", default=None, metavar="PATH", help="also write the JSON report here")
+    parser.add_argument("--out", default=None, metavar="PATH", help="also write the JSON report here")
+    deprecated_alias(parser, "--output", "--out")
 
 
 def _thread_env(threads: int) -> dict[str, str]:
@@ -105,8 +108,8 @@ def run(args: argparse.Namespace) -> int:
     bad = budget_file.failures(verdicts)
     report["check"] = {"scope": args.check, "passed": not bad if args.check else None,
                        "failed": [v.budget.id for v in bad]}
-    if args.output:
-        Path(args.output).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    if args.out:
+        Path(args.out).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
     if args.json:
         print(json.dumps(report, indent=1))
     else:

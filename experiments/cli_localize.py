@@ -45,8 +45,9 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nlos-model", choices=NLOS_MODELS, default=None,
                         help="mix's NLOS range density: fixed log(dr/de) ~ N(0.7, 0.6^2) (default) or "
                              "the classifier file's learned mu(de), sigma(de) (meta nlos_range)")
-    parser.add_argument("--measurement-std", default=None, metavar="LO,HI",
-                        help="per-AP likelihood std range in m, uniform (paper 2.5,25; realistic 5,5)")
+    parser.add_argument("--measurement-std", default=None, metavar="S|LO,HI",
+                        help="per-AP likelihood std in m: one value (as in replay), or a range drawn "
+                             "uniformly per AP (paper 2.5,25; realistic 5)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -76,10 +77,11 @@ def build_config(args: argparse.Namespace, **fixed: Any) -> LocalizeConfig:
         over["nlos_model"] = args.nlos_model
     if getattr(args, "measurement_std", None) is not None:
         try:
-            lo, hi = (float(v) for v in args.measurement_std.split(","))
+            parts = [float(v) for v in args.measurement_std.split(",")]
+            lo, hi = parts * 2 if len(parts) == 1 else parts
         except ValueError:
-            raise ValueError(
-                f"--measurement-std == {args.measurement_std!r}, must be 'LO,HI' in metres") from None
+            raise ValueError(f"--measurement-std == {args.measurement_std!r}, must be 'S' or 'LO,HI' "
+                             "in metres") from None
         over["measurement_std_range_m"] = (lo, hi)
     return LocalizeConfig.from_preset(args.preset, **over)
 

@@ -1,8 +1,8 @@
 """``export-model``: checkpoint -> model.onnx, model.npz, lut.npz, checked.
 
-    export-model --checkpoint model.pt --out-dir phone/          # all three formats
-    export-model --out-dir phone/ --formats npz,lut --fp16       # the shipped default
-    export-model --checkpoint model.pt --out-dir d --int8 --ort --json
+    export-model --checkpoint model.pt --out phone/          # all three formats
+    export-model --out phone/ --formats npz,lut --fp16       # the shipped default
+    export-model --checkpoint model.pt --out d --int8 --ort --json
 
 Every file is written under a hidden temp name, checked (parity against the
 torch network on 100,000 inputs, the LUT against its bound, the parameter
@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from deeplocnet.cli_support import guarded
+from deeplocnet.cli_support import HelpFormatter, deprecated_alias, guarded
 from deeplocnet.export._io import jsonable, temp_name
 
 FORMATS = ("onnx", "npz", "lut")
@@ -48,17 +48,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="export-model",
         description=__doc__.splitlines()[0],
-        epilog="example: export-model --out-dir phone/   (the shipped network D: model.onnx, "
-        "model.npz, lut.npz, about a minute)\n"
-        "         export-model --checkpoint model.pt --out-dir phone/ --int8 --ort --json",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  export-model --out phone/   (the shipped network D: model.onnx, model.npz, "
+        "lut.npz)\n"
+        "  export-model --checkpoint model.pt --out phone/ --int8 --ort --json",
+        formatter_class=HelpFormatter,
     )
     p.add_argument(
         "--checkpoint",
         metavar="PATH",
         help="a .pt checkpoint or a model.npz (default: the shipped default model)",
     )
-    p.add_argument("--out-dir", required=True, metavar="DIR", help="folder for the files")
+    p.add_argument("--out", metavar="DIR", help="folder for the files (created if needed; required)")
     p.add_argument("--formats", default="onnx,npz,lut", help="comma list of onnx, npz, lut")
     p.add_argument(
         "--lut-grid",
@@ -93,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines or bars on stderr")
+    deprecated_alias(p, "--out-dir", "--out")
     return p
 
 
@@ -109,13 +110,13 @@ def parse_formats(text: str) -> list[str]:
 def check_out_dir(path: str) -> None:
     """Create ``path`` if needed and prove it is writable, before any work."""
     if os.path.exists(path) and not os.path.isdir(path):
-        raise ValueError(f"--out-dir {path}: exists and is not a folder")
+        raise ValueError(f"--out {path}: exists and is not a folder")
     try:
         os.makedirs(path, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=path, prefix=".export-model-probe"):
             pass
     except OSError as exc:
-        raise ValueError(f"--out-dir {path}: not writable ({exc.strerror or exc})") from None
+        raise ValueError(f"--out {path}: not writable ({exc.strerror or exc})") from None
 
 
 def resolve_source(arg: str | None) -> str:
@@ -193,6 +194,8 @@ def require_extras(formats: list[str], args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not args.out:
+        raise ValueError("--out DIR is required (the folder for the files)")
     QUIET[0] = bool(args.quiet)
     if args.quiet:
         from deeplocnet.progress import set_quiet
@@ -212,14 +215,14 @@ def run(args: argparse.Namespace) -> int:
 
     from deeplocnet.export.source import load_source
 
-    model = load_source(src)  # before touching --out-dir: a bad source creates nothing
-    check_out_dir(args.out_dir)
+    model = load_source(src)  # before touching --out: a bad source creates nothing
+    check_out_dir(args.out)
     temps: dict[str, str] = {}
     try:
         report = _export(model, src, formats, args, temps)
         if report["ok"]:
             for key, tmp in temps.items():
-                os.replace(tmp, os.path.join(args.out_dir, NAMES[key]))
+                os.replace(tmp, os.path.join(args.out, NAMES[key]))
             temps.clear()
     finally:
         for tmp in temps.values():  # a failure leaves nothing under a final name
@@ -250,7 +253,7 @@ class _Job:
     extras: dict[str, Any] = field(default_factory=dict)
 
     def tmp(self, key: str) -> str:
-        self.temps[key] = temp_name(os.path.join(self.args.out_dir, NAMES[key]))
+        self.temps[key] = temp_name(os.path.join(self.args.out, NAMES[key]))
         return self.temps[key]
 
 
@@ -281,7 +284,7 @@ def _export(
         "source": src,
         "arch": model.meta.get("arch"),
         "parameters": model.parameters,
-        "out_dir": os.path.abspath(args.out_dir),
+        "out_dir": os.path.abspath(args.out),
         "files": [r.as_dict() for r in job.rows],
         "seconds": round(time.perf_counter() - t0, 2),
         **job.extras,

@@ -6,7 +6,7 @@ Simulates labelled pairs from every shared layout (``deeplocnet simulate``,
 seeded), trains network D on all of them with the recipe in
 ``DEFAULT_RECIPE``, keeps the checkpoint in ``--work`` and exports
 ``default_model.npz`` and ``default_lut.npz`` (``deeplocnet.export``) into
-``--out-dir`` (default: the package's ``runtime/models``, which
+``--out`` (default: the package's ``runtime/models``, which
 ``Classifier.load_default()`` reads). ``--data`` skips the simulation and
 trains on an existing file. The NLOS range model of ``train/nlos_range.py``
 (mix's learned q) is fitted on the same pairs and stored with the network
@@ -22,7 +22,7 @@ import shlex
 import sys
 import time
 
-from deeplocnet.cli_support import run_command
+from deeplocnet.cli_support import deprecated_alias, run_command
 from deeplocnet.train.recipe import DEFAULT_RECIPE, DEFAULT_SAMPLES, DEFAULT_SIMULATE_ARGS
 
 
@@ -38,9 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--epochs", type=int, default=DEFAULT_RECIPE["epochs"])
     parser.add_argument("--work", default=os.path.join("build", "default-model"),
                         help="folder for the simulated data and the checkpoint")
-    parser.add_argument("--out-dir", default=None,
+    parser.add_argument("--out", default=None, metavar="DIR",
                         help="where default_model.npz / default_lut.npz go "
                              "(default: the package's runtime/models)")
+    deprecated_alias(parser, "--out-dir", "--out")
     from deeplocnet.train.cli_train import add_nlos_range_arguments
 
     add_nlos_range_arguments(parser)
@@ -51,6 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from deeplocnet.export import default_model_path
     from deeplocnet.export.from_checkpoint import export_files
+    from deeplocnet.export.lut import THIN_THRESHOLD
     from deeplocnet.sim.dataset import load_pairs
     from deeplocnet.train.checkpoint import save_checkpoint
     from deeplocnet.train.data import describe
@@ -59,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from deeplocnet.train.trainer import train_classifier
 
     os.makedirs(args.work, exist_ok=True)
-    out_dir = args.out_dir or str(default_model_path().parent)
+    out_dir = args.out or str(default_model_path().parent)
     os.makedirs(out_dir, exist_ok=True)
     t0 = time.perf_counter()
     data = args.data
@@ -87,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     pt = os.path.join(args.work, "default_model.pt")
     save_checkpoint(ckpt, pt)
     written = export_files(ckpt, npz_out=os.path.join(out_dir, "default_model.npz"),
-                           lut_out=os.path.join(out_dir, "default_lut.npz"))
+                           lut_out=os.path.join(out_dir, "default_lut.npz"),
+                           thin_lut=THIN_THRESHOLD)   # thinned axes: 3.1 MiB in memory (issue 17)
     out = {"checkpoint": pt, **written, "data": data, "n_pairs": len(pairs),
            "recipe": recipe, "validation": ckpt["metrics"], "temperature": ckpt["temperature"],
            "nlos_range": nlos,

@@ -14,6 +14,7 @@ import json
 import os
 import sys
 
+from deeplocnet.cli_support import deprecated_alias
 from deeplocnet.sim.dataset import save_pairs
 from deeplocnet.sim.layout import Layout, LayoutError, load_layout, shared_layouts
 from deeplocnet.sim.propagation import PropagationParams
@@ -36,7 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="exact 3D wall test, or the paper's Bresenham grid test")
     parser.add_argument("--max-range", type=float, default=None, metavar="M",
                         help="keep only pairs closer than M metres (default: every heard AP)")
-    parser.add_argument("--workers", type=int, default=None, help="processes (default: 2)")
+    parser.add_argument("--jobs", type=int, default=None, help="processes (default: 2)")
+    deprecated_alias(parser, "--workers", "--jobs")
     parser.add_argument("--doors-open", action="store_true",
                         help="doors (transition segments) are openings for radio too")
     d = PropagationParams()
@@ -116,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     layouts, unreadable = _layouts(args)
     pairs, report = simulate_dataset(
         layouts, args.samples, seed=args.seed, params=params, dim=args.dim, sampler=args.sampler,
-        labels=args.labels, max_range_m=args.max_range, workers=args.workers,
+        labels=args.labels, max_range_m=args.max_range, workers=args.jobs,
         progress=not args.no_progress, agreement_pairs=args.agreement_pairs,
     )
     skipped = dict(report["skipped"])  # type: ignore[call-overload]

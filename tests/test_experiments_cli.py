@@ -59,7 +59,7 @@ def test_user_errors_are_one_line(office: list[str], capsys: pytest.CaptureFixtu
 
 def test_experiments_writes_table_and_plots(office: list[str], tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["experiments", *office, "--trials", "2", "--particles", "150", "--dims", "2,3",
+    rc = main(["experiments", *office, "--trials", "2", "--particles", "150", "--dim", "2,3",
                "--modes", "nc,sc", "--jobs", "2", "--model", "ratio-rule", "--out", str(tmp_path)])
     assert rc == 0
     table = (tmp_path / "table2.md").read_text()
@@ -86,7 +86,7 @@ def test_experiments_out_defaults_to_a_new_folder_here(office: list[str], tmp_pa
     monkeypatch.chdir(tmp_path)
     (tmp_path / "docs" / "results").mkdir(parents=True)
     for _ in range(2):  # a second run in the same second gets its own folder too
-        assert main(["experiments", *office, "--trials", "1", "--particles", "50", "--dims", "2",
+        assert main(["experiments", *office, "--trials", "1", "--particles", "50", "--dim", "2",
                      "--modes", "nc", "--jobs", "1", "--no-plots"]) == 0
     made = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("experiments-"))
     assert len(made) == 2 and all((tmp_path / m / "table2.json").is_file() for m in made)

@@ -42,7 +42,7 @@ def _error_line(err: str) -> str:
 
 def test_full_export_json_and_files(checkpoint: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "phone"
-    code, stdout, stderr = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(out),
+    code, stdout, stderr = _run(capsys, "--checkpoint", str(checkpoint), "--out", str(out),
                                 "--formats", "onnx,npz", "--fp16", "--int8", "--ort", "--json")
     assert code == 0, stderr
     report = json.loads(stdout)
@@ -60,7 +60,7 @@ def test_full_export_json_and_files(checkpoint: Path, tmp_path: Path, capsys) ->
 
 
 def test_round_trip_through_the_runtime(checkpoint: Path, tmp_path: Path, capsys) -> None:
-    code, stdout, _ = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(tmp_path),
+    code, stdout, _ = _run(capsys, "--checkpoint", str(checkpoint), "--out", str(tmp_path),
                            "--formats", "npz,lut")
     assert code == 0 and "model.npz" in stdout and "max error" in stdout and "lut.npz" in stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["lut.npz", "model.npz"]
@@ -73,7 +73,7 @@ def test_round_trip_through_the_runtime(checkpoint: Path, tmp_path: Path, capsys
     assert np.abs(table - ref).max() <= 2e-3
     # and the .npz itself is a valid source: re-export it
     again = tmp_path / "again"
-    code, _, _ = _run(capsys, "--checkpoint", str(tmp_path / "model.npz"), "--out-dir", str(again),
+    code, _, _ = _run(capsys, "--checkpoint", str(tmp_path / "model.npz"), "--out", str(again),
                       "--formats", "npz")
     assert code == 0
     with np.load(again / "model.npz") as a, np.load(tmp_path / "model.npz") as b:
@@ -97,7 +97,7 @@ def _pairs(path: Path, n: int = 3000) -> Path:
 
 def test_accuracy_change_on_labelled_pairs(checkpoint: Path, tmp_path: Path, capsys) -> None:
     data = _pairs(tmp_path / "pairs.npz")
-    code, stdout, _ = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(tmp_path / "o"),
+    code, stdout, _ = _run(capsys, "--checkpoint", str(checkpoint), "--out", str(tmp_path / "o"),
                            "--formats", "onnx,npz", "--int8", "--fp16", "--data", str(data),
                            "--json")
     assert code == 0
@@ -110,7 +110,7 @@ def test_accuracy_change_on_labelled_pairs(checkpoint: Path, tmp_path: Path, cap
 
 def test_default_model_missing_says_so(tmp_path: Path, capsys, monkeypatch) -> None:
     monkeypatch.setattr(source, "default_model_path", lambda: tmp_path / "nope" / "default_model.npz")
-    code, _, err = _run(capsys, "--out-dir", str(tmp_path / "o"))
+    code, _, err = _run(capsys, "--out", str(tmp_path / "o"))
     assert code == 2 and "no default model is shipped yet" in _error_line(err)
 
 
@@ -118,7 +118,7 @@ def test_default_model_is_used_when_present(tmp_path: Path, capsys, monkeypatch)
     shipped = tmp_path / "default_model.npz"
     write_model_npz(random_checkpoint(LAYERS, seed=2), shipped)
     monkeypatch.setattr(source, "default_model_path", lambda: shipped)
-    code, out, _ = _run(capsys, "--out-dir", str(tmp_path / "o"), "--formats", "npz")
+    code, out, _ = _run(capsys, "--out", str(tmp_path / "o"), "--formats", "npz")
     assert code == 0 and str(shipped) in out
 
 
@@ -145,14 +145,14 @@ def _bad_files(tmp: Path, good: Path) -> dict[str, Path]:
 def test_bad_checkpoints(kind: str, checkpoint: Path, tmp_path: Path, capsys) -> None:
     bad = _bad_files(tmp_path, checkpoint)[kind]
     out = tmp_path / "out"
-    code, stdout, err = _run(capsys, "--checkpoint", str(bad), "--out-dir", str(out))
+    code, stdout, err = _run(capsys, "--checkpoint", str(bad), "--out", str(out))
     line = _error_line(err)
     assert code == 2 and str(bad) in line and stdout == ""
     assert not out.exists()
 
 
 def test_unknown_format_names_it(checkpoint: Path, tmp_path: Path, capsys) -> None:
-    code, _, err = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(tmp_path / "o"),
+    code, _, err = _run(capsys, "--checkpoint", str(checkpoint), "--out", str(tmp_path / "o"),
                         "--formats", "onnx,tflite")
     assert code == 2 and "'tflite'" in _error_line(err)
     assert not (tmp_path / "o").exists()
@@ -183,7 +183,7 @@ def test_unwritable_out_dir(how: str, checkpoint: Path, tmp_path: Path, capsys) 
         out.chmod(0o500)
         if os.geteuid() == 0:   # root writes anywhere: run the command without that privilege
             argv = [sys.executable, "-m", "deeplocnet.export.cli", "--checkpoint", str(checkpoint),
-                    "--out-dir", str(out)]
+                    "--out", str(out)]
             try:
                 proc = subprocess.run(argv, capture_output=True, text=True, timeout=300,
                                       preexec_fn=_obey_file_modes, check=False)
@@ -191,16 +191,16 @@ def test_unwritable_out_dir(how: str, checkpoint: Path, tmp_path: Path, capsys) 
                 pytest.skip(f"cannot drop root's file-mode override here: {exc}")
             assert proc.returncode == 2 and proc.stdout == "", proc.stderr
             line = _error_line(proc.stderr)
-            assert "--out-dir" in line and str(out) in line and "ermission denied" in line
+            assert "--out" in line and str(out) in line and "ermission denied" in line
             assert list(out.iterdir()) == []
             return
-    code, _, err = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(out))
-    assert code == 2 and "--out-dir" in _error_line(err) and str(out) in err
+    code, _, err = _run(capsys, "--checkpoint", str(checkpoint), "--out", str(out))
+    assert code == 2 and "--out" in _error_line(err) and str(out) in err
 
 
 def test_failed_check_leaves_no_files(checkpoint: Path, tmp_path: Path, capsys) -> None:
     (tmp_path / "model.npz").write_bytes(b"old")  # a previous file is not replaced either
-    code, stdout, _ = _run(capsys, "--checkpoint", str(checkpoint), "--out-dir", str(tmp_path),
+    code, stdout, _ = _run(capsys, "--checkpoint", str(checkpoint), "--out", str(tmp_path),
                            "--formats", "npz,lut", "--lut-grid", "3", "--lut-tol", "1e-6")
     assert code == 1 and "FAIL" in stdout and "no files written" in stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model.npz"]
@@ -210,7 +210,7 @@ def test_failed_check_leaves_no_files(checkpoint: Path, tmp_path: Path, capsys) 
 def test_console_script_one_line_error(tmp_path: Path) -> None:
     exe = Path(sys.executable).with_name("export-model")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "deeplocnet.export.cli"]
-    proc = subprocess.run(cmd + ["--checkpoint", str(tmp_path / "x.pt"), "--out-dir",
+    proc = subprocess.run(cmd + ["--checkpoint", str(tmp_path / "x.pt"), "--out",
                                  str(tmp_path / "o")], capture_output=True, text=True, check=False)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.strip() == f"export-model: error: {tmp_path / 'x.pt'}: no such file"
@@ -219,7 +219,7 @@ def test_console_script_one_line_error(tmp_path: Path) -> None:
 def test_without_torch_one_line_names_the_extra(tmp_path: Path, capsys, monkeypatch) -> None:
     real = cli.importlib.util.find_spec
     monkeypatch.setattr(cli.importlib.util, "find_spec", lambda name: None if name == "torch" else real(name))
-    code, stdout, err = _run(capsys, "--out-dir", str(tmp_path / "o"))
+    code, stdout, err = _run(capsys, "--out", str(tmp_path / "o"))
     line = _error_line(err)
     assert code == 2 and stdout == "" and 'pip install "deeplocnet[export]"' in line and "torch" in line
     assert not (tmp_path / "o").exists()
@@ -230,7 +230,7 @@ def test_the_shipped_table_is_reused_only_when_it_is_this_exports_table(checkpoi
     model = source.load_source(shipped)
 
     def args(*extra: str):
-        return cli.build_parser().parse_args(["--out-dir", "x", *extra])
+        return cli.build_parser().parse_args(["--out", "x", *extra])
 
     assert cli.shipped_lut(model, str(shipped), args()) == shipped.with_name("default_lut.npz")
     assert cli.shipped_lut(model, str(shipped), args("--lut-rebuild")) is None
@@ -239,3 +239,10 @@ def test_the_shipped_table_is_reused_only_when_it_is_this_exports_table(checkpoi
     assert cli.shipped_lut(model, str(shipped), args("--lut-grid", "257")) is None
     other = source.load_source(checkpoint)
     assert cli.shipped_lut(other, str(checkpoint), args()) is None
+
+
+def test_old_out_dir_spelling_still_works_with_a_note(capsys) -> None:
+    args = cli.build_parser().parse_args(["--out-dir", "phone"])
+    assert args.out == "phone"
+    assert "--out-dir is deprecated" in capsys.readouterr().err
+    assert "--out-dir" not in cli.build_parser().format_help()

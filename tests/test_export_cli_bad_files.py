@@ -44,7 +44,7 @@ def _merge_meta(path: str | Path, **changes: Any) -> None:
 
 def _export(capsys: pytest.CaptureFixture[str], checkpoint: Path, out: Path, *extra: str
             ) -> tuple[int, dict[str, Any]]:
-    code = cli.main(["--checkpoint", str(checkpoint), "--out-dir", str(out), "--json", *extra])
+    code = cli.main(["--checkpoint", str(checkpoint), "--out", str(out), "--json", *extra])
     return code, json.loads(capsys.readouterr().out)
 
 

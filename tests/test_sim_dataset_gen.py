@@ -113,7 +113,7 @@ def test_simulate_cli_writes_a_pickle_free_npz(tmp_path: Path, shared_data: Path
     r = subprocess.run(
         [sys.executable, "-m", "deeplocnet.cli", "simulate", "--layout", str(d / "defstr.lay"),
          "--ini", str(d / "defstr.ini"), "--samples", "3000", "--seed", "5", "--dim", "3",
-         "--out", str(out), "--json", "--workers", "1"],
+         "--out", str(out), "--json", "--jobs", "1"],
         capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout)
@@ -160,7 +160,7 @@ def test_simulate_cli_slab_loss_override(tmp_path: Path, shared_data: Path,
     from deeplocnet.cli import main
 
     lay = str(shared_data / "layouts" / "TA-Office.lay")
-    base = ["simulate", "--layout", lay, "--samples", "4000", "--no-progress", "--workers", "1",
+    base = ["simulate", "--layout", lay, "--samples", "4000", "--no-progress", "--jobs", "1",
             "--agreement-pairs", "0", "--seed", "3", "--json", "--sensitivity", "-300"]
     assert main([*base, "--out", str(tmp_path / "a.npz")]) == 0
     assert main([*base, "--out", str(tmp_path / "b.npz"), "--slab-loss", "PARTITION=9"]) == 0

@@ -15,10 +15,10 @@ deeplocnet experiments "${OFFICE[@]}" --modes sc --trials 50 --seed 1 --model "$
     --no-plots --out "$OUT/sc_per_ap"
 # the realistic preset: unknown start, drifting odometry, a scan every 5 steps, AP prior within 0.8 m;
 # its filter (issue 13): the layout's walls, the pose state, the dB likelihood, the sensing-range evidence
-deeplocnet experiments "${OFFICE[@]}" --preset realistic --dims 2 --trials 50 --seed 1 --model "$M" \
+deeplocnet experiments "${OFFICE[@]}" --preset realistic --dim 2 --trials 50 --seed 1 --model "$M" \
     --out "$OUT/realistic"
 # the same walks under the former realistic filter (no map, no pose, range likelihood)
-deeplocnet experiments "${OFFICE[@]}" --preset realistic-nomap --dims 2 --trials 50 --seed 1 --model "$M" \
+deeplocnet experiments "${OFFICE[@]}" --preset realistic-nomap --dim 2 --trials 50 --seed 1 --model "$M" \
     --out "$OUT/realistic_nomap"
 # the same with odometry noise added to the step fed (the authors feed the true step)
 deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise \
@@ -49,7 +49,7 @@ python -m deeplocnet.experiments.extra paired --table "$OUT/physical/table2.json
 # mix with the learned NLOS range density (the mix cells only), paired against the fixed q above
 for pre in "paper:.:" "odometry_noise:odometry_noise:--odometry-noise" \
            "physical:physical:--odometry-noise --measurement-std 4,4" \
-           "realistic:realistic_nomap:--preset realistic-nomap --dims 2"; do   # the former filter
+           "realistic:realistic_nomap:--preset realistic-nomap --dim 2"; do   # the former filter
     IFS=: read -r name ref opts <<< "$pre"
     # shellcheck disable=SC2086
     deeplocnet experiments "${OFFICE[@]}" --modes mix --trials 50 --seed 1 --model "$M" --nlos-model learned \
