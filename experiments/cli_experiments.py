@@ -1,7 +1,7 @@
 """``deeplocnet experiments``: the paper's Table II grid with plots, written to ``--out``.
 
     deeplocnet experiments --layout TA-Office.lay --ini TA-Office.ini [--trials 50] \\
-        [--out DIR] [--modes nc,hc,sc,mix] [--dims 2,3] [--jobs 2] [--json]
+        [--out DIR] [--modes nc,hc,sc,mix] [--dim 2,3] [--jobs 2] [--json]
 
 ``--out`` defaults to a new ``experiments-YYYYmmdd-HHMMSS`` folder in the
 working directory (never docs/results: the committed tables are rebuilt by
@@ -21,6 +21,7 @@ import os
 import time
 from typing import Any
 
+from deeplocnet.cli_support import deprecated_alias
 from deeplocnet.experiments.cli_localize import add_common, build_config
 from deeplocnet.experiments.grid import (
     grid_cells,
@@ -53,7 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None,
                         help="output folder (default: a new experiments-YYYYmmdd-HHMMSS folder in the "
                              "working directory; the committed tables are in docs/results)")
-    parser.add_argument("--dims", default="2,3", help="comma list of 2, 3 (default both)")
+    parser.add_argument("--dim", default="2,3", help="comma list of 2, 3 (default both)")
+    deprecated_alias(parser, "--dims", "--dim")
     parser.add_argument("--algos", default=",".join(ALGOS),
                         help=f"comma list of {', '.join(ALGOS)} (default all)")
     parser.add_argument("--modes", default=",".join(MODES),
@@ -95,7 +97,7 @@ def write_plots(layout: str, ini: str, runs: dict[Any, Any], summary: dict[str, 
 
 
 def run(args: argparse.Namespace) -> int:
-    dims = _csv(args.dims, (2, 3), "--dims", int)
+    dims = _csv(args.dim, (2, 3), "--dim", int)
     algos = _csv(args.algos, ALGOS, "--algos")
     modes = _csv(args.modes, MODES, "--modes")
     if args.trials < 1:
