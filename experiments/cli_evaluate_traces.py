@@ -1,7 +1,11 @@
 """``deeplocnet evaluate-traces``: score pdr, wknn, apmodel, pf and fastslam on a floor's traces by folds.
 
-    deeplocnet evaluate-traces --floor site1/F1 --folds 5 --seed 0 [--survey-traces N]
-        [--start known|unknown] [--methods pdr,wknn,...] [--plot-dir DIR] --json
+    deeplocnet evaluate-traces --floor ../shared/data/ilc2020/site1/F1 --folds 5 --seed 0 --json
+    deeplocnet evaluate-traces --floor ../shared/data/ilc2020/site1/F2 --start unknown --plot-dir plots
+    deeplocnet evaluate-traces --floor DIR --survey-traces 10 --methods pdr,wknn,pf --json
+
+Options: ``--survey-traces N|all``, ``--start known|unknown``, ``--heading gyro|compass``,
+``--methods`` (a comma list), ``--particles``, ``--traces ID ...``, ``--per-trace``.
 
 K folds by trace; each fold's traces are tracked with an AP map calibrated on
 the other folds (``experiments/traces.py`` has the protocol). ``--json``

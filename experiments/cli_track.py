@@ -1,7 +1,9 @@
 """``deeplocnet track``: track one phone trace with the runtime (or a baseline) and write the trajectory.
 
-    deeplocnet track --floor site1/F1 --apmap apmap.json --trace FILE [--algo pf|fastslam|pdr|apmodel|wknn]
-        [--start known|unknown] --out traj.csv [--plot traj.png] [--seed S] --json
+    deeplocnet track --floor DIR --apmap apmap.json --trace TRACE.txt.gz --out traj.csv --json
+    deeplocnet track --floor DIR --apmap apmap.json --trace FILE --algo fastslam --out t.tum --plot t.png
+
+``--algo pf|fastslam|pdr|apmodel|wknn`` (default pf), ``--start known|unknown``, ``--seed``.
 
 The trace's own stream drives it: PDR steps and fresh scans in time order, the
 floor's map (``geojson_map.json``) for the filters, the AP map's usable APs

@@ -1,6 +1,7 @@
 """``deeplocnet calibrate``: fit an AP map from a floor's survey traces.
 
-    deeplocnet calibrate --floor site1/F1 [--traces ID ...] --out apmap.json [--json]
+    deeplocnet calibrate --floor ../shared/data/ilc2020/site1/F1 --out apmap.json --json
+    deeplocnet calibrate --floor DIR --traces 5dd9e7aac5b77e0006b1732b 5dd9e7abc5b77e0006b1732d --out m.json
 
 Reads ``DIR/path_data_files/*.txt[.gz]`` (all traces, or those named by
 ``--traces``: trace ids or file names), fits every BSSID heard in a fresh
