@@ -222,6 +222,11 @@ def main(argv: list[str] | None = None) -> int:
                 with open(os.path.join(args.out, rel)) as fh:
                     text = fh.read()
                 blocks[key] = f"```\n{text.strip()}\n```" if key == "demo" else text
+            noisy = os.path.join(args.out, "odometry_noise", "table2.json")
+            if os.path.isfile(os.path.join(args.out, "table2.json")) and os.path.isfile(noisy):
+                from deeplocnet.experiments.targets import targets_markdown
+
+                blocks["targets"] = targets_markdown(os.path.join(args.out, "table2.json"), noisy)
             with open(args.doc) as fh:
                 doc = fh.read()
             with open(args.doc, "w") as fh:
