@@ -141,14 +141,12 @@ class _NoBar:
 
 
 def _progress(total: int, on: bool) -> Any:
+    """The shared progress bar (deeplocnet/progress.py: a bar on a terminal, nothing otherwise)."""
     if not on:
         return _NoBar()
-    try:
-        from tqdm import tqdm
-    except ImportError:  # tqdm is optional: run silently without it
-        return _NoBar()
-    # disable=None: a bar on a terminal, nothing when stderr is a file or a pipe
-    return tqdm(total=total, file=sys.stderr, unit="trial", dynamic_ncols=True, leave=False, disable=None)
+    from deeplocnet.progress import bar
+
+    return bar(total=total, unit="trial")
 
 
 # -- summaries ------------------------------------------------------------------------

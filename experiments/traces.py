@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -414,27 +413,23 @@ def evaluate_traces(floor_dir: str | Path, config: TraceEvalConfig | None = None
 
 
 def _progress(items: Sequence[Any], on: bool, desc: str) -> Any:
+    """``items``, with the shared progress bar (deeplocnet/progress.py) while iterating."""
     if not on:
-        return items
-    from tqdm import tqdm
+        yield from items
+        return
+    from deeplocnet.progress import bar
 
-    return tqdm(items, desc=desc, file=sys.stderr, leave=False)
-
-
-class _NoBar:
-    def update(self, n: int) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
+    with bar(total=len(items), desc=desc) as b:
+        for item in items:
+            yield item
+            b.update(1)
 
 
 def _bar(total: int, on: bool) -> Any:
-    if not on:
-        return _NoBar()
-    from tqdm import tqdm
+    """The shared progress bar (off unless stderr is a terminal, or when ``on`` is False)."""
+    from deeplocnet.progress import bar
 
-    return tqdm(total=total, desc="track traces", file=sys.stderr)
+    return bar(total=total, desc="track traces", disable=not on)
 
 
 # -- plots ---------------------------------------------------------------------------------

@@ -61,7 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agreement-pairs", type=int, default=20_000, metavar="N",
                         help="pairs per layout for the exact-vs-Bresenham agreement (0: skip)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    deprecated_alias(parser, "--no-progress", "--quiet")
 
 
 def _slab_losses(items: list[str]) -> dict[str, float]:
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     pairs, report = simulate_dataset(
         layouts, args.samples, seed=args.seed, params=params, dim=args.dim, sampler=args.sampler,
         labels=args.labels, max_range_m=args.max_range, workers=args.jobs,
-        progress=not args.no_progress, agreement_pairs=args.agreement_pairs,
+        progress=not args.quiet, agreement_pairs=args.agreement_pairs,
     )
     skipped = dict(report["skipped"])  # type: ignore[call-overload]
     skipped.update(unreadable)

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -294,12 +293,12 @@ def _concat(parts: list[LabelledPairs]) -> LabelledPairs:
 
 
 def _bar(total: int, enabled: bool):  # type: ignore[no-untyped-def]
-    """A tqdm bar on stderr (silent when disabled); call with n done, -1 to close."""
+    """The shared progress bar (deeplocnet/progress.py: off unless stderr is a TTY); n done, -1 closes."""
     if not enabled:
         return lambda n: None
-    from tqdm import tqdm
+    from deeplocnet.progress import bar as progress_bar
 
-    bar = tqdm(total=total, unit="pair", unit_scale=True, file=sys.stderr, desc="simulate")
+    bar = progress_bar(total=total, unit="pair", desc="simulate")
 
     def update(n: int) -> None:
         if n < 0:

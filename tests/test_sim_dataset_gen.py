@@ -160,7 +160,7 @@ def test_simulate_cli_slab_loss_override(tmp_path: Path, shared_data: Path,
     from deeplocnet.cli import main
 
     lay = str(shared_data / "layouts" / "TA-Office.lay")
-    base = ["simulate", "--layout", lay, "--samples", "4000", "--no-progress", "--jobs", "1",
+    base = ["simulate", "--layout", lay, "--samples", "4000", "--quiet", "--jobs", "1",
             "--agreement-pairs", "0", "--seed", "3", "--json", "--sensitivity", "-300"]
     assert main([*base, "--out", str(tmp_path / "a.npz")]) == 0
     assert main([*base, "--out", str(tmp_path / "b.npz"), "--slab-loss", "PARTITION=9"]) == 0

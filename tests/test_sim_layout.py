@@ -214,7 +214,7 @@ def test_malformed_ini_error(tmp_path: Path, old: str, new: str, parts: list[str
 def test_cli_prints_one_line_not_a_traceback(tmp_path: Path) -> None:
     lay, _ = write_small(tmp_path, lay=SMALL_LAY.replace("-3 = (10.0, 6.0)", "-3 = (10.0, six)"))
     for cmd in (["simulate", "--layout", str(lay), "--samples", "10", "--out",
-                 str(tmp_path / "o.npz"), "--no-progress"],
+                 str(tmp_path / "o.npz"), "--quiet"],
                 ["show-layout", "--layout", str(lay), "--out", str(tmp_path / "o.png")]):
         r = subprocess.run([sys.executable, "-m", "deeplocnet.cli", *cmd], capture_output=True,
                            text=True, timeout=120)
