@@ -11,9 +11,9 @@ from deeplocnet.export.source import load_source
 __all__ = ["export_files"]
 
 
-def export_files(ckpt: dict[str, Any], *, npz_out: str | None, lut_out: str | None
-                 ) -> dict[str, Any]:
-    """model.npz / lut.npz of a checkpoint; returns what was written."""
+def export_files(ckpt: dict[str, Any], *, npz_out: str | None, lut_out: str | None,
+                 thin_lut: float | None = None) -> dict[str, Any]:
+    """model.npz / lut.npz of a checkpoint; returns what was written (``thin_lut``: see write_lut)."""
     done: dict[str, Any] = {}
     if npz_out is None and lut_out is None:
         return done
@@ -22,7 +22,7 @@ def export_files(ckpt: dict[str, Any], *, npz_out: str | None, lut_out: str | No
         write_model_npz(model, npz_out)
         done["npz_out"] = npz_out
     if lut_out is not None:
-        meta = write_lut(model, lut_out)
+        meta = write_lut(model, lut_out, thin=thin_lut)
         done["lut_out"] = lut_out
         done["lut_max_error"] = meta.get("max_error")
     return done

@@ -46,6 +46,9 @@ TOLERANCE = 2e-3
 SAFETY = 0.8  # choose a grid at 80 % of the bound, so other random points stay under it
 # each refines the previous by 2; 2049 (16 MB in memory) is a last resort, tried only if 1025 fails
 GRID_SIZES = (17, 33, 65, 129, 257, 513, 1025, 2049)
+# thin_grid's threshold for the shipped default (issue 17): 2049 x 2049 -> 1288 x 1272 nodes
+# (3.1 MiB as uint16, 16 MiB before as float32), max error 1.48e-3 measured as for any grid
+THIN_THRESHOLD = 7e-4
 N_RANDOM = 100_000
 BATCH = 32_768  # rows per forward pass: keeps network D's activations near 130 MB
 
@@ -65,6 +68,8 @@ class Grid:
     n_points: int
     # (de nodes, dr nodes, p_LOS) of the twice-refined grid, while choosing
     refined: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = None
+    # thinned axes (thin_grid): the node count of the uniform grid their nodes are taken from
+    fine_grid: tuple[int, int] | None = None
 
 
 def as_predictor(source: Any) -> tuple[PLos, dict[str, Any]]:
@@ -354,6 +359,51 @@ def _shrink(g: Grid, target: float, rand: tuple[NDArray[np.float64], ...]) -> Gr
     return best
 
 
+def thin_axis(table: NDArray[np.float64], threshold: float) -> NDArray[np.intp]:
+    """Indices of a subset of axis 0's nodes: greedy, each cell as wide as linear
+    interpolation between its end nodes reproduces every dropped node (at every node of
+    the other axis) within ``threshold``. First and last nodes are kept."""
+    n = table.shape[0]
+    keep, s = [0], 0
+    while s < n - 1:
+        e = s + 1
+        while e + 1 < n:  # try widening the cell [s, e] to [s, e + 1]
+            c = e + 1
+            f = (np.arange(s, c + 1) - s)[:, None] / (c - s)
+            if np.abs(table[s] + f * (table[c] - table[s]) - table[s : c + 1]).max() > threshold:
+                break
+            e = c
+        keep.append(e)
+        s = e
+    return np.asarray(keep, dtype=np.intp)
+
+
+def thin_grid(fn: PLos, g: Grid, threshold: float, rand: tuple[NDArray[np.float64], ...],
+              desc: str | None = None) -> Grid:
+    """``g`` (a uniform grid) with each axis thinned by :func:`thin_axis`, measured again.
+
+    The kept nodes are nodes of ``g``'s axes, so the table needs no new network
+    evaluations; the thinned axes are nodes of a ``g.p_los.shape`` grid uniform in
+    the transformed coordinate (meta ``fine_grid``, docs/FORMATS.md). The error is
+    measured as for any grid: at the thinned grid refined twice (its cell centres
+    and edge midpoints) and at ``rand``.
+    """
+    p = stored_p(g.p_los)
+    i_de, i_dr = thin_axis(p, threshold), thin_axis(p.T, threshold)
+    de_a, dr_a = g.de_axis[i_de], g.dr_axis[i_dr]
+    t = g.axis_transform
+    de_f, dr_f = (inverse(t, np.sort(np.concatenate([forward(t, a), 0.5 * (forward(t, a)[1:]
+                                                     + forward(t, a)[:-1])]))) for a in (de_a, dr_a))
+    de_f[0], dr_f[0] = 0.0, 0.0
+    de_f[-1], dr_f[-1] = de_a[-1], dr_a[-1]
+    fine = (de_f, dr_f, tabulate(fn, de_f, dr_f, desc=desc or f"lut {de_a.size}x{dr_a.size} check"))
+    out = _measure(t, de_a, dr_a, p[np.ix_(i_de, i_dr)], fine, rand)
+    out.p_los = g.p_los[np.ix_(i_de, i_dr)]          # the stored values, not re-quantised
+    out.fine_grid = (int(g.p_los.shape[0]), int(g.p_los.shape[1]))
+    out.refined = None
+    return out
+
+
 def _measure(
     transform: str,
     de_a: NDArray[np.float64],
@@ -395,6 +445,7 @@ def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[s
         "de_max": float(g.de_axis[-1]),
         "dr_max": float(g.dr_axis[-1]),
         "shape": list(g.p_los.shape),
+        **({"fine_grid": list(g.fine_grid)} if g.fine_grid is not None else {}),
         "units": str(source_meta.get("units", "m")),
         "source": jsonable(source_meta),
     }
@@ -418,8 +469,13 @@ def write_lut(
     source_meta: dict[str, Any] | None = None,
     seed: int = 0,
     strict: bool = True,
+    thin: float | None = None,
 ) -> dict[str, Any]:
     """Tabulate ``source`` and write ``lut.npz`` (compressed, uint16) atomically; return its ``meta``.
+
+    ``thin``: then thin the chosen grid's axes (:func:`thin_grid`, this threshold; the
+    shipped default used ``THIN_THRESHOLD``), kept only if its measured error is still
+    within ``SAFETY * tolerance``.
 
     ``source``: an :class:`ExportModel`, a checkpoint dict, a ``.pt``/``.npz``
     path, or ``fn(de, dr) -> p_LOS (n,) or probs (n, 2)`` (then pass
@@ -438,6 +494,10 @@ def write_lut(
         axis_transform=axis_transform,
         seed=seed,
     )
+    if thin is not None and g.max_error <= tolerance:
+        pts = random_points(de_max, dr_max, N_RANDOM, seed)
+        t = thin_grid(fn, g, thin, (*pts, evaluate(fn, *pts)))
+        g = t if t.max_error <= SAFETY * tolerance else g
     if strict and g.max_error > tolerance:
         raise ValueError(
             f"lut: best grid {g.p_los.shape[0]}x{g.p_los.shape[1]} ({g.axis_transform}) "

@@ -109,7 +109,8 @@ def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     try:
         with np.load(path, allow_pickle=False) as z:
             for k in z.files:
-                arrays[k] = z[k]
+                held = _read_transposed(z.zip, k + ".npy") if k == "p_los" else None
+                arrays[k] = z[k] if held is None else held
     except ValueError as exc:
         if "pickle" in str(exc):  # object arrays need pickle: refuse them
             raise ValueError(f"{path}: refused, entry {k!r} holds pickled objects") from None
@@ -135,6 +136,33 @@ def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     if meta.get("schema") != SCHEMA:
         raise ValueError(f"{path}: meta schema == {meta.get('schema')!r}, this runtime reads {SCHEMA}")
     return arrays, meta
+
+
+def _read_transposed(zf: zipfile.ZipFile, member: str) -> NDArray[Any] | None:
+    """A 2-D C-order numeric ``.npy`` member read in blocks of rows into a column-major copy,
+    returned as its (rows, cols) view: the LUT's dr-major table with one copy of it in memory
+    during the load, not two (read, then transposed). None if the member is anything else."""
+    fmt = np.lib.format
+    with zf.open(member) as fh:
+        version = fmt.read_magic(fh)
+        if version == (1, 0):
+            shape, fortran, dtype = fmt.read_array_header_1_0(fh)
+        elif version == (2, 0):
+            shape, fortran, dtype = fmt.read_array_header_2_0(fh)
+        else:
+            return None
+        if len(shape) != 2 or fortran or dtype.kind not in "uif" or min(shape) < 1:
+            return None
+        n, m = shape
+        out = np.empty((m, n), dtype=dtype)
+        step = max(1, 2**16 // m)                    # rows a block: about 128 KiB of uint16
+        for r in range(0, n, step):
+            k = min(step, n - r)
+            buf = fh.read(k * m * dtype.itemsize)
+            if len(buf) != k * m * dtype.itemsize:
+                raise ValueError(f"{member} is truncated")
+            out[:, r:r + k] = np.frombuffer(buf, dtype=dtype).reshape(k, m).T
+    return out.T
 
 
 def _float_array(path: str, name: str, a: NDArray[Any]) -> NDArray[Any]:
@@ -242,15 +270,69 @@ class MLPClassifier(Classifier):
         return out
 
 
-class LUTClassifier(Classifier):
-    """p_LOS by bilinear interpolation on a grid uniform in the transformed axis.
+class _Axis:
+    """One LUT axis: its nodes on a fine grid uniform in the transformed coordinate.
 
-    Inputs outside the grid clamp to its edge (negative or NaN distances
-    count as 0). Work buffers are reused for calls up to the size given to
-    :meth:`reserve` (the filters reserve (M, N) when built); larger calls
-    use temporaries, so the held memory never grows behind the caller's back.
-    Not thread-safe: one classifier per thread, or share it between filters
-    stepped from one thread.
+    ``u = (T(d) - t0) * inv_h`` is the position on the fine grid (``n_fine``
+    nodes, arithmetic, no search); the table's nodes are a subset of the fine
+    grid's (all of them for a uniform axis), so the fine cell ``f = floor(u)``
+    names the table cell ``cell[f]`` and the position in it is
+    ``(u - start[f]) * inv_w[f]``: linear in T(d) inside a table cell, as the
+    format says, with the cell found by two small gathers instead of a search.
+    """
+
+    def __init__(self, path: str, name: str, nodes: NDArray[np.float64], transform: str,
+                 n_fine: int | None) -> None:
+        if nodes[0] < 0:
+            raise ValueError(f"{path}: {name} starts at {nodes[0]}, must start at >= 0 m")
+        t = np.log1p(nodes) if transform == "log1p" else nodes
+        n = int(nodes.size)
+        if n_fine is None:          # no fine grid declared: the nodes themselves must be uniform
+            step = np.diff(t)
+            if np.any(step <= 0) or np.ptp(step) > 1e-6 * max(1.0, abs(float(step.mean()))):
+                raise ValueError(f"{path}: {name} is not uniform in the {transform} coordinate")
+            n_fine = n
+        if n_fine < n or n_fine >= 2**24:
+            raise ValueError(f"{path}: meta fine_grid for {name} == {n_fine}, must be in [{n}, 2**24)")
+        h = (t[-1] - t[0]) / (n_fine - 1) if t[-1] > t[0] else 0.0
+        pos = (t - t[0]) / h if h > 0 else np.zeros(n)
+        idx = np.rint(pos)
+        if (h <= 0 or np.any(np.abs(pos - idx) > 1e-4) or np.any(np.diff(idx) <= 0)
+                or idx[0] != 0 or idx[-1] != n_fine - 1):
+            raise ValueError(f"{path}: {name}'s nodes are not nodes of a {n_fine}-node grid uniform "
+                             f"in the {transform} coordinate (meta fine_grid)")
+        self.n, self.n_fine = n, int(n_fine)
+        self.t0, self.inv_h = F32(t[0]), F32(1.0 / h)
+        self.uniform = n == self.n_fine
+        fi = idx.astype(np.intp)                                  # fine index of each table node
+        cell = np.repeat(np.arange(n - 1), np.diff(fi))           # table cell of each fine cell
+        cell = np.append(cell, n - 2)                             # the last fine node: last cell
+        self.cell = cell.astype(np.intp)                          # (n_fine,)
+        self.start = fi[self.cell].astype(F32)                    # fine index of its lower node
+        self.inv_w = (1.0 / np.diff(fi)[self.cell]).astype(F32)   # 1 / the cell's width in fine cells
+        # the table's line along this axis sampled at every fine node: node i of the fine grid
+        # is table node cell[i] plus frac[i] of the cell (exact: linear in T inside a cell)
+        self.frac = ((np.arange(self.n_fine) - self.start) * self.inv_w).astype(F32)
+
+    @property
+    def nbytes(self) -> int:
+        return 0 if self.uniform else int(self.cell.nbytes + self.start.nbytes + self.inv_w.nbytes
+                                           + self.frac.nbytes)
+
+
+class LUTClassifier(Classifier):
+    """p_LOS by bilinear interpolation on a grid in the transformed axis coordinate.
+
+    The axes' nodes are uniform in that coordinate, or (meta ``fine_grid``)
+    a subset of the nodes of a finer uniform grid: resolution where p_LOS
+    changes, coarser cells where it does not (docs/FORMATS.md). A uint16
+    table stays uint16 in memory (half the float32 bytes); it is scaled by
+    1/65535 in the gathers' arithmetic. Inputs outside the grid clamp to its
+    edge (negative or NaN distances count as 0). Work buffers are reused for
+    calls up to the size given to :meth:`reserve` (the filters reserve
+    their (rows, N) when built); the general path (any other call shape)
+    allocates its temporaries per call. Not thread-safe: one classifier per
+    thread, or share it between filters stepped from one thread.
     """
 
     def __init__(self, arrays: dict[str, NDArray[Any]], meta: dict[str, Any], path: str = "") -> None:
@@ -263,89 +345,111 @@ class LUTClassifier(Classifier):
             raise ValueError(f"{path}: axes must be 1-D with at least 2 nodes, got shapes "
                              f"{de_axis.shape} and {dr_axis.shape}")
         raw = arrays["p_los"]
-        # held dr-major, (n_dr, n_de) contiguous: the filters' path gathers two table lines per AP,
-        # contiguous here, n_dr floats apart in the file's order (the whole call 1.7-2.6x faster:
-        # bench.candidates, dr_major rows); the transposed copy is made once, the only one kept
-        if raw.dtype.kind == "u" and raw.dtype.itemsize == 2:  # quantised (docs/FORMATS.md)
-            by_dr = np.ascontiguousarray(raw.T, dtype=F32)
-            by_dr /= F32(P_STEPS)       # once here; the per-step path sees float32
-        elif raw.dtype.kind == "f":
-            by_dr = np.ascontiguousarray(_float_array(path, "p_los", raw).T, dtype=F32)
-        else:
-            raise ValueError(f"{path}: p_los has dtype {raw.dtype}, must be uint16 or floating point")
-        table = by_dr.T                 # (n_de, n_dr), as stored
-        if table.shape != (de_axis.size, dr_axis.size):
+        if raw.shape != (de_axis.size, dr_axis.size):
             raise ValueError(
-                f"{path}: p_los shape {table.shape} != (len(de_axis), len(dr_axis)) "
+                f"{path}: p_los shape {raw.shape} != (len(de_axis), len(dr_axis)) "
                 f"= ({de_axis.size}, {dr_axis.size})"
             )
-        if table.size >= 2**24:  # flat node indices are formed exactly in float32
-            raise ValueError(f"{path}: p_los has {table.size} nodes, at most 2**24 - 1 supported")
-        if table.min() < 0 or table.max() > 1:
-            raise ValueError(f"{path}: p_los holds values outside [0, 1]")
+        if raw.size >= 2**24:  # flat node indices are formed exactly in float32
+            raise ValueError(f"{path}: p_los has {raw.size} nodes, at most 2**24 - 1 supported")
+        # held dr-major, (n_dr, n_de) contiguous: the filters' path gathers two table lines per AP,
+        # contiguous here, n_dr values apart in the file's order (bench.candidates, dr_major rows)
+        if raw.dtype.kind == "u" and raw.dtype.itemsize == 2:  # quantised (docs/FORMATS.md): kept so
+            by_dr = np.ascontiguousarray(raw.T)
+            self.scale = F32(1.0 / P_STEPS)
+        elif raw.dtype.kind == "f":
+            by_dr = np.ascontiguousarray(_float_array(path, "p_los", raw).T, dtype=F32)
+            if by_dr.min() < 0 or by_dr.max() > 1:
+                raise ValueError(f"{path}: p_los holds values outside [0, 1]")
+            self.scale = F32(1.0)
+        else:
+            raise ValueError(f"{path}: p_los has dtype {raw.dtype}, must be uint16 or floating point")
+        del raw
         self.transform = str(meta.get("axis_transform", "none"))
         if self.transform not in TRANSFORMS:
             raise ValueError(f"{path}: axis_transform == {self.transform!r}, must be one of {TRANSFORMS}")
+        fine = meta.get("fine_grid")
+        if fine is not None and (not isinstance(fine, list) or len(fine) != 2
+                                 or not all(isinstance(v, int) and not isinstance(v, bool) for v in fine)):
+            raise ValueError(f"{path}: meta fine_grid == {fine!r}, must be two integers")
+        self._ax = [_Axis(path, name, axis, self.transform, None if fine is None else fine[i])
+                    for i, (name, axis) in enumerate((("de_axis", de_axis), ("dr_axis", dr_axis)))]
         self.meta = meta
         self.nlos_range = from_classifier_meta(meta, path)
         self._by_dr = by_dr
-        self.table = table                  # (n_de, n_dr) view for readers; no second copy
-        self._flat = self._by_dr.ravel()    # node (i_de, i_dr) at i_dr * n_de + i_de
+        self.stored = by_dr.T               # (n_de, n_dr) view of the held table, as stored
+        self._flat = by_dr.ravel()          # node (i_de, i_dr) at i_dr * n_de + i_de
         self.de_axis, self.dr_axis = de_axis, dr_axis
-        # cell lookup by arithmetic: u = (T(d) - T(d0)) / h, checked uniform here
-        self._axes: list[tuple[np.float32, np.float32, int]] = []
-        for name, axis in (("de_axis", de_axis), ("dr_axis", dr_axis)):
-            if axis[0] < 0:
-                raise ValueError(f"{path}: {name} starts at {axis[0]}, must start at >= 0 m")
-            t = np.log1p(axis) if self.transform == "log1p" else axis
-            step = np.diff(t)
-            if np.any(step <= 0) or np.ptp(step) > 1e-6 * max(1.0, abs(float(step.mean()))):
-                raise ValueError(f"{path}: {name} is not uniform in the {self.transform} coordinate")
-            self._axes.append((F32(t[0]), F32(1.0 / step.mean()), int(axis.size)))
         self._capacity = 0
-        self._fbuf: list[NDArray[np.float32]] = []
-        self._ibuf: NDArray[np.intp] = np.empty(0, dtype=np.intp)
+        self._fu = np.empty(0, dtype=F32)
+        self._node = np.empty(0, dtype=np.intp)
         # the per-AP path (see _p_los_rows): per-row buffers, sized by reserve(rows=...)
         self._rows = 0
-        self._col = np.empty(0, dtype=F32)
-        self._slope = np.empty(0, dtype=F32)
+        self._line = np.empty((0, 0), dtype=F32)           # (rows, n_de): along de at the row's dr
+        self._dline = np.empty((0, 0), dtype=F32)          # its difference / dr step
+        self._raw = [np.empty((0, 0), dtype=by_dr.dtype)] * 2   # uint16 tables: the gathered lines
+        self._col = np.empty((0, 0), dtype=F32)            # (rows, n_fine_de): on the fine de grid
+        self._slope = np.empty((0, 0), dtype=F32)
         self._row_offset = np.empty((0, 1), dtype=F32)
+
+    @property
+    def table(self) -> NDArray[np.float32]:
+        """p_LOS at the nodes, ``(n_de, n_dr)`` float32: a new array each call (the held table
+        is :attr:`stored`, uint16 for a quantised file)."""
+        return (self.stored * self.scale).astype(F32)
 
     def reserve(self, size: int, rows: int = 0) -> None:
         if size > self._capacity:
-            self._fbuf = [np.empty(size, dtype=F32) for _ in range(4)]
-            self._ibuf = np.empty(size, dtype=np.intp)
+            self._fu = np.empty(size, dtype=F32)
+            self._node = np.empty(size, dtype=np.intp)
             self._capacity = size
-        n_de = self.table.shape[0]
-        if rows > self._rows and rows * n_de < 2**24:
-            self._col = np.empty(rows * n_de, dtype=F32)
-            self._slope = np.empty(rows * n_de, dtype=F32)
-            self._row_offset = (np.arange(rows) * n_de).astype(F32)[:, None]   # exact: < 2**24
+        de = self._ax[0]
+        if rows > self._rows and rows * de.n_fine < 2**24:
+            self._line = np.empty((rows, de.n), dtype=F32)
+            self._dline = np.empty((rows, de.n), dtype=F32)
+            if self._by_dr.dtype != F32:
+                self._raw = [np.empty((rows, de.n), dtype=self._by_dr.dtype) for _ in range(2)]
+            if not de.uniform:
+                self._col = np.empty((rows, de.n_fine), dtype=F32)
+                self._slope = np.empty((rows, de.n_fine), dtype=F32)
+            self._row_offset = (np.arange(rows) * de.n_fine).astype(F32)[:, None]   # exact: < 2**24
             self._rows = rows
 
     @property
     def nbytes(self) -> int:
-        return int(self.table.nbytes + sum(b.nbytes for b in self._fbuf) + self._ibuf.nbytes
-                   + self._col.nbytes + self._slope.nbytes + self._row_offset.nbytes)
+        bufs = [self._by_dr, self._fu, self._node, self._line, self._dline, *self._raw, self._col,
+                self._slope, self._row_offset]
+        return int(sum(b.nbytes for b in bufs) + sum(a.nbytes for a in self._ax))
 
-    def _workspace(self, shape: tuple[int, ...]) -> tuple[list[NDArray[np.float32]], NDArray[np.intp]]:
-        size = int(np.prod(shape))
-        if size > self._capacity:  # beyond the reservation: temporaries, not kept
-            return [np.empty(shape, dtype=F32) for _ in range(4)], np.empty(shape, dtype=np.intp)
-        return [b[:size].reshape(shape) for b in self._fbuf], self._ibuf[:size].reshape(shape)
-
-    def _coord(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], lo: NDArray[np.float32]) -> None:
-        """``lo`` <- index of the cell's lower node (as a float), ``u`` <- position in the cell."""
-        t0, inv_h, n = self._axes[axis]
+    def _fine(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], lo: NDArray[np.float32]) -> None:
+        """``lo`` <- the fine cell's lower node (a float), ``u`` <- position in that fine cell."""
+        ax = self._ax[axis]
         np.fmax(d, F32(0.0), out=u)       # fmax, not maximum: NaN becomes 0 too
         if self.transform == "log1p":
-            np.log1p(u, out=u)
-        u -= t0
-        u *= inv_h
-        np.clip(u, F32(0.0), F32(n - 1), out=u)   # clamp outside the domain
+            # log(1 + d), not log1p: float32 log1p has no SIMD loop here (2.3x the whole call,
+            # bench.candidates lut.log); 1 + d rounds d to 2**-24 relative, < 2e-6 in p_LOS
+            u += F32(1.0)
+            np.log(u, out=u)
+        u -= ax.t0
+        u *= ax.inv_h
+        np.clip(u, F32(0.0), F32(ax.n_fine - 1), out=u)   # clamp outside the domain
         np.floor(u, out=lo)
-        np.minimum(lo, F32(n - 2), out=lo)        # the last node belongs to the last cell
+        np.minimum(lo, F32(ax.n_fine - 2), out=lo)        # the last node belongs to the last cell
         u -= lo
+
+    def _cells(self, d: NDArray[Any], axis: int) -> tuple[NDArray[np.float32], NDArray[np.intp]]:
+        """Table cell (intp) and position in it (float32) for any-shaped ``d``: allocates."""
+        ax = self._ax[axis]
+        d = np.asarray(d)
+        u, lo = np.empty(d.shape, dtype=F32), np.empty(d.shape, dtype=F32)
+        self._fine(d, axis, u, lo)
+        fi = lo.astype(np.intp)
+        if ax.uniform:
+            return u, fi
+        u += lo                                           # back to the fine coordinate
+        u -= ax.start[fi]
+        u *= ax.inv_w[fi]
+        return u, ax.cell[fi]
 
     def p_los(
         self, de: NDArray[np.floating[Any]], dr: NDArray[np.floating[Any]],
@@ -357,78 +461,91 @@ class LUTClassifier(Classifier):
                 and de.shape[0] <= self._rows):
             return self._p_los_rows(de, dr, out)
         shape = np.broadcast_shapes(de.shape, dr.shape)
-        (fu, fv, a, b), node = self._workspace(shape)
-        self._coord(de, 0, fu, a)
-        self._coord(dr, 1, fv, b)
-        n_de = self.table.shape[0]
-        b *= F32(n_de)
-        b += a
-        node[...] = b                     # flat index of the lower-left node (exact: < 2**24)
-        flat = self._flat                 # dr-major: +1 steps along de, +n_de along dr
-        # mode="clip": indices are in range by construction, and "raise" buffers `out`
-        np.take(flat, node, out=a, mode="clip")          # p00
+        fu, i = self._cells(de, 0)
+        fv, j = self._cells(dr, 1)
+        n_de = self._ax[0].n
+        node = j * n_de + i                               # flat index of the lower-left node
+        flat = self._flat                                 # dr-major: +1 along de, +n_de along dr
+        a = flat[node].astype(F32)                        # p00
         node += n_de
-        np.take(flat, node, out=b, mode="clip")          # p01
+        b = flat[node].astype(F32)                        # p01
         b -= a
         b *= fv
-        a += b                                           # row lo interpolated along dr
+        a += b                                            # row lo interpolated along dr
         node += 1
-        np.take(flat, node, out=b, mode="clip")          # p11
+        b = flat[node].astype(F32)                        # p11
         node -= n_de
-        if out is None:
-            out = np.empty(shape, dtype=F32)
-        np.take(flat, node, out=out, mode="clip")        # p10
-        b -= out
+        c = flat[node].astype(F32)                        # p10
+        b -= c
         b *= fv
-        out += b                                         # row hi interpolated along dr
-        out -= a
-        out *= fu
-        out += a
+        c += b                                            # row hi interpolated along dr
+        c -= a
+        c *= fu
+        c += a
+        if self.scale != 1:
+            c *= self.scale
+        if out is None:
+            return np.broadcast_to(c, shape).astype(F32)
+        out[...] = c
         return out
-
-    def _row_cells(self, dr: NDArray[Any]) -> tuple[NDArray[np.float32], NDArray[np.intp]]:
-        """Per row's ``dr`` ((k, 1)): position in its dr cell (k,) and the cell's lower node (k,)."""
-        k = dr.shape[0]
-        v, lo = np.empty(k, dtype=F32), np.empty(k, dtype=F32)   # k values: small temporaries
-        self._coord(dr.reshape(k), 1, v, lo)
-        return v, lo.astype(np.intp)
 
     def _p_los_rows(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None,
                     ) -> NDArray[np.float32]:
         """The filters' case: ``de`` (k, N) against one ``dr`` per row, (k, 1).
 
         Bilinear interpolation is separable: interpolate the table along dr
-        once per row (k x n_de values: ``col``, and its forward difference
-        along de, ``slope``; two contiguous lines of the dr-major table per
-        row), then each pair is one linear interpolation
-        along de: ``col[i] + u * slope[i]``. Same value as the general path
-        (the same operations in the same order) with two gathers per pair
-        instead of four and no (k, N) work on dr.
+        once per row (k lines of the dr-major table, two contiguous lines
+        per row), resample each line onto the fine de grid if the de axis is
+        not uniform (piecewise linear on a subset of the fine nodes stays the
+        same function), take its forward difference along de (``slope``),
+        then each pair is one linear interpolation along de:
+        ``col[i] + u * slope[i]``. Two gathers per pair, whatever the table,
+        and no (k, N) work on dr; the same function as the general path to
+        float32 rounding (the operations differ in order).
         """
         k = de.shape[0]
-        n_de = self.table.shape[0]
-        v, iv = self._row_cells(dr)
-        col = self._col[: k * n_de].reshape(k, n_de)       # line j: the table along de at row j's dr
-        slope = self._slope[: k * n_de].reshape(k, n_de)
-        np.take(self._by_dr, iv, axis=0, out=col, mode="clip")        # T[:, iv_j], contiguous
-        np.take(self._by_dr, iv + 1, axis=0, out=slope, mode="clip")  # T[:, iv_j + 1]
-        slope -= col
-        slope *= v[:, None]
-        col += slope
+        ax = self._ax[0]
+        v, iv = self._cells(dr.reshape(k), 1)              # k values: small temporaries
+        line, dline = self._line[:k], self._dline[:k]
+        if self._by_dr.dtype == F32:
+            np.take(self._by_dr, iv, axis=0, out=line, mode="clip")        # T[:, iv_j], contiguous
+            np.take(self._by_dr, iv + 1, axis=0, out=dline, mode="clip")   # T[:, iv_j + 1]
+        else:  # uint16: gathered as stored, then cast (numpy's take does not cast)
+            r0, r1 = self._raw[0][:k], self._raw[1][:k]
+            np.take(self._by_dr, iv, axis=0, out=r0, mode="clip")
+            np.take(self._by_dr, iv + 1, axis=0, out=r1, mode="clip")
+            np.copyto(line, r0)
+            np.copyto(dline, r1)
+        dline -= line
+        dline *= v[:, None]
+        line += dline                                      # the table along de at each row's dr
+        if ax.uniform:
+            col, slope = line, dline
+        else:  # onto the fine de grid: col[:, i] = line[:, cell_i] + frac_i * (next - line[:, cell_i])
+            col, slope = self._col[:k], self._slope[:k]
+            flat_l, flat_d = self._line[:k].reshape(-1), self._dline[:k].reshape(-1)
+            np.subtract(flat_l[1:], flat_l[:-1], out=flat_d[:-1])   # along de (see below)
+            np.take(line, ax.cell, axis=1, out=col, mode="clip")
+            np.take(dline, ax.cell, axis=1, out=slope, mode="clip")
+            slope *= ax.frac
+            col += slope
+        if self.scale != 1:
+            col *= self.scale
         # forward difference along de on the flat lines (a 2-D strided subtract would buffer
         # ~100 KiB a call inside numpy); the one difference across two lines is then zeroed
-        flat_col, flat_slope = self._col[: k * n_de], self._slope[: k * n_de]
+        flat_col, flat_slope = col.reshape(-1), slope.reshape(-1)
         np.subtract(flat_col[1:], flat_col[:-1], out=flat_slope[:-1])
         slope[:, -1] = 0.0
-        # along de, per pair: flat index j * n_de + i into col and slope
-        (fu, lo, g, _), node = self._workspace(de.shape)
-        self._coord(de, 0, fu, lo)
-        lo += self._row_offset[:k]
-        node[...] = lo
+        # along de, per pair: flat index j * n_fine + i into col and slope
         if out is None:
             out = np.empty(de.shape, dtype=F32)
-        np.take(col.reshape(-1), node, out=out, mode="clip")
-        np.take(slope.reshape(-1), node, out=g, mode="clip")
-        g *= fu
-        out += g
+        fu = self._fu[: de.size].reshape(de.shape)
+        node = self._node[: de.size].reshape(de.shape)
+        self._fine(de, 0, fu, out)                         # out holds the lower node for now
+        out += self._row_offset[:k]
+        node[...] = out
+        np.take(slope.reshape(-1), node, out=out, mode="clip")
+        out *= fu
+        np.take(col.reshape(-1), node, out=fu, mode="clip")
+        out += fu                                          # col + u * slope
         return out

@@ -112,7 +112,15 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     np.savez_compressed(d / "lut_deflate.npz", **lut)
     lut_u2 = {**lut, "p_los": np.rint(lut["p_los"].astype(np.float64) * 65535).astype(np.uint16)}
     np.savez_compressed(d / "lut_u2.npz", **lut_u2)
-    return {"dir": d, "mlp": mlp, "mlp16": mlp16, "lut": lut, "lut_u2": lut_u2}
+    # thinned axes (docs/FORMATS.md, meta fine_grid): nodes of the uniform 41 x 57 grid, cells
+    # of 1 to 16 fine cells, as export.lut.thin_grid writes them
+    i_de = np.array([0, 1, 2, 4, 7, 11, 16, 24, 32, 40])
+    i_dr = np.array([0, 2, 3, 5, 9, 14, 20, 28, 40, 56])
+    thin_meta = {**json.loads(str(lut["meta"])), "fine_grid": [41, 57]}
+    lut_thin = {"de_axis": lut["de_axis"][i_de], "dr_axis": lut["dr_axis"][i_dr],
+                "p_los": lut_u2["p_los"][np.ix_(i_de, i_dr)], "meta": np.array(json.dumps(thin_meta))}
+    np.savez_compressed(d / "lut_thin.npz", **lut_thin)
+    return {"dir": d, "mlp": mlp, "mlp16": mlp16, "lut": lut, "lut_u2": lut_u2, "lut_thin": lut_thin}
 
 
 def _inputs(n: int = 1000) -> tuple[np.ndarray, np.ndarray]:
@@ -134,7 +142,8 @@ def _run_java(classes: Path, paths: list[Path], de: np.ndarray, dr: np.ndarray,
     return np.loadtxt(res.stdout.splitlines(), ndmin=2)
 
 
-NAMES = ["model.npz", "model_deflate.npz", "model_fp16.npz", "lut.npz", "lut_deflate.npz", "lut_u2.npz"]
+NAMES = ["model.npz", "model_deflate.npz", "model_fp16.npz", "lut.npz", "lut_deflate.npz", "lut_u2.npz",
+         "lut_thin.npz"]
 
 
 @pytest.fixture(scope="module")
@@ -161,6 +170,10 @@ def test_java_matches_numpy_reference(files: dict[str, Any],
     u2_ref = _lut_reference({**u2, "p_los": u2["p_los"] / 65535.0}, de, dr)
     np.testing.assert_allclose(java_out["lut_u2.npz"], u2_ref, atol=1e-9, rtol=0)
     np.testing.assert_allclose(java_out["lut_u2.npz"], lut_ref, atol=0.5 / 65535 + 1e-9, rtol=0)
+    thin = files["lut_thin"]
+    thin_ref = _lut_reference({**thin, "p_los": thin["p_los"] / 65535.0}, de, dr)
+    np.testing.assert_allclose(java_out["lut_thin.npz"], thin_ref, atol=1e-9, rtol=0)
+    assert np.abs(thin_ref - u2_ref).max() > 1e-3       # thinning changed the function: not a no-op
 
 
 def test_java_matches_runtime_classifier(files: dict[str, Any],

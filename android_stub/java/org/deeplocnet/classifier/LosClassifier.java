@@ -196,23 +196,27 @@ public abstract class LosClassifier {
         }
     }
 
-    /** Bilinear table, uniform in the transformed coordinate, clamped outside. */
+    /**
+     * Bilinear table in the transformed coordinate, clamped outside. The axes may be uniform
+     * or thinned (meta {@code fine_grid}: nodes of a finer uniform grid, docs/FORMATS.md);
+     * either way the cell is found by bisection on the transformed nodes and the position in
+     * it is linear in the transformed coordinate. A uint16 table stays uint16 (2 bytes a node).
+     */
     static final class Lut extends LosClassifier {
-        private final double[] table; // row-major (n_de, n_dr)
+        private final char[] quantised; // row-major (n_de, n_dr), p = q / 65535; or null
+        private final float[] table;    // row-major (n_de, n_dr), for float files; or null
         private final int nDe;
         private final int nDr;
         private final boolean log1p;
-        private final double de0;
-        private final double deStep;
-        private final double dr0;
-        private final double drStep;
+        private final double[] tDe;     // the axes in the transformed coordinate
+        private final double[] tDr;
 
         Lut(Map<String, Npz.Array> arrays, Map<String, Object> meta, String name) throws IOException {
             Npz.Array de = arrays.get("de_axis");
             Npz.Array dr = arrays.get("dr_axis");
             Npz.Array p = arrays.get("p_los");
-            if (de == null || dr == null || p == null) {
-                throw new IOException(name + ": lut file needs de_axis, dr_axis and p_los");
+            if (de == null || dr == null || p == null || de.data == null || dr.data == null) {
+                throw new IOException(name + ": lut file needs de_axis, dr_axis (floats) and p_los");
             }
             nDe = de.size();
             nDr = dr.size();
@@ -221,39 +225,72 @@ public abstract class LosClassifier {
             }
             log1p = log1pTransform(meta.get("axis_transform"), name);
             if ("<u2".equals(p.dtype)) { // quantised: p = q / 65535 (docs/FORMATS.md)
-                table = p.data; // scaled in place: a second copy of a big table would double it
-                for (int k = 0; k < table.length; k++) {
-                    table[k] /= 65535.0;
-                }
+                quantised = p.u2;
+                table = null;
             } else if (p.isFloat()) {
-                table = p.data;
+                quantised = null;
+                table = new float[p.data.length];
+                for (int k = 0; k < table.length; k++) {
+                    table[k] = (float) p.data[k];
+                }
             } else {
                 throw new IOException(name + ": p_los has dtype " + p.dtype + ", must be <u2 or float");
             }
-            de0 = t(de.data[0]);
-            deStep = (t(de.data[nDe - 1]) - de0) / (nDe - 1);
-            dr0 = t(dr.data[0]);
-            drStep = (t(dr.data[nDr - 1]) - dr0) / (nDr - 1);
-            if (!(deStep > 0 && drStep > 0)) {
-                throw new IOException(name + ": axes must be increasing");
+            tDe = transformed(de.data, name);
+            tDr = transformed(dr.data, name);
+        }
+
+        private double[] transformed(double[] axis, String name) throws IOException {
+            double[] t = new double[axis.length];
+            for (int i = 0; i < axis.length; i++) {
+                t[i] = t(axis[i]);
+                if (i > 0 && !(t[i] > t[i - 1])) {
+                    throw new IOException(name + ": axes must be increasing");
+                }
             }
+            return t;
         }
 
         private double t(double d) {
             return log1p ? Math.log1p(d) : d;
         }
 
+        /** Lower node of the cell holding {@code x} (clamped), by bisection. */
+        private static int cell(double[] t, double x) {
+            int lo = 0;
+            int hi = t.length - 1; // invariant: t[lo] <= x < t[hi], or x clamped to an end
+            if (x <= t[0]) {
+                return 0;
+            }
+            if (x >= t[hi]) {
+                return hi - 1; // the last node belongs to the last cell
+            }
+            while (hi - lo > 1) {
+                int mid = (lo + hi) >>> 1;
+                if (t[mid] <= x) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return lo;
+        }
+
+        private double at(int k) {
+            return quantised != null ? quantised[k] / 65535.0 : table[k];
+        }
+
         @Override
         public double pLos(double de, double dr) {
-            double u = Math.min(Math.max((t(Math.max(de, 0.0)) - de0) / deStep, 0.0), nDe - 1);
-            double v = Math.min(Math.max((t(Math.max(dr, 0.0)) - dr0) / drStep, 0.0), nDr - 1);
-            int i = Math.min((int) u, nDe - 2); // the last node belongs to the last cell
-            int j = Math.min((int) v, nDr - 2);
-            double fu = u - i;
-            double fv = v - j;
+            double x = Math.min(Math.max(t(Math.max(de, 0.0)), tDe[0]), tDe[nDe - 1]);
+            double y = Math.min(Math.max(t(Math.max(dr, 0.0)), tDr[0]), tDr[nDr - 1]);
+            int i = cell(tDe, x);
+            int j = cell(tDr, y);
+            double fu = (x - tDe[i]) / (tDe[i + 1] - tDe[i]);
+            double fv = (y - tDr[j]) / (tDr[j + 1] - tDr[j]);
             int k = i * nDr + j;
-            double lo = table[k] + fv * (table[k + 1] - table[k]);
-            double hi = table[k + nDr] + fv * (table[k + nDr + 1] - table[k + nDr]);
+            double lo = at(k) + fv * (at(k + 1) - at(k));
+            double hi = at(k + nDr) + fv * (at(k + nDr + 1) - at(k + nDr));
             return lo + fu * (hi - lo);
         }
     }

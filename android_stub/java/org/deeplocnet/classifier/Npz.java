@@ -21,7 +21,7 @@ import java.util.zip.ZipInputStream;
  * {@code java.util.zip}. Each {@code .npy} is a magic string, a version (1.x: 2-byte header
  * length, 2.x/3.x: 4-byte), a Python-literal header ({@code descr}, {@code fortran_order},
  * {@code shape}) and the raw data. Supported dtypes: little-endian {@code <f2 <f4 <f8 <u2}
- * (returned as doubles; {@code <u2} as its integer values, see {@link Array#dtype}) and
+ * (floats returned as doubles; {@code <u2} as its 16-bit values, {@link Array#u2}) and
  * {@code <U} unicode (UTF-32LE, returned as a string). C order only.
  *
  * <pre>
@@ -37,14 +37,22 @@ public final class Npz {
     /** One array: a numeric payload ({@link #data}) or a unicode string ({@link #text}). */
     public static final class Array {
         public final int[] shape;
+        /** Floating-point payloads as doubles; null for {@code <u2} (see {@link #u2}) and text. */
         public final double[] data;
+        /** A {@code <u2} payload as stored, 2 bytes per element (a big table stays small). */
+        public final char[] u2;
         public final String text;
         /** The numpy dtype as stored, e.g. {@code "<f4"}, {@code "<u2"}, {@code "<U12"}. */
         public final String dtype;
 
         Array(int[] shape, double[] data, String text, String dtype) {
+            this(shape, data, null, text, dtype);
+        }
+
+        Array(int[] shape, double[] data, char[] u2, String text, String dtype) {
             this.shape = shape;
             this.data = data;
+            this.u2 = u2;
             this.text = text;
             this.dtype = dtype;
         }
@@ -155,12 +163,17 @@ public final class Npz {
         if (offset + (long) width * count > b.length) {
             throw new IOException(name + ": truncated .npy data");
         }
+        if (dt.equals("<u2")) {
+            char[] u2 = new char[count];
+            for (int i = 0; i < count; i++) {
+                u2[i] = bb.getChar(offset + 2 * i);
+            }
+            return new Array(shape, null, u2, null, dt);
+        }
         double[] data = new double[count];
         for (int i = 0; i < count; i++) {
             int p = offset + i * width;
-            if (dt.equals("<u2")) {
-                data[i] = bb.getShort(p) & 0xffff;
-            } else if (width == 2) {
+            if (width == 2) {
                 data[i] = halfToFloat(bb.getShort(p));
             } else if (width == 4) {
                 data[i] = bb.getFloat(p);
