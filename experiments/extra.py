@@ -206,7 +206,8 @@ def main(argv: list[str] | None = None) -> int:
         os.makedirs(args.out, exist_ok=True)
         if args.what == "splice":
             names = {"table2": "table2.md", "realistic": "realistic/table2.md",
-                 "realistic_nomap": "realistic_nomap/table2.md", "sz": "sz_study.md",
+                     "realistic_nomap": "realistic_nomap/table2.md",
+                     "realistic_ablation": "realistic/ablation.md", "sz": "sz_study.md",
                      "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
                      "demo": "demo.txt", "physical": "physical/table2.md",
                      "physical_mix": "physical/paired_mix_vs_sc.md",
@@ -214,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
                      "odometry_noise_mix": "odometry_noise/paired_mix_vs_sc.md",
                      "sc_per_ap": "sc_per_ap/table2.md", "heldout": "heldout/heldout.md",
                      "heldout_realistic": "heldout_realistic/heldout.md",
+                     "heldout_presets": "heldout_presets/heldout.md",
                      "real_trial": "real_trial/real_trial.md"}
             blocks = {}
             for key, rel in names.items():

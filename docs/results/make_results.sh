@@ -20,6 +20,8 @@ deeplocnet experiments "${OFFICE[@]}" --preset realistic --dim 2 --trials 50 --s
 # the same walks under the former realistic filter (no map, no pose, range likelihood)
 deeplocnet experiments "${OFFICE[@]}" --preset realistic-nomap --dim 2 --trials 50 --seed 1 --model "$M" \
     --out "$OUT/realistic_nomap"
+# the realistic filter's parts removed one at a time (PF-HC / PF-SC, the same walks; shipped model)
+python docs/results/realistic_ablation.py > "$OUT/realistic/ablation.md"
 # the same with odometry noise added to the step fed (the authors feed the true step)
 deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise \
     --out "$OUT/odometry_noise"

@@ -1,0 +1,37 @@
+"""The realistic preset's parts removed one at a time (Office 2D, PF, the 50 walks of the table).
+
+    python docs/results/realistic_ablation.py > docs/results/realistic/ablation.md
+
+Each row is ``LocalizeConfig.from_preset("realistic", ...)`` with the override shown, run as
+``deeplocnet experiments`` runs a cell (same trials, same seeds, the shipped classifier).
+"""
+
+import math
+
+import numpy as np
+
+from deeplocnet.experiments.localize import LocalizeConfig, make_world, run_trial
+from deeplocnet.experiments.localize_models import resolve_classifier
+
+L = "../shared/data/layouts/"
+ROWS = [
+    ("the frozen set", {}),
+    ("without the floor map", {"floor_map": False}),
+    ("without the pose state", {"pose": False}),
+    ("without map and pose", {"floor_map": False, "pose": False}),
+    ("range likelihood (5 m std) instead of dB", {"likelihood": "range"}),
+    ("without the sensing-range evidence", {"unheard_penalty": 0.0, "heard_penalty": 0.0}),
+    ("hard walls (`wall_penalty = inf`)", {"wall_penalty": math.inf}),
+    ("the runtime's default tempering (5 scans)", {"temper_scans": None}),
+]
+clf, _ = resolve_classifier("default", needed=True)
+print("| filter | PF-HC | PF-SC |\n|---|---:|---:|")
+world = None
+for label, over in ROWS:
+    means = []
+    for mode in ("hc", "sc"):
+        cfg = LocalizeConfig.from_preset("realistic", algo="pf", mode=mode, dim=2, **over)
+        world = world or make_world(L + "TA-Office.lay", L + "TA-Office.ini", cfg)
+        means.append(np.mean([run_trial(world, cfg, trial=k, seed=1, classifier=clf).rmse_m
+                              for k in range(50)]))
+    print(f"| {label} | {means[0]:.2f} | {means[1]:.2f} |", flush=True)
