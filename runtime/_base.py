@@ -254,7 +254,8 @@ class FilterBase:
         self._noise = np.empty((d, n))
         self._ll = np.empty(n)
         self._ll32 = np.empty(n, dtype=F32)
-        self._pair = [np.empty((m, n), dtype=F32) for _ in range(self._n_pair_buffers)]
+        rows = self._pair_rows(m, n)                 # AP rows a measurement call handles at once
+        self._pair = [np.empty((rows, n), dtype=F32) for _ in range(self._n_pair_buffers)]
         self._resample_ws = ResampleWorkspace(n)
         self._idx = np.empty(n, dtype=np.intp)
         self._ancestry = np.arange(n, dtype=np.intp)   # see ancestry / mark_ancestry
@@ -262,7 +263,7 @@ class FilterBase:
         self.log_evidence = 0.0                        # see the class docstring
         reserve = getattr(classifier, "reserve", None)
         if callable(reserve) and self.mode != "nc":  # nc never calls the classifier
-            reserve(m * n, m)                        # the LUT's scratch, sized now, not mid-run
+            reserve(rows * n, rows)                  # the LUT's scratch, sized now, not mid-run
         # issue 13's state, allocated only when asked for (off, nbytes is what it was)
         self._pose = PoseState(n, noise=noise_unit, **pose_kw) if self.pose else None
         self._blocked = np.empty(n if floor_map is not None else 0, dtype=np.bool_)
@@ -275,6 +276,11 @@ class FilterBase:
         self.n_resamples = 0
         self.n_recoveries = 0
         self._init_positions(initial_position, self.initial_std)
+
+    def _pair_rows(self, m: int, n: int) -> int:
+        """Rows of the (rows, N) pair buffers and of the classifier's reservation: all M APs
+        (FastSLAM's range update works in chunks of AP rows, fewer)."""
+        return m
 
     def _db_model(self, ref_dbm: ArrayLike | None, path_loss_exponent: ArrayLike | None,
                   db_std: ArrayLike, db_dof: float | None, nlos_loss_db: float, nlos_db_std: float,

@@ -26,9 +26,16 @@ pairs hc had dropped, and a second time in mix, whose LOS density already
 carries it; tests/test_runtime_measurement.py now checks weights and maps
 against a per-particle loop.)
 
-Covariances are stored packed (the dim (dim+1)/2 distinct entries) in
-float32, which keeps 3000 particles x 45 APs in 3D under 24 MiB in all
-(about 19 MiB: state, the resampling copy, work buffers and the LUT scratch).
+The per-AP EKF state is float32: means and covariances stored packed (the
+dim (dim+1)/2 distinct entries; tests/test_runtime_fastslam_state.py checks
+an update against a float64 loop). The range update works through the
+heard APs in chunks of at most ``CHUNK_PAIRS`` pairs (``rows`` AP rows: the
+work buffers, the pair buffers and the classifier's scratch are sized for
+one chunk, not for all M), and resampling gathers one (M, N) component at a
+time through a single spare buffer, so 3000 particles x 45 APs in 3D hold
+about 11 MiB, the classifier's scratch included (the classifier's table on
+top: bench ``memory.fs.sc.3d.n3000.m45``). The dB update (``likelihood="db"``)
+is not chunked: the scan's device offset couples its APs.
 """
 
 from __future__ import annotations
@@ -48,6 +55,9 @@ MIN_RANGE_M = 0.1
 MIN_AP_VARIANCE_M2 = 1e-4
 # lowest p_LOS used to inflate r in sc/mix (caps the inflation at 20x)
 MIN_P_LOS = 0.05
+# (AP, particle) pairs per chunk of the range update: 16 AP rows at 3000 particles, 1.1 MiB of
+# work buffers a chunk (a step costs about the same as in one piece: bench.candidates fs rows)
+CHUNK_PAIRS = 49_152
 
 
 def packed_index(dim: int) -> list[list[int]]:
@@ -82,12 +92,14 @@ class FastSLAM(FilterBase):
         self._cov = np.zeros((n_packed, m, n), dtype=F32)
         for a in range(d):
             self._cov[self._pk[a][a]] = (std**2)[:, None]
-        # work: the heard APs' maps, packed in the first k rows; also the
-        # resampling target (resampling runs after the update is done with them)
-        self._mu_w = np.empty_like(self._mu)
-        self._cov_w = np.empty_like(self._cov)
-        self._dir = np.empty((d, m, n), dtype=F32)      # H, one row per axis
-        self._ph = np.empty((d, m, n), dtype=F32)       # P H^T
+        rows = self._pair_rows(m, n)                    # as _base sized the pair buffers
+        # work: one chunk of heard APs' maps, packed in the first k rows
+        self._mu_w = np.empty((d, rows, n), dtype=F32)
+        self._cov_w = np.empty((n_packed, rows, n), dtype=F32)
+        self._dir = np.empty((d, rows, n), dtype=F32)   # H, one row per axis
+        self._ph = np.empty((d, rows, n), dtype=F32)    # P H^T
+        self._spare = np.empty((m, n), dtype=F32)       # resampling target, one component at a time
+        self._ll_part = np.empty(n if rows < m else 0, dtype=F32)   # a later chunk's log-likelihood
         self._initial_std = std
         # AP means stay inside the walking bounds and the prior map's 5-sigma box: with extreme
         # settings (a 10 km prior std and a 1 cm ranging std, say) the linearised update of an
@@ -97,8 +109,13 @@ class FastSLAM(FilterBase):
         self._map_hi = np.maximum(self.bounds[1], self.aps.max(axis=0) + pad).astype(F32)
 
     def _arrays(self) -> list[NDArray[Any]]:
-        return [*super()._arrays(), self._mu, self._cov, self._mu_w, self._cov_w,
-                self._dir, self._ph, self._initial_std, self._map_lo, self._map_hi]
+        return [*super()._arrays(), self._mu, self._cov, self._mu_w, self._cov_w, self._dir,
+                self._ph, self._spare, self._ll_part, self._initial_std, self._map_lo, self._map_hi]
+
+    def _pair_rows(self, m: int, n: int) -> int:
+        if self.db is not None:       # the dB update couples a scan's APs (its offset): one piece
+            return m
+        return max(1, min(m, CHUNK_PAIRS // n))
 
     def ap_estimates(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Weighted AP means ``(M, dim)`` and covariances ``(M, dim, dim)`` over particles."""
@@ -129,6 +146,22 @@ class FastSLAM(FilterBase):
             self._cov[self._pk[a][a]] = (self._initial_std**2)[:, None]
 
     def _measure(self, idx: NDArray[np.intp], dr: NDArray[np.float32]) -> None:
+        rows, k = self._mu_w.shape[1], idx.size
+        if k <= rows:
+            self._measure_rows(idx, dr, self._ll32)
+            return
+        n_chunks = -(-k // rows)
+        size = -(-k // n_chunks)                            # balanced: 45 APs in 16-row chunks: 3 x 15
+        for c0 in range(0, k, size):
+            part = slice(c0, c0 + size)
+            # the chunks' pair draws (sc) come from the generator in the same order as in one piece
+            self._measure_rows(idx[part], dr[part], self._ll32 if c0 == 0 else self._ll_part)
+            if c0:
+                self._ll32 += self._ll_part
+
+    def _measure_rows(self, idx: NDArray[np.intp], dr: NDArray[np.float32], ll_out: NDArray[np.float32],
+                      ) -> None:
+        """One chunk of heard APs (at most the work buffers' rows): ``ll_out`` <- its log-likelihood."""
         k, d, pk = idx.size, self.dim, self._pk
         n_packed = len(self._cov)
         # the heard APs' maps, gathered row by row into contiguous work rows
@@ -163,7 +196,7 @@ class FastSLAM(FilterBase):
         # relative to sigma^2 (pair_loglik's var_ref); dropped pairs give 0
         ll = pair_loglik(self.measurement, h, dr, s, ll_buf[:k],
                          [r_buf[:k], nu_buf[:k], u_buf[:k]], self.rng, var_ref=var)
-        np.add.reduce(ll, axis=0, out=self._ll32)
+        np.add.reduce(ll, axis=0, out=ll_out)
         tmp = ll_buf[:k]                                    # free again
         p, mask, u = r_buf[:k], nu_buf[:k], u_buf[:k]       # p_LOS and the kept-pair mask
         # EKF update with r = sigma^2 / g: g = 1 (nc), LOS mask (hc), p_LOS (sc, mix), 0 if dropped
@@ -313,10 +346,11 @@ class FastSLAM(FilterBase):
 
     def _gather(self, idx: NDArray[np.intp]) -> None:
         super()._gather(idx)
-        np.take(self._mu, idx, axis=2, out=self._mu_w, mode="clip")
-        np.take(self._cov, idx, axis=2, out=self._cov_w, mode="clip")
-        self._mu, self._mu_w = self._mu_w, self._mu
-        self._cov, self._cov_w = self._cov_w, self._cov
+        # one (M, N) component at a time through the spare: not a second copy of the maps
+        for state in (self._mu, self._cov):
+            for c in range(state.shape[0]):
+                np.take(state[c], idx, axis=1, out=self._spare, mode="clip")
+                np.copyto(state[c], self._spare)
 
     def _reinit_particles(self, chosen: NDArray[np.intp], fresh: NDArray[np.float64]) -> None:
         super()._reinit_particles(chosen, fresh)

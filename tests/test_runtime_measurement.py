@@ -18,6 +18,7 @@ import pytest
 from numpy.typing import NDArray
 
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime import fastslam as fastslam_module
 
 R = 15.0          # sensing range
 SIGMA_N = 3.0     # the paper's dn ~ N(R, 3^2)
@@ -238,3 +239,17 @@ def test_fastslam_update_matches_per_particle_ekf_loop(dim: int, mode: str, gate
     assert np.max(np.abs(mu_ref - means)) > 1e-2      # the maps moved
     if mode == "hc" or gate:                           # some pairs were dropped and left alone
         assert np.any(np.all(np.isclose(mu_ref, means), axis=2)[:, heard])
+
+
+@pytest.mark.parametrize("dim, mode, draw", [
+    (2, "sc", "per_pair"), (3, "sc", "per_pair"), (3, "sc", "per_ap"), (3, "hc", "per_ap"),
+    (2, "mix", "per_ap"), (3, "nc", "per_ap"),
+])
+def test_fastslam_update_in_chunks_of_ap_rows_matches_the_float64_loop(
+        monkeypatch: pytest.MonkeyPatch, dim: int, mode: str, draw: str) -> None:
+    """The float32 EKF state updated chunk by chunk (2 AP rows a chunk, 6 APs: 3 chunks; the
+    chunks' sc draws in one-piece order) against the float64 per-particle loop, as above."""
+    monkeypatch.setattr(fastslam_module, "CHUNK_PAIRS", 2 * 30)
+    probe = FastSLAM(np.zeros((6, dim)), n_particles=30, mode="nc")
+    assert probe._mu_w.shape[1] == 2 and len(probe._pair[0]) == 2     # the chunking is on
+    test_fastslam_update_matches_per_particle_ekf_loop(dim, mode, False, draw)

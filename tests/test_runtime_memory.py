@@ -97,7 +97,7 @@ def test_fastslam_3d_45_aps_construction_budget(tmp_path: Path) -> None:
           f"peak {peak - start} B")
     assert peak - start < 24 * MIB
     # nbytes accounts for what construction holds (the LUT table existed before)
-    assert abs((end - start) - (fs.nbytes - clf.table.nbytes)) < 64 * KIB
+    assert abs((end - start) - (fs.nbytes - clf.stored.nbytes)) < 64 * KIB
     # and a step on top of it stays within the budget too (scratch was reserved up front)
     rssi = RangingModel().rssi(np.linalg.norm(aps - 25.0, axis=1))
     tracemalloc.start()
@@ -186,5 +186,5 @@ def test_pose_map_db_construction_holds_what_nbytes_says(tmp_path: Path) -> None
     finally:
         tracemalloc.stop()
     # the map's raster existed before; its scratch was reserved by the filter
-    assert fs.nbytes > held + clf.table.nbytes
-    assert abs((end - start) - (fs.nbytes - clf.table.nbytes - held)) < 64 * KIB
+    assert fs.nbytes > held + clf.stored.nbytes
+    assert abs((end - start) - (fs.nbytes - clf.stored.nbytes - held)) < 64 * KIB
