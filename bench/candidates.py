@@ -189,6 +189,196 @@ def lut_size_rows(files: Any, lut: Any, rounds: int, m: int = 20, n: int = 3000)
                  max_err_runtime=err["runtime"], max_err=err[k]) for k in ("lut256", "lut512")]
 
 
+def fine_tables(lut: Any) -> tuple[Any, Any, Any]:
+    """``lut``'s function at every node of its fine grid (the uniform grid its thinned axes are taken
+    from; the axes themselves for a uniform file): axes in metres and the float64 table, one block
+    of dr nodes at a time through the general path."""
+    meta = lut.meta
+    n_de, n_dr = meta.get("fine_grid", [lut.de_axis.size, lut.dr_axis.size])
+    t = lut.transform
+
+    def axis(d_max: float, n: int) -> Any:
+        u = np.linspace(0.0, float(np.log1p(d_max)) if t == "log1p" else d_max, n)
+        a = np.expm1(u) if t == "log1p" else u
+        a[0], a[-1] = 0.0, d_max
+        return a
+    de_f, dr_f = axis(float(lut.de_axis[-1]), n_de), axis(float(lut.dr_axis[-1]), n_dr)
+    table = np.empty((n_de, n_dr))
+    for s in range(0, n_dr, 64):
+        drs = dr_f[s:s + 64]
+        table[:, s:s + 64] = lut.p_los(de_f[:, None].astype(F32), drs[None, :].astype(F32))
+    return de_f, dr_f, table
+
+
+def _write_form(path: Any, de_a: Any, dr_a: Any, p_los: Any, meta: dict[str, Any]) -> Any:
+    np.savez_compressed(path, de_axis=de_a, dr_axis=dr_a, p_los=p_los, meta=np.array(json.dumps(meta)))
+    return path
+
+
+def _loaded(path: Any) -> tuple[Any, float, float]:
+    """(classifier, MiB held after the load, MiB at the load's peak): tracemalloc."""
+    import tracemalloc
+
+    from deeplocnet.runtime import Classifier
+
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        clf = Classifier.load(path)
+        held, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return clf, (held - base) / 2**20, (peak - base) / 2**20
+
+
+def _former_work(m: int, n_de: int, de: Any) -> dict[str, Any]:
+    return {"col": np.empty(m * n_de, F32), "slope": np.empty(m * n_de, F32), "fu": np.empty_like(de),
+            "lo": np.empty_like(de), "g": np.empty_like(de), "node": np.empty(de.shape, np.intp),
+            "row_offset": (np.arange(m) * n_de).astype(F32)[:, None]}
+
+
+def former_rows_dr_major(axes: tuple[Any, Any], by_dr: Any, de: Any, dr: Any, out: Any, work: dict[str, Any],
+                         log1p: bool = True) -> None:
+    """A frozen copy of the runtime's filters' path as it was before issue 17 (a float32 table
+    held dr-major, uniform log1p axes, ``np.log1p`` per pair), or with ``log(1 + d)``
+    (``log1p=False``, the adopted arithmetic): the baseline of the ``lut.form`` and ``lut.log`` rows."""
+    def coord(axis: int, d: Any, u: Any, lo: Any) -> None:
+        t = np.log1p(np.asarray(axes[axis], dtype=np.float64))
+        t0, inv_h, n = F32(t[0]), F32(1.0 / np.diff(t).mean()), t.size
+        np.fmax(d, F32(0.0), out=u)
+        if log1p:
+            np.log1p(u, out=u)
+        else:
+            u += F32(1.0)
+            np.log(u, out=u)
+        u -= t0
+        u *= inv_h
+        np.clip(u, F32(0.0), F32(n - 1), out=u)
+        np.floor(u, out=lo)
+        np.minimum(lo, F32(n - 2), out=lo)
+        u -= lo
+    k, n_de = de.shape[0], by_dr.shape[1]
+    v, lo_dr = np.empty(k, dtype=F32), np.empty(k, dtype=F32)
+    coord(1, dr.reshape(k), v, lo_dr)
+    iv = lo_dr.astype(np.intp)
+    col, slope = work["col"][:k * n_de].reshape(k, n_de), work["slope"][:k * n_de].reshape(k, n_de)
+    np.take(by_dr, iv, axis=0, out=col, mode="clip")
+    np.take(by_dr, iv + 1, axis=0, out=slope, mode="clip")
+    slope -= col
+    slope *= v[:, None]
+    col += slope
+    fc, fs = work["col"][:k * n_de], work["slope"][:k * n_de]
+    np.subtract(fc[1:], fc[:-1], out=fs[:-1])
+    slope[:, -1] = 0.0
+    fu, lo, g, node = work["fu"], work["lo"], work["g"], work["node"]
+    coord(0, de, fu, lo)
+    lo += work["row_offset"][:k]
+    node[...] = lo
+    np.take(col.reshape(-1), node, out=out, mode="clip")
+    np.take(slope.reshape(-1), node, out=g, mode="clip")
+    g *= fu
+    out += g
+
+
+def uniform_lut(lut: Any) -> Any:
+    """``lut``'s function on its fine grid as a float32 LUTClassifier with uniform axes."""
+    from pathlib import Path
+
+    from deeplocnet.runtime import Classifier
+
+    de_f, dr_f, fine = fine_tables(lut)
+    meta = {"schema": 1, "kind": "lut", "axis_transform": lut.transform, "max_error": None}
+    path = Path(tempfile.mkdtemp(prefix="deeplocnet-uniform-")) / "lut.npz"
+    return Classifier.load(_write_form(path, de_f, dr_f, fine.astype(F32), meta))
+
+
+def form_rows(files: Any, lut: Any, rounds: int, m: int = 20, n: int = 3000) -> list[dict[str, Any]]:
+    """Classifier forms side by side (issue 17): memory held and at the load's peak (tracemalloc),
+    max error against the network, the filters' call (m x n) and the 1-D call (m n pairs), timed
+    interleaved. ``today``: the former runtime (float32 2049 x 2049 held dr-major, log1p per pair)
+    on the fine grid's table; ``u16_fine``: the same table kept uint16; ``u16_1025``: every other
+    node of it (uniform, 2 MiB); ``runtime``: the runtime on the LUT in use."""
+    from pathlib import Path
+
+    from deeplocnet.export.lut import evaluate, random_points
+
+    work_dir = Path(tempfile.mkdtemp(prefix="deeplocnet-forms-"))
+    de_f, dr_f, fine = fine_tables(lut)
+    q = np.rint(np.clip(fine, 0, 1) * 65535).astype(np.uint16)
+    meta = {"schema": 1, "kind": "lut", "axis_transform": lut.transform, "max_error": None}
+    paths = {"today": _write_form(work_dir / "f32.npz", de_f, dr_f, (q / 65535.0).astype(F32), meta),
+             "u16_fine": _write_form(work_dir / "u16.npz", de_f, dr_f, q, meta),
+             "u16_1025": _write_form(work_dir / "u16_1025.npz", de_f[::2], dr_f[::2], q[::2, ::2], meta),
+             "runtime": files.lut}
+    loaded = {k: _loaded(p) for k, p in paths.items()}
+    clfs = {k: v[0] for k, v in loaded.items()}
+    # error: fresh random pairs over the LUT domain (half uniform in metres, half in log1p) and a
+    # sample of the fine grid's cell centres (where bilinear error peaks), against network D
+    from deeplocnet.runtime import Classifier
+    net = Classifier.load(files.model)
+    rde, rdr = random_points(float(lut.de_axis[-1]), float(lut.dr_axis[-1]), 20_000, 17)
+    rng = np.random.default_rng(17)
+    i, j = rng.integers(0, de_f.size - 1, 20_000), rng.integers(0, dr_f.size - 1, 20_000)
+    cde = np.expm1(0.5 * (np.log1p(de_f[i]) + np.log1p(de_f[i + 1])))
+    cdr = np.expm1(0.5 * (np.log1p(dr_f[j]) + np.log1p(dr_f[j + 1])))
+    x_de, x_dr = np.concatenate([rde, cde]), np.concatenate([rdr, cdr])
+    truth = evaluate(lambda a, b: net.p_los(a.astype(F32), b.astype(F32)), x_de, x_dr)
+    err = {k: float(np.abs(c.predict_proba(x_de, x_dr)[:, 0] - truth).max()) for k, c in clfs.items()}
+    # the filters' call; "today" through the frozen former path on its float32 table
+    r = np.random.default_rng(9)
+    de = (r.random((m, n)) * 40).astype(F32)
+    drs = (r.random((64, m, 1)) * 40).astype(F32)
+    out = np.empty_like(de)
+    t = clfs["today"]
+    by_dr = np.ascontiguousarray(t.stored.T)
+    work = _former_work(m, de_f.size, de)
+    for c in clfs.values():
+        c.reserve(m * n, m)
+    calls = {"today": lambda i: former_rows_dr_major((de_f, dr_f), by_dr, de, drs[i % 64], out, work)}
+    calls.update({k: (lambda i, c=c: c.p_los(de, drs[i % 64], out=out))
+                  for k, c in clfs.items() if k != "today"})
+    rows_t = interleaved(calls, rounds)
+    flat_de, flat_dr = de.ravel(), np.repeat(drs[0].ravel(), n)
+    out1 = np.empty(m * n, F32)
+    flat_t = interleaved({k: (lambda _i, c=c: c.p_los(flat_de, flat_dr, out=out1)) for k, c in clfs.items()},
+                         max(10, rounds // 4))
+    rows = []
+    for k in ("u16_fine", "u16_1025", "runtime"):
+        shape = "x".join(str(s) for s in clfs[k].stored.shape)
+        rows.append({"id": f"lut.form.{k}", "what": f"{shape} {clfs[k].stored.dtype} vs today's float32",
+                     "runtime_ms": rows_t["today"], "candidate_ms": rows_t[k],
+                     "speedup": rows_t["today"] / rows_t[k], "flat_ms_runtime": flat_t["today"],
+                     "flat_ms": flat_t[k], "held_mib_runtime": loaded["today"][1], "held_mib": loaded[k][1],
+                     "load_peak_mib_runtime": loaded["today"][2], "load_peak_mib": loaded[k][2],
+                     "max_err_runtime": err["today"], "max_err": err[k],
+                     "nbytes_mib": clfs[k].nbytes / 2**20})
+    return rows
+
+
+def log_rows(lut: Any, rounds: int, m: int = 20, n: int = 3000) -> list[dict[str, Any]]:
+    """The former filters' path with ``np.log1p`` per pair vs the same with ``log(1 + d)``."""
+    de_f, dr_f, fine = fine_tables(lut)
+    by_dr = np.ascontiguousarray(fine.T, dtype=F32)
+    r = np.random.default_rng(9)
+    de = (r.random((m, n)) * 40).astype(F32)
+    drs = (r.random((64, m, 1)) * 40).astype(F32)
+    outs = {True: np.empty_like(de), False: np.empty_like(de)}
+    work = _former_work(m, de_f.size, de)
+    diff = 0.0
+    for i in range(64):
+        for flag in (True, False):
+            former_rows_dr_major((de_f, dr_f), by_dr, de, drs[i], outs[flag], work, log1p=flag)
+        diff = max(diff, float(np.abs(outs[True] - outs[False]).max()))
+    def call(flag: bool) -> Callable[[int], None]:
+        return lambda i: former_rows_dr_major((de_f, dr_f), by_dr, de, drs[i % 64], outs[flag], work,
+                                              log1p=flag)
+    times = interleaved({f: call(f) for f in (True, False)}, rounds)
+    return [{"id": f"lut.log.m{m}.n{n}", "what": f"filters' p_los on {m} x {n}: np.log1p -> log(1 + d)",
+             "runtime_ms": times[True], "candidate_ms": times[False], "speedup": times[True] / times[False],
+             "max_abs_diff": diff}]
+
+
 def mask_rows(m: int, n: int, rounds: int) -> list[dict[str, Any]]:
     """The LOS mask: subtract + heaviside (the runtime) vs greater_equal into the float buffer."""
     p = np.random.default_rng(7).random((m, n)).astype(F32)
@@ -248,11 +438,14 @@ def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int, mode: 
 
 def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, files: Any = None,
         ) -> list[dict[str, Any]]:
-    rows = lut_size_rows(files, lut, rounds) if files is not None else []
+    rows = form_rows(files, lut, rounds) if files is not None else []
+    rows += log_rows(lut, rounds)
+    rows += lut_size_rows(files, lut, rounds) if files is not None else []
     for m, n in ((20, 3000), (20, 10_000)):
         rows += lut_rows(lut, m, n, rounds)
+    uniform = uniform_lut(lut)          # the former layout's baseline needs uniform axes
     for m, n in ((20, 500), (20, 3000), (45, 3000)):
-        rows += layout_rows(lut, m, n, rounds)
+        rows += layout_rows(uniform, m, n, rounds)
     rows += mask_rows(20, 3000, rounds)
     for kind, n, m, dim in configs:
         rows += step_rows(kind, n, m, dim, lut, rounds)
@@ -284,6 +477,13 @@ def main(argv: list[str] | None = None) -> int:
             if "max_err" in r:
                 extra = (f"  table {r['table_mib_runtime']:.2f} -> {r['table_mib']:.2f} MiB, max err "
                          f"{r['max_err_runtime']:.4f} -> {r['max_err']:.4f}")
+            if "held_mib" in r:
+                extra = (f"  1-D {r['flat_ms_runtime']:.3f} -> {r['flat_ms']:.3f} ms, held "
+                         f"{r['held_mib_runtime']:.2f} -> {r['held_mib']:.2f} MiB, load peak "
+                         f"{r['load_peak_mib_runtime']:.2f} -> {r['load_peak_mib']:.2f} MiB, max err "
+                         f"{r['max_err_runtime']:.5f} -> {r['max_err']:.5f}")
+            if "max_abs_diff" in r:
+                extra = f"  max |p difference| {r['max_abs_diff']:.2e}"
             if "ess_runtime" in r:
                 extra = f"  median ESS {r['ess_runtime']:.0f} -> {r['ess_candidate']:.0f}"
             print(f"{r['id']:40} {r['runtime_ms']:8.3f}ms {r['candidate_ms']:8.3f}ms "

@@ -15,14 +15,19 @@ Per configuration (ids as in suite_filters, e.g. ``fs.sc.3d.n3000.m45``):
 - ``peak``: tracemalloc peak from construction through 20 steps: the most
   the filter ever needs (the one figure comparable with the reference,
   which allocates its temporaries afresh every step; 5 steps for it);
-- ``lut_table``: the LUT's table, loaded before the filter is built (so in
-  none of the above; the runtime's ``nbytes`` does count it);
+- ``lut_table``: what the LUT holds once loaded (its table, as stored: uint16
+  for the shipped file, and its axes' lookup arrays), loaded before the filter
+  is built (so in none of the above; the runtime's ``nbytes`` does count it);
 - ``footprint``: ``peak`` + ``lut_table``, what a phone holds for one filter
   and its classifier;
 - ``rss_growth``: resident-set growth over 1000 steps, without tracemalloc
   (the operating system's view; not deterministic, never gated by
   ``--check memory``); only for the RSS_CONFIGS (1000 steps of 10,000
   particles x 45 APs would take minutes).
+
+Also ``memory.classifier.lut.held`` (traced bytes ``Classifier.load`` of the
+LUT in use leaves held) and ``memory.classifier.lut.load_peak`` (its traced
+peak while loading: the decompressed table and its dr-major copy).
 
 numpy reports its buffers to tracemalloc, so all but ``rss_growth`` are
 deterministic for a given numpy. Each configuration gets a freshly loaded
@@ -45,6 +50,7 @@ METRICS = ("nbytes", "construct_peak", "working_set", "step_peak", "step_growth"
 QUICK = [("fs", 3000, 45, 3, "sc"), ("pf", 3000, 20, 2, "sc"), ("fs", 3000, 20, 2, "sc")]
 FULL = QUICK + [("pf", 10_000, 45, 3, "sc"), ("fs", 10_000, 45, 3, "sc")]
 REF_METRICS = ("nbytes", "construct_peak", "peak")
+CLASSIFIER_METRICS = ("held", "load_peak")
 RSS_STEPS = 1000
 REF_STEPS = 5
 GROWTH_STEPS = 50
@@ -57,6 +63,7 @@ def configs(quick: bool) -> list[tuple[str, int, int, int, str]]:
 
 def ids(quick: bool = False) -> list[str]:
     out = [f"memory.{config_id(*c)}.{m}" for c in configs(quick) for m in METRICS]
+    out += [f"memory.classifier.lut.{m}" for m in CLASSIFIER_METRICS]
     return out + [f"memory.ref.{config_id(*configs(quick)[0])}.{m}" for m in REF_METRICS]
 
 
@@ -78,6 +85,7 @@ def _fresh_lut(ctx: Context) -> Any:
 def _traced(kind: str, n: int, m: int, dim: int, mode: str, ctx: Context) -> dict[str, float]:
     sc = make_scenario(m, dim)
     lut = _fresh_lut(ctx)
+    lut_held = lut.nbytes          # nothing reserved yet: the table and its axes
     out: dict[str, float] = {}
 
     def step(f: Any, i: int) -> None:
@@ -104,7 +112,7 @@ def _traced(kind: str, n: int, m: int, dim: int, mode: str, ctx: Context) -> dic
             overall, peak = max(overall, top), max(peak, top - now)
         out["step_peak"] = peak
         out["peak"] = overall - base
-        out["lut_table"] = float(lut.table.nbytes)
+        out["lut_table"] = float(lut_held)
         out["footprint"] = out["peak"] + out["lut_table"]
         before = tracemalloc.get_traced_memory()[0]
         for i in range(21, 21 + GROWTH_STEPS):
@@ -143,7 +151,30 @@ def _reference(kind: str, n: int, m: int, dim: int, mode: str, ctx: Context) -> 
     return {"nbytes": float(f.nbytes), "construct_peak": float(construct), "peak": float(peak)}
 
 
+def classifier_memory(ctx: Context) -> dict[str, float]:
+    """Traced bytes held after loading the LUT in use, and the load's traced peak (the second
+    load: the first one's imports and interpreter caches are not the classifier's)."""
+    _fresh_lut(ctx)
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        lut = _fresh_lut(ctx)
+        held, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    del lut
+    return {"held": float(held - base), "load_peak": float(peak - base)}
+
+
 def run(ctx: Context) -> None:
+    if any(ctx.wanted(f"memory.classifier.lut.{m}", kind="memory") for m in CLASSIFIER_METRICS):
+        ctx.log("memory classifier")
+        for metric, v in classifier_memory(ctx).items():
+            if ctx.wanted(f"memory.classifier.lut.{metric}", kind="memory"):
+                ctx.record(f"memory.classifier.lut.{metric}", group="memory",
+                           label=f"LUT classifier {metric}", value=v / MIB, unit="MiB", bytes=int(v),
+                           deterministic=True)
     todo = configs(ctx.quick)
     for c in todo:
         cid = config_id(*c)

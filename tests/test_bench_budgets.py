@@ -28,7 +28,10 @@ def test_issue_targets_are_budgeted() -> None:
     assert limits["pf.sc.2d.n3000.m20"] == 2.0
     assert limits["fs.sc.2d.n3000.m20"] == 10.0
     assert limits["classifier.lut.b60000"] == 1.0
-    assert limits["memory.fs.sc.3d.n3000.m45.construct_peak"] == 24.0
+    assert limits["memory.fs.sc.3d.n3000.m45.construct_peak"] <= 24.0    # issue 7's target, tightened since
+    assert limits["memory.classifier.lut.held"] == 4.0                    # issue 17
+    assert limits["memory.classifier.lut.load_peak"] == 8.0
+    assert limits["memory.fs.sc.3d.n3000.m45.footprint"] == 16.0
     assert limits["import.runtime"] == 150.0
 
 
