@@ -23,6 +23,7 @@ import sys
 from typing import Any
 
 from deeplocnet.cli_support import deprecated_alias
+from deeplocnet.output import dumps
 
 WORKER_ENV = "DEEPLOCNET_BENCH_WORKER"
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
@@ -99,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     _check_only(args.only)
     if os.environ.get(WORKER_ENV) == "1":
         report = _measure(args)           # the parent renders and checks
-        print(json.dumps(report))
+        print(dumps(report, schema="deeplocnet.bench/1"))
         return 0
     report = _measure(args)
     verdicts = budget_file.check(report["results"], budgets, args.check)
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         origin = (report["classifier"] or {}).get("origin", "none used")
         print(f"classifier: {origin}; machine: {report['machine']['cpu']}, "
               f"{report['machine']['usable_cores']} cores, threads {report['threads']}; "
-              f"{report['duration_s']} s", file=sys.stderr)
+              f"{report['seconds']} s", file=sys.stderr)
     for v in bad:
         what = "not measured" if v.measured is None else f"{v.measured:.3g} > {v.budget.limit:.3g}"
         print(f"deeplocnet bench: budget {v.budget.id} {v.budget.metric}: {what} "

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from deeplocnet.output import md_table
+
 HEADERS = ("group", "id", "median", "p90", "cpu med", "runs", "x ref", "x paper", "budget")
 
 
@@ -83,9 +85,7 @@ def table(report: dict[str, Any]) -> str:
 
 
 def _md(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
+    return md_table(header, rows)  # the one Markdown table writer (deeplocnet/output.py)
 
 
 def markdown(report: dict[str, Any]) -> str:

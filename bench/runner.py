@@ -138,7 +138,7 @@ def run_all(*, quick: bool, threads: int, scope: str = "all", only: tuple[str, .
     skipped = [f"{r['id']}: {r['skipped']}" for r in ctx.rows if "skipped" in r]
     return {
         "schema": SCHEMA, "quick": quick, "threads": threads, "scope": scope, "only": list(only),
-        "started_utc": started, "duration_s": round(time.perf_counter() - start, 2),
+        "started_utc": started, "seconds": round(time.perf_counter() - start, 2),
         "argv": sys.argv[1:], "machine": info, "revision": revision(),
         "classifier": classifier,
         "results": ctx.rows, "headline": headline, "notes": notes, "skipped": skipped,

@@ -11,15 +11,15 @@ runs and HC/SC fail with one line (exit status 1).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 from typing import Any
 
-from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
+from deeplocnet.experiments.grid import grid_cells, run_grid, summarise
 from deeplocnet.experiments.localize import LocalizeConfig
 from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.output import dumps, md_table
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sim.office import office_files
 
@@ -37,15 +37,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _table(summary: dict[str, dict[str, Any]]) -> str:
-    rows = ["| 2D Office | ours: mean RMSE (m) | median | paper (m) | NC / this |",
-            "|---|---|---|---|---|"]
+    rows = []
     for label, s in summary.items():
         r = s["rmse_m"]
         nc = summary.get(label.rsplit("-", 1)[0] + "-NC", {}).get("rmse_m", {}).get("mean")
         gain = f"{nc / r['mean']:.1f}x" if nc and s["mode"] != "nc" else "-"
-        rows.append(f"| {label.split(' ', 1)[1]} | {r['mean']:.2f} | {r['median']:.2f} | "
-                    f"{s['paper_rmse_m']:.2f} | {gain} |")
-    return "\n".join(rows)
+        rows.append([label.split(" ", 1)[1], f"{r['mean']:.2f}", f"{r['median']:.2f}",
+                     f"{s['paper_rmse_m']:.2f}", gain])
+    return md_table(["2D Office", "ours: mean RMSE (m)", "median", "paper (m)", "NC / this"], rows)
 
 
 def _plot(layout: str, ini: str, runs: dict[Any, Any], out: str) -> str:
@@ -81,9 +80,9 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     if args.json:
         plot = os.path.abspath(png) if png.endswith(".png") else png
-        print(json.dumps(json_clean({"cells": summary, "classifier": clf_text, "trials": args.trials,
-                          "particles": args.particles, "seed": args.seed, "plot": plot,
-                          "wall_time_s": round(wall, 1), "missing": missing}), indent=1))
+        print(dumps({"cells": summary, "classifier": clf_text, "trials": args.trials,
+                     "particles": args.particles, "seed": args.seed, "plot": plot,
+                     "seconds": round(wall, 1), "missing": missing}, schema="deeplocnet.demo/1", indent=1))
     else:
         print(f"DeepLocNet demo: Office, 2D, paper's Table III parameters, {args.trials} trials per cell, "
               f"{args.particles} particles, seed {args.seed}")

@@ -18,12 +18,12 @@ traces over ``floor_image.png``).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from deeplocnet.experiments.traces import HEADINGS, METHODS, STARTS, TraceEvalConfig, evaluate_traces
+from deeplocnet.output import dumps
 
 PROG = "deeplocnet evaluate-traces"
 DESCRIPTION = "folds by trace on a phone-trace floor: pdr, wknn, apmodel, pf, fastslam waypoint errors"
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         out["plots"] = [plot_cdf(errors, plot_dir / "error_cdf.png", title),
                         plot_tracks(floor, tracks, plot_dir / "tracks.png")]
     if args.json:
-        print(json.dumps(out))
+        print(dumps(out, schema="deeplocnet.evaluate-traces/1"))
     else:
         _table(out)
     return 0

@@ -12,13 +12,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
-from deeplocnet.experiments.grid import Cell, json_clean, paper_comparable, run_grid, summarise
+from deeplocnet.experiments.grid import Cell, paper_comparable, run_grid, summarise
 from deeplocnet.experiments.localize import ALGOS, MODES, PRESETS, LocalizeConfig, make_world
 from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.output import dumps
 from deeplocnet.runtime.measurement import NLOS_DRAWS, NLOS_MODELS
 
 
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         from deeplocnet.experiments.plots import trajectory_plot
         out["plot"] = trajectory_plot(world.layout, runs, args.plot, dim=args.dim)
     if args.json:
-        print(json.dumps(json_clean(out), indent=2))
+        print(dumps(out, schema="deeplocnet.localize/1", indent=2))
     else:
         r = s["rmse_m"]
         paper = f", paper {s['paper_rmse_m']:.2f} m" if s["paper_rmse_m"] else ""

@@ -17,13 +17,13 @@ waypoint errors (``mean_m``, ``median_m``, ``p90_m``, ``n``) as
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from deeplocnet.experiments.traces import HEADINGS, METHODS, STARTS, TraceEvalConfig
+from deeplocnet.output import dumps
 
 PROG = "deeplocnet track"
 DESCRIPTION = "track a phone trace (PDR steps + WiFi scans) on a floor with a calibrated AP map"
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         res["plot"] = plot_tracks(floor, [{"trace": res["trace"], "fold": "-", "waypoints": trace.waypoints,
                                            "tracks": {args.algo: track}}], args.plot, bounds)
     if args.json:
-        print(json.dumps(res))
+        print(dumps(res, schema="deeplocnet.track/1"))
     else:
         err = res.get("waypoint_errors")
         extra = f"; waypoint error mean {err['mean_m']:.2f} m, median {err['median_m']:.2f} m" if err else ""

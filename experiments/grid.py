@@ -24,6 +24,7 @@ import numpy as np
 
 from deeplocnet.experiments.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
 from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.output import jsonable, md_table
 from deeplocnet.runtime import Classifier
 from deeplocnet.runtime.algorithms import ALGOS
 
@@ -156,14 +157,8 @@ def paper_comparable(layout_name: str, cfg: LocalizeConfig) -> bool:
 
 
 def json_clean(obj: Any) -> Any:
-    """``obj`` with NaN / inf floats as None, so ``json.dumps`` writes valid JSON."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_clean(v) for v in obj]
-    return obj
+    """``obj`` as plain JSON types (NaN/inf as None): :func:`deeplocnet.output.jsonable`."""
+    return jsonable(obj)
 
 
 def summarise(runs: dict[tuple[int, str, str], list[dict[str, Any]]], *,
@@ -213,9 +208,9 @@ def markdown_table(summary: dict[str, dict[str, Any]], *, n_trials: int | None =
 
     ``with_paper`` False blanks the paper's columns (another preset is not its setting).
     """
-    head = ("| cell | ours mean | median | std | paper | ours / paper | NC / this | CRLB | RMSE/CRLB |"
-            " PCRLB | RMSE/PCRLB | AP err prior -> final |\n" + "|---" * 12 + "|")
-    lines = [head]
+    header = ["cell", "ours mean", "median", "std", "paper", "ours / paper", "NC / this", "CRLB",
+              "RMSE/CRLB", "PCRLB", "RMSE/PCRLB", "AP err prior -> final"]
+    rows = []
     for label, s in summary.items():
         r = s["rmse_m"]
         paper = s["paper_rmse_m"] if with_paper else None
@@ -224,12 +219,10 @@ def markdown_table(summary: dict[str, dict[str, Any]], *, n_trials: int | None =
         gain = f"{nc / r['mean']:.1f}x" if nc is not None and s["mode"] != "nc" else "-"
         ap = s.get("ap_error_m")
         ap_txt = f"{ap['prior']:.2f} -> {ap['final']:.2f}" if ap else "-"
-        lines.append(
-            f"| {label} | **{_fmt(r['mean'])}** | {_fmt(r['median'])} | {_fmt(r['std'])} | "
-            f"{_fmt(paper)} | {_fmt(r['mean'] / paper) if paper else '-'} | {gain} | "
-            f"{_fmt(s['crlb_m'])} | {_fmt(s['rmse_over_crlb'])} | {_fmt(s['pcrlb_m'])} | "
-            f"{_fmt(s['rmse_over_pcrlb'], 1)} | {ap_txt} |"
-        )
+        rows.append([label, f"**{_fmt(r['mean'])}**", _fmt(r["median"]), _fmt(r["std"]), _fmt(paper),
+                     _fmt(r["mean"] / paper) if paper else "-", gain, _fmt(s["crlb_m"]),
+                     _fmt(s["rmse_over_crlb"]), _fmt(s["pcrlb_m"]), _fmt(s["rmse_over_pcrlb"], 1), ap_txt])
+    lines = [md_table(header, rows)]
     if n_trials is not None:
         lines.append(f"\nRMSE in metres over {n_trials} trials per cell "
                      "(paired: the same walks in every cell).")

@@ -9,13 +9,12 @@ A failed write leaves no file under the final name (the temp file is removed).
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import tempfile
 from collections.abc import Iterator
 from typing import Any
 
-import numpy as np
+from deeplocnet.output import jsonable as _jsonable
 
 TEMP_SUFFIX = ".partial"
 
@@ -50,19 +49,5 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[str]:
 
 
 def jsonable(value: Any) -> Any:
-    """``value`` with numpy / torch scalars and arrays turned into plain JSON types."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if hasattr(value, "detach"):  # a torch tensor, without importing torch
-        value = value.detach().cpu().numpy()
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None  # JSON has no NaN; readers in other languages choke on it
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    return str(value)
+    """``value`` as plain JSON types: the one sanitiser, :func:`deeplocnet.output.jsonable`."""
+    return _jsonable(value)

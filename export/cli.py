@@ -29,6 +29,7 @@ from typing import Any
 
 from deeplocnet.cli_support import HelpFormatter, deprecated_alias, guarded
 from deeplocnet.export._io import jsonable, temp_name
+from deeplocnet.output import dumps
 
 FORMATS = ("onnx", "npz", "lut")
 NAMES = {
@@ -420,7 +421,7 @@ def table(report: dict[str, Any]) -> str:
 def _print(report: dict[str, Any], as_json: bool) -> None:
     if as_json:
         print(table(report), file=sys.stderr)
-        print(json.dumps(report))
+        print(dumps(report, schema="deeplocnet.export-model/1"))
     else:
         print(table(report))
 

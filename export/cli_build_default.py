@@ -16,13 +16,13 @@ trains on an existing file. The NLOS range model of ``train/nlos_range.py``
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import sys
 import time
 
 from deeplocnet.cli_support import deprecated_alias, run_command
+from deeplocnet.output import dumps
 from deeplocnet.train.recipe import DEFAULT_RECIPE, DEFAULT_SAMPLES, DEFAULT_SIMULATE_ARGS
 
 
@@ -56,7 +56,6 @@ def run(args: argparse.Namespace) -> int:
     from deeplocnet.sim.dataset import load_pairs
     from deeplocnet.train.checkpoint import save_checkpoint
     from deeplocnet.train.data import describe
-    from deeplocnet.train.metrics import json_safe
     from deeplocnet.train.nlos_range import fit_nlos_range_into
     from deeplocnet.train.trainer import train_classifier
 
@@ -102,5 +101,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"default model: {len(pairs)} pairs, validation balanced accuracy "
               f"{m['balanced_accuracy']:.4f}, ECE {m['ece']:.4f}; wrote {written}", file=sys.stderr)
     if args.json:
-        print(json.dumps(json_safe(out)))
+        print(dumps(out, schema="deeplocnet.build-default-model/1"))
     return 0

@@ -10,11 +10,11 @@ and exact-vs-Bresenham agreement per layout, skipped layouts) on stdout.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
 from deeplocnet.cli_support import deprecated_alias
+from deeplocnet.output import dumps
 from deeplocnet.sim.dataset import save_pairs
 from deeplocnet.sim.layout import Layout, LayoutError, load_layout, shared_layouts
 from deeplocnet.sim.propagation import PropagationParams
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     for name, why in skipped.items():
         print(f"skipped {name}: {why}", file=sys.stderr)
     if args.json:
-        print(json.dumps(report, indent=None, sort_keys=True))
+        print(dumps(report, schema="deeplocnet.simulate/1", sort_keys=True))
     else:
         print(f"wrote {report['samples']} pairs to {args.out} in {report['seconds']:.1f} s "
               f"({report['samples_per_second']:.0f} pairs/s), LOS share {report['los_share']:.3f}",

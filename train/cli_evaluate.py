@@ -15,12 +15,12 @@ of ``predict_proba`` on 60,000 pairs (3000 particles x 20 APs).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
 import numpy as np
 
+from deeplocnet.output import dumps
 from deeplocnet.sim.dataset import load_pairs
 from deeplocnet.train.cli_train import add_data_arguments
 from deeplocnet.train.inference import N_TIMING, time_inference
@@ -49,7 +49,7 @@ def shipped_path() -> str:
 def run(args: argparse.Namespace) -> int:
     from deeplocnet.train.data import describe, select_pairs
     from deeplocnet.train.inference import load_predictor
-    from deeplocnet.train.metrics import classification_metrics, json_safe
+    from deeplocnet.train.metrics import classification_metrics
 
     predictor = load_predictor(shipped_path() if args.model == "default" else args.model)
     pairs = select_pairs(
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if args.time_inference:
         out["seconds_per_60000"] = time_inference(predictor)
     if args.json:
-        print(json.dumps(json_safe(out)))
+        print(dumps(out, schema="deeplocnet.evaluate-classifier/1"))
     else:
         c = out["confusion"]
         print(f"{out['n']} pairs ({out['data']})\n"

@@ -17,12 +17,12 @@ which passes the exporter in (train/ may not import export/). Progress goes to s
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
+from deeplocnet.output import dumps
 from deeplocnet.sim.dataset import FORMATS, load_pairs
 from deeplocnet.train.models import ARCHITECTURES
 from deeplocnet.train.trainer import CALIBRATE, CLASS_WEIGHTS
@@ -76,7 +76,6 @@ def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
         raise ValueError("--npz-out/--lut-out need the export step: run it as 'deeplocnet train'")
     from deeplocnet.train.checkpoint import save_checkpoint
     from deeplocnet.train.data import describe, select_pairs
-    from deeplocnet.train.metrics import json_safe
     from deeplocnet.train.nlos_range import fit_nlos_range_into
     from deeplocnet.train.trainer import train_classifier
 
@@ -115,7 +114,7 @@ def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
               f"{m['balanced_accuracy']:.4f}, ECE {m['ece']:.4f}, T {ckpt['temperature']:.3f}, "
               f"{out['seconds']:.1f} s", file=sys.stderr)
     if args.json:
-        print(json.dumps(json_safe(out)))
+        print(dumps(out, schema="deeplocnet.train/1"))
     return 0
 
 

@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from deeplocnet.output import jsonable
+
 
 def _inputs(los: ArrayLike, p_los: ArrayLike) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
     y = np.asarray(los).astype(bool).ravel()
@@ -126,13 +128,5 @@ def recall_by_band(
 
 
 def json_safe(value: Any) -> Any:
-    """``value`` with NaN/inf floats as ``None`` and numpy scalars as Python ones."""
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
+    """``value`` as plain JSON types (NaN/inf as None): :func:`deeplocnet.output.jsonable`."""
+    return jsonable(value)
