@@ -33,6 +33,7 @@ from deeplocnet.experiments.grid import (
 )
 from deeplocnet.experiments.localize import ALGOS, MODES, make_world
 from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.output import dumps
 from deeplocnet.sim.layout import load_layout
 
 
@@ -117,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     os.makedirs(args.out, exist_ok=True)
     config = {**cfg.to_json(), "layout": args.layout, "ini": args.ini, "trials": args.trials,
               "seed": args.seed, "classifier": clf_text, "jobs": args.jobs,
-              "crlb_sigma_db": world.effective_sigma_db, "wall_time_s": round(wall, 1)}
+              "crlb_sigma_db": world.effective_sigma_db, "seconds": round(wall, 1)}
     with open(os.path.join(args.out, "table2.md"), "w") as fh:
         extra = ", odometry noise on the step fed" if cfg.odometry_noise and cfg.preset == "paper" else ""
         if cfg.nlos_model != "fixed" and "mix" in modes:
@@ -142,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
     files = [] if args.no_plots else write_plots(args.layout, args.ini, runs, summary, args.out, dims,
                                                  with_paper=with_paper, label=label)
     if args.json:
-        print(json.dumps(json_clean({"config": config, "cells": summary, "files": files}), indent=1))
+        print(dumps({"config": config, "cells": summary, "files": files}, schema="deeplocnet.experiments/1",
+                    indent=1))
     else:
         print(table)
         print(f"\nclassifier: {clf_text}; {len(cells)} cells x {args.trials} trials in {wall:.1f} s; "
