@@ -29,6 +29,15 @@ median ESS after an update with each. Other candidates:
   (``nlos_model="learned"``) against the fixed q (the default), 3000 x 20, 2D.
 - ``tiled``: the runtime's general LUT path over a few AP rows at a time
   (about 16k pairs), a proxy for tiling a step so its buffers stay in L2.
+- ``lut.form`` (issue 17; ``thinned`` adopted): classifier forms side by
+  side: memory held and the load's peak (tracemalloc), max error against
+  network D (20k random pairs and 20k fine-grid cell centres), the filters'
+  call and the 1-D call. Baseline: today's form, a frozen copy of the former
+  filters' path (float32 2049 x 2049 held dr-major, ``np.log1p`` per pair).
+- ``lut.log`` (adopted): that former path with ``np.log1p`` vs ``log(1 + d)``
+  (float32 log1p has no SIMD loop here); the largest p_LOS difference.
+- ``fs.chunk`` (adopted): FastSLAM's range update in one piece vs in chunks of
+  AP rows (runtime.fastslam.CHUNK_PAIRS), with each filter's ``nbytes``.
 """
 
 from __future__ import annotations
@@ -395,6 +404,36 @@ def mask_rows(m: int, n: int, rounds: int) -> list[dict[str, Any]]:
                  same_values=same)]
 
 
+def chunk_rows(lut: Any, rounds: int) -> list[dict[str, Any]]:
+    """FastSLAM's range update in one piece (CHUNK_PAIRS unbounded) vs in chunks of AP rows (the
+    runtime), two filters stepped alternately on the same scans."""
+    from deeplocnet.bench.scenario import make_scenario
+    from deeplocnet.bench.suite_filters import make_filter
+    from deeplocnet.runtime import fastslam
+
+    rows = []
+    for m, dim in ((20, 2), (45, 3)):
+        sc = make_scenario(m, dim)
+        chunked = make_filter("fs", sc, 3000, "sc", lut)
+        saved, fastslam.CHUNK_PAIRS = fastslam.CHUNK_PAIRS, 10**12
+        try:
+            whole = make_filter("fs", sc, 3000, "sc", lut)
+        finally:
+            fastslam.CHUNK_PAIRS = saved
+
+        def step(f: Any, sc: Any = sc) -> Callable[[int], None]:
+            def run(i: int) -> None:
+                delta, rssi = sc.step(i)
+                f.predict(delta)
+                f.update(rssi)
+            return run
+        times = interleaved({"runtime": step(whole), "chunked": step(chunked)}, rounds)
+        rows.append(_row(f"fs.chunk.sc.{dim}d.n3000.m{m}", f"FastSLAM step, one piece -> chunks of "
+                         f"{len(chunked._pair[0])} AP rows", times, "chunked",
+                         nbytes_mib_runtime=whole.nbytes / 2**20, nbytes_mib=chunked.nbytes / 2**20))
+    return rows
+
+
 def step_rows(kind: str, n: int, m: int, dim: int, lut: Any, rounds: int, mode: str = "sc"
               ) -> list[dict[str, Any]]:
     """One filter, its measurement config swapped between steps: the same buffers for every variant.
@@ -447,6 +486,7 @@ def run(configs: list[tuple[str, int, int, int]], lut: Any, rounds: int = 100, f
     for m, n in ((20, 500), (20, 3000), (45, 3000)):
         rows += layout_rows(uniform, m, n, rounds)
     rows += mask_rows(20, 3000, rounds)
+    rows += chunk_rows(lut, rounds)
     for kind, n, m, dim in configs:
         rows += step_rows(kind, n, m, dim, lut, rounds)
     if getattr(lut, "nlos_range", None) is not None:
@@ -482,6 +522,8 @@ def main(argv: list[str] | None = None) -> int:
                          f"{r['held_mib_runtime']:.2f} -> {r['held_mib']:.2f} MiB, load peak "
                          f"{r['load_peak_mib_runtime']:.2f} -> {r['load_peak_mib']:.2f} MiB, max err "
                          f"{r['max_err_runtime']:.5f} -> {r['max_err']:.5f}")
+            if "nbytes_mib" in r:
+                extra = f"  nbytes {r['nbytes_mib_runtime']:.2f} -> {r['nbytes_mib']:.2f} MiB"
             if "max_abs_diff" in r:
                 extra = f"  max |p difference| {r['max_abs_diff']:.2e}"
             if "ess_runtime" in r:

@@ -29,6 +29,7 @@ from deeplocnet.runtime.nlos_range import NLOSRange, from_classifier_meta
 F32 = np.float32
 SCHEMA = 1
 P_STEPS = 65535  # a uint16 p_los table stores round(p * P_STEPS)
+GENERAL_BLOCK = 16_384  # pairs per block of the LUT's general path (temporaries of 64-128 KiB)
 TRANSFORMS = ("none", "log1p")  # input / axis transforms: the one list (train and export read it)
 
 
@@ -461,6 +462,22 @@ class LUTClassifier(Classifier):
                 and de.shape[0] <= self._rows):
             return self._p_los_rows(de, dr, out)
         shape = np.broadcast_shapes(de.shape, dr.shape)
+        de_f = np.ascontiguousarray(np.broadcast_to(de, shape)).reshape(-1)   # views when they can be
+        dr_f = np.ascontiguousarray(np.broadcast_to(dr, shape)).reshape(-1)
+        if out is None:
+            out = np.empty(shape, dtype=F32)
+        flat_out = out.reshape(-1) if out.flags.c_contiguous else np.empty(de_f.size, dtype=F32)
+        # blocks of GENERAL_BLOCK pairs: the temporaries stay small (heap, cache), not fresh
+        # page-faulted (n,) arrays each call
+        for s0 in range(0, de_f.size, GENERAL_BLOCK):
+            part = slice(s0, s0 + GENERAL_BLOCK)
+            self._bilinear(de_f[part], dr_f[part], flat_out[part])
+        if flat_out.base is not out and flat_out is not out:
+            out[...] = flat_out.reshape(shape)
+        return out
+
+    def _bilinear(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32]) -> None:
+        """The general path on one block of flat pairs, written into ``out``."""
         fu, i = self._cells(de, 0)
         fv, j = self._cells(dr, 1)
         n_de = self._ax[0].n
@@ -475,19 +492,15 @@ class LUTClassifier(Classifier):
         node += 1
         b = flat[node].astype(F32)                        # p11
         node -= n_de
-        c = flat[node].astype(F32)                        # p10
-        b -= c
+        np.copyto(out, flat[node], casting="unsafe")      # p10
+        b -= out
         b *= fv
-        c += b                                            # row hi interpolated along dr
-        c -= a
-        c *= fu
-        c += a
+        out += b                                          # row hi interpolated along dr
+        out -= a
+        out *= fu
+        out += a
         if self.scale != 1:
-            c *= self.scale
-        if out is None:
-            return np.broadcast_to(c, shape).astype(F32)
-        out[...] = c
-        return out
+            out *= self.scale
 
     def _p_los_rows(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None,
                     ) -> NDArray[np.float32]:

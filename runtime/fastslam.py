@@ -56,7 +56,8 @@ MIN_AP_VARIANCE_M2 = 1e-4
 # lowest p_LOS used to inflate r in sc/mix (caps the inflation at 20x)
 MIN_P_LOS = 0.05
 # (AP, particle) pairs per chunk of the range update: 16 AP rows at 3000 particles, 1.1 MiB of
-# work buffers a chunk (a step costs about the same as in one piece: bench.candidates fs rows)
+# work buffers a chunk; a step costs about what it did in one piece (bench.candidates fs.chunk
+# rows: 1.04x at 3000 x 20 2D, two chunks; 0.99x at 3000 x 45 3D, three; one loaded run)
 CHUNK_PAIRS = 49_152
 
 
