@@ -18,6 +18,7 @@ import importlib
 import os
 import sys
 from collections.abc import Callable
+from typing import Any
 
 __all__ = ["HelpFormatter", "deprecated_alias", "examples", "guarded", "run_command"]
 
@@ -87,9 +88,10 @@ def deprecated_alias(parser: argparse.ArgumentParser, old: str, new: str) -> Non
     """Accept ``old`` as a hidden, deprecated spelling of the already added option ``new``."""
     target = next(a for a in parser._actions if new in a.option_strings)
     flag = target.nargs == 0  # store_true / store_false
-    parser.add_argument(old, dest=target.dest, action=_Deprecated, new=new, help=argparse.SUPPRESS,
-                        nargs=0 if flag else None, const=target.const if flag else None,
-                        type=None if flag else target.type, metavar=target.metavar)
+    extra: dict[str, Any] = {"nargs": 0, "const": target.const} if flag else {"metavar": target.metavar}
+    if not flag and target.type is not None:
+        extra["type"] = target.type
+    parser.add_argument(old, dest=target.dest, action=_Deprecated, new=new, help=argparse.SUPPRESS, **extra)
 
 
 def run_command(prog: str, module_name: str, argv: list[str], description: str) -> int:

@@ -75,7 +75,7 @@ def bar(total: float | None = None, desc: str = "", unit: str = "it", **kwargs: 
     if not enabled():
         return _Off()
     try:
-        from tqdm import tqdm
+        from tqdm import tqdm  # type: ignore[import-untyped]
     except ImportError:
         return _Off()
     kwargs.setdefault("dynamic_ncols", True)
