@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     _check_only(args.only)
     if os.environ.get(WORKER_ENV) == "1":
         report = _measure(args)           # the parent renders and checks
-        print(dumps(report, schema="deeplocnet.bench/1"))
+        print(dumps(report, schema="deeplocnet-bench/1"))
         return 0
     report = _measure(args)
     verdicts = budget_file.check(report["results"], budgets, args.check)

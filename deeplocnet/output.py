@@ -1,11 +1,11 @@
 """What every command writes: one JSON convention, one JSON sanitiser, one Markdown table writer.
 
     from deeplocnet.output import dumps, jsonable, md_table
-    print(dumps({"rmse_m": 1.2, "seconds": 3.4}, schema="deeplocnet.localize/1"))
+    print(dumps({"rmse_m": 1.2, "seconds": 3.4}, schema="deeplocnet-localize/1"))
     md_table(["layout", "RMSE (m)"], [["TA-Office", "1.20"]], align="lr")
 
 The JSON convention (docs/FORMATS.md): one object per command on stdout,
-with a ``schema`` key (``"deeplocnet.<command>/<version>"``) first,
+with a ``schema`` key (``"deeplocnet-<command>/<version>"``) first,
 durations in ``seconds``, units in key names (``_m``, ``_dbm``, ``_mhz``),
 NaN and infinity as ``null``, and no Python repr strings: a value that has
 no JSON form raises ``TypeError`` instead of being written as ``str(obj)``.

@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         plot = os.path.abspath(png) if png.endswith(".png") else png
         print(dumps({"cells": summary, "classifier": clf_text, "trials": args.trials,
                      "particles": args.particles, "seed": args.seed, "plot": plot,
-                     "seconds": round(wall, 1), "missing": missing}, schema="deeplocnet.demo/1", indent=1))
+                     "seconds": round(wall, 1), "missing": missing}, schema="deeplocnet-demo/1", indent=1))
     else:
         print(f"DeepLocNet demo: Office, 2D, paper's Table III parameters, {args.trials} trials per cell, "
               f"{args.particles} particles, seed {args.seed}")

@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         out["plots"] = [plot_cdf(errors, plot_dir / "error_cdf.png", title),
                         plot_tracks(floor, tracks, plot_dir / "tracks.png")]
     if args.json:
-        print(dumps(out, schema="deeplocnet.evaluate-traces/1"))
+        print(dumps(out, schema="deeplocnet-evaluate-traces/1"))
     else:
         _table(out)
     return 0

@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         from deeplocnet.experiments.plots import trajectory_plot
         out["plot"] = trajectory_plot(world.layout, runs, args.plot, dim=args.dim)
     if args.json:
-        print(dumps(out, schema="deeplocnet.localize/1", indent=2))
+        print(dumps(out, schema="deeplocnet-localize/1", indent=2))
     else:
         r = s["rmse_m"]
         paper = f", paper {s['paper_rmse_m']:.2f} m" if s["paper_rmse_m"] else ""

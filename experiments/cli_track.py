@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         res["plot"] = plot_tracks(floor, [{"trace": res["trace"], "fold": "-", "waypoints": trace.waypoints,
                                            "tracks": {args.algo: track}}], args.plot, bounds)
     if args.json:
-        print(dumps(res, schema="deeplocnet.track/1"))
+        print(dumps(res, schema="deeplocnet-track/1"))
     else:
         err = res.get("waypoint_errors")
         extra = f"; waypoint error mean {err['mean_m']:.2f} m, median {err['median_m']:.2f} m" if err else ""

@@ -421,7 +421,7 @@ def table(report: dict[str, Any]) -> str:
 def _print(report: dict[str, Any], as_json: bool) -> None:
     if as_json:
         print(table(report), file=sys.stderr)
-        print(dumps(report, schema="deeplocnet.export-model/1"))
+        print(dumps(report, schema="deeplocnet-export-model/1"))
     else:
         print(table(report))
 

@@ -101,5 +101,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"default model: {len(pairs)} pairs, validation balanced accuracy "
               f"{m['balanced_accuracy']:.4f}, ECE {m['ece']:.4f}; wrote {written}", file=sys.stderr)
     if args.json:
-        print(dumps(out, schema="deeplocnet.build-default-model/1"))
+        print(dumps(out, schema="deeplocnet-build-default-model/1"))
     return 0

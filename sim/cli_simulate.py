@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     for name, why in skipped.items():
         print(f"skipped {name}: {why}", file=sys.stderr)
     if args.json:
-        print(dumps(report, schema="deeplocnet.simulate/1", sort_keys=True))
+        print(dumps(report, schema="deeplocnet-simulate/1", sort_keys=True))
     else:
         print(f"wrote {report['samples']} pairs to {args.out} in {report['seconds']:.1f} s "
               f"({report['samples_per_second']:.0f} pairs/s), LOS share {report['los_share']:.3f}",

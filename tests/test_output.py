@@ -39,8 +39,8 @@ def test_no_python_repr_in_the_output() -> None:
 
 
 def test_dumps_puts_the_schema_first() -> None:
-    text = dumps({"seconds": 1.0, "schema": "old", "rmse_m": np.float64(math.nan)}, schema="deeplocnet.x/1")
-    assert text.startswith('{"schema": "deeplocnet.x/1"') and json.loads(text)["rmse_m"] is None
+    text = dumps({"seconds": 1.0, "schema": "old", "rmse_m": np.float64(math.nan)}, schema="deeplocnet-x/1")
+    assert text.startswith('{"schema": "deeplocnet-x/1"') and json.loads(text)["rmse_m"] is None
 
 
 def test_md_table() -> None:

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if args.time_inference:
         out["seconds_per_60000"] = time_inference(predictor)
     if args.json:
-        print(dumps(out, schema="deeplocnet.evaluate-classifier/1"))
+        print(dumps(out, schema="deeplocnet-evaluate-classifier/1"))
     else:
         c = out["confusion"]
         print(f"{out['n']} pairs ({out['data']})\n"

@@ -114,7 +114,7 @@ def run(args: argparse.Namespace, exporter: Exporter | None = None) -> int:
               f"{m['balanced_accuracy']:.4f}, ECE {m['ece']:.4f}, T {ckpt['temperature']:.3f}, "
               f"{out['seconds']:.1f} s", file=sys.stderr)
     if args.json:
-        print(dumps(out, schema="deeplocnet.train/1"))
+        print(dumps(out, schema="deeplocnet-train/1"))
     return 0
 
 
