@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     files = [] if args.no_plots else write_plots(args.layout, args.ini, runs, summary, args.out, dims,
                                                  with_paper=with_paper, label=label)
     if args.json:
-        print(dumps({"config": config, "cells": summary, "files": files}, schema="deeplocnet.experiments/1",
+        print(dumps({"config": config, "cells": summary, "files": files}, schema="deeplocnet-experiments/1",
                     indent=1))
     else:
         print(table)
