@@ -508,3 +508,35 @@ def write_lut(
         np.savez_compressed(f, **arrays)
     out: dict[str, Any] = json.loads(str(arrays["meta"]))
     return out
+
+
+def thin_file(src: str | os.PathLike[str], out: str | os.PathLike[str], model: Any,
+              threshold: float = THIN_THRESHOLD, seed: int = 0) -> dict[str, Any]:
+    """Thin an existing uniform ``lut.npz`` of ``model`` (:func:`thin_grid`) into ``out``; its meta.
+
+    How the shipped default was made from its 2049 x 2049 table (issue 17; about 10 minutes
+    of network evaluations on a loaded 2-core machine)::
+
+        python -c "from deeplocnet.export.lut import thin_file; thin_file('old_lut.npz',
+                   'default_lut.npz', 'runtime/models/default_model.npz')"
+
+    The table's values are kept; only the error measurement evaluates the network.
+    """
+    with np.load(src, allow_pickle=False) as z:
+        de_a, dr_a, q = z["de_axis"], z["dr_axis"], z["p_los"]
+        meta = json.loads(str(z["meta"]))
+    if "fine_grid" in meta:
+        raise ValueError(f"{src}: already thinned (meta fine_grid)")
+    g = Grid(meta["axis_transform"], de_a, dr_a, q, float(meta["max_error"]),
+             tuple(meta.get("max_error_at", (0.0, 0.0))), int(meta.get("error_points", 0)))
+    fn, _ = as_predictor(model)
+    pts = random_points(float(de_a[-1]), float(dr_a[-1]), N_RANDOM, seed)
+    t = thin_grid(fn, g, threshold, (*pts, evaluate(fn, *pts)))
+    arrays = lut_arrays(t, meta.get("source", {}), float(meta.get("tolerance", TOLERANCE)))
+    new = json.loads(str(arrays["meta"]))
+    new["thinned_from"] = {"shape": list(q.shape), "threshold": threshold, "max_error": meta["max_error"],
+                           "error_points": meta.get("error_points")}
+    arrays["meta"] = np.array(json.dumps(jsonable(new), sort_keys=True))
+    with atomic_path(out) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **arrays)
+    return new

@@ -388,3 +388,53 @@ def test_damaged_bytes_always_raise_value_error(tmp_path: Path, kind: str) -> No
         else:
             assert clf.predict_proba([1.0, 5.0], [2.0, 50.0]).shape == (2, 2)
     assert refused > 250
+
+
+# -- thinned axes (meta fine_grid, issue 17) ------------------------------------
+
+def test_thinned_lut_matches_the_independent_reader_on_both_paths(tmp_path: Path) -> None:
+    """A table thinned by export.lut.thin_file: fewer nodes, nodes of the fine grid, and the
+    runtime's arithmetic (fine grid + lookups; the rows path resampled onto the fine de grid)
+    agrees with export.lut.interpolate (searchsorted on the axes in metres) on both paths."""
+    from deeplocnet.export import lut as L
+
+    def fn(de: np.ndarray, dr: np.ndarray) -> np.ndarray:
+        return 1.0 / (1.0 + np.exp((np.log1p(dr) - np.log1p(de)) * 4.0 - 0.5))
+
+    L.write_lut(fn, tmp_path / "u.npz", grid=129, axis_transform="log1p", de_max=60.0, dr_max=200.0,
+                source_meta={}, strict=False)
+    meta = L.thin_file(tmp_path / "u.npz", tmp_path / "t.npz", fn, threshold=2e-3)
+    clf = Classifier.load(tmp_path / "t.npz")
+    assert isinstance(clf, LUTClassifier) and meta["fine_grid"] == [129, 129]
+    assert clf.stored.dtype == np.uint16 and clf.stored.size < 0.7 * 129 * 129
+    with np.load(tmp_path / "t.npz") as z:
+        de_a, dr_a, q = z["de_axis"], z["dr_axis"], z["p_los"]
+    rng = np.random.default_rng(5)
+    de = rng.uniform(-1, 70, (12, 400)).astype(np.float32)
+    dr = rng.uniform(0, 220, (12, 1)).astype(np.float32)
+    ref = L.interpolate(de_a, dr_a, q, "log1p", de.ravel(), np.broadcast_to(dr, de.shape).ravel())
+    clf.reserve(de.size, rows=12)
+    rows = clf.p_los(de, dr, out=np.empty_like(de))                  # the filters' path
+    flat = clf.predict_proba(de.ravel(), np.broadcast_to(dr, de.shape).ravel())[:, 0]   # general
+    np.testing.assert_allclose(rows.ravel(), ref, atol=3e-6, rtol=0)
+    np.testing.assert_allclose(flat, ref, atol=3e-6, rtol=0)
+    truth = fn(np.maximum(de.ravel(), 0.0).astype(np.float64), np.broadcast_to(dr, de.shape).ravel())
+    inside = (de.ravel() <= 60) & (np.broadcast_to(dr, de.shape).ravel() <= 200)
+    assert np.abs(ref - truth)[inside].max() <= meta["max_error"] * 1.05 + 1e-9
+
+
+def test_thinned_axis_off_the_fine_grid_is_refused(tmp_path: Path) -> None:
+    de_axis, dr_axis = lut_axes()
+    table = np.random.default_rng(3).random((de_axis.size, dr_axis.size)).astype(np.float32)
+    bent = de_axis.copy()
+    bent[5] = 0.5 * (de_axis[5] + de_axis[6])                         # between two fine nodes
+    path = save(tmp_path / "l.npz", {"de_axis": bent, "dr_axis": dr_axis, "p_los": table},
+                {"schema": 1, "kind": "lut", "axis_transform": "log1p", "fine_grid": [13, 17]})
+    refuse(path, "not nodes of a 13-node grid uniform in the log1p coordinate")
+    ok = save(tmp_path / "k.npz", {"de_axis": de_axis[[0, 2, 3, 7, 12]], "dr_axis": dr_axis,
+                                   "p_los": table[[0, 2, 3, 7, 12]]},
+              {"schema": 1, "kind": "lut", "axis_transform": "log1p", "fine_grid": [13, 17]})
+    assert Classifier.load(ok).stored.shape == (5, 17)
+    refuse(save(tmp_path / "n.npz", {"de_axis": de_axis, "dr_axis": dr_axis, "p_los": table},
+                {"schema": 1, "kind": "lut", "axis_transform": "log1p", "fine_grid": [13, "x"]}),
+           "meta fine_grid")
