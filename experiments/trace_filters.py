@@ -16,8 +16,9 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   and the walker's step scale are per-particle states); the floor map's walls.
 * Events in time order: each step ``predict_step(length, heading)``, each scan
   with at least one mapped fresh reading ``update(vector)`` with its
-  ``MAX_APS_PER_SCAN`` strongest mapped readings; the estimate (weighted mean)
-  is recorded after every event.
+  ``MAX_APS_PER_SCAN`` strongest mapped readings, one per radio
+  (:func:`radio_groups`: a box's virtual BSSIDs repeat one measurement); the
+  estimate (weighted mean) is recorded after every event.
 * Known start: the particles start at the first waypoint (``START_STD_M``
   spread) and events before its time are skipped. Unknown start: around the
   first scan's apmodel fix (``UNKNOWN_START_STD_M``; given by the caller), or
@@ -29,7 +30,14 @@ PDR + floor map + pose without WiFi 3.11 m) and are used unchanged on every
 floor. ``DB_STD_SCALE`` with all heard APs: 1.5 -> 4.64 m, 3 -> 3.96, 6 ->
 2.86, 10 -> 2.72, 15 -> 2.70; the strongest 30 with 6: 2.76 (and a third of
 the time). Student-t (4) vs Gaussian at 6: 2.86 vs 2.81. ``HEADING_STD``
-0.015 / 0.03 / 0.05: 2.93 / 2.86 / 2.87.
+0.015 / 0.03 / 0.05: 2.93 / 2.86 / 2.87. Then with gyro headings (2.59 m):
+one reading per radio 2.49 m (unknown start 6.72 -> 6.51 m). Why one per radio:
+on site1/F1 the 1248 pairs of usable BSSIDs that differ only in their first
+two hex digits, same band, were fitted 0.6-0.8 m apart (median; random pairs
+72 m): one radio under several SSIDs, its readings the same measurement.
+Cross-band pairs differing in the last digit (432, the 2.4/5 GHz radios of one
+box, probably) are 4.0 m apart (median) and stay separate: their levels and
+exponents differ, and the calibration keeps them as separate APs.
 """
 
 from __future__ import annotations
@@ -63,6 +71,33 @@ def filter_options(amap: APMap) -> dict[str, Any]:
         "db_std": np.maximum(amap.residual_std_db, MIN_DB_STD) * DB_STD_SCALE, "db_dof": DB_DOF,
         "db_min_distance_m": amap.min_distance_m,
     }
+
+
+def radio_groups(bssids: list[str], freq_mhz: NDArray[np.float64]) -> NDArray[np.intp]:
+    """``(M,)`` group id: BSSIDs equal but for their first two hex digits, in the same band,
+    are one radio (an AP's virtual BSSIDs: one per SSID, locally administered variants)."""
+    keys: dict[tuple[str, bool], int] = {}
+    return np.array([keys.setdefault((b.replace(":", "").lower()[2:], bool(f > 4000.0)), len(keys))
+                     for b, f in zip(bssids, freq_mhz.tolist(), strict=True)], dtype=np.intp)
+
+
+def one_per_radio(z: NDArray[np.float64], groups: NDArray[np.intp]) -> NDArray[np.float64]:
+    """``z`` ``(S, M)`` keeping, per scan and radio group, only the strongest reading (the first
+    column among equals); the others become NaN."""
+    s, m = z.shape
+    n_groups = int(groups.max()) + 1 if m else 0
+    if n_groups == m or s == 0:
+        return z
+    best = np.full((s, n_groups), -np.inf)
+    rows = np.broadcast_to(np.arange(s)[:, None], z.shape)
+    heard = np.isfinite(z)
+    np.maximum.at(best, (rows[heard], np.broadcast_to(groups, z.shape)[heard]), z[heard])
+    cand = heard & (z == best[:, groups])
+    first = np.full((s, n_groups), m, dtype=np.intp)
+    cols = np.broadcast_to(np.arange(m), z.shape)
+    np.minimum.at(first, (rows[cand], np.broadcast_to(groups, z.shape)[cand]), cols[cand])
+    keep = cand & (first[:, groups] == cols)
+    return np.where(keep, z, np.nan)
 
 
 def strongest(z: NDArray[np.float64], k: int) -> NDArray[np.float64]:
@@ -114,7 +149,7 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
                       start_std=START_STD_M if known else UNKNOWN_START_STD_M)
     t_scan = np.asarray(trace.wifi.t, dtype=np.float64)
     z = trace.wifi.matrix(amap.bssids, fresh_only=True) if t_scan.size else np.zeros((0, amap.n_aps))
-    z = strongest(z, MAX_APS_PER_SCAN)
+    z = strongest(one_per_radio(z, radio_groups(amap.bssids, amap.freq_mhz)), MAX_APS_PER_SCAN)
     has = np.isfinite(z).any(axis=1)
     scans = np.flatnonzero(has & ((t_scan >= t0) if known else True))
     st = steps[steps[:, 0] > t0] if known else steps

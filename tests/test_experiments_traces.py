@@ -190,3 +190,23 @@ def test_cli_track_real_trace(tmp_path, capsys):
     rows = (tmp_path / "traj.csv").read_text().splitlines()
     assert rows[0] == "t_s,x_m,y_m" and len(rows) > 10
     assert len((tmp_path / "traj.tum").read_text().splitlines()[0].split()) == 8
+
+
+def test_one_per_radio_matches_a_loop():
+    from deeplocnet.experiments.trace_filters import one_per_radio, radio_groups
+
+    rng = np.random.default_rng(0)
+    g = rng.integers(0, 7, 20)
+    z = rng.integers(-90, -40, (15, 20)).astype(float)   # whole dB: ties happen, the first column wins
+    z[rng.random(z.shape) < 0.4] = np.nan
+    ref = np.full_like(z, np.nan)
+    for r in range(15):
+        for gg in range(7):
+            cols = [j for j in range(20) if g[j] == gg and np.isfinite(z[r, j])]
+            if cols:
+                best = max(cols, key=lambda j: (z[r, j], -j))
+                ref[r, best] = z[r, best]
+    np.testing.assert_array_equal(one_per_radio(z, g), ref)
+    ids = radio_groups(["02:11:22:33:44:55", "06:11:22:33:44:55", "0a:11:22:33:44:55", "02:11:22:33:44:56"],
+                       np.array([2437.0, 2437.0, 5180.0, 2437.0]))
+    assert ids.tolist() == [0, 0, 1, 2]   # same radio; other band; other box
