@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -172,10 +173,13 @@ def floor_bounds(floor_dir: str | Path) -> NDArray[np.float64]:
 
 
 def load_floor_map(floor_dir: str | Path) -> Any | None:
-    """The floor's walkable map (A's ``sites.floorplans``), or None if that module is not there."""
-    try:
-        from deeplocnet.sites.floorplans import floor_map_from_geojson
-    except ImportError:
+    """The floor's walkable map from ``geojson_map.json`` (``sites.floorplans``); None, with a
+    line on stderr, when the folder has no such file (the filters then run without walls)."""
+    from deeplocnet.sites.floorplans import floor_map_from_geojson
+
+    if not (Path(floor_dir) / "geojson_map.json").is_file():
+        path = Path(floor_dir) / "geojson_map.json"
+        print(f"note: {path} not found: the filters run without a floor map", file=sys.stderr)
         return None
     return floor_map_from_geojson(floor_dir)
 
@@ -399,7 +403,8 @@ def evaluate_traces(floor_dir: str | Path, config: TraceEvalConfig | None = None
         "methods": methods_out,
         "traces": len(traces),
         "waypoints": int(sum(tr.waypoints.shape[0] - 1 for tr in traces)),
-        "config": {**cfg.to_json(), "floor": floor, "floor_dir": str(floor_dir)},
+        "config": {**cfg.to_json(), "floor": floor, "floor_dir": str(floor_dir),
+                   "floor_map": None if floor_map is None else repr(floor_map)},
         "skipped_methods": skipped,
         "bad_traces": bad,
         "per_trace": per_trace,
