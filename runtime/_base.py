@@ -30,7 +30,13 @@ Behaviour notes (choices the paper leaves open):
   ``recovery_fraction`` of the particles, chosen at random, are re-scattered
   uniformly over ``bounds`` and every weight is reset to 1/N; the scan that
   caused it is not applied again. ``n_recoveries`` counts these.
-* Particles are clipped to ``bounds``, which keeps a huge motion step finite.
+* Particles are clipped to ``bounds``, which keeps a huge motion step finite;
+  an ``initial_position`` outside ``bounds`` is clipped into them too.
+* Physical ranges, checked in the constructor (runtime/_checks.py, the
+  bridge's limits): coordinates within 1e6 m, stds and ``sensing_range`` at
+  most 1e4 m, ``n_particles`` at most 10^7 and ``n_particles x n_aps`` at most
+  10^8 pairs, ``seed`` an int >= 0; beyond them a ``ValueError`` names the
+  parameter.
 
 Beyond the paper (issue 13; all off by default, and off they change no number):
 
@@ -192,25 +198,25 @@ class FilterBase:
     ) -> None:
         self.aps = _checks.points("aps", aps)
         self.n_aps, self.dim = self.aps.shape
-        self.n_particles = n = _checks.positive_int("n_particles", n_particles)
+        self.n_particles = n = _checks.particle_count(n_particles, self.n_aps)
         self.mode = _checks.mode(mode, classifier is not None)
         if classifier is not None and not callable(getattr(classifier, "p_los", None)):
             raise ValueError(f"classifier == {classifier!r}, must be a Classifier (Classifier.load(path))")
         self.classifier = classifier
         self.nlos_model = _checks.nlos_model(nlos_model, self.mode, classifier, NLOS_MODELS)
-        self.sensing_range = _checks.positive_float("sensing_range", sensing_range)
+        self.sensing_range = _checks.positive_float("sensing_range", sensing_range, _checks.MAX_STD_M)
         self.ranging = ranging if ranging is not None else RangingModel()
         if not isinstance(self.ranging, RangingModel):
             raise ValueError(f"ranging == {ranging!r}, must be a RangingModel")
         for name in ("tx_power_dbm", "path_loss_exponent", "frequency_mhz", "reference_loss_db"):
             _checks.per_ap(name, getattr(self.ranging, name), self.n_aps)
-        self.measurement_std = _checks.per_item("measurement_std", measurement_std, self.n_aps)
-        self.motion_std = _checks.per_item("motion_std", motion_std, self.dim)
+        self.measurement_std = _checks.per_item("measurement_std", measurement_std, self.n_aps,
+                                                _checks.MAX_STD_M)
+        self.motion_std = _checks.per_item("motion_std", motion_std, self.dim, _checks.MAX_STD_M)
         self.resample_threshold = _checks.fraction("resample_threshold", resample_threshold)
         self.recovery_fraction = _checks.fraction("recovery_fraction", recovery_fraction)
-        self.initial_std = _checks.non_negative_float("initial_std", initial_std)
-        if seed is not None and not isinstance(seed, (int, np.integer, np.random.Generator)):
-            raise ValueError(f"seed == {seed!r}, must be an int, a numpy Generator or None")
+        self.initial_std = _checks.non_negative_float("initial_std", initial_std, _checks.MAX_COORD_M)
+        _checks.seed(seed)
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         if floor_map is not None and not isinstance(floor_map, FloorMap):
             raise ValueError(f"floor_map == {floor_map!r}, must be a FloorMap or None")
@@ -328,6 +334,7 @@ class FilterBase:
             raise ValueError(
                 f"bounds == {b.tolist()!r}, must be [[min...], [max...]] of shape (2, {self.dim}), min < max"
             )
+        _checks.coordinates("bounds", b)
         return b
 
     def _init_positions(self, initial_position: ArrayLike | None, initial_std: float) -> None:
@@ -340,6 +347,7 @@ class FilterBase:
             self._temper_left = self._temper_start()
         else:
             start = _checks.vector("initial_position", initial_position, self.dim)
+            _checks.coordinates("initial_position", start)
             self.rng.standard_normal(out=self._pos)
             self._pos *= initial_std
             self._pos += start[:, None]
@@ -401,9 +409,10 @@ class FilterBase:
         ``initial_std=None`` keeps the constructor's value.
         """
         std = self.initial_std if initial_std is None else _checks.non_negative_float(
-            "initial_std", initial_std)
+            "initial_std", initial_std, _checks.MAX_COORD_M)
         if initial_position is not None:   # validate before touching any state
-            _checks.vector("initial_position", initial_position, self.dim)
+            _checks.coordinates("initial_position",
+                                _checks.vector("initial_position", initial_position, self.dim))
         self._init_positions(initial_position, std)   # also the pose and the tempering
         self._reset_maps()
         self.logw.fill(0.0)
@@ -428,7 +437,7 @@ class FilterBase:
         """
         step = _checks.vector("delta", delta, self.dim)
         std = (self.motion_std if motion_std is None
-               else _checks.per_item("motion_std", motion_std, self.dim))
+               else _checks.per_item("motion_std", motion_std, self.dim, _checks.MAX_STD_M))
         if step[0] != 0.0 or step[1] != 0.0:
             self.heading_reference = math.atan2(step[1], step[0])
         if self._pose is None and self.floor_map is None:   # the paper's filter, as it always was
@@ -471,7 +480,7 @@ class FilterBase:
 
     def _predict_map_frame(self, step: NDArray[np.float64], motion_std: ArrayLike | None) -> None:
         std = (self.motion_std if motion_std is None
-               else _checks.per_item("motion_std", motion_std, self.dim))
+               else _checks.per_item("motion_std", motion_std, self.dim, _checks.MAX_STD_M))
         if self._pose is None and self.floor_map is None:
             self.rng.standard_normal(out=self._noise)
             self._noise *= std[:, None]

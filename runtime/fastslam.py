@@ -82,12 +82,13 @@ class FastSLAM(FilterBase):
 
     def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, **options: Any) -> None:
         """``options``: every keyword of :class:`ParticleFilter` (PARAMETERS_DOC), keyword-only."""
-        _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0])  # before any allocation
+        _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0],
+                         _checks.MAX_STD_M)                              # before any allocation
         super().__init__(aps, **options)
         d, m, n = self.dim, self.n_aps, self.n_particles
         self._pk = packed_index(d)
         n_packed = d * (d + 1) // 2
-        std = _checks.per_item("ap_std", ap_std, m)
+        std = _checks.per_item("ap_std", ap_std, m, _checks.MAX_STD_M)
         self._mu = np.empty((d, m, n), dtype=F32)
         self._mu[...] = self.aps.T[:, :, None]
         self._cov = np.zeros((n_packed, m, n), dtype=F32)

@@ -397,7 +397,7 @@ def test_seeded_fuzz_never_nan_never_warns(lut: Classifier) -> None:
         mode = str(rng.choice(["nc", "hc", "sc", "mix"]))
         kw: dict[str, Any] = dict(
             n_particles=n, mode=mode, classifier=lut if mode != "nc" else None,
-            measurement_std=float(rng.choice([1e-9, 0.01, 3.0, 1e6])),
+            measurement_std=float(rng.choice([1e-9, 0.01, 3.0, 1e4])),   # 1e4: the limit
             motion_std=float(rng.choice([1e-9, 0.5, 100.0])), seed=trial, range_gate=bool(rng.integers(2)),
             initial_position=None if rng.random() < 0.5 else rng.uniform(-10, 10, dim))
         aps = rng.uniform(-50, 50, (m, dim)) * float(rng.choice([1e-3, 1.0, 100.0]))
