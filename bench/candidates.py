@@ -164,11 +164,12 @@ def layout_rows(lut: Any, m: int, n: int, rounds: int) -> list[dict[str, Any]]:
             "row_index": np.arange(m, dtype=F32)[:, None]}
     lut.reserve(m * n, rows=m)
     former_rows(lut, table, de, drs[0], out_former, work)
-    same = bool(np.array_equal(lut.p_los(de, drs[0], out=out), out_former))
+    # the runtime takes log(1 + d) since issue 17 (lut.log rows): equal to float32 rounding, not bit for bit
+    diff = float(np.abs(lut.p_los(de, drs[0], out=out) - out_former).max())
     times = interleaved({"runtime": lambda i: former_rows(lut, table, de, drs[i % 64], out_former, work),
                          "dr_major": lambda i: lut.p_los(de, drs[i % 64], out=out)}, rounds)
     return [_row(f"lut.rows.m{m}.n{n}.dr_major", f"filters' p_los on {m} x {n}, de-major -> dr-major table",
-                 times, "dr_major", same_values=same)]
+                 times, "dr_major", max_abs_diff=diff)]
 
 
 def lut_size_rows(files: Any, lut: Any, rounds: int, m: int = 20, n: int = 3000) -> list[dict[str, Any]]:
@@ -194,7 +195,7 @@ def lut_size_rows(files: Any, lut: Any, rounds: int, m: int = 20, n: int = 3000)
     times = interleaved({k: (lambda _i, t=t: t.p_los(de, dr, out=out)) for k, t in tables.items()}, rounds)
     shape = "x".join(str(v) for v in lut.table.shape)
     return [_row(f"lut.size.{k}", f"filters' LUT call, {m} x {n}: {shape} table -> {k}", times, k,
-                 table_mib_runtime=lut.table.nbytes / 2**20, table_mib=tables[k].table.nbytes / 2**20,
+                 table_mib_runtime=lut.stored.nbytes / 2**20, table_mib=tables[k].stored.nbytes / 2**20,
                  max_err_runtime=err["runtime"], max_err=err[k]) for k in ("lut256", "lut512")]
 
 
@@ -502,7 +503,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=100, help="timed calls per variant (interleaved)")
     args = p.parse_args(argv)
 
-    def run() -> int:
+    def main_run() -> int:      # not `run`: that is the module's function, called below
         from deeplocnet.bench.context import Context
 
         ctx = Context(quick=False, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-cand-"))
@@ -532,7 +533,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['speedup']:8.2f}x{extra}")
         return 0
 
-    return guarded(p.prog, run)
+    return guarded(p.prog, main_run)
 
 
 if __name__ == "__main__":
