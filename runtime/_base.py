@@ -32,6 +32,20 @@ Behaviour notes (choices the paper leaves open):
   caused it is not applied again. ``n_recoveries`` counts these.
 * Particles are clipped to ``bounds``, which keeps a huge motion step finite;
   an ``initial_position`` outside ``bounds`` is clipped into them too.
+* Kidnapped device (``kidnap_detection=True``; off by default): before each
+  scan the misfit ``mean over heard APs of ln(dr / de)^2`` at the estimate is
+  added to a fast and a slow running mean (weights 0.5 and 0.05 a scan); once
+  10 scans are in and the fast one exceeds the slow one by ``kidnap_threshold``
+  (default 0.3), the cloud is resampled and ``kidnap_fraction`` (default 0.2)
+  of it re-scattered uniformly (over the free cells with a floor map, over
+  ``bounds`` without); the test then waits 3 scans. ``n_kidnaps`` counts it.
+  The scan's evidence was tried first and rejected: far APs' ranges have a
+  long tail, so it flagged 52-352 false kidnaps over 30 normal walks at
+  thresholds that caught half the jumps. Measured (tests/test_runtime_kidnap.py,
+  24 seeds): no trigger over 80-scan normal walks, a 30 m jump caught in 22
+  of 24, back to tracking accuracy within 10 scans in 19 of 24 (median 5).
+  Off by default because, when it fires, it changes the draws; the paper
+  preset's committed numbers (Table II, demo) were not rerun with it on.
 * Physical ranges, checked in the constructor (runtime/_checks.py, the
   bridge's limits): coordinates within 1e6 m, stds and ``sensing_range`` at
   most 1e4 m, ``n_particles`` at most 10^7 and ``n_particles x n_aps`` at most
@@ -102,6 +116,12 @@ MAX_RANGE_M = 1e5
 # tempering: bisection steps for beta (2^-12 resolution) and the start's default length
 TEMPER_STEPS = 12
 DEFAULT_TEMPER_SCANS = 5
+# kidnap test (see the module docstring): the running means' weights per scan, the scans seen
+# before it may fire, the scans it waits after firing, and the defaults of its keywords
+KIDNAP_FAST, KIDNAP_SLOW = 0.5, 0.05
+KIDNAP_WARMUP, KIDNAP_HOLD = 10, 3
+DEFAULT_KIDNAP_THRESHOLD = 0.3
+DEFAULT_KIDNAP_FRACTION = 0.2
 
 PARAMETERS_DOC = """
     Parameters
@@ -161,10 +181,16 @@ PARAMETERS_DOC = """
         map and no initial position, else 0).
     temper_ess : the tempered ESS target, a fraction of the ESS before the
         scan (default 0.5).
+    kidnap_detection : re-scatter ``kidnap_fraction`` of the particles when the
+        scans stop fitting the estimate (default False; see ``_base``'s
+        "Kidnapped device").
+    kidnap_threshold : rise of the running mean of ``ln(dr / de)^2`` that fires
+        it, > 0 (default 0.3).
+    kidnap_fraction : share re-scattered when it fires, in (0, 1] (default 0.2).
 
     Attributes: ``nbytes``, ``particles`` ``(N, dim)``, ``w``, ``ess`` (before
     any resampling in the last update), ``n_used``, ``rejected_readings``,
-    ``n_resamples``, ``n_recoveries``, ``temper_beta``, ``heading_reference``,
+    ``n_resamples``, ``n_recoveries``, ``n_kidnaps``, ``temper_beta``, ``heading_reference``,
     ``log_evidence`` (the sum over updates and blocked steps of log sum_i w_i l_i,
     the filter's estimate of log p(readings, walls kept | motion): what comparing
     two AP-map registrations or models needs; tempered scans count tempered; -inf
@@ -195,6 +221,8 @@ class FilterBase:
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
         floor_map: FloorMap | None = None, wall_penalty: float = 3.0,
         temper_scans: int | None = None, temper_ess: float = 0.5,
+        kidnap_detection: bool = False, kidnap_threshold: float = DEFAULT_KIDNAP_THRESHOLD,
+        kidnap_fraction: float = DEFAULT_KIDNAP_FRACTION,
     ) -> None:
         self.aps = _checks.points("aps", aps)
         self.n_aps, self.dim = self.aps.shape
@@ -240,6 +268,11 @@ class FilterBase:
         self.temper_ess = _checks.fraction("temper_ess", temper_ess)
         self.temper_beta = 1.0
         self._temper_left = 0
+        self.kidnap_detection = _checks.boolean("kidnap_detection", kidnap_detection)
+        self.kidnap_threshold = _checks.positive_float("kidnap_threshold", kidnap_threshold)
+        self.kidnap_fraction = _checks.fraction("kidnap_fraction", kidnap_fraction)
+        self.n_kidnaps = 0
+        self._kidnap_reset()
         self.bounds = self._bounds(bounds)
         self.measurement = MeasurementConfig(
             mode=self.mode, classifier=classifier, sensing_range=self.sensing_range,
@@ -422,6 +455,8 @@ class FilterBase:
         self.ess = float(self.n_particles)
         self.n_resamples = 0
         self.n_recoveries = 0
+        self.n_kidnaps = 0
+        self._kidnap_reset()
         self.temper_beta = 1.0
         self.log_evidence = 0.0
         self.mark_ancestry()
@@ -571,12 +606,16 @@ class FilterBase:
             dr = np.minimum(np.broadcast_to(dr, r.shape)[idx], MAX_RANGE_M)
             self._measure(idx, dr.astype(F32)[:, None])
         self._ll[...] = self._ll32                   # cast by assignment: no temporary
-        if self._temper_left > 0:
+        tempered = self._temper_left > 0
+        if tempered:
             self._temper_left -= 1
             self._temper()
+        misfit = self._misfit(idx, r[idx]) if self.kidnap_detection and not tempered else math.nan
         self._weigh(self._ll)
         if self.ess == 0.0:
             self._recover()
+        elif self.kidnap_detection and self._kidnap_test(misfit):
+            self._kidnapped()
         elif self.ess < self.resample_threshold * self.n_particles:
             self._resample()
         return self.n_used
@@ -711,10 +750,61 @@ class FilterBase:
         if self._pose is not None:
             self._pose.gather(idx)
 
+    def _kidnap_reset(self) -> None:
+        self._kid_fast = self._kid_slow = 0.0
+        self._kid_seen = 0                  # scans in the running means
+        self._kid_hold = 0                  # scans the test still waits after firing
+
+    def _misfit(self, idx: NDArray[np.intp], r: NDArray[np.float64]) -> float:
+        """Mean over the heard APs of ``ln(dr / de)^2`` at the estimate before the scan: dr
+        the reading's range (the dB model inverted with ``likelihood="db"``), de the
+        distance from the weighted mean, both floored at 1 m. Log-distance shadowing makes
+        ``ln(dr / d)`` Gaussian (4 dB at n = 2: std 0.46), so the mean is not ruled by the
+        long tail of far APs' ranges as the scan's evidence is."""
+        mean = self._pos @ self.w
+        de = np.sqrt(((self.aps[idx] - mean) ** 2).sum(axis=1))
+        if self.db is not None:
+            dr = self.db.classifier_range(idx, r, 0.0)[:, 0].astype(np.float64)
+        else:
+            dr = np.minimum(np.broadcast_to(self.ranging.distance(r), r.shape), MAX_RANGE_M)
+        z = np.log(np.maximum(dr, 1.0) / np.maximum(de, 1.0))
+        return float(np.mean(z * z))
+
+    def _kidnap_test(self, inc: float) -> bool:
+        """The last scan's misfit against its running level: True = kidnapped."""
+        if not math.isfinite(inc):    # tempered (its scan is scaled) or nothing usable
+            return False
+        self._kid_seen += 1
+        if self._kid_seen == 1:
+            self._kid_fast = self._kid_slow = inc
+        else:
+            self._kid_fast += KIDNAP_FAST * (inc - self._kid_fast)
+            self._kid_slow += KIDNAP_SLOW * (inc - self._kid_slow)
+        if self._kid_hold > 0:
+            self._kid_hold -= 1
+            return False
+        return (self._kid_seen >= KIDNAP_WARMUP
+                and self._kid_fast - self._kid_slow > self.kidnap_threshold)
+
+    def _kidnapped(self) -> None:
+        """Resample (the cloud keeps its best), then re-scatter ``kidnap_fraction`` of it."""
+        self.n_kidnaps += 1
+        self._resample()
+        slow, seen = self._kid_slow, self._kid_seen
+        self._scatter(self.kidnap_fraction)
+        # the slow level is what tracking looked like; the fast one starts again from it
+        self._kid_fast, self._kid_slow, self._kid_seen = slow, slow, seen
+        self._kid_hold = KIDNAP_HOLD
+
     def _recover(self) -> None:
         """Every weight is zero: keep the cloud but re-scatter a share of it uniformly."""
         self.n_recoveries += 1
-        n_new = max(1, int(round(self.recovery_fraction * self.n_particles)))
+        self._scatter(self.recovery_fraction)
+        self._temper_left = self._temper_start()          # a partial global start
+
+    def _scatter(self, fraction: float) -> None:
+        """Re-scatter ``fraction`` of the particles, chosen at random, uniformly; weights 1/N."""
+        n_new = max(1, int(round(fraction * self.n_particles)))
         order = self._idx
         order[...] = self._resample_ws.rank
         order -= 1                                   # 0 .. N-1
@@ -727,7 +817,7 @@ class FilterBase:
         self.logw.fill(0.0)
         self.w.fill(1.0 / self.n_particles)
         self.ess = float(self.n_particles)
-        self._temper_left = self._temper_start()          # a partial global start
+        self._kidnap_reset()
 
     def _reinit_particles(self, chosen: NDArray[np.intp], fresh: NDArray[np.float64]) -> None:
         self._pos[:, chosen] = fresh
