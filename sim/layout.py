@@ -152,7 +152,7 @@ def _read_ini(path: str) -> configparser.ConfigParser:
     cp = configparser.ConfigParser(interpolation=None, strict=True, inline_comment_prefixes=None)
     cp.optionxform = str  # type: ignore[assignment,method-assign]  # keys are case-sensitive
     try:
-        with open(path, encoding="utf-8", errors="replace") as f:
+        with open(path, encoding="utf-8-sig", errors="replace") as f:   # a BOM is no section
             cp.read_file(f, source=path)
     except configparser.DuplicateOptionError as e:
         raise LayoutError(f"{path}: [{e.section}] {e.option}: duplicate key (line {e.lineno})") from None

@@ -42,11 +42,17 @@ def _read_rows(path: str | os.PathLike[str], width: int | None, what: str) -> ND
     if not os.path.isfile(path):
         raise OSError(f"{what} file {path!r} does not exist")
     rows: list[list[float]] = []
-    with open(path, newline="") as fh:
+    # utf-8-sig: a spreadsheet's byte-order mark is not part of the first cell
+    with open(path, newline="", encoding="utf-8-sig") as fh:
         for n, raw in enumerate(csv.reader(fh), start=1):
-            cells = [c.strip() for c in raw if c.strip() != ""]
+            cells = [c.strip() for c in raw]
+            while cells and cells[-1] == "":      # trailing commas only
+                cells.pop()
             if not cells:
                 continue
+            if "" in cells:    # an empty middle cell would shift the columns after it
+                raise ValueError(f"{path}:{n}: empty cell in column {cells.index('') + 1} of "
+                                 f"{what} row {raw!r}")
             try:
                 rows.append([float(c) for c in cells])
             except ValueError:
@@ -62,7 +68,7 @@ def _read_aps(path: str | os.PathLike[str]) -> tuple[list[str], list[str], NDArr
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise OSError(f"aps file {path!r} does not exist")
-    with open(path, newline="") as fh:
+    with open(path, newline="", encoding="utf-8-sig") as fh:
         reader = csv.DictReader(fh)
         need = {"column", "bssid", "x_m", "y_m", "z_m"}
         if reader.fieldnames is None or not need <= set(reader.fieldnames):
