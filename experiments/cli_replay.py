@@ -20,7 +20,6 @@ device shows); ``--json`` carries both and both ATEs. See
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -33,6 +32,7 @@ from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register
 from deeplocnet.experiments.replay import ESTIMATES, PRESETS, ReplayConfig, ReplayResult, replay
 from deeplocnet.experiments.trajectory_io import write_trajectory
+from deeplocnet.output import dumps
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.measurement import NLOS_MODELS
@@ -169,6 +169,16 @@ def _plot(args: argparse.Namespace, trial: Trial, res: ReplayResult, fm: Any,
         title=f"real trial, {name}, after Sim(2) alignment onto ground truth")
 
 
+def _named(args: argparse.Namespace, call: Any) -> Any:
+    """``call()``, its errors naming the files replayed (numpy's 'SVD did not converge' from
+    the alignment, a filter's limit) as ValueError, one line."""
+    try:
+        return call()
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        files = ", ".join(str(p) for p in (args.wifi, args.odom, args.ground_truth) if p)
+        raise ValueError(f"replaying {files}: {exc}") from exc
+
+
 def run(args: argparse.Namespace) -> int:
     for flag, path in (("--out", args.out), ("--plot", args.plot)):
         if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
@@ -184,11 +194,13 @@ def run(args: argparse.Namespace) -> int:
         if args.registration is not None:
             reg = _registration(args.registration)
         else:
-            reg, table = register(trial, fm, cfg, classifier=clf,
-                                  progress=None if args.json else (lambda m: print(m, file=sys.stderr)))
+            reg, table = _named(args, lambda: register(
+                trial, fm, cfg, classifier=clf,
+                progress=None if args.json else (lambda m: print(m, file=sys.stderr))))
     elif args.registration is not None:
         raise ValueError("--registration goes with --map")
-    res = replay(trial, cfg, classifier=clf, seed=args.seed, floor_map=fm, registration=reg)
+    res = _named(args, lambda: replay(trial, cfg, classifier=clf, seed=args.seed, floor_map=fm,
+                                      registration=reg))
     out = res.to_json()
     out.update(classifier=clf_text, seed=args.seed)
     if table is not None:
@@ -199,7 +211,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         out["plot"] = _plot(args, trial, res, fm, reg)
     if args.json:
-        print(json.dumps(out))
+        print(dumps(out))      # inf (a 1e308 in a file, say) as null, never 'Infinity'
         return 0
     print(f"{trial.rssi.shape[0]} rows, {int(res.used_rows.sum())} with fresh readings; preset {cfg.preset}; "
           f"classifier: {clf_text}; robot height {res.extra['height_m']:g} m")
