@@ -58,8 +58,9 @@ def test_candidate_step_rows_run_both_configs(mode: str, name: str) -> None:
 
 
 def test_former_lut_layout_gives_the_runtime_values(lut: Classifier) -> None:
-    """The dr_major row's baseline (the former de-major path) and the runtime agree bit for bit."""
+    """The dr_major row's baseline (the former de-major path, np.log1p) and the runtime (log(1 + d)
+    since issue 17) agree to float32 rounding."""
     from deeplocnet.bench.candidates import layout_rows
 
     (row,) = layout_rows(lut, 7, 300, rounds=2)
-    assert row["same_values"] is True and row["id"] == "lut.rows.m7.n300.dr_major"
+    assert row["max_abs_diff"] <= 2e-6 and row["id"] == "lut.rows.m7.n300.dr_major"
