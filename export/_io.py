@@ -10,23 +10,21 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from collections.abc import Iterator
 from typing import Any
 
 from deeplocnet.output import jsonable as _jsonable
+from deeplocnet.partials import discard, partial_name
 
 TEMP_SUFFIX = ".partial"
 
 
 def temp_name(path: str | os.PathLike[str]) -> str:
-    """A fresh hidden temp name beside ``path`` (same directory, so rename is atomic)."""
-    path = os.fspath(path)
-    folder, base = os.path.split(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=TEMP_SUFFIX, dir=folder)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; final files get the usual mode
-    return tmp
+    """A fresh hidden temp name beside ``path`` (same directory, so rename is atomic):
+    ``.<name>.<pid>.<random>.partial``, removed on SIGTERM/SIGHUP, and removed by the next
+    run once its process is gone (deeplocnet/partials.py)."""
+    # mkstemp makes 0600; final files get the usual mode
+    return partial_name(path, TEMP_SUFFIX, mode=0o666 & ~_umask())
 
 
 def _umask() -> int:
@@ -42,10 +40,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[str]:
     try:
         yield tmp
         os.replace(tmp, os.fspath(path))
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        raise
+    finally:
+        discard(tmp)
 
 
 def jsonable(value: Any) -> Any:

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.partials import discard, partial_name
+
 FORMATS = ("auto", "npz", "deeplocnet-csv")
 _NPZ_FIELDS = ("rx", "ap", "ap_index", "de", "dr", "rssi_dbm", "los", "layout")
 _CSV_COLUMNS = ["label", "rssi", "euclid", "rssival"]
@@ -80,15 +82,23 @@ class LabelledPairs:
 
 
 def save_pairs(path: str | os.PathLike[str], pairs: LabelledPairs) -> None:
-    """Write ``pairs`` as an uncompressed ``.npz`` (written to a temp file, then renamed)."""
+    """Write ``pairs`` as an uncompressed ``.npz`` (written to a temp file, then renamed).
+
+    The temp file (``.<name>.<pid>.<random>.tmp.npz`` beside ``path``) is removed on an
+    error, on a failed rename and on SIGTERM/SIGHUP; a killed run's is removed by the next
+    write of the same name (deeplocnet/partials.py).
+    """
     path = os.fspath(path)
-    tmp = path + ".tmp.npz"
-    np.savez(
-        tmp, rx=pairs.rx, ap=pairs.ap, ap_index=pairs.ap_index, de=pairs.de, dr=pairs.dr,
-        rssi_dbm=pairs.rssi_dbm, los=pairs.los, layout=pairs.layout.astype(np.str_),
-        units=np.str_(pairs.units),
-    )
-    os.replace(tmp, path)
+    tmp = partial_name(path, ".tmp.npz")
+    try:
+        np.savez(
+            tmp, rx=pairs.rx, ap=pairs.ap, ap_index=pairs.ap_index, de=pairs.de, dr=pairs.dr,
+            rssi_dbm=pairs.rssi_dbm, los=pairs.los, layout=pairs.layout.astype(np.str_),
+            units=np.str_(pairs.units),
+        )
+        os.replace(tmp, path)
+    finally:
+        discard(tmp)
 
 
 def load_pairs(path: str | os.PathLike[str], fmt: str = "auto") -> LabelledPairs:

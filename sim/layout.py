@@ -555,8 +555,10 @@ def shared_layouts(directory: str | os.PathLike[str] | None = None) -> list[tupl
     """(lay, ini) pairs in ``directory``: each ``.ini`` with the ``.lay`` its ``[layout]`` names.
 
     An ``.ini`` without ``[layout]`` pairs with the ``.lay`` of the same stem;
-    ``slabDB.ini``/``matDB.ini`` and ``.ini`` files naming a missing layout are
-    skipped. Sorted by layout name.
+    ``slabDB.ini``/``matDB.ini``, ``.ini`` files naming a missing layout and
+    ``.ini`` files whose ``filename`` is a path rather than a name in ``directory``
+    (``../x.lay``, an absolute path: never followed out of it) are skipped.
+    Sorted by layout name.
     """
     d = Path(directory) if directory is not None else default_layouts_dir()
     if not d.is_dir():
@@ -570,7 +572,10 @@ def shared_layouts(directory: str | os.PathLike[str] | None = None) -> list[tupl
         except LayoutError:
             continue
         if cp.has_section("layout") and "filename" in cp["layout"]:
-            lay = d / cp["layout"]["filename"].strip().strip("'\"")
+            named = cp["layout"]["filename"].strip().strip("'\"")
+            if Path(named).name != named or named in ("", ".", ".."):
+                continue    # a path (../x.lay, /abs/x.lay, sub/x.lay): only DIR's own files are read
+            lay = d / named
         else:
             lay = ini.with_suffix(".lay")
         if lay.is_file():
