@@ -27,13 +27,21 @@ A step line goes to the filter's ``predict_step`` at once, with a noise of
 ``motion_std * sqrt(length)``: the same distribution as folding it into the scan's predict,
 and the runtime sees each step's heading.
 Each reading's ``frequency`` sets that AP's ranging frequency (FSPL depends on it).
+
+The config's ``model`` is a file in the bridge's models folder (``Bridge(model_dir=...)``;
+default ``$DEEPLOCNET_BRIDGE_MODELS``, else the runtime's shipped ``runtime/models``): a
+name there, or a path that resolves inside it. Anything else - missing, outside the
+folder (``../``, an absolute path elsewhere, a symlink out), not a regular file - gets
+one and the same error, so the answer does not tell whether a file exists elsewhere.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import sys
+from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -64,7 +72,9 @@ DEFAULTS = {
 class Bridge:
     """One localisation session; ``handle(line)`` is the whole API."""
 
-    def __init__(self) -> None:
+    def __init__(self, model_dir: str | os.PathLike[str] | None = None) -> None:
+        self.model_dir = os.path.realpath(os.fspath(model_dir) if model_dir is not None
+                                          else default_model_dir())
         self.config: Config | None = None
         self.filter: ParticleFilter | FastSLAM | None = None
         self.lines = 0
@@ -115,7 +125,7 @@ class Bridge:
 
     def _configure(self, cfg: Config) -> dict[str, Any]:
         opts = {**DEFAULTS, **dict(cfg.options)}
-        classifier = _classifier(cfg) if cfg.mode != "nc" else None
+        classifier = _classifier(cfg, self.model_dir) if cfg.mode != "nc" else None
         aps = np.array([a.position for a in cfg.aps], dtype=np.float64)
         freq = np.full(len(cfg.aps), float(opts["default_frequency_mhz"]))
         kwargs: dict[str, Any] = {
@@ -196,10 +206,28 @@ class Bridge:
         return {"error": message, "line": self.lines}
 
 
-def _classifier(cfg: Config) -> Classifier:
-    """The model a classified mode needs: ``cfg.model`` or the shipped default."""
+def default_model_dir() -> str:
+    """``$DEEPLOCNET_BRIDGE_MODELS``, else the runtime's shipped models folder."""
+    env = os.environ.get("DEEPLOCNET_BRIDGE_MODELS")
+    if env:
+        return env
+    return str(resources.files("deeplocnet.runtime").joinpath("models"))
+
+
+def confined_model(name: str, folder: str) -> str:
+    """``name`` resolved inside ``folder`` (a real path), or one error for every refusal."""
+    path = os.path.realpath(os.path.join(folder, name))
+    if os.path.commonpath([path, folder]) != folder or path == folder or not os.path.isfile(path):
+        raise ProtocolError(f"config: model {name!r} is not a model file in the bridge's models "
+                            f"folder {folder} (give a file name there)")
+    return path
+
+
+def _classifier(cfg: Config, folder: str) -> Classifier:
+    """The model a classified mode needs: ``cfg.model`` (inside ``folder``) or the shipped default."""
+    path = confined_model(cfg.model, folder) if cfg.model else None
     try:
-        return Classifier.load(cfg.model) if cfg.model else Classifier.load_default()
+        return Classifier.load(path) if path else Classifier.load_default()
     except (OSError, ValueError) as exc:
         source = cfg.model or "the shipped default model"
         raise ProtocolError(

@@ -247,7 +247,7 @@ MEASURED_MODEL_ERROR = {("sc", "pf"): 0.538, ("sc", "fastslam"): 0.540, ("hc", "
 @pytest.mark.parametrize("mode", ["sc", "hc"])
 @pytest.mark.parametrize("algo", ["pf", "fastslam"])
 def test_classified_modes_with_a_model_file(tmp_path: Path, mode: str, algo: str) -> None:
-    b = Bridge()
+    b = Bridge(model_dir=tmp_path)     # the model option is confined to this folder
     out = json.loads(b.handle(config(mode=mode, algo=algo, model=str(_lut(tmp_path / "l.npz")))) or "")
     assert out["ok"] == "config", out
     poses = answers(b, [scan(float(t)) for t in range(1, 5)])

@@ -74,8 +74,10 @@ def test_trial1_sc_replay_if_a_default_model_ships(building: Path) -> None:
 
 @pytest.mark.parametrize("algo", ["pf", "fastslam"])
 def test_trial1_throttled_replay_with_a_classifier_file(building: Path, tmp_path: Path,
-                                                        algo: str) -> None:
-    """sc through a model file given in the config (a smooth test LUT, not a trained one)."""
+                                                        algo: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """sc through a model file given in the config (a smooth test LUT, not a trained one),
+    in the bridge's models folder (DEEPLOCNET_BRIDGE_MODELS)."""
+    monkeypatch.setenv("DEEPLOCNET_BRIDGE_MODELS", str(tmp_path))
     axis = np.expm1(np.linspace(0.0, np.log1p(100.0), 33))
     g_de, g_dr = np.meshgrid(axis, axis, indexing="ij")
     p_los = (1.0 / (1.0 + np.exp(np.abs(g_dr - g_de) - 5.0))).astype(np.float32)

@@ -3,6 +3,7 @@
 package org.deeplocnet.app
 
 import android.content.Context
+import com.chaquo.python.Kwarg
 import com.chaquo.python.PyObject
 import com.chaquo.python.Python
 import com.chaquo.python.android.AndroidPlatform
@@ -41,7 +42,7 @@ class DeepLocNetBridge(
             if (!Python.isStarted()) Python.start(AndroidPlatform(appContext))
             bridge = Python.getInstance()
                 .getModule("deeplocnet.android_stub.bridge")
-                .callAttr("Bridge")
+                .callAttr("Bridge", Kwarg("model_dir", appContext.filesDir.path))  // "model" is confined there
         }
     }
 
