@@ -1,0 +1,76 @@
+"""The phone-trace table of docs/RESULTS.md: ``evaluate-traces`` on every floor, both starts.
+
+    python -m deeplocnet.experiments.trace_table --floor ../shared/data/ilc2020/site1/F1 \\
+        --floor ../shared/data/ilc2020/site1/F2 --folds 5 --seed 0 --out docs/results/phones
+
+Runs ``evaluate_traces`` (experiments/traces.py, what ``deeplocnet evaluate-traces``
+runs) for each floor with a known and an unknown start, writes each run's JSON
+(``<floor>_<start>.json``, per-trace rows dropped) and ``phones.md``: mean / median
+waypoint error per method, the filters' ratio to WKNN, and PDR alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from deeplocnet.cli_support import guarded
+from deeplocnet.experiments.traces import STARTS, TraceEvalConfig, evaluate_traces
+
+__all__ = ["markdown"]
+
+COLUMNS = ("pdr", "wknn", "apmodel", "pf", "fastslam")
+
+
+def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
+    lines = ["Waypoint error in m, mean / median over every waypoint after the first, K folds by trace "
+             "(calibrated on the other folds). pf / fastslam: PDR steps + floor map + calibrated AP map.", "",
+             "| floor | start | traces | waypoints | " + " | ".join(COLUMNS) + " | best filter / WKNN |",
+             "|---|---|---|---|" + "---|" * (len(COLUMNS) + 1)]
+    for (floor, start), r in runs.items():
+        m = r["methods"]
+        cells = [f"{m[c]['mean_m']:.2f} / {m[c]['median_m']:.2f}" if c in m else "-" for c in COLUMNS]
+        best = min(m[c]["mean_m"] for c in ("pf", "fastslam") if c in m)
+        lines.append(f"| {floor} | {start} | {r['traces']} | {r['waypoints']} | " + " | ".join(cells)
+                     + f" | {best / m['wknn']['mean_m']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m deeplocnet.experiments.trace_table", description=__doc__)
+    ap.add_argument("--floor", action="append", required=True, help="a floor folder (repeat)")
+    ap.add_argument("--folds", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--starts", default=",".join(STARTS), help=f"comma list (default {','.join(STARTS)})")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+
+    def run() -> int:
+        os.makedirs(args.out, exist_ok=True)
+        runs: dict[tuple[str, str], dict[str, Any]] = {}
+        for floor in args.floor:
+            name = Path(floor).name
+            for start in [s.strip() for s in args.starts.split(",") if s.strip()]:
+                cfg = TraceEvalConfig(folds=args.folds, seed=args.seed, start=start).check()
+                r = evaluate_traces(floor, cfg, progress=sys.stderr.isatty())
+                r.pop("per_trace", None)
+                with open(os.path.join(args.out, f"{name}_{start}.json"), "w", encoding="utf-8") as fh:
+                    json.dump(r, fh, indent=1)
+                runs[(name, start)] = r
+                means = ", ".join(f"{k} {v['mean_m']:.2f}" for k, v in r["methods"].items())
+                print(f"{name} {start}: {means}", file=sys.stderr)
+        md = markdown(runs)
+        with open(os.path.join(args.out, "phones.md"), "w", encoding="utf-8") as fh:
+            fh.write(md)
+        print(md)
+        return 0
+
+    return guarded("python -m deeplocnet.experiments.trace_table", run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
