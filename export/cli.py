@@ -153,8 +153,10 @@ def shipped_lut(model: Any, src: str, args: argparse.Namespace) -> Path | None:
     That is when the source is the shipped default model, the shipped table was
     made from it (its ``meta.source`` equals the model's meta) with the same
     options (range, tolerance, grid, axis spacing), and ``--lut-rebuild`` is
-    not given. The grid search is deterministic (seed 0), so it would find the
-    same table; the copy is still checked against the network like a new one.
+    not given. The table is the project's own export of this model (the one the
+    runtime loads), so searching again would spend minutes of network D to make
+    what is already there; the copy is still checked against the network, with
+    the requested tolerance, like a new one.
     """
     from deeplocnet.export.source import default_model_path
 
