@@ -85,9 +85,35 @@ def load_source(source: str | os.PathLike[str] | dict[str, Any] | ExportModel) -
         raise ValueError(f"{path}: no such file")
     if not os.path.isfile(path):
         raise ValueError(f"{path}: not a file")
+    foreign = _foreign(path)
+    if foreign is not None:
+        raise ValueError(f"{path}: not a torch checkpoint or model.npz ({foreign})")
     if _is_npz(path):
         return from_npz(path)
     return from_checkpoint(_torch_load(path), origin=path)
+
+
+def _foreign(path: str) -> str | None:
+    """What the file looks like when it is neither a zip (``.pt``, ``.npz``) nor a legacy
+    torch pickle, so the refusal says so instead of numpy's or torch's "pickled" wording."""
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+    if head.startswith(b"PK") or head[:1] == b"\x80":        # zip (torch, npz) / a pickle
+        return None
+    if head.startswith(b"\x93NUMPY"):
+        return "a bare .npy array; export-model reads an .npz archive of W0.., b0.. and meta"
+    if head.startswith(b"\x1f\x8b"):
+        return "gzip-compressed data; decompress it first"
+    text = head.lstrip()
+    if text[:1] in (b"{", b"["):
+        return "JSON text"
+    if not head:
+        return "an empty file"
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError:
+        return "unrecognised binary data"
+    return "text"
 
 
 def _is_npz(path: str) -> bool:
@@ -145,6 +171,8 @@ def from_checkpoint(ckpt: Any, origin: str = "<dict>") -> ExportModel:
 
 def from_npz(path: str) -> ExportModel:
     """Read a ``model.npz`` (schema 1) back; its weights are already folded."""
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"{path}: not an .npz archive ({_foreign(path) or 'not a zip'})")
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
@@ -169,6 +197,12 @@ def from_npz(path: str) -> ExportModel:
     for i in range(n):
         if f"W{i}" not in arrays or f"b{i}" not in arrays:
             raise ValueError(f"{path}: layer {i} is missing W{i} or b{i}")
+        for name, ndim in ((f"W{i}", 2), (f"b{i}", 1)):
+            a = arrays[name]
+            if a.dtype.kind != "f":    # int, bool, complex: the runtime refuses them, so refuse here
+                raise ValueError(f"{path}: {name} has dtype {a.dtype}, must be floating point")
+            if a.ndim != ndim:
+                raise ValueError(f"{path}: {name} has shape {a.shape}, must have {ndim} dimensions")
         weights.append(np.asarray(arrays[f"W{i}"], dtype=F32))
         biases.append(np.asarray(arrays[f"b{i}"], dtype=F32))
     layers = _layers(meta.get("layers", [int(weights[0].shape[0])] + [w.shape[1] for w in weights]), path)
@@ -208,6 +242,11 @@ def _linear_layers(state: Any, origin: str) -> tuple[list[NDArray[Any]], list[ND
         prefix, _, leaf = str(key).rpartition(".")
         if leaf not in ("weight", "bias"):
             raise ValueError(f"{origin}: state_dict key {key!r} is not a Linear weight or bias")
+        floating = getattr(value, "is_floating_point", None)
+        kind = np.asarray(value).dtype.kind if not callable(floating) else ("f" if floating() else "?")
+        if kind != "f":    # int or complex weights: refused (the runtime would refuse the file)
+            raise ValueError(f"{origin}: state_dict {key!r} has dtype "
+                             f"{getattr(value, 'dtype', '?')}, must be floating point")
         groups.setdefault(prefix, {})[leaf] = _numpy(value)
 
     def order(prefix: str) -> int:

@@ -31,6 +31,11 @@ SCHEMA = 1
 P_STEPS = 65535  # a uint16 p_los table stores round(p * P_STEPS)
 GENERAL_BLOCK = 16_384  # pairs per block of the LUT's general path (temporaries of 64-128 KiB)
 TRANSFORMS = ("none", "log1p")  # input / axis transforms: the one list (train and export read it)
+# an archive whose entries declare more than this, uncompressed, is refused before any of it is
+# decompressed (a compression bomb: 767 KB on disk, 1.5 GiB out); the shipped LUT holds 3.3 MB
+MAX_UNCOMPRESSED_BYTES = 256 * 2**20
+# (de, dr) probe grid an MLP file is evaluated on at load: finite weights can still overflow
+PROBE_M = (0.0, 0.5, 3.0, 15.0, 60.0, 250.0)
 
 
 class Classifier:
@@ -105,6 +110,7 @@ def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
             head = fh.read(6)
         what = "a bare .npy array" if head == b"\x93NUMPY" else "truncated or not an .npz archive"
         raise ValueError(f"{path}: not a readable .npz file ({what})")
+    _check_sizes(path)
     arrays: dict[str, NDArray[Any]] = {}
     k = "?"
     try:
@@ -132,11 +138,26 @@ def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
         meta = json.loads(str(meta_arr))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: meta is not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: meta JSON nests too deep to read (a damaged or hostile file)") from None
     if not isinstance(meta, dict):
         raise ValueError(f"{path}: meta is not a JSON object")
     if meta.get("schema") != SCHEMA:
         raise ValueError(f"{path}: meta schema == {meta.get('schema')!r}, this runtime reads {SCHEMA}")
     return arrays, meta
+
+
+def _check_sizes(path: str) -> None:
+    """Refuse an archive whose entries declare more than MAX_UNCOMPRESSED_BYTES in all (the
+    central directory's sizes; zipfile reads an entry no further than its declared size)."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            total = sum(int(info.file_size) for info in zf.infolist())
+    except Exception as exc:  # noqa: BLE001 - a damaged directory: the reader below says so
+        raise ValueError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
+    if total > MAX_UNCOMPRESSED_BYTES:
+        raise ValueError(f"{path}: refused, its entries declare {total:_} bytes uncompressed, more "
+                         f"than the {MAX_UNCOMPRESSED_BYTES:_} a model file may hold")
 
 
 def _read_transposed(zf: zipfile.ZipFile, member: str) -> NDArray[Any] | None:
@@ -237,6 +258,14 @@ class MLPClassifier(Classifier):
         self.meta = meta
         self.nlos_range = from_classifier_meta(meta, path)
         self.n_parameters = n_params
+        # finite weights can still overflow float32 (1e30 x 1e30): NaN everywhere at run time
+        g = np.array(PROBE_M, dtype=F32)
+        de_g, dr_g = np.meshgrid(g, g)
+        with np.errstate(all="ignore"):
+            z = self.logits(np.stack([de_g.ravel(), dr_g.ravel()], axis=1))
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"{path}: refused, the network's outputs overflow (inf/NaN) on a probe "
+                             f"grid of (de, dr) in {list(PROBE_M)} m: weights too large for float32")
 
     @property
     def nbytes(self) -> int:
