@@ -16,24 +16,30 @@ import sys
 from typing import Any
 
 from deeplocnet.cli_support import guarded
+from deeplocnet.output import md_table
 
-HEADER = ("| row | arch | true params | float32 bytes | n | accuracy | balanced acc. | ROC AUC "
-          "| ECE | LOS share | numpy ms / 60k |\n"
-          "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+COLUMNS = ["row", "arch", "true params", "float32 bytes", "n", "accuracy", "balanced acc.", "ROC AUC",
+           "ECE", "LOS share", "numpy ms / 60k"]
+ALIGN = "llrrrrrrrrr"
+HEADER = md_table(COLUMNS, [], align=ALIGN)
 
 
 def _f(v: Any, fmt: str) -> str:
     return "-" if v is None else format(v, fmt)
 
 
-def row(label: str, r: dict[str, Any]) -> str:
+def cells(label: str, r: dict[str, Any]) -> list[str]:
     params = r.get("parameters")
     t = r.get("seconds_per_60000")
-    return (f"| {label} | {r.get('arch')} | {_f(params, ',')} | "
-            f"{_f(None if params is None else 4 * params, ',')} | {r['n']:,} | "
-            f"{_f(r['accuracy'], '.4f')} | {_f(r['balanced_accuracy'], '.4f')} | "
-            f"{_f(r['roc_auc'], '.4f')} | {_f(r['ece'], '.4f')} | {_f(r['los_share'], '.3f')} | "
-            f"{_f(None if t is None else 1e3 * t, '.1f')} |")
+    return [label, str(r.get("arch")), _f(params, ","), _f(None if params is None else 4 * params, ","),
+            f"{r['n']:,}", _f(r["accuracy"], ".4f"), _f(r["balanced_accuracy"], ".4f"),
+            _f(r["roc_auc"], ".4f"), _f(r["ece"], ".4f"), _f(r["los_share"], ".3f"),
+            _f(None if t is None else 1e3 * t, ".1f")]
+
+
+def row(label: str, r: dict[str, Any]) -> str:
+    """One table row (under :data:`HEADER`), through the one Markdown table writer."""
+    return md_table(COLUMNS, [cells(label, r)], align=ALIGN).splitlines()[-1]
 
 
 def main(argv: list[str] | None = None) -> int:
