@@ -495,13 +495,14 @@ class LUTClassifier(Classifier):
         dr_f = np.ascontiguousarray(np.broadcast_to(dr, shape)).reshape(-1)
         if out is None:
             out = np.empty(shape, dtype=F32)
-        flat_out = out.reshape(-1) if out.flags.c_contiguous else np.empty(de_f.size, dtype=F32)
+        direct = out.flags.c_contiguous and out.dtype == F32
+        flat_out = out.reshape(-1) if direct else np.empty(de_f.size, dtype=F32)
         # blocks of GENERAL_BLOCK pairs: the temporaries stay small (heap, cache), not fresh
         # page-faulted (n,) arrays each call
         for s0 in range(0, de_f.size, GENERAL_BLOCK):
             part = slice(s0, s0 + GENERAL_BLOCK)
             self._bilinear(de_f[part], dr_f[part], flat_out[part])
-        if flat_out.base is not out and flat_out is not out:
+        if not direct:
             out[...] = flat_out.reshape(shape)
         return out
 
