@@ -610,7 +610,7 @@ class FilterBase:
         if tempered:
             self._temper_left -= 1
             self._temper()
-        misfit = self._misfit(idx, r[idx]) if self.kidnap_detection and not tempered else math.nan
+        misfit = self._misfit(idx, r) if self.kidnap_detection and not tempered else math.nan
         self._weigh(self._ll)
         if self.ess == 0.0:
             self._recover()
@@ -760,13 +760,17 @@ class FilterBase:
         the reading's range (the dB model inverted with ``likelihood="db"``), de the
         distance from the weighted mean, both floored at 1 m. Log-distance shadowing makes
         ``ln(dr / d)`` Gaussian (4 dB at n = 2: std 0.46), so the mean is not ruled by the
-        long tail of far APs' ranges as the scan's evidence is."""
+        long tail of far APs' ranges as the scan's evidence is. ``r``: the ``(M,)`` scan,
+        ``idx`` its usable readings (the ranging model's parameters may be per AP)."""
         mean = self._pos @ self.w
         de = np.sqrt(((self.aps[idx] - mean) ** 2).sum(axis=1))
         if self.db is not None:
-            dr = self.db.classifier_range(idx, r, 0.0)[:, 0].astype(np.float64)
+            dr = self.db.classifier_range(idx, r[idx], 0.0)[:, 0].astype(np.float64)
         else:
-            dr = np.minimum(np.broadcast_to(self.ranging.distance(r), r.shape), MAX_RANGE_M)
+            usable = np.full(r.shape, -60.0)         # a placeholder where unusable, as update's
+            usable[idx] = r[idx]
+            full = np.broadcast_to(self.ranging.distance(usable), r.shape)
+            dr = np.minimum(full[idx], MAX_RANGE_M)
         z = np.log(np.maximum(dr, 1.0) / np.maximum(de, 1.0))
         return float(np.mean(z * z))
 

@@ -107,6 +107,23 @@ def test_off_by_default() -> None:
     assert f.kidnap_detection is False and f.n_kidnaps == 0
 
 
+@pytest.mark.parametrize("likelihood", ["range", "db"])
+def test_per_ap_ranging_parameters(likelihood: str) -> None:
+    """The misfit ranges only the usable readings, with per-AP parameters (the first
+    version ranged the (k,) heard readings with (M,) parameters: a broadcast error in
+    Table II's grid, whose FastSLAM prior map has per-AP transmit powers)."""
+    aps, truth, odo, scans = walk(2, 14, None)
+    tx = np.linspace(-3.0, 3.0, 20)
+    f = ParticleFilter(aps, n_particles=200, seed=0, kidnap_detection=True, likelihood=likelihood,
+                       ranging=RangingModel(tx_power_dbm=tx), initial_position=truth[0])
+    scans[:, :5] = np.nan                     # some APs unheard: k < M
+    scans[3, 7] = 5.0                         # an unusable reading
+    for t in range(14):
+        f.predict(odo[t])
+        f.update(scans[t])
+    assert np.all(np.isfinite(f.estimate()[0]))
+
+
 def test_keywords_are_checked() -> None:
     aps = np.zeros((3, 2)) + np.arange(3)[:, None]
     for kw, name in ((dict(kidnap_detection=1), "kidnap_detection"),
