@@ -29,7 +29,7 @@ from deeplocnet.runtime.nlos_range import NLOSRange, from_classifier_meta
 F32 = np.float32
 SCHEMA = 1
 P_STEPS = 65535  # a uint16 p_los table stores round(p * P_STEPS)
-GENERAL_BLOCK = 16_384  # pairs per block of the LUT's general path (temporaries of 64-128 KiB)
+GENERAL_BLOCK = 32_768  # pairs per block of the LUT's general path (temporaries of 128-256 KiB)
 TRANSFORMS = ("none", "log1p")  # input / axis transforms: the one list (train and export read it)
 # an archive whose entries declare more than this, uncompressed, is refused before any of it is
 # decompressed (a compression bomb: 767 KB on disk, 1.5 GiB out); the shipped LUT holds 3.3 MB
@@ -451,35 +451,41 @@ class LUTClassifier(Classifier):
                 self._slope, self._row_offset]
         return int(sum(b.nbytes for b in bufs) + sum(a.nbytes for a in self._ax))
 
-    def _fine(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], lo: NDArray[np.float32]) -> None:
-        """``lo`` <- the fine cell's lower node (a float), ``u`` <- position in that fine cell."""
+    def _position(self, d: NDArray[Any], axis: int, u: NDArray[np.float32]) -> None:
+        """``u`` <- the position on the axis's fine grid, clamped to [0, n_fine - 1]."""
         ax = self._ax[axis]
         np.fmax(d, F32(0.0), out=u)       # fmax, not maximum: NaN becomes 0 too
         if self.transform == "log1p":
-            # log(1 + d), not log1p: float32 log1p has no SIMD loop here (2.3x the whole call,
+            # log(1 + d), not log1p: float32 log1p has no SIMD loop here (2.1x the whole call,
             # bench.candidates lut.log); 1 + d rounds d to 2**-24 relative, < 2e-6 in p_LOS
             u += F32(1.0)
             np.log(u, out=u)
         u -= ax.t0
         u *= ax.inv_h
         np.clip(u, F32(0.0), F32(ax.n_fine - 1), out=u)   # clamp outside the domain
+
+    def _fine(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], lo: NDArray[np.float32]) -> None:
+        """``lo`` <- the fine cell's lower node (a float), ``u`` <- position in that fine cell."""
+        self._position(d, axis, u)
         np.floor(u, out=lo)
-        np.minimum(lo, F32(ax.n_fine - 2), out=lo)        # the last node belongs to the last cell
+        np.minimum(lo, F32(self._ax[axis].n_fine - 2), out=lo)   # the last node: the last cell
         u -= lo
 
     def _cells(self, d: NDArray[Any], axis: int) -> tuple[NDArray[np.float32], NDArray[np.intp]]:
         """Table cell (intp) and position in it (float32) for any-shaped ``d``: allocates."""
         ax = self._ax[axis]
         d = np.asarray(d)
-        u, lo = np.empty(d.shape, dtype=F32), np.empty(d.shape, dtype=F32)
-        self._fine(d, axis, u, lo)
-        fi = lo.astype(np.intp)
+        u = np.empty(d.shape, dtype=F32)
         if ax.uniform:
-            return u, fi
-        u += lo                                           # back to the fine coordinate
-        u -= ax.start[fi]
-        u *= ax.inv_w[fi]
-        return u, ax.cell[fi]
+            lo = np.empty(d.shape, dtype=F32)
+            self._fine(d, axis, u, lo)
+            return u, lo.astype(np.intp)
+        self._position(d, axis, u)
+        fi = u.astype(np.intp)                            # floor: u >= 0
+        np.minimum(fi, ax.n_fine - 2, out=fi)
+        u -= np.take(ax.start, fi, mode="clip")           # the table cell's lower node, fine units
+        u *= np.take(ax.inv_w, fi, mode="clip")
+        return u, np.take(ax.cell, fi, mode="clip")
 
     def p_los(
         self, de: NDArray[np.floating[Any]], dr: NDArray[np.floating[Any]],
@@ -513,16 +519,16 @@ class LUTClassifier(Classifier):
         n_de = self._ax[0].n
         node = j * n_de + i                               # flat index of the lower-left node
         flat = self._flat                                 # dr-major: +1 along de, +n_de along dr
-        a = flat[node].astype(F32)                        # p00
+        a = np.take(flat, node, mode="clip").astype(F32)  # p00
         node += n_de
-        b = flat[node].astype(F32)                        # p01
+        b = np.take(flat, node, mode="clip").astype(F32)  # p01
         b -= a
         b *= fv
         a += b                                            # row lo interpolated along dr
         node += 1
-        b = flat[node].astype(F32)                        # p11
+        b = np.take(flat, node, mode="clip").astype(F32)  # p11
         node -= n_de
-        np.copyto(out, flat[node], casting="unsafe")      # p10
+        np.copyto(out, np.take(flat, node, mode="clip"), casting="unsafe")  # p10
         b -= out
         b *= fv
         out += b                                          # row hi interpolated along dr
