@@ -44,8 +44,16 @@ Behaviour notes (choices the paper leaves open):
   thresholds that caught half the jumps. Measured (tests/test_runtime_kidnap.py,
   24 seeds): no trigger over 80-scan normal walks, a 30 m jump caught in 22
   of 24, back to tracking accuracy within 10 scans in 19 of 24 (median 5).
-  Off by default because, when it fires, it changes the draws; the paper
-  preset's committed numbers (Table II, demo) were not rerun with it on.
+  Six to ten scans after the jump the mean error is 4.95 m against 3.52 m for
+  a filter reset at the true position and 19.8 m without detection: the
+  re-scattered cloud converges at the global-localisation rate, so the
+  issue's "back within 10 scans" holds in about half the runs (13 of 24
+  within 1.3x the reset filter), whatever the share re-scattered (0.2-1.0).
+  Off by default: on Table II's paper preset (NLOS, ranging stds up to 25 m)
+  the misfit rises without a kidnap, and with detection on every cell gets
+  worse (2D PF-SC 0.66 -> 1.83 m, 2D FS-SC 1.05 -> 2.67 m, 3D PF-HC 0.37 ->
+  0.68 m; 50 trials, seed 1). Use it where readings are mostly LOS, or raise
+  ``kidnap_threshold``.
 * Physical ranges, checked in the constructor (runtime/_checks.py, the
   bridge's limits): coordinates within 1e6 m, stds and ``sensing_range`` at
   most 1e4 m, ``n_particles`` at most 10^7 and ``n_particles x n_aps`` at most

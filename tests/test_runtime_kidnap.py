@@ -12,7 +12,9 @@ Measured with the defaults (threshold 0.3, fraction 0.2) over 24 seeds (0-23;
 normal walks (0 of 24 x 80 scans); the jump caught in 22 of 24 walks, each once;
 back within 1.5x its tracking error (3 scans in a row) within 10 scans in 19 of
 24, median 5 scans. The test below runs the same scenario, jump at scan 25, and
-asks more (back and staying back to the tenth scan): figures in its docstring.
+asks more (back and staying back to the tenth scan): figures in its docstring; the
+second test compares with the filter reset at the true position at the jump. On Table
+II's paper preset, by contrast, detection on worsens every cell (runtime/_base.py).
 """
 
 from __future__ import annotations
@@ -100,6 +102,31 @@ def test_kidnap_caught_and_no_false_triggers_over_24_seeds() -> None:
     assert caught >= 22
     assert back >= 14, back
     assert back_off <= 2, back_off
+
+
+def test_error_after_the_jump_against_a_filter_reset_at_the_truth() -> None:
+    """The independent reference: the same filter reset at the true position at the jump
+    (what it could do knowing the jump). Mean error over scans 6-10 after the jump, 24
+    seeds, measured: reset 3.52 m, detection 4.95 m, no detection 19.8 m (bounds 1.3x)."""
+    reset, detect, none = [], [], []
+    for seed in SEEDS:
+        aps, truth, odo, scans = walk(seed, JUMP_AT + 11, JUMP_AT)
+        for out, kw in ((reset, {}), (detect, {"kidnap_detection": True}), (none, {})):
+            f = ParticleFilter(aps, n_particles=1000, measurement_std=3.0, motion_std=0.5,
+                               initial_position=truth[0], initial_std=1.0, seed=seed,
+                               bounds=[[0, 0], [L, L]], **kw)
+            err = []
+            for t in range(JUMP_AT + 11):
+                if t:
+                    f.predict(odo[t])
+                if out is reset and t == JUMP_AT:
+                    f.reset(initial_position=truth[t], initial_std=1.0)
+                f.update(scans[t])
+                err.append(float(np.linalg.norm(f.estimate()[0] - truth[t])))
+            out.append(np.mean(err[JUMP_AT + 6:]))
+    assert np.mean(reset) < 1.3 * 3.52
+    assert np.mean(detect) < 1.3 * 4.95, np.mean(detect)
+    assert np.mean(none) > 19.8 / 1.3
 
 
 def test_off_by_default() -> None:
