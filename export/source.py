@@ -186,6 +186,8 @@ def from_npz(path: str) -> ExportModel:
         meta = json.loads(str(arrays["meta"]))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: meta is not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: meta JSON nests too deep to read (a damaged or hostile file)") from None
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
         raise ValueError(f"{path}: meta schema == {_get(meta, 'schema')!r}, expected {SCHEMA}")
     if meta.get("kind", "mlp") != "mlp":

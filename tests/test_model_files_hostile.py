@@ -88,7 +88,8 @@ def export(capsys: pytest.CaptureFixture[str], path: Path, out: Path) -> tuple[i
     return code, err
 
 
-@pytest.mark.parametrize("kind", ["npy", "npy_named_npz", "text", "gzip", "json", "W0_0d", "complex", "int"])
+@pytest.mark.parametrize("kind", ["npy", "npy_named_npz", "text", "gzip", "json", "W0_0d", "complex", "int",
+                                  "deep_meta"])
 def test_export_model_refuses_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                             kind: str) -> None:
     src = good_npz(tmp_path)
@@ -111,6 +112,9 @@ def test_export_model_refuses_with_one_line(tmp_path: Path, capsys: pytest.Captu
         path = tmp_path / "model.json"
         path.write_text(json.dumps({"layers": LAYERS}))
         words = "JSON"
+    elif kind == "deep_meta":
+        path = rewrite(src, tmp_path / "deep.npz", meta=np.array("[" * 100_000 + "]" * 100_000))
+        words = "nests too deep"
     elif kind == "W0_0d":
         path = rewrite(src, tmp_path / "zero.npz", W0=np.float32(1.0))
         words = "W0 has shape"
