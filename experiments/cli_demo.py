@@ -1,11 +1,18 @@
-"""``deeplocnet demo``: the Office 2D grid on the shipped model, a table and a trajectory PNG.
+"""``deeplocnet demo``: the Office 2D grid on the shipped model, then a real phone trace; tables and PNGs.
 
     deeplocnet demo [--trials 50] [--particles 3000] [--jobs 2] [--out deeplocnet-demo.png] [--json]
+    deeplocnet demo --no-phone          # the Office grid only
 
 PF and FastSLAM x NC / HC / SC on the paper's Office floor plan (shipped with
 the package, so this runs offline), the paper's Table III parameters, and the
 paper's Table II numbers beside ours. Without the shipped classifier, NC still
 runs and HC/SC fail with one line (exit status 1).
+
+Then one real phone walk of site1/F1 shipped with the package
+(``experiments/phone_demo.py``: its trace, floor plan, an AP map and WKNN
+fingerprints from the floor's other traces): PDR alone, WKNN and the particle
+filter (PDR + floor map + AP map, known start), their waypoint errors, and
+``<stem>_phone.png`` beside ``--out`` (the tracks over the floor image).
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="deeplocnet-demo.png",
                         help="trajectory PNG (default ./deeplocnet-demo.png)")
     parser.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    parser.add_argument("--no-phone", action="store_true",
+                        help="skip the real phone trace (PDR / WKNN / PF on site1/F1, about 3 s)")
 
 
 def _table(summary: dict[str, dict[str, Any]]) -> str:
@@ -77,20 +86,43 @@ def run(args: argparse.Namespace) -> int:
                     jobs=args.jobs)
     summary = summarise(runs)
     png = _plot(layout, ini, runs, args.out)
+    office_s = time.perf_counter() - t0
+    phone: dict[str, Any] | None = None
+    if not args.no_phone:
+        from deeplocnet.experiments.phone_demo import run_phone_demo
+
+        stem, _ = os.path.splitext(args.out)
+        phone = run_phone_demo(seed=args.seed, plot=f"{stem}_phone.png")
+        phone.pop("_tracks")
+        if phone["plot"] and phone["plot"].endswith(".png"):
+            phone["plot"] = os.path.abspath(phone["plot"])
     wall = time.perf_counter() - t0
     if args.json:
         plot = os.path.abspath(png) if png.endswith(".png") else png
         print(dumps({"cells": summary, "classifier": clf_text, "trials": args.trials,
                      "particles": args.particles, "seed": args.seed, "plot": plot,
-                     "seconds": round(wall, 1), "missing": missing}, schema="deeplocnet-demo/1", indent=1))
+                     "seconds": round(wall, 1), "office_seconds": round(office_s, 1), "missing": missing,
+                     "phone": phone},
+                    schema="deeplocnet-demo/1", indent=1))
     else:
         print(f"DeepLocNet demo: Office, 2D, paper's Table III parameters, {args.trials} trials per cell, "
               f"{args.particles} particles, seed {args.seed}")
         print(f"classifier: {clf_text}\n")
         print(_table(summary))
         print(f"\npaper: Table II of Dhanjal et al. (IROS 2019), 50 trials. Trajectories of trial 0: {png}")
-        print(f"{len(cells)} cells x {args.trials} trials in {wall:.1f} s on {args.jobs} processes. "
+        print(f"{len(cells)} cells x {args.trials} trials in {office_s:.1f} s on {args.jobs} processes. "
               "Full grid (2D/3D, 50 trials): deeplocnet experiments; see docs/RESULTS.md.")
+        if phone is not None:
+            from deeplocnet.experiments.phone_demo import phone_table
+
+            p = phone
+            print(f"\nReal phone: trace {p['trace']} of {p['floor']} ({p['phone']}, {p['duration_s']:.0f} s, "
+                  f"{p['waypoints']} waypoints, {p['scans']} WiFi scans), AP map and fingerprints from the "
+                  f"floor's other traces, known start, {p['particles']} particles\n")
+            print(phone_table(p))
+            print(f"\nerror at every waypoint after the first; tracks: {p['plot']} ({p['seconds']:.1f} s). "
+                  "All traces, 5 folds: deeplocnet evaluate-traces; see docs/RESULTS.md.")
+            print(f"demo total: {wall:.1f} s")
     if missing:
         print(f"deeplocnet demo: error: hc/sc not run: {missing}", file=sys.stderr)
         return 1

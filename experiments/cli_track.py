@@ -1,15 +1,17 @@
 """``deeplocnet track``: track one phone trace with the runtime (or a baseline) and write the trajectory.
 
     deeplocnet track --floor DIR --apmap apmap.json --trace TRACE.txt.gz --out traj.csv --json
-    deeplocnet track --floor DIR --apmap apmap.json --trace FILE --algo fastslam --out t.tum --plot t.png
+    deeplocnet track --floor DIR --apmap apmap.json --trace FILE --algo fastslam --out t.csv --plot t.png
 
 ``--algo pf|fastslam|pdr|apmodel|wknn`` (default pf), ``--start known|unknown``, ``--seed``.
 
 The trace's own stream drives it: PDR steps and fresh scans in time order, the
 floor's map (``geojson_map.json``) for the filters, the AP map's usable APs
 (``experiments/trace_filters.py``). ``wknn`` fingerprints on the floor's other
-traces (the AP map is not used). ``--out`` is CSV (``t_s,x_m,y_m``) or, ending
-in ``.tum``/``.txt``, TUM. With waypoints in the trace, the JSON carries the
+traces (the AP map is not used). ``--out NAME.csv`` writes the CSV
+(``t_s,x_m,y_m,heading_rad``, the heading left empty) and ``NAME.tum`` (TUM,
+for evo) beside it (``experiments/trajectory_io.py``, as ``replay --out``).
+With waypoints in the trace, the JSON carries the
 waypoint errors (``mean_m``, ``median_m``, ``p90_m``, ``n``) as
 ``evaluate-traces`` scores them.
 """
@@ -40,7 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="step headings: gyro (aligned to the compass at the start) or compass")
     parser.add_argument("--particles", type=int, default=d.n_particles)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", required=True, help="trajectory: .csv (t_s,x_m,y_m) or .tum/.txt (TUM)")
+    parser.add_argument("--out", required=True,
+                        help="trajectory NAME.csv (t_s,x_m,y_m,heading_rad) and NAME.tum (TUM) beside it")
     parser.add_argument("--plot", default=None, help="PNG: the trajectory and the waypoints over the floor")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
@@ -54,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
         summary,
         track_methods,
         waypoint_errors,
-        write_track,
     )
+    from deeplocnet.experiments.trajectory_io import write_trajectory
     from deeplocnet.runtime.apmap import APMap
     from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
     from deeplocnet.sites.phone_trace import load_trace
@@ -66,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
     if args.particles < 1:
         raise ValueError(f"--particles == {args.particles}, must be >= 1")
     out_path = Path(args.out)
+    if out_path.suffix.lower() != ".csv":
+        raise ValueError(f"--out {args.out}: must end in .csv (NAME.tum is written beside it)")
     if not out_path.parent.is_dir():
         raise FileNotFoundError(f"--out {args.out}: folder {out_path.parent} does not exist")
     amap = APMap.load(args.apmap)
@@ -91,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--algo {args.algo}: {why[args.algo]}")
     track = tracks[args.algo]
     res = {"algo": args.algo, "trace": _trace_id(Path(args.trace)), "start": args.start, "seed": args.seed,
-           "estimates": int(np.all(np.isfinite(track.xy), axis=1).sum()), "out": write_track(track, out_path)}
+           "estimates": int(np.all(np.isfinite(track.xy), axis=1).sum())}
+    ok = np.all(np.isfinite(track.xy), axis=1)
+    res["out"], res["tum"] = write_trajectory(out_path, track.t[ok], track.xy[ok])
     if trace.waypoints.shape[0] >= 2:
         fallback = trace.waypoints[0, 1:] if args.start == "known" else bounds.mean(axis=0)
         e, missing = waypoint_errors(track, trace.waypoints, fallback)
@@ -104,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         err = res.get("waypoint_errors")
         extra = f"; waypoint error mean {err['mean_m']:.2f} m, median {err['median_m']:.2f} m" if err else ""
-        print(f"{res['out']}: {res['estimates']} estimates ({args.algo}, {args.start} start){extra}")
+        print(f"{res['out']} and {res['tum']}: {res['estimates']} estimates ({args.algo}, {args.start} start)"
+              f"{extra}")
     return 0
 
 

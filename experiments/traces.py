@@ -498,19 +498,3 @@ def plot_tracks(floor_dir: str | Path, kept: Sequence[dict[str, Any]], path: str
     plt.close(fig)
     return str(path)
 
-
-def write_track(track: Track, path: str | Path) -> str:
-    """Write a track as CSV (``t_s,x_m,y_m``) or, for ``.tum``/``.txt``, TUM (``t x y z qx qy qz qw``)."""
-    p = Path(path)
-    ok = np.all(np.isfinite(track.xy), axis=1)
-    t, xy = track.t[ok], track.xy[ok]
-    with open(p, "w", encoding="utf-8") as f:
-        if p.suffix.lower() in (".tum", ".txt"):
-            for ti, (x, y) in zip(t.tolist(), xy.tolist(), strict=True):
-                f.write(f"{ti:.3f} {x:.4f} {y:.4f} 0 0 0 0 1\n")
-        else:
-            f.write("t_s,x_m,y_m\n")
-            for ti, (x, y) in zip(t.tolist(), xy.tolist(), strict=True):
-                f.write(f"{ti:.3f},{x:.4f},{y:.4f}\n")
-    return str(p)
-

@@ -180,7 +180,7 @@ def test_cli_track_real_trace(tmp_path, capsys):
     assert cli_calibrate.main(["--floor", str(F1), "--traces", *[_trace_id(p) for p in paths[1:]],
                                "--out", str(amap), "--json"]) == 0
     capsys.readouterr()
-    for algo, out in (("pf", "traj.csv"), ("fastslam", "traj.tum")):
+    for algo, out in (("pf", "traj.csv"), ("fastslam", "traj_fs.csv")):
         rc = cli_track.main(["--floor", str(F1), "--apmap", str(amap), "--trace", str(paths[0]),
                              "--algo", algo, "--particles", "300", "--out", str(tmp_path / out), "--json"])
         assert rc == 0
@@ -188,8 +188,11 @@ def test_cli_track_real_trace(tmp_path, capsys):
         assert res["algo"] == algo and res["estimates"] > 10
         assert math.isfinite(res["waypoint_errors"]["mean_m"]) and res["waypoint_errors"]["mean_m"] < 30
     rows = (tmp_path / "traj.csv").read_text().splitlines()
-    assert rows[0] == "t_s,x_m,y_m" and len(rows) > 10
-    assert len((tmp_path / "traj.tum").read_text().splitlines()[0].split()) == 8
+    assert rows[0] == "t_s,x_m,y_m,heading_rad" and len(rows) > 10
+    for name in ("traj.tum", "traj_fs.tum"):     # the TUM beside each CSV (trajectory_io)
+        tum = (tmp_path / name).read_text().splitlines()
+        assert len(tum) == len(rows) - 1 if name == "traj.tum" else len(tum) > 10
+        assert len(tum[0].split()) == 8
 
 
 def test_one_per_radio_matches_a_loop():
