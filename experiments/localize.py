@@ -45,7 +45,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.experiments.crlb import posterior_crlb, rss_crlb
-from deeplocnet.experiments.unheard import unheard_filter
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from deeplocnet.runtime._checks import MODES  # the lists are the runtime's, declared once
 from deeplocnet.runtime.algorithms import ALGOS
@@ -80,7 +79,8 @@ LIKELIHOODS = ("range", "db")
 #   none; "marginal" costs 0.1-0.8 m in HC). The range likelihood: SC 2-4x worse.
 # * no tempering: the runtime's default (5 scans with a map) costs 0.1-0.4 m; with the sensing-
 #   range evidence below the first scan is the best one there is.
-# * the sensing-range evidence (experiments/unheard.py): an AP not heard costs 8 in log-weight at
+# * the sensing-range evidence (the runtime's unheard_penalty / heard_penalty): an AP not heard
+#   costs 8 in log-weight at
 #   < R - 1.3 m (ramp from R - 0.3 m), a heard one at > R + 1.3 m (R = 15 m, the paper's, the
 #   simulated device's hard cut): the largest single gain (Office PF-HC 3.3 -> 2.0 m, SC 4.0 ->
 #   1.9 m with 3 / 1 m; 8 / 0.3 m a further 0.05-0.15 m in the Office, TC1_METIS, Luebbers).
@@ -141,7 +141,7 @@ class LocalizeConfig:
     device_offset: str = "none"               # db: "none" (the simulator has none) or "marginal"
     temper_scans: int | None = None           # None: the runtime's default (5 with a map, global start)
     temper_ess: float = 0.5
-    unheard_penalty: float = 0.0              # log-weight per AP not heard within R (experiments/unheard)
+    unheard_penalty: float = 0.0              # log-weight per AP not heard within R (runtime option)
     unheard_margin_m: float = 1.0             # ... counted only closer than R - this
     heard_penalty: float = 0.0                # log-weight per AP heard but farther than R + margin
 
@@ -413,16 +413,13 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
     )
     kw.update(filter_extras(world, cfg))
     filt: ParticleFilter | FastSLAM
-    pf_cls: Any = ParticleFilter
-    fs_cls: Any = FastSLAM
-    if cfg.unheard_penalty > 0:          # the "not heard" evidence (experiments/unheard.py)
-        pf_cls, fs_cls = unheard_filter(ParticleFilter), unheard_filter(FastSLAM)
+    if cfg.unheard_penalty > 0 or cfg.heard_penalty > 0:   # the runtime's sensing-range evidence
         kw.update(unheard_penalty=cfg.unheard_penalty, unheard_margin_m=cfg.unheard_margin_m,
                   heard_penalty=cfg.heard_penalty)
     if cfg.algo == "fastslam":
-        filt = fs_cls(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
+        filt = FastSLAM(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
     else:
-        filt = pf_cls(world.ap_true, **kw)
+        filt = ParticleFilter(world.ap_true, **kw)
     est = np.empty_like(tw.path)
     for t in range(tw.path.shape[0]):
         if t > 0:

@@ -189,6 +189,13 @@ PARAMETERS_DOC = """
         map and no initial position, else 0).
     temper_ess : the tempered ESS target, a fraction of the ESS before the
         scan (default 0.5).
+    unheard_penalty, heard_penalty : the sensing-range evidence (default 0: off):
+        log-weight lost per AP not heard although the particle is closer than
+        ``sensing_range - unheard_margin_m``, and per AP heard although it is
+        farther than ``sensing_range + unheard_margin_m`` (a 1 m linear ramp;
+        see ``_sensing_range_evidence``). For a device that hears every AP
+        within R, as the simulated one does; a phone's silence is weaker.
+    unheard_margin_m : the margin above, m (default 1).
     kidnap_detection : re-scatter ``kidnap_fraction`` of the particles when the
         scans stop fitting the estimate (default False; see ``_base``'s
         "Kidnapped device").
@@ -229,6 +236,7 @@ class FilterBase:
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
         floor_map: FloorMap | None = None, wall_penalty: float = 3.0,
         temper_scans: int | None = None, temper_ess: float = 0.5,
+        unheard_penalty: float = 0.0, heard_penalty: float = 0.0, unheard_margin_m: float = 1.0,
         kidnap_detection: bool = False, kidnap_threshold: float = DEFAULT_KIDNAP_THRESHOLD,
         kidnap_fraction: float = DEFAULT_KIDNAP_FRACTION,
     ) -> None:
@@ -274,6 +282,12 @@ class FilterBase:
         self.temper_scans = (0 if temper_scans is None
                              else _checks.non_negative_int("temper_scans", temper_scans))
         self.temper_ess = _checks.fraction("temper_ess", temper_ess)
+        for name, v in (("unheard_penalty", unheard_penalty), ("heard_penalty", heard_penalty),
+                        ("unheard_margin_m", unheard_margin_m)):
+            _checks.non_negative_float(name, v)
+        self.unheard_penalty = float(unheard_penalty)
+        self.heard_penalty = float(heard_penalty)
+        self.unheard_margin_m = float(unheard_margin_m)
         self.temper_beta = 1.0
         self._temper_left = 0
         self.kidnap_detection = _checks.boolean("kidnap_detection", kidnap_detection)
@@ -604,7 +618,17 @@ class FilterBase:
         self.rejected_readings += int(np.count_nonzero(heard & ~valid))
         idx = np.flatnonzero(valid)
         self.n_used = int(idx.size)
+        penalised = self._sensing_range_evidence(heard, valid)
         if idx.size == 0:
+            if penalised:                              # nothing ranged, but the silence weighs
+                before = -math.log(float(self.w.max()))
+                top = float(self.logw.max())
+                self.ess = normalise(self.logw, self.w)
+                self._add_evidence(before, top)
+                if self.ess == 0.0:
+                    self._recover()
+                elif self.ess < self.resample_threshold * self.n_particles:
+                    self._resample()
             return 0
         if self.db is not None:
             self._measure_db(idx, r[idx])
@@ -627,6 +651,36 @@ class FilterBase:
         elif self.ess < self.resample_threshold * self.n_particles:
             self._resample()
         return self.n_used
+
+    def _sensing_range_evidence(self, heard: NDArray[np.bool_], valid: NDArray[np.bool_]) -> bool:
+        """``logw -=`` the sensing-range evidence (``unheard_penalty``, ``heard_penalty``); True if any.
+
+        Per AP not heard: ``unheard_penalty * clip(R - margin - d, 0, 1)`` (nothing beyond
+        ``R - margin``, the full penalty closer than ``R - margin - 1 m``, linear between);
+        per AP heard: ``heard_penalty * clip(d - R - margin, 0, 1)``. ``d`` is the particle's
+        distance to the AP (FastSLAM: its prior position), ``R`` ``sensing_range``. The
+        motion-noise rows are the scratch (free outside predict).
+        """
+        terms = []
+        if self.unheard_penalty > 0:
+            terms += [(int(j), 1.0, self.unheard_penalty) for j in np.flatnonzero(~heard)]
+        if self.heard_penalty > 0:
+            terms += [(int(j), -1.0, self.heard_penalty) for j in np.flatnonzero(valid)]
+        d, t = self._noise[0], self._noise[1]
+        for j, sign, pen in terms:
+            d.fill(0.0)
+            for a in range(self.dim):
+                np.subtract(self._pos[a], self.aps[j, a], out=t)
+                np.square(t, out=t)
+                d += t
+            np.sqrt(d, out=d)
+            np.subtract(d, self.sensing_range, out=d)
+            d *= -sign
+            d -= self.unheard_margin_m
+            np.clip(d, 0.0, 1.0, out=d)
+            d *= pen
+            self.logw -= d
+        return bool(terms)
 
     def estimate(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Weighted mean ``(dim,)`` and covariance ``(dim, dim)`` of the position.

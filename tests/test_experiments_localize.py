@@ -17,7 +17,6 @@ from deeplocnet.experiments.localize import (
     run_trial,
 )
 from deeplocnet.experiments.localize_models import ratio_rule_classifier
-from deeplocnet.experiments.unheard import unheard_filter
 from deeplocnet.runtime import ParticleFilter
 from deeplocnet.runtime.floormap import FloorMap
 
@@ -178,7 +177,7 @@ def test_hard_walls_no_particle_ends_inside_a_wall(office: tuple[str, str]) -> N
 def test_unheard_evidence_against_a_closed_form() -> None:
     """An all-NaN scan: each particle loses penalty x ramp(R - margin - d) per AP, nothing else."""
     aps = np.array([[0.0, 0.0], [30.0, 0.0]])
-    PF = unheard_filter(ParticleFilter)
+    PF = ParticleFilter
     pf = PF(aps, n_particles=4, sensing_range=15.0, unheard_penalty=2.0, unheard_margin_m=1.0,
             bounds=[[-50.0, -50.0], [50.0, 50.0]], seed=0, resample_threshold=1e-9)
     xy = np.array([[3.0, 0.0], [13.5, 0.0], [15.0, 0.0], [27.0, 0.0]])
