@@ -94,11 +94,11 @@ def run(args: argparse.Namespace) -> int:
         stem, _ = os.path.splitext(args.out)
         phone = run_phone_demo(seed=args.seed, plot=f"{stem}_phone.png")
         phone.pop("_tracks")
-        if phone["plot"] and phone["plot"].endswith(".png"):
-            phone["plot"] = os.path.abspath(phone["plot"])
     wall = time.perf_counter() - t0
     if args.json:
         plot = os.path.abspath(png) if png.endswith(".png") else png
+        if phone is not None and str(phone["plot"]).endswith(".png"):
+            phone["plot"] = os.path.abspath(phone["plot"])
         print(dumps({"cells": summary, "classifier": clf_text, "trials": args.trials,
                      "particles": args.particles, "seed": args.seed, "plot": plot,
                      "seconds": round(wall, 1), "office_seconds": round(office_s, 1), "missing": missing,
