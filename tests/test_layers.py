@@ -32,7 +32,7 @@ ALLOWED: dict[str, set[str]] = {
 }
 # the leaf helpers every folder but the runtime may use: deeplocnet/NAME.py -> the third-party
 # modules it may import (lazily) besides the standard library
-LEAVES: dict[str, set[str]] = {"cli_support": set(), "progress": {"tqdm"}, "output": set()}
+LEAVES: dict[str, set[str]] = {"cli_support": set(), "progress": {"tqdm"}, "output": set(), "partials": set()}
 for name in ORDER[1:]:
     ALLOWED[name] |= set(LEAVES)
 RUNTIME_THIRD_PARTY = {"numpy"}
