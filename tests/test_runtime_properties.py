@@ -23,7 +23,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from deeplocnet.runtime import FastSLAM, ParticleFilter
+from deeplocnet.runtime import FastSLAM, ParticleFilter, RangingModel
 
 EXAMPLES = int(os.environ.get("DEEPLOCNET_HYPOTHESIS_EXAMPLES", "25"))
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
@@ -137,7 +137,7 @@ def reading(draw: Any, m: int) -> tuple[Any, bool]:
 @st.composite
 def operations(draw: Any, m: int, dim: int) -> list[tuple[str, Any, bool]]:
     ops = []
-    for _ in range(draw(st.integers(1, 8))):
+    for _ in range(draw(st.integers(1, 14))):     # up to 14: past the kidnap test's 10-scan warm-up
         op = draw(st.sampled_from(["update", "update", "predict", "step", "odometry", "reset"]))
         if op == "update":
             r, ok = reading(draw, m)
@@ -181,14 +181,22 @@ def apply(f: ParticleFilter, op: str, arg: Any, aps: np.ndarray) -> Any:
     return lambda: f.reset(initial_position=start)
 
 
-@SETTINGS
-@given(data=st.data(), aps=ap_layouts(), n=st.sampled_from([1, 2, 30]), fastslam=st.booleans(),
-       db=st.booleans())
+@pytest.mark.parametrize("fastslam", [False, True])
+@pytest.mark.parametrize("db", [False, True])
+@pytest.mark.parametrize("kidnap", [False, True])
+@pytest.mark.parametrize("per_ap", [False, True], ids=["shared_ranging", "per_ap_ranging"])
+@settings(SETTINGS, max_examples=max(1, EXAMPLES // 3))
+@given(data=st.data(), aps=ap_layouts(), n=st.sampled_from([1, 2, 30]))
 def test_inputs_named_error_or_documented_skip(data: Any, aps: np.ndarray, n: int, fastslam: bool,
-                                               db: bool) -> None:
+                                               db: bool, kidnap: bool, per_ap: bool) -> None:
+    """The filter's flags by parametrize (every combination runs: hypothesis' draws from a
+    few dozen examples left per-AP ranging with kidnap detection untried, where a broadcast
+    bug was), the inputs by hypothesis."""
     m, dim = aps.shape
     cls = FastSLAM if fastslam else ParticleFilter
-    f = cls(aps, n_particles=n, seed=0, likelihood="db" if db else "range")
+    ranging = RangingModel(tx_power_dbm=np.linspace(-3.0, 3.0, m)) if per_ap else None
+    f = cls(aps, n_particles=n, seed=0, likelihood="db" if db else "range", ranging=ranging,
+            kidnap_detection=kidnap)
     check_estimate(f)
     for op, arg, ok in data.draw(operations(m, dim)):
         call = apply(f, op, arg, aps)
