@@ -216,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
                      "sc_per_ap": "sc_per_ap/table2.md", "heldout": "heldout/heldout.md",
                      "heldout_realistic": "heldout_realistic/heldout.md",
                      "heldout_presets": "heldout_presets/heldout.md",
-                     "real_trial": "real_trial/real_trial.md"}
+                     "real_trial": "real_trial/real_trial.md", "phones": "phones/phones.md"}
             blocks = {}
             for key, rel in names.items():
                 if not os.path.isfile(os.path.join(args.out, rel)):

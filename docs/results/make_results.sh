@@ -37,6 +37,9 @@ deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/tria
     --json > "$OUT/replay_trial1_fs_sc.json"
 # real trial 1 with the real-data defaults, without and with the floor map (issue 13), 10 seeds
 python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" --out "$OUT/real_trial"
+# phone traces of the two ILC 2020 floors, 5 folds, known and unknown start (issue 14; ~10 min)
+I=../shared/data/ilc2020/site1
+python -m deeplocnet.experiments.trace_table --floor "$I/F1" --floor "$I/F2" --folds 5 --seed 0 --out "$OUT/phones"
 # the demo, as a user runs it
 start=$(date +%s.%N)
 deeplocnet demo --model "$M" --out "$OUT/demo.png" > "$OUT/demo.txt" 2>/dev/null || echo "demo exit status $?" >> "$OUT/demo.txt"
