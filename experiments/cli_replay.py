@@ -211,7 +211,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         out["plot"] = _plot(args, trial, res, fm, reg)
     if args.json:
-        print(dumps(out))      # inf (a 1e308 in a file, say) as null, never 'Infinity'
+        print(dumps(out, schema="deeplocnet-replay/1"))   # inf (a 1e308 in a file) as null, never Infinity
         return 0
     print(f"{trial.rssi.shape[0]} rows, {int(res.used_rows.sum())} with fresh readings; preset {cfg.preset}; "
           f"classifier: {clf_text}; robot height {res.extra['height_m']:g} m")

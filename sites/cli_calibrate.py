@@ -13,13 +13,13 @@ readings and traces used, the in-sample median absolute residual, seconds.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from deeplocnet.output import dumps
 from deeplocnet.runtime.apmap import QUALITY_FLAGS
 from deeplocnet.sites.apmap_calibration import LOSSES, CalibrationConfig, calibrate_floor
 
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         "config": amap.meta.get("config"),
     }
     if args.json:
-        print(json.dumps(res))
+        print(dumps(res, schema="deeplocnet-calibrate/1"))
     else:
         print(f"{out_path}: {amap.n_aps} BSSIDs, {counts.get('ok', 0)} ok "
               f"({', '.join(f'{k} {v}' for k, v in counts.items() if k != 'ok')}); "
