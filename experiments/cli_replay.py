@@ -35,6 +35,7 @@ from deeplocnet.experiments.trajectory_io import write_trajectory
 from deeplocnet.output import dumps
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
+from deeplocnet.runtime.db_likelihood import LIKELIHOODS
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.sites.floorplans import floor_map_from_ros
 from deeplocnet.sites.registration import Registration
@@ -78,7 +79,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="heading random walk, deg per sqrt(m) (default 1, 3 with --map)")
     parser.add_argument("--measurement-std", type=float, default=None,
                         help=f"range likelihood std, m (likelihood range; default {d.measurement_std_m:g})")
-    parser.add_argument("--likelihood", choices=("db", "range"), default=None,
+    parser.add_argument("--likelihood", choices=LIKELIHOODS, default=None,
                         help="RSSI likelihood: db (real preset) or range (paper)")
     parser.add_argument("--db-std", type=float, default=None,
                         help=f"dB residual std (default {d.db_std_db:g})")

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import TRANSFORMS, ExportModel, load_source
 from deeplocnet.progress import bar
-from deeplocnet.runtime.classifier import P_STEPS  # the format's uint16 scale: one definition
+from deeplocnet.runtime.classifier import P_STEPS, SCHEMA  # the format's uint16 scale and schema: one definition
 
 DE_MAX_M = 60.0
 DR_MAX_M = 1000.0
@@ -434,7 +434,7 @@ def _measure(
 def lut_arrays(g: Grid, source_meta: dict[str, Any], tolerance: float) -> dict[str, Any]:
     """The arrays of ``lut.npz`` for a measured grid."""
     meta = {
-        "schema": 1,
+        "schema": SCHEMA,
         "kind": "lut",
         "quantity": "p_LOS",
         "axis_transform": g.axis_transform,
