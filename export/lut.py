@@ -38,7 +38,9 @@ from numpy.typing import ArrayLike, NDArray
 from deeplocnet.export._io import atomic_path, jsonable
 from deeplocnet.export.source import TRANSFORMS, ExportModel, load_source
 from deeplocnet.progress import bar
-from deeplocnet.runtime.classifier import P_STEPS, SCHEMA  # the format's uint16 scale and schema: one definition
+
+# the format's uint16 scale and schema number, defined once in the runtime
+from deeplocnet.runtime.classifier import P_STEPS, SCHEMA
 
 DE_MAX_M = 60.0
 DR_MAX_M = 1000.0
