@@ -493,18 +493,10 @@ class FilterBase:
         scaled by its scale; with a ``floor_map`` blocked steps are penalised.
         """
         step = _checks.vector("delta", delta, self.dim)
-        std = (self.motion_std if motion_std is None
-               else _checks.per_item("motion_std", motion_std, self.dim, _checks.MAX_STD_M))
+        std = self._motion_std(motion_std)                  # validated before any state changes
         if step[0] != 0.0 or step[1] != 0.0:
             self.heading_reference = math.atan2(step[1], step[0])
-        if self._pose is None and self.floor_map is None:   # the paper's filter, as it always was
-            self.rng.standard_normal(out=self._noise)
-            self._noise *= std[:, None]
-            self._noise += step[:, None]
-            self._pos += self._noise
-            self._clip()
-            return
-        self._move(step, std)
+        self._apply_step(step, std)
 
     def predict_odometry(self, forward: float, left: float, dtheta: float,
                          motion_std: ArrayLike | None = None) -> None:
@@ -522,7 +514,7 @@ class FilterBase:
         c, s = math.cos(psi), math.sin(psi)
         step = np.zeros(self.dim)
         step[0], step[1] = f * c - lft * s, f * s + lft * c
-        self._predict_map_frame(step, motion_std)
+        self._apply_step(step, self._motion_std(motion_std))
         self.heading_reference = wrap(self.heading_reference + dth)
 
     def predict_step(self, length: float, heading: float, motion_std: ArrayLike | None = None) -> None:
@@ -532,12 +524,16 @@ class FilterBase:
         h = _checks.finite_float("heading", heading)
         step = np.zeros(self.dim)
         step[0], step[1] = n * math.cos(h), n * math.sin(h)
-        self._predict_map_frame(step, motion_std)
+        self._apply_step(step, self._motion_std(motion_std))
         self.heading_reference = wrap(h)
 
-    def _predict_map_frame(self, step: NDArray[np.float64], motion_std: ArrayLike | None) -> None:
-        std = (self.motion_std if motion_std is None
-               else _checks.per_item("motion_std", motion_std, self.dim, _checks.MAX_STD_M))
+    def _motion_std(self, motion_std: ArrayLike | None) -> NDArray[np.float64]:
+        if motion_std is None:
+            return self.motion_std
+        return _checks.per_item("motion_std", motion_std, self.dim, _checks.MAX_STD_M)
+
+    def _apply_step(self, step: NDArray[np.float64], std: NDArray[np.float64]) -> None:
+        """Move by the map-frame ``step`` with noise ``std``: the paper's filter without pose and map."""
         if self._pose is None and self.floor_map is None:
             self.rng.standard_normal(out=self._noise)
             self._noise *= std[:, None]
