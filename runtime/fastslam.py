@@ -147,6 +147,25 @@ class FastSLAM(FilterBase):
         for a in range(self.dim):
             self._cov[self._pk[a][a]] = (self._initial_std**2)[:, None]
 
+    def _clip_and_store(self, idx: NDArray[np.intp], mu: NDArray[np.float32], cov: NDArray[np.float32],
+                        tmp: NDArray[np.float32]) -> None:
+        """Keep |P_ab| <= sqrt(P_aa P_bb) (Cauchy-Schwarz, which a covariance obeys: float32
+        cancellation in the downdate, with a prior variance many orders above sigma^2, can
+        otherwise leave P indefinite and the next updates amplify it without bound), then write
+        the heard APs' means and packed covariances back into the state."""
+        d, pk = self.dim, self._pk
+        for a in range(d):
+            for b in range(a + 1, d):
+                np.multiply(cov[pk[a][a]], cov[pk[b][b]], out=tmp)
+                np.sqrt(tmp, out=tmp)
+                np.minimum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
+                np.negative(tmp, out=tmp)
+                np.maximum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
+        for a in range(d):
+            self._mu[a][idx] = mu[a]
+        for c in range(len(self._cov)):
+            self._cov[c][idx] = cov[c]
+
     def _measure(self, idx: NDArray[np.intp], dr: NDArray[np.float32]) -> None:
         rows, k = self._mu_w.shape[1], idx.size
         if k <= rows:
@@ -233,20 +252,7 @@ class FastSLAM(FilterBase):
                 tmp *= s
                 cov[pk[a][b]] -= tmp
             np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
-        # keep |P_ab| <= sqrt(P_aa P_bb) (Cauchy-Schwarz, which a covariance obeys): float32
-        # cancellation in the downdate, with a prior variance many orders above sigma^2, can
-        # otherwise leave P indefinite and the next updates amplify it without bound
-        for a in range(d):
-            for b in range(a + 1, d):
-                np.multiply(cov[pk[a][a]], cov[pk[b][b]], out=tmp)
-                np.sqrt(tmp, out=tmp)
-                np.minimum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
-                np.negative(tmp, out=tmp)
-                np.maximum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
-        for a in range(d):
-            self._mu[a][idx] = mu[a]
-        for c in range(n_packed):
-            self._cov[c][idx] = cov[c]
+        self._clip_and_store(idx, mu, cov, tmp)
 
     def _measure_db(self, idx: NDArray[np.intp], r: NDArray[np.float64]) -> None:
         """The dB likelihood with the EKF in dB: h = ref - 10 n log10 max(|m - x|, d_min),
@@ -334,17 +340,7 @@ class FastSLAM(FilterBase):
                 tmp *= inv_sr
                 cov[pk[a][b]] -= tmp
             np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
-        for a in range(d):                                  # Cauchy-Schwarz, as in _measure
-            for b in range(a + 1, d):
-                np.multiply(cov[pk[a][a]], cov[pk[b][b]], out=tmp)
-                np.sqrt(tmp, out=tmp)
-                np.minimum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
-                np.negative(tmp, out=tmp)
-                np.maximum(cov[pk[a][b]], tmp, out=cov[pk[a][b]])
-        for a in range(d):
-            self._mu[a][idx] = mu[a]
-        for c in range(n_packed):
-            self._cov[c][idx] = cov[c]
+        self._clip_and_store(idx, mu, cov, tmp)
 
     def _gather(self, idx: NDArray[np.intp]) -> None:
         super()._gather(idx)
