@@ -63,6 +63,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.cli_support import guarded
+from deeplocnet.progress import bar as progress_bar
 from deeplocnet.runtime.apmap import APMap, normalise_bssid
 
 LOSSES = ("huber", "cauchy", "ls")
@@ -485,12 +486,14 @@ def calibrate_floor(floor_dir: str | Path, trace_ids: Iterable[str] | None = Non
     paths = trace_paths(floor_dir, trace_ids)
     if not paths:
         raise ValueError(f"{floor_dir}: no traces found (expected path_data_files/*.txt or *.txt.gz)")
-    it: Iterable[Path] = paths
-    if progress:
-        from tqdm import tqdm
-
-        it = tqdm(paths, desc="read traces", file=sys.stderr, leave=False)
-    traces = [load_trace(p) for p in it]
+    pb = progress_bar(len(paths), desc="read traces", unit="trace") if progress else None
+    traces = []
+    for p in paths:
+        traces.append(load_trace(p))
+        if pb is not None:
+            pb.update()
+    if pb is not None:
+        pb.close()
     cfg = config or CalibrationConfig()
     rd = survey_readings(traces, fresh_only=cfg.fresh_only, trace_ids=[_trace_id(p) for p in paths])
     return fit_apmap(rd, cfg, floor=floor_id(floor_dir))

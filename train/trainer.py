@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.progress import bar as progress_bar
 from deeplocnet.sim.dataset import LabelledPairs
 from deeplocnet.train.checkpoint import make_checkpoint
 from deeplocnet.train.metrics import classification_metrics, expected_calibration_error
@@ -235,7 +236,6 @@ def _fit(net: Any, train: _Part, val: _Part, gen: Any, *, arch: str, epochs: int
          learning_rate: float, patience: int, progress: bool) -> _Fit:
     """Adam on the weighted cross-entropy; early stopping on the validation loss (best state kept)."""
     import torch
-    from tqdm import tqdm
 
     opt = torch.optim.Adam(net.parameters(), lr=learning_rate)
     per_pair = torch.nn.CrossEntropyLoss(reduction="none")
@@ -257,19 +257,22 @@ def _fit(net: Any, train: _Part, val: _Part, gen: Any, *, arch: str, epochs: int
     steps = (n_tr + batch_size - 1) // batch_size
     for epoch in range(1, epochs + 1):
         order = torch.randperm(n_tr, generator=gen)
-        bar = tqdm(range(steps), desc=f"{arch} epoch {epoch}/{epochs}", file=sys.stderr,
-                   disable=not progress, leave=False, mininterval=1.0)
+        # deeplocnet.progress: on stderr only when it is a terminal, off with --quiet
+        pb = progress_bar(steps, desc=f"{arch} epoch {epoch}/{epochs}", mininterval=1.0) if progress else None
         total = 0.0
-        for k in bar:
+        for k in range(steps):
             idx = order[k * batch_size:(k + 1) * batch_size]
             opt.zero_grad(set_to_none=True)
             loss = loss_fn(net(train.x[idx]), train.y[idx], train.w[idx])
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
-            if k % 50 == 0:
-                bar.set_postfix(loss=f"{float(loss.detach()):.4f}")
-        bar.close()
+            if pb is not None:
+                pb.update()
+                if k % 50 == 0:
+                    pb.set_postfix_str(f"loss={float(loss.detach()):.4f}")
+        if pb is not None:
+            pb.close()
         v_loss, _ = val_loss_and_logits()
         history.append({"epoch": epoch, "train_loss": total / n_tr, "val_loss": v_loss})
         if progress:
