@@ -28,6 +28,7 @@ from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register
 from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, replay
+from deeplocnet.output import md_table
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sites.floorplans import floor_map_from_ros
 from deeplocnet.sites.robot_trial import Trial, load_trial
@@ -104,20 +105,20 @@ def _markdown(t: dict[str, Any]) -> str:
     def cell(d: dict[str, float], key: str) -> str:
         return f"{d[key + '_mean']:.2f} +- {d[key + '_std']:.2f}"
 
+    rows = []
+    for r in t["rows"]:
+        m = r["real_map"]
+        rows.append([f"{'FS' if r['algo'] == 'fastslam' else 'PF'}-{r['mode'].upper()}",
+                     f"{r['odometry_sim2']:.2f} / {r['odometry_se2']:.2f}", cell(r["paper"], "online_sim2"),
+                     cell(r["real"], "online_sim2"), cell(m, "online_sim2"), cell(m, "online_se2"),
+                     cell(m, "smoothed_sim2"), cell(m, "smoothed_se2")])
+    table = md_table(["cell", "odometry Sim(2) / SE(2)", "paper preset, online Sim(2)",
+                      "real, no map, online Sim(2)", "real + map, online Sim(2)", "online SE(2)",
+                      "smoothed Sim(2)", "smoothed SE(2)"], rows)
     lines = [f"Real trial, ATE in m, mean +- std over seeds 0-{t['seeds'] - 1}; "
              f"classifier {t['classifier']}.",
              "Online = the filter's estimate at each row; smoothed = the final particles' histories "
-             "(offline). Ground truth only scores.", "",
-             "| cell | odometry Sim(2) / SE(2) | paper preset, online Sim(2) | real, no map, online Sim(2) "
-             "| real + map, online Sim(2) | online SE(2) | smoothed Sim(2) | smoothed SE(2) |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in t["rows"]:
-        name = f"{'FS' if r['algo'] == 'fastslam' else 'PF'}-{r['mode'].upper()}"
-        m = r["real_map"]
-        lines.append(f"| {name} | {r['odometry_sim2']:.2f} / {r['odometry_se2']:.2f} "
-                     f"| {cell(r['paper'], 'online_sim2')} | {cell(r['real'], 'online_sim2')} "
-                     f"| {cell(m, 'online_sim2')} | {cell(m, 'online_se2')} | {cell(m, 'smoothed_sim2')} "
-                     f"| {cell(m, 'smoothed_se2')} |")
+             "(offline). Ground truth only scores.", "", table]
     lines += ["", "Registrations found (AP plan -> map, per mode): "
               + "; ".join(f"{k}: {v['rotation_deg']:.1f} deg, offset {v['offset_m']} m"
                           for k, v in t["registrations"].items()), ""]

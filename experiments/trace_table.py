@@ -20,6 +20,7 @@ from typing import Any
 
 from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.traces import STARTS, TraceEvalConfig, evaluate_traces
+from deeplocnet.output import md_table
 
 __all__ = ["markdown"]
 
@@ -27,17 +28,16 @@ COLUMNS = ("pdr", "wknn", "apmodel", "pf", "fastslam")
 
 
 def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
-    lines = ["Waypoint error in m, mean / median over every waypoint after the first, K folds by trace "
-             "(calibrated on the other folds). pf / fastslam: PDR steps + floor map + calibrated AP map.", "",
-             "| floor | start | traces | waypoints | " + " | ".join(COLUMNS) + " | best filter / WKNN |",
-             "|---|---|---|---|" + "---|" * (len(COLUMNS) + 1)]
+    rows = []
     for (floor, start), r in runs.items():
         m = r["methods"]
         cells = [f"{m[c]['mean_m']:.2f} / {m[c]['median_m']:.2f}" if c in m else "-" for c in COLUMNS]
         best = min(m[c]["mean_m"] for c in ("pf", "fastslam") if c in m)
-        lines.append(f"| {floor} | {start} | {r['traces']} | {r['waypoints']} | " + " | ".join(cells)
-                     + f" | {best / m['wknn']['mean_m']:.2f} |")
-    return "\n".join(lines) + "\n"
+        rows.append([floor, start, r["traces"], r["waypoints"], *cells, f"{best / m['wknn']['mean_m']:.2f}"])
+    table = md_table(["floor", "start", "traces", "waypoints", *COLUMNS, "best filter / WKNN"], rows)
+    return ("Waypoint error in m, mean / median over every waypoint after the first, K folds by trace "
+            "(calibrated on the other folds). pf / fastslam: PDR steps + floor map + calibrated AP map.\n\n"
+            + table + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:
