@@ -31,6 +31,7 @@ from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summar
 from deeplocnet.experiments.localize import LocalizeConfig
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.replay import ReplayConfig, replay
+from deeplocnet.output import md_table
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sites.robot_trial import load_trial
@@ -88,14 +89,13 @@ def replay_figure(t: dict[str, Any], path: str) -> str:
 
 def replay_markdown(t: dict[str, Any]) -> str:
     o = t["odometry_ate_m"]
-    lines = [f"Odometry alone: ATE {o['sim2']:.2f} m (Sim(2)), {o['se2']:.2f} m (SE(2)). "
-             f"Mean +- std over {t['seeds']} seeds; classifier: {t['classifier']}.", "",
-             "| ranging P_tx | cell | ATE Sim(2) (m) | ATE SE(2) (m) |", "|---|---|---|---|"]
-    for r in t["rows"]:
-        name = f"{'FS' if r['algo'] == 'fastslam' else 'PF'}-{r['mode'].upper()}"
-        lines.append(f"| {r['tx_power_dbm']:.0f} dBm | {name} | {r['ate_sim2_mean']:.2f} +- "
-                     f"{r['ate_sim2_std']:.2f} | {r['ate_se2_mean']:.2f} +- {r['ate_se2_std']:.2f} |")
-    return "\n".join(lines)
+    rows = [[f"{r['tx_power_dbm']:.0f} dBm",
+             f"{'FS' if r['algo'] == 'fastslam' else 'PF'}-{r['mode'].upper()}",
+             f"{r['ate_sim2_mean']:.2f} +- {r['ate_sim2_std']:.2f}",
+             f"{r['ate_se2_mean']:.2f} +- {r['ate_se2_std']:.2f}"] for r in t["rows"]]
+    return (f"Odometry alone: ATE {o['sim2']:.2f} m (Sim(2)), {o['se2']:.2f} m (SE(2)). "
+            f"Mean +- std over {t['seeds']} seeds; classifier: {t['classifier']}.\n\n"
+            + md_table(["ranging P_tx", "cell", "ATE Sim(2) (m)", "ATE SE(2) (m)"], rows))
 
 
 def sz_study(layout: str, ini: str, *, trials: int, model: str | None, seed: int) -> dict[str, Any]:
@@ -110,12 +110,9 @@ def sz_study(layout: str, ini: str, *, trials: int, model: str | None, seed: int
 
 def sz_markdown(s: dict[str, Any], trials: int) -> str:
     cols = list(next(iter(s.values())))
-    lines = ["| measurement noise reading | " + " | ".join(c.split(" ", 1)[1] for c in cols) + " |",
-             "|---|" + "---|" * len(cols)]
-    for label, row in s.items():
-        lines.append(f"| {label} | " + " | ".join(f"{row[c]:.2f}" for c in cols) + " |")
-    lines.append(f"\nMean RMSE (m), 2D Office, {trials} paired trials, paper preset otherwise.")
-    return "\n".join(lines)
+    table = md_table(["measurement noise reading", *(c.split(" ", 1)[1] for c in cols)],
+                     [[label, *(f"{row[c]:.2f}" for c in cols)] for label, row in s.items()])
+    return table + f"\n\nMean RMSE (m), 2D Office, {trials} paired trials, paper preset otherwise."
 
 
 def paired_difference(x: Any, y: Any, rng: np.random.Generator, n_boot: int = 10000) -> dict[str, Any]:
@@ -156,13 +153,11 @@ def paired(cells: dict[str, dict[str, Any]], a: str, b: str, *, seed: int = 0,
 
 def paired_markdown(rows: list[dict[str, Any]]) -> str:
     a, b = rows[0]["a"].upper(), rows[0]["b"].upper()
-    lines = [f"| cell | {a} mean | {b} mean | {a} - {b} (95 % CI) | trials where {a} < {b} |",
-             "|---|---|---|---|---|"]
-    for r in rows:
-        lo, hi = r["ci95"]
-        lines.append(f"| {r['cell']} | {r['mean_a']:.2f} | {r['mean_b']:.2f} | {r['mean_diff']:+.2f} "
-                     f"({lo:+.2f}, {hi:+.2f}) | {100 * r['a_better_share']:.0f} % of {r['n']} |")
-    return "\n".join(lines)
+    body = [[r["cell"], f"{r['mean_a']:.2f}", f"{r['mean_b']:.2f}",
+             f"{r['mean_diff']:+.2f} ({r['ci95'][0]:+.2f}, {r['ci95'][1]:+.2f})",
+             f"{100 * r['a_better_share']:.0f} % of {r['n']}"] for r in rows]
+    return md_table(["cell", f"{a} mean", f"{b} mean", f"{a} - {b} (95 % CI)",
+                     f"trials where {a} < {b}"], body)
 
 
 def splice(doc: str, blocks: dict[str, str]) -> str:

@@ -31,6 +31,7 @@ from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.extra import paired_difference
 from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.experiments.localize import PRESETS, LocalizeConfig
+from deeplocnet.output import md_table
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sim.layout import shared_layouts
 
@@ -85,8 +86,10 @@ def heldout_table(
 def markdown(table: dict[str, Any], recipes: list[str], seed: int = 0) -> str:
     a, others = recipes[0], recipes[1:]
     rng = np.random.default_rng(seed)
-    head = " | ".join(f"{r} mean | {r} - {a} (95 % CI)" for r in others)
-    lines = [f"| layout | cell | {a} mean | {head} |", "|---|---|---:|" + "---:|---|" * len(others)]
+    header = ["layout", "cell", f"{a} mean"]
+    for r in others:
+        header += [f"{r} mean", f"{r} - {a} (95 % CI)"]
+    rows = []
     for name, by_recipe in table.items():
         for cell, s in by_recipe[a].items():
             row = [name, cell, f"{s['rmse_m']['mean']:.2f}"]
@@ -95,8 +98,8 @@ def markdown(table: dict[str, Any], recipes: list[str], seed: int = 0) -> str:
                 d = paired_difference(other, s["rmse_m"]["per_trial"], rng)
                 lo, hi = d["ci95"]
                 row += [f"{d['mean_a']:.2f}", f"{d['mean_diff']:+.2f} ({lo:+.2f}, {hi:+.2f})"]
-            lines.append("| " + " | ".join(row) + " |")
-    return "\n".join(lines)
+            rows.append(row)
+    return md_table(header, rows, align="llr" + "rl" * len(others))
 
 
 def main(argv: list[str] | None = None) -> int:
