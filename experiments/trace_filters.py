@@ -21,7 +21,8 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   estimate (weighted mean) is recorded after every event.
 * Known start: the particles start at the first waypoint (``START_STD_M``
   spread) and events before its time are skipped. Unknown start: around the
-  first scan's apmodel fix (``UNKNOWN_START_STD_M``; given by the caller), or
+  first scan's fix (WKNN's when the survey has fingerprints, else the apmodel's;
+  ``UNKNOWN_START_STD_M``; given by the caller), or
   uniform over the walkable cells without one; every event used.
 
 The constants were chosen on site1/F1 only (folds 0 and 1 of 5, seed 0,
@@ -53,7 +54,7 @@ ALGOS = ("pf", "fastslam")
 MIN_DB_STD = 4.0        # dB: the fit's robust std of a well-sampled AP is 3-5 dB
 DB_STD_SCALE = 6.0      # inflation for correlated errors within a scan (measured: see the docstring)
 MAX_APS_PER_SCAN = 30   # the strongest mapped readings of a scan that an update uses
-UNKNOWN_START_STD_M = 8.0   # m: spread around the first scan's apmodel fix (its typical error)
+UNKNOWN_START_STD_M = 8.0   # m: spread around the first scan's fix (about its typical error)
 DB_DOF = 4.0            # Student-t: NLOS readings 15 dB low must not kill a particle
 START_STD_M = 1.0       # m: the tapped first waypoint is a metre or so off
 MOTION_STD_M = 0.15     # m per step, per axis

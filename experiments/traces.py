@@ -241,7 +241,7 @@ def build_survey(traces: Sequence[Any], ids: Sequence[str], cfg: TraceEvalConfig
         amap = fit_apmap(survey_readings(traces, fresh_only=cfg.calibration.fresh_only, trace_ids=list(ids)),
                          cfg.calibration, floor=floor)
     cal_s = time.perf_counter() - t0
-    need_wknn = "wknn" in cfg.methods
+    need_wknn = "wknn" in cfg.methods or cfg.start == "unknown"   # the unknown start uses its fix
     wk = (WKNN.from_traces(traces, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
           if need_wknn and len(traces) else None)
     usable = amap.select(amap.usable)
@@ -306,8 +306,8 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
 
 
 def start_position(trace: Any, start: str, survey: Survey) -> NDArray[np.float64] | None:
-    """Known: the first waypoint. Unknown: the first scan's apmodel fix on the survey's map
-    (what an app without a start has: the calibrated map and one scan), None without one."""
+    """Known: the first waypoint. Unknown: the first scan's fix (what an app without a start
+    has: one scan and the survey), None without one; see :func:`first_fix`."""
     if start == "known":
         return np.asarray(trace.waypoints[0, 1:], dtype=np.float64).copy()
     fix = first_fix(trace, survey)
@@ -315,7 +315,18 @@ def start_position(trace: Any, start: str, survey: Survey) -> NDArray[np.float64
 
 
 def first_fix(trace: Any, survey: Survey) -> tuple[float, NDArray[np.float64]] | None:
-    """``(t, xy)`` of the first scan the apmodel can place (>= 3 mapped fresh readings), or None."""
+    """``(t, xy)`` of the first scan that can be placed (>= 3 fresh readings), or None.
+
+    By WKNN on the survey's fingerprints when the survey has them, else by the apmodel on the
+    AP map: per scan WKNN is the closer of the two on both ILC floors (6.5 against 8.4 / 10.9 m
+    mean), and a filter started from it ends closer too (unknown start, 5 folds, PF: F1 6.05 ->
+    5.31 m, F2 11.19 -> 5.66 m; docs/results/phones)."""
+    if survey.wknn is not None and trace.wifi.n_scans > 0:
+        q = trace.wifi.matrix(survey.wknn.vocab, fresh_only=True)
+        for s in np.flatnonzero(np.isfinite(q).sum(axis=1) >= 3)[:1]:
+            xy = survey.wknn.locate(q[s : s + 1])[0]
+            if np.all(np.isfinite(xy)):
+                return float(trace.wifi.t[s]), xy
     loc = survey.locator()
     if loc is None or trace.wifi.n_scans == 0:
         return None
