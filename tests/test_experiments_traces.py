@@ -213,3 +213,24 @@ def test_one_per_radio_matches_a_loop():
     ids = radio_groups(["02:11:22:33:44:55", "06:11:22:33:44:55", "0a:11:22:33:44:55", "02:11:22:33:44:56"],
                        np.array([2437.0, 2437.0, 5180.0, 2437.0]))
     assert ids.tolist() == [0, 0, 1, 2]   # same radio; other band; other box
+
+
+def test_unknown_start_takes_the_first_placeable_scans_wknn_fix() -> None:
+    """first_fix: WKNN on the survey's fingerprints when there are any, else the AP model."""
+    from types import SimpleNamespace
+
+    from deeplocnet.experiments.traces import first_fix
+
+    nan = np.nan
+    z = np.array([[-60.0, nan, nan], [-60.0, -70.0, -80.0], [-50.0, -55.0, -65.0]])   # scan 0: 1 AP
+    wifi = SimpleNamespace(n_scans=3, t=np.array([10.0, 11.0, 12.0]), matrix=lambda vocab, fresh_only: z)
+    trace = SimpleNamespace(wifi=wifi)
+    wknn = SimpleNamespace(vocab=["a", "b", "c"], locate=lambda q: np.array([[1.0, 2.0]]) + q[:, :1] * 0)
+    loc = SimpleNamespace(amap=SimpleNamespace(bssids=["a", "b", "c"]), min_aps=3,
+                          locate=lambda q: np.array([[7.0, 8.0]]))
+    survey = SimpleNamespace(wknn=wknn, locator=lambda: loc)
+    t, xy = first_fix(trace, survey)
+    assert t == 11.0 and xy.tolist() == [1.0, 2.0]
+    survey.wknn = None
+    t, xy = first_fix(trace, survey)
+    assert t == 11.0 and xy.tolist() == [7.0, 8.0]
