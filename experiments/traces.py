@@ -320,7 +320,7 @@ def first_fix(trace: Any, survey: Survey) -> tuple[float, NDArray[np.float64]] |
     By WKNN on the survey's fingerprints when the survey has them, else by the apmodel on the
     AP map: per scan WKNN is the closer of the two on both ILC floors (6.5 against 8.4 / 10.9 m
     mean), and a filter started from it ends closer too (unknown start, 5 folds, PF: F1 6.05 ->
-    5.31 m, F2 11.19 -> 5.66 m; docs/results/phones)."""
+    5.02 m, F2 11.19 -> 5.33 m; docs/results/phones)."""
     if survey.wknn is not None and trace.wifi.n_scans > 0:
         q = trace.wifi.matrix(survey.wknn.vocab, fresh_only=True)
         for s in np.flatnonzero(np.isfinite(q).sum(axis=1) >= 3)[:1]:
