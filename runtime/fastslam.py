@@ -147,13 +147,27 @@ class FastSLAM(FilterBase):
         for a in range(self.dim):
             self._cov[self._pk[a][a]] = (self._initial_std**2)[:, None]
 
-    def _clip_and_store(self, idx: NDArray[np.intp], mu: NDArray[np.float32], cov: NDArray[np.float32],
-                        tmp: NDArray[np.float32]) -> None:
-        """Keep |P_ab| <= sqrt(P_aa P_bb) (Cauchy-Schwarz, which a covariance obeys: float32
-        cancellation in the downdate, with a prior variance many orders above sigma^2, can
-        otherwise leave P indefinite and the next updates amplify it without bound), then write
-        the heard APs' means and packed covariances back into the state."""
+    def _ekf_write(self, idx: NDArray[np.intp], mu: NDArray[np.float32], cov: NDArray[np.float32],
+                   ph: NDArray[np.float32], nu: NDArray[np.float32], inv_s: NDArray[np.float32],
+                   tmp: NDArray[np.float32]) -> None:
+        """The EKF step both likelihoods share, in place on the heard APs' work rows:
+        ``m += P H^T nu`` (``nu`` already divided by S_r, 0 for dropped pairs), kept in the map
+        box; ``P -= (P H^T)(P H^T)^T / S_r`` with the diagonal floored; ``|P_ab| <= sqrt(P_aa
+        P_bb)`` (Cauchy-Schwarz, which a covariance obeys: float32 cancellation in the downdate,
+        with a prior variance many orders above sigma^2, can otherwise leave P indefinite and
+        the next updates amplify it without bound); then the means and packed covariances are
+        written back into the state."""
         d, pk = self.dim, self._pk
+        for a in range(d):
+            np.multiply(ph[a], nu, out=tmp)
+            mu[a] += tmp
+            np.clip(mu[a], self._map_lo[a], self._map_hi[a], out=mu[a])
+        for a in range(d):
+            for b in range(a, d):
+                np.multiply(ph[a], ph[b], out=tmp)
+                tmp *= inv_s
+                cov[pk[a][b]] -= tmp
+            np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
         for a in range(d):
             for b in range(a + 1, d):
                 np.multiply(cov[pk[a][a]], cov[pk[b][b]], out=tmp)
@@ -242,17 +256,7 @@ class FastSLAM(FilterBase):
         nu = u
         np.subtract(dr, h, out=nu)                          # innovation
         nu *= s                                             # (dr - h) / S_r
-        for a in range(d):                                  # m += P H^T (dr - h) / S_r
-            np.multiply(ph[a], nu, out=tmp)
-            mu[a] += tmp
-            np.clip(mu[a], self._map_lo[a], self._map_hi[a], out=mu[a])
-        for a in range(d):                                  # P -= (P H^T)(P H^T)^T / S_r
-            for b in range(a, d):
-                np.multiply(ph[a], ph[b], out=tmp)
-                tmp *= s
-                cov[pk[a][b]] -= tmp
-            np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
-        self._clip_and_store(idx, mu, cov, tmp)
+        self._ekf_write(idx, mu, cov, ph, nu, s, tmp)
 
     def _measure_db(self, idx: NDArray[np.intp], r: NDArray[np.float64]) -> None:
         """The dB likelihood with the EKF in dB: h = ref - 10 n log10 max(|m - x|, d_min),
@@ -330,17 +334,7 @@ class FastSLAM(FilterBase):
         inv_sr *= mask
         nu *= inv_sr
         tmp = u
-        for a in range(d):                                  # m += P H^T nu / S_r
-            np.multiply(ph[a], nu, out=tmp)
-            mu[a] += tmp
-            np.clip(mu[a], self._map_lo[a], self._map_hi[a], out=mu[a])
-        for a in range(d):                                  # P -= (P H^T)(P H^T)^T / S_r
-            for b in range(a, d):
-                np.multiply(ph[a], ph[b], out=tmp)
-                tmp *= inv_sr
-                cov[pk[a][b]] -= tmp
-            np.maximum(cov[pk[a][a]], F32(MIN_AP_VARIANCE_M2), out=cov[pk[a][a]])
-        self._clip_and_store(idx, mu, cov, tmp)
+        self._ekf_write(idx, mu, cov, ph, nu, inv_sr, tmp)
 
     def _gather(self, idx: NDArray[np.intp]) -> None:
         super()._gather(idx)
