@@ -30,14 +30,20 @@ import numpy as np
 
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register
-from deeplocnet.experiments.replay import ESTIMATES, PRESETS, ReplayConfig, ReplayResult, replay
+from deeplocnet.experiments.replay import (
+    ESTIMATES,
+    PRESETS,
+    ReplayConfig,
+    ReplayResult,
+    load_floor_map,
+    replay,
+)
 from deeplocnet.experiments.trajectory_io import write_trajectory
 from deeplocnet.output import dumps
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.db_likelihood import LIKELIHOODS
 from deeplocnet.runtime.measurement import NLOS_MODELS
-from deeplocnet.sites.floorplans import floor_map_from_ros
 from deeplocnet.sites.registration import Registration
 from deeplocnet.sites.robot_trial import Trial, load_trial
 
@@ -59,8 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ground-truth", default=None, help="ground_truth.csv (optional): for the ATE")
     parser.add_argument("--map", default=None,
                         help="ROS map_server YAML of the floor (its walls); the AP plan is registered to it")
-    parser.add_argument("--map-coarsen", type=int, default=2,
-                        help="merge NxN map cells (default 2: a 0.05 m map is used at 0.1 m)")
+    parser.add_argument("--map-coarsen", type=int, default=None,
+                        help="merge NxN map pixels (default: up to cells of about 0.1 m; a 0.05 m "
+                             "map: 2)")
     parser.add_argument("--registration", default=None,
                         help="AP plan -> map as 'DEG,X,Y' (rotation, offset in m) instead of searching")
     parser.add_argument("--preset", choices=PRESETS, default=d.preset,
@@ -191,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     if args.map is not None:
         if cfg.start_xy is not None or cfg.heading_deg is not None:
             raise ValueError("--start/--heading are AP-frame options; with --map the start is unknown")
-        fm = floor_map_from_ros(args.map, coarsen=args.map_coarsen)
+        fm = load_floor_map(args.map, coarsen=args.map_coarsen)
         if args.registration is not None:
             reg = _registration(args.registration)
         else:

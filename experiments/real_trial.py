@@ -27,10 +27,9 @@ import numpy as np
 from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register
-from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, replay
+from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, load_floor_map, replay
 from deeplocnet.output import md_table
 from deeplocnet.runtime.algorithms import ALGOS
-from deeplocnet.sites.floorplans import floor_map_from_ros
 from deeplocnet.sites.robot_trial import Trial, load_trial
 
 __all__ = ["real_trial_table"]
@@ -54,7 +53,7 @@ def real_trial_table(trial: Trial, map_yaml: str, *, seeds: int, model: str | No
                      log: Any = None) -> dict[str, Any]:
     """Every cell and preset over ``seeds`` seeds; see the module docstring."""
     clf, clf_text = resolve_classifier(model, needed=any(m != "nc" for m in modes))
-    fm = floor_map_from_ros(map_yaml, coarsen=2)
+    fm = load_floor_map(map_yaml)
     say = log or (lambda m: None)
     rows: list[dict[str, Any]] = []
     registrations: dict[str, Any] = {}

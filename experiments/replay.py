@@ -38,17 +38,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.experiments.alignment import ate, umeyama
-from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel
+from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, _checks
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.db_likelihood import LIKELIHOODS
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.runtime.ranging import free_space_loss_db
+from deeplocnet.sites.floorplans import floor_map_from_ros, read_ros_yaml
 from deeplocnet.sites.registration import Registration
 from deeplocnet.sites.robot_trial import Trial, fresh_readings, new_scan_rows
 
-__all__ = ["PRESETS", "ReplayConfig", "ReplayResult", "initial_pose", "replay", "robot_height",
-           "wifi_fixes"]
+__all__ = ["PRESETS", "ReplayConfig", "ReplayResult", "initial_pose", "load_floor_map", "replay",
+           "robot_height", "wifi_fixes"]
 
 PRESETS = ("real", "paper")
 # a replay has the whole recording: "smoothed" reports the final particles' histories (the
@@ -58,6 +59,8 @@ ESTIMATES = ("smoothed", "online")
 PINNED_Z_STD_M = 1e-3
 # an AP more than this above or below the robot is on another floor (storeys are ~3 m)
 OTHER_FLOOR_M = 2.0
+# replay --map works on cells of about this size: finer adds wall-check sub-steps, not accuracy
+MAP_CELL_M = 0.1
 # a heading prior this wide is uniform on the circle (wrapped Gaussian, R = exp(-50))
 UNKNOWN_HEADING_STD = 10.0
 # the motion model's defaults without / with a floor map (ReplayConfig fields left None). With
@@ -125,12 +128,12 @@ class ReplayConfig:
     estimate: str = "smoothed"        # the trajectory reported: "smoothed" (offline) or "online"
 
     def __post_init__(self) -> None:
-        _choice("preset", self.preset, PRESETS)
-        _choice("algo", self.algo, ALGOS)
-        _choice("mode", self.mode, MODES)
-        _choice("nlos_model", self.nlos_model, NLOS_MODELS)
-        _choice("likelihood", self.likelihood, LIKELIHOODS)
-        _choice("estimate", self.estimate, ESTIMATES)
+        _checks.choice("preset", self.preset, PRESETS)
+        _checks.choice("algo", self.algo, ALGOS)
+        _checks.choice("mode", self.mode, MODES)
+        _checks.choice("nlos_model", self.nlos_model, NLOS_MODELS)
+        _checks.choice("likelihood", self.likelihood, LIKELIHOODS)
+        _checks.choice("estimate", self.estimate, ESTIMATES)
         for name in ("n_particles", "map_particles"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -158,7 +161,7 @@ class ReplayConfig:
     @staticmethod
     def preset_values(name: str) -> dict[str, Any]:
         """The fields a preset sets (the rest keep their defaults)."""
-        _choice("preset", name, PRESETS)
+        _checks.choice("preset", name, PRESETS)
         if name == "paper":
             return {"preset": "paper", "likelihood": "range", "pose": False, "motion_std_m": 1.0,
                     "height_m": 0.0, "floor_loss_db": 0.0, "estimate": "online"}
@@ -175,11 +178,6 @@ class ReplayConfig:
     def from_preset(cls, name: str = "real", **overrides: Any) -> ReplayConfig:
         """A config from a preset with explicit ``overrides`` (field names) on top."""
         return cls(**{**cls.preset_values(name), **overrides})
-
-
-def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ValueError(f"{name} == {value!r}, must be one of {', '.join(allowed)}")
 
 
 @dataclass
@@ -227,6 +225,18 @@ class ReplayResult:
             out["alignment"] = "Umeyama, estimate onto ground truth, all rows (Sim(2); se2: SE(2))"
         out.update(self.extra)
         return out
+
+
+def load_floor_map(yaml_path: str, coarsen: int | None = None) -> FloorMap:
+    """A ROS map_server map for ``replay --map``; ``coarsen=None`` merges pixels up to cells of
+    about ``MAP_CELL_M`` (a 0.05 m laser map: 2x2; a 0.1 m or coarser map: as it is)."""
+    if coarsen is None:
+        try:
+            res = float(read_ros_yaml(yaml_path)["resolution"])
+        except (KeyError, TypeError, ValueError):   # floor_map_from_ros names the bad field
+            res = MAP_CELL_M
+        coarsen = max(1, round(MAP_CELL_M / res)) if math.isfinite(res) and res > 0 else 1
+    return floor_map_from_ros(yaml_path, coarsen=coarsen)
 
 
 def initial_pose(trial: Trial, cfg: ReplayConfig) -> tuple[float, NDArray[np.float64], NDArray[np.bool_]]:

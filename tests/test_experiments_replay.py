@@ -130,3 +130,14 @@ def test_cli_map_replay_writes_csv_and_tum(shared_data: Path, tmp_path: Path,
     assert rc == 2 and "missing.yaml" in err and len(err.strip().splitlines()) == 1
     rc, _, err = _cli([*base, "--registration", "1,2"], capsys)
     assert rc == 2 and "--registration" in err
+
+
+@pytest.mark.parametrize(("resolution", "cell"), [(0.05, 0.1), (0.2, 0.2), (0.025, 0.1)])
+def test_replay_map_cells_follow_the_maps_resolution(tmp_path: Path, resolution: float, cell: float) -> None:
+    """``replay --map`` works on cells of about 0.1 m: a finer map is merged, a coarser one kept."""
+    from deeplocnet.experiments.replay import load_floor_map
+
+    (tmp_path / "m.pgm").write_bytes(b"P5\n8 8\n255\n" + bytes([254]) * 64)
+    (tmp_path / "m.yaml").write_text(f"image: m.pgm\nresolution: {resolution}\norigin: [0.0, 0.0, 0.0]\n"
+                                     "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    assert load_floor_map(str(tmp_path / "m.yaml")).resolution == pytest.approx(cell)
