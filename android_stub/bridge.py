@@ -13,9 +13,10 @@ shell: ``deeplocnet-bridge < lines.jsonl``. Line types: see :mod:`.protocol`.
 
 Answers: a scan answers its pose (``z`` is null in 2D) with ``cov``, ``n_used`` (readings
 the filter used), ``n_unknown`` (BSSIDs not in the config, ignored) and ``n_rejected``
-(levels no chip reports, e.g. >= 0 dBm); config and reset answer ``{"ok": ...}``; motion and
-step lines answer nothing. Any bad line answers ``{"error": "...", "line": k}`` and changes
-nothing; the stream goes on.
+(levels no chip reports, e.g. >= 0 dBm); config and reset answer ``{"ok": ...}``; an imu
+line answers ``{"ok": "imu", "steps": [[t, length, heading], ...]}``, the steps it found (sample
+clock, metres, map-frame radians); motion and step lines answer nothing. Any bad line answers
+``{"error": "...", "line": k}`` and changes nothing; the stream goes on.
 
 Motion is accumulated, not applied line by line: the filter predicts once per scan with the
 summed displacement and a noise of ``motion_std * sqrt(path length)`` (plus
@@ -26,6 +27,12 @@ per motion line of a few float additions - so 50 Hz motion between throttled sca
 A step line goes to the filter's ``predict_step`` at once, with a noise of
 ``motion_std * sqrt(length)``: the same distribution as folding it into the scan's predict,
 and the runtime sees each step's heading.
+An imu line's samples go through the session's streaming :class:`~deeplocnet.runtime.pdr.PDR`
+(reset with the filter), in time order across the two streams (rotation samples in chunks of
+``ROTATION_CHUNK``, each followed by the accelerometer samples up to its last time, so a step's
+heading window is still in the PDR's ring), which gives the steps of an offline run on the same
+samples whatever the batch sizes, provided both streams are cut at the same time. Each step is
+applied as a step line; its heading is the PDR's plus ``map_x_bearing - pi/2``.
 Each reading's ``frequency`` sets that AP's ranging frequency (FSPL depends on it).
 
 The config's ``model`` is a file in the bridge's models folder (``Bridge(model_dir=...)``;
@@ -49,6 +56,7 @@ from numpy.typing import NDArray
 
 from deeplocnet.android_stub.protocol import (
     Config,
+    Imu,
     Message,
     Motion,
     ProtocolError,
@@ -58,6 +66,7 @@ from deeplocnet.android_stub.protocol import (
     parse_line,
 )
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime.pdr import HEADING_RING, PDR, WEINBERG_K
 
 DEFAULT_FREQUENCY_MHZ = 2437.0  # 2.4 GHz channel 6
 DEFAULTS = {
@@ -66,7 +75,12 @@ DEFAULTS = {
     "default_frequency_mhz": DEFAULT_FREQUENCY_MHZ,
     "tx_power_dbm": 0.0,        # the paper's simulations
     "path_loss_exponent": 2.0,  # free space
+    "weinberg_k": WEINBERG_K,
+    "map_x_bearing": math.pi / 2,  # the map's +x is east (the ILC floor frame)
 }
+# rotation samples fed to the PDR before the accelerometer samples up to their time: well under
+# its ring, so a step's heading window (1 s, 200 samples at 200 Hz) is never overwritten
+ROTATION_CHUNK = HEADING_RING // 8
 
 
 class Bridge:
@@ -105,15 +119,17 @@ class Bridge:
         if isinstance(msg, Reset):
             self._configure(self.config)
             return {"ok": "reset"}
+        if isinstance(msg, Imu):
+            self._check_sample_order(msg)  # before the line's time: a refused line changes nothing
         self._check_time(msg.t)
         if isinstance(msg, Motion):
             self._move(np.asarray(msg.delta[: self.config.dim]))
             return None
         if isinstance(msg, Step):
-            if msg.length > 0:  # noise motion_std * sqrt(length), as a motion line of that length
-                std = self._opts["motion_std"] * math.sqrt(msg.length)
-                self.filter.predict_step(msg.length, msg.heading, motion_std=std)
+            self._step(msg.length, msg.heading)
             return None
+        if isinstance(msg, Imu):
+            return {"ok": "imu", "steps": self._imu(msg)}
         return self._scan(msg)
 
     # -- state --------------------------------------------------------------
@@ -122,6 +138,8 @@ class Bridge:
         dim = self.config.dim if self.config else 3
         self._pending = np.zeros(dim)
         self._path = 0.0
+        self.pdr = PDR(k=self._opts["weinberg_k"] if self.config else WEINBERG_K)
+        self._t_acc = self._t_rot = -math.inf  # the last imu samples' times
 
     def _configure(self, cfg: Config) -> dict[str, Any]:
         opts = {**DEFAULTS, **dict(cfg.options)}
@@ -168,6 +186,44 @@ class Bridge:
     def _move(self, delta: NDArray[np.float64]) -> None:
         self._pending += delta
         self._path += float(np.sqrt(delta @ delta))
+
+    def _step(self, length: float, heading: float) -> None:
+        """A step line's move: noise motion_std * sqrt(length), as a motion line of that length."""
+        assert self.filter is not None
+        if length > 0:
+            std = self._opts["motion_std"] * math.sqrt(length)
+            self.filter.predict_step(length, heading, motion_std=std)
+
+    def _check_sample_order(self, msg: Imu) -> None:
+        for key, rows, last in (("acc", msg.acc, self._t_acc), ("rot", msg.rot, self._t_rot)):
+            if rows and rows[0][0] <= last:
+                raise ProtocolError(f"{key}[0] t == {rows[0][0]!r} is not after the previous imu "
+                                    f"line's last {key} sample, t == {last!r}")
+
+    def _imu(self, msg: Imu) -> list[list[float]]:
+        """Feed the samples to the PDR in time order; apply and return the steps found."""
+        acc = np.array(msg.acc, dtype=np.float64).reshape(-1, 4)
+        rot = np.array(msg.rot, dtype=np.float64).reshape(len(msg.rot), len(msg.rot[0]) if msg.rot else 4)
+        if len(acc):
+            self._t_acc = float(acc[-1, 0])
+        if len(rot):
+            self._t_rot = float(rot[-1, 0])
+        events = []
+        ia = 0
+        for ir in range(0, len(rot), ROTATION_CHUNK):
+            r = rot[ir: ir + ROTATION_CHUNK]
+            self.pdr.feed_rotation(*r.T)
+            ja = int(np.searchsorted(acc[:, 0], r[-1, 0], side="right"))
+            if ja > ia:
+                events += self.pdr.feed_accel(*acc[ia:ja].T)
+            ia = max(ia, ja)
+        if ia < len(acc):
+            events += self.pdr.feed_accel(*acc[ia:].T)
+        offset = self._opts["map_x_bearing"] - math.pi / 2
+        steps = [[ev.t, ev.length, ev.heading + offset] for ev in events]
+        for _, length, heading in steps:
+            self._step(length, heading)
+        return steps
 
     def _scan(self, msg: Scan) -> dict[str, Any]:
         assert self.filter is not None and self.config is not None

@@ -22,6 +22,12 @@ Line types (units: metres, radians, dBm, MHz, seconds):
 - ``step``: ``t``, ``length``, ``heading``: one PDR step, heading in radians counter-clockwise
   from the map's +x axis (the runtime's ``predict_step``); ``heading_rad``, the older name, is
   read too.
+- ``imu``: ``t``, ``acc``: ``[[t, ax, ay, az], ...]`` (``TYPE_ACCELEROMETER``, m/s^2 with
+  gravity), ``rot``: ``[[t, x, y, z(, w)], ...]`` (``TYPE_ROTATION_VECTOR`` values[0..3]):
+  batches of raw samples, sample times in seconds on the sensor clock
+  (``SensorEvent.timestamp / 1e9``), strictly increasing per stream; at most
+  :data:`MAX_IMU_SAMPLES` per stream and line. The bridge runs them through the runtime's
+  streaming PDR (``runtime/pdr.py``) and applies each step it finds as a step line.
 - ``scan``: ``t``, ``results``: list of ``{"bssid", "level", "frequency"}`` (Android
   ``ScanResult`` fields; other fields are ignored, ``frequency`` is optional).
 - ``reset``: back to the state right after the last config.
@@ -60,8 +66,13 @@ CONFIG_NUMBERS = {
     "ap_std": "metres, prior AP position error (fastslam)",
     "path_loss_exponent": "n of the log-distance model (2 = free space)",
     "default_frequency_mhz": "used for readings without a frequency",
+    "weinberg_k": "metres per (m/s^2)^(1/4), the imu line's step length constant",
 }
-CONFIG_SIGNED = {"tx_power_dbm": "dBm, AP transmit power (EIRP)"}
+CONFIG_SIGNED = {
+    "tx_power_dbm": "dBm, AP transmit power (EIRP)",
+    "map_x_bearing": "radians clockwise from north: the compass bearing of the map's +x axis "
+                     "(imu lines; default pi/2, x east)",
+}
 # (min, max) of each number above, in its unit; min is exclusive for the positive ones
 CONFIG_LIMITS = {
     "sensing_range": (0.0, 1e4),          # WiFi is not heard kilometres away
@@ -73,7 +84,16 @@ CONFIG_LIMITS = {
     "path_loss_exponent": (0.0, 10.0),    # 1.6-6 measured indoors
     "default_frequency_mhz": (0.0, 1e5),  # up to 100 GHz
     "tx_power_dbm": (-100.0, 100.0),
+    "weinberg_k": (0.0, 2.0),             # 0.44 fitted on site1/F1 (runtime/pdr.py)
+    "map_x_bearing": (-math.tau, math.tau),
 }
+# an imu line carries at most this many samples per stream: 40 s at SENSOR_DELAY_GAME's
+# 50 Hz, 10 s at 200 Hz; a JSON line of some 100 KB
+MAX_IMU_SAMPLES = 2000
+# |acceleration component| in m/s^2: phones saturate at 8-16 g; milli-g (1000 at rest) is refused
+MAX_ACCEL_MS2 = 500.0
+# |rotation-vector component|: a unit quaternion's, plus float rounding on the phone
+MAX_ROTATION_COMPONENT = 1.001
 CONFIG_VECTORS = ("initial_position", "bounds")
 # optional string choices in a config: mix's NLOS range density (runtime/measurement.py)
 CONFIG_CHOICES = {"nlos_model": NLOS_MODELS}
@@ -120,6 +140,15 @@ class Step:
 
 
 @dataclass(frozen=True)
+class Imu:
+    """Raw samples: rows ``(t, ax, ay, az)`` and ``(t, x, y, z[, w])``, times strictly increasing."""
+
+    t: float
+    acc: tuple[tuple[float, ...], ...]
+    rot: tuple[tuple[float, ...], ...]
+
+
+@dataclass(frozen=True)
 class Reading:
     bssid: str
     level: float
@@ -137,7 +166,7 @@ class Reset:
     pass
 
 
-Message = Config | Motion | Step | Scan | Reset
+Message = Config | Motion | Step | Imu | Scan | Reset
 
 
 def normalise_bssid(value: Any, where: str) -> str:
@@ -219,11 +248,13 @@ def parse_line(line: str) -> Message:
         if not 0 <= length <= MAX_MOVE_M:
             raise ProtocolError(f"length == {obj['length']!r}, must be in 0..{MAX_MOVE_M:g} m")
         return Step(t, length, _heading(obj))
+    if kind == "imu":
+        return _imu(obj)
     if kind == "scan":
         return _scan(obj)
     if kind == "reset":
         return Reset()
-    raise ProtocolError(f"type == {kind!r}, must be one of config, motion, step, scan, reset")
+    raise ProtocolError(f"type == {kind!r}, must be one of config, motion, step, imu, scan, reset")
 
 
 def _heading(obj: dict[str, Any]) -> float:
@@ -235,6 +266,46 @@ def _heading(obj: dict[str, Any]) -> float:
     if len(values) == 2 and values[0] != values[1]:
         raise ProtocolError(f"heading == {values[0]!r} and heading_rad == {values[1]!r}: give one")
     return values[0]
+
+
+def _imu(obj: dict[str, Any]) -> Imu:
+    t = _req(obj, "t")
+    if obj.get("acc") is None and obj.get("rot") is None:
+        raise ProtocolError("imu: acc and/or rot is missing (rows [t, ax, ay, az] / [t, x, y, z(, w)])")
+    acc = _samples(obj.get("acc"), "acc", (4,), MAX_ACCEL_MS2)
+    rot = _samples(obj.get("rot"), "rot", (4, 5), MAX_ROTATION_COMPONENT)
+    return Imu(t, acc, rot)
+
+
+def _samples(rows: Any, key: str, widths: tuple[int, ...], max_abs: float) -> tuple[tuple[float, ...], ...]:
+    """One imu stream: rows ``[t, values...]`` of one width in ``widths``, finite, the values
+    within ``+-max_abs``, the times strictly increasing."""
+    if rows is None:
+        return ()
+    if not isinstance(rows, list):
+        raise ProtocolError(f"{key} == {_short(rows)}, must be a list of rows [t, ...]")
+    if len(rows) > MAX_IMU_SAMPLES:
+        raise ProtocolError(f"{key}: {len(rows)} samples in one line, at most {MAX_IMU_SAMPLES}")
+    width = len(rows[0]) if rows and isinstance(rows[0], list) else widths[0]
+    out: list[tuple[float, ...]] = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, list) or len(row) != width or width not in widths:
+            want = " or ".join(map(str, widths))
+            raise ProtocolError(f"{key}[{i}] == {_short(row)}, must be a list of {want} numbers "
+                                f"(the same for every row)")
+        values = []
+        for j, v in enumerate(row):
+            f = None if isinstance(v, bool) or not isinstance(v, (int, float)) else _finite(v)
+            if f is None:
+                raise ProtocolError(f"{key}[{i}][{j}] == {_short(v)}, must be a finite number")
+            if j > 0 and abs(f) > max_abs:
+                raise ProtocolError(f"{key}[{i}][{j}] == {f!r}, must be within +-{max_abs:g}")
+            values.append(f)
+        if out and values[0] <= out[-1][0]:
+            raise ProtocolError(f"{key}[{i}] t == {values[0]!r} is not after {key}[{i - 1}] "
+                                f"t == {out[-1][0]!r} (sample times must increase)")
+        out.append(tuple(values))
+    return tuple(out)
 
 
 def _scan(obj: dict[str, Any]) -> Scan:
