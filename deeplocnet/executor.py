@@ -83,9 +83,10 @@ class Executor:
                    ray_address=getattr(args, "ray_address", None))
 
     def describe(self) -> str:
+        """Where the tasks ran, for reports: '2 processes', 'Ray at ADDR', 'a local Ray of 2 CPUs'."""
         if self.kind == "local":
-            return f"local, {self.jobs} process{'es' if self.jobs > 1 else ''}"
-        return f"ray at {self.ray_address}" if self.ray_address else f"ray, local with {self.jobs} CPUs"
+            return f"{self.jobs} process{'es' if self.jobs > 1 else ''}"
+        return f"Ray at {self.ray_address}" if self.ray_address else f"a local Ray of {self.jobs} CPUs"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

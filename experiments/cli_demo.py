@@ -23,6 +23,8 @@ import sys
 import time
 from typing import Any
 
+from deeplocnet.executor import Executor
+from deeplocnet.executor import add_arguments as add_executor_arguments
 from deeplocnet.experiments.grid import grid_cells, run_grid, summarise
 from deeplocnet.experiments.localize import LocalizeConfig
 from deeplocnet.experiments.localize_models import resolve_classifier
@@ -35,6 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=50, help="trials per cell (default 50, as the paper)")
     parser.add_argument("--particles", type=int, default=3000, help="particles (default 3000, the paper's)")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    add_executor_arguments(parser)
     parser.add_argument("--seed", type=int, default=1, help="seed of the trials (default 1)")
     parser.add_argument("--model", default=None,
                         help="classifier file instead of the shipped one (model.npz / lut.npz)")
@@ -71,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     if args.trials < 1 or args.particles < 1 or args.jobs < 1:
         raise ValueError(f"--trials {args.trials}, --particles {args.particles}, --jobs {args.jobs}: "
                          "each must be >= 1")
+    executor = Executor.from_args(args)
     t0 = time.perf_counter()
     layout, ini = office_files()
     modes: tuple[str, ...] = ("nc", "hc", "sc")
@@ -83,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = LocalizeConfig.from_preset("paper", n_particles=args.particles, dim=2)
     cells = grid_cells((2,), ALGOS, modes)
     runs = run_grid(layout, ini, cfg, cells, trials=args.trials, seed=args.seed, model=args.model,
-                    jobs=args.jobs)
+                    executor=executor)
     summary = summarise(runs)
     png = _plot(layout, ini, runs, args.out)
     office_s = time.perf_counter() - t0
@@ -110,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"classifier: {clf_text}\n")
         print(_table(summary))
         print(f"\npaper: Table II of Dhanjal et al. (IROS 2019), 50 trials. Trajectories of trial 0: {png}")
-        print(f"{len(cells)} cells x {args.trials} trials in {office_s:.1f} s on {args.jobs} processes. "
+        print(f"{len(cells)} cells x {args.trials} trials in {office_s:.1f} s on {executor.describe()}. "
               "Full grid (2D/3D, 50 trials): deeplocnet experiments; see docs/RESULTS.md.")
         if phone is not None:
             from deeplocnet.experiments.phone_demo import phone_table

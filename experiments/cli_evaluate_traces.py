@@ -3,6 +3,8 @@
     deeplocnet evaluate-traces --floor ../shared/data/ilc2020/site1/F1 --folds 5 --seed 0 --json
     deeplocnet evaluate-traces --floor ../shared/data/ilc2020/site1/F2 --start unknown --plot-dir plots
     deeplocnet evaluate-traces --floor DIR --survey-traces 10 --methods pdr,wknn,pf --json
+    deeplocnet evaluate-traces --floor ../shared/data/ilc2020/site1/F1 ../shared/data/ilc2020/site1/F2 \\
+        --executor ray --json
 
 Options: ``--survey-traces N|all``, ``--start known|unknown``, ``--heading gyro|compass``,
 ``--methods`` (a comma list), ``--particles``, ``--traces ID ...``, ``--per-trace``.
@@ -13,6 +15,11 @@ prints ``{"methods": {name: {"mean_m", "median_m", "p90_m", "n",
 "missing_traces"}}, "traces", "waypoints", "config", ...}``; progress goes to
 stderr. ``--plot-dir`` writes ``error_cdf.png`` and ``tracks.png`` (a few
 traces over ``floor_image.png``).
+
+Several ``--floor`` folders: each floor is one task (``deeplocnet.executor``:
+``--jobs`` local processes or ``--executor ray``), scored exactly as alone;
+``--json`` prints ``{"floors": {floor: the object above}}`` and the plots go to
+``PLOT_DIR/FLOOR/``.
 """
 
 from __future__ import annotations
@@ -22,6 +29,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from deeplocnet.executor import Executor, run_tasks
+from deeplocnet.executor import add_arguments as add_executor_arguments
 from deeplocnet.experiments.traces import HEADINGS, METHODS, STARTS, TraceEvalConfig, evaluate_traces
 from deeplocnet.output import dumps
 
@@ -51,8 +60,8 @@ def _methods(value: str) -> tuple[str, ...]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     d = TraceEvalConfig()
-    parser.add_argument("--floor", required=True,
-                        help="floor folder (path_data_files/, floor_info.json, geojson_map.json)")
+    parser.add_argument("--floor", required=True, nargs="+", metavar="DIR",
+                        help="floor folder(s) (path_data_files/, floor_info.json, geojson_map.json)")
     parser.add_argument("--folds", type=int, default=d.folds, help="K folds by trace (>= 2)")
     parser.add_argument("--survey-traces", type=_survey, default=None, metavar="N|all",
                         help="calibrate each fold on N traces drawn from the other folds (default all)")
@@ -67,36 +76,65 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot-dir", default=None, help="write error_cdf.png and tracks.png here")
     parser.add_argument("--per-trace", action="store_true", help="keep the per-trace rows in the JSON")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    parser.add_argument("--jobs", type=int, default=1, help="floors scored at once (default 1)")
+    add_executor_arguments(parser)
+
+
+def _score_floor(task: tuple[str, TraceEvalConfig, list[str] | None, bool, int]) -> dict[str, Any]:
+    floor, cfg, trace_ids, progress, keep_tracks = task
+    return evaluate_traces(floor, cfg, trace_ids=trace_ids, progress=progress, keep_tracks=keep_tracks)
 
 
 def run(args: argparse.Namespace) -> int:
-    floor = Path(args.floor)
-    if not floor.is_dir():
-        raise FileNotFoundError(f"--floor {args.floor}: no such folder")
+    floors = [Path(f) for f in args.floor]
+    for floor in floors:
+        if not floor.is_dir():
+            raise FileNotFoundError(f"--floor {floor}: no such folder")
+    if len({f.resolve() for f in floors}) < len(floors):
+        raise ValueError("--floor: a folder is given twice")
+    if len(floors) > 1 and args.traces:
+        raise ValueError("--traces names the traces of one floor: give one --floor with it")
     if args.particles < 1:
         raise ValueError(f"--particles == {args.particles}, must be >= 1")
+    executor = Executor.from_args(args)
     plot_dir = Path(args.plot_dir) if args.plot_dir else None
-    if plot_dir is not None:
-        plot_dir.mkdir(parents=True, exist_ok=True)
     cfg = TraceEvalConfig(folds=args.folds, seed=args.seed, survey_traces=args.survey_traces,
                           start=args.start, heading=args.heading, methods=args.methods,
                           n_particles=args.particles).check()
-    out = evaluate_traces(floor, cfg, trace_ids=args.traces, progress=True, keep_tracks=3 if plot_dir else 0)
+    # one floor in this process keeps its own bars over traces; several get one bar over floors
+    alone = len(floors) == 1 and executor.kind == "local"
+    tasks = [(str(f.resolve()), cfg, args.traces, alone, 3 if plot_dir else 0) for f in floors]
+    outs = run_tasks(_score_floor, tasks, executor, ids=[str(f) for f in floors], progress=not alone,
+                     unit="floor")
+    by_floor = {}
+    for floor, out in zip(floors, outs, strict=True):
+        here = plot_dir if plot_dir is None or len(floors) == 1 else plot_dir / out["config"]["floor"]
+        by_floor[out["config"]["floor"]] = _finish(floor, out, cfg, here, args.per_trace)
+    if args.json:
+        doc = next(iter(by_floor.values())) if len(floors) == 1 else {"floors": by_floor}
+        print(dumps(doc, schema="deeplocnet-evaluate-traces/1"))
+    else:
+        for out in by_floor.values():
+            _table(out)
+    return 0
+
+
+def _finish(floor: Path, out: dict[str, Any], cfg: TraceEvalConfig, plot_dir: Path | None,
+            per_trace: bool) -> dict[str, Any]:
+    """One floor's JSON object, its plots written (by the driver) when ``plot_dir`` is given."""
+    out["config"]["floor_dir"] = str(floor)    # as given, not the absolute path the task was sent
     tracks = out.pop("_tracks", None)
     errors = out.pop("_errors", None)
-    if not args.per_trace:
+    if not per_trace:
         out.pop("per_trace", None)
     if plot_dir is not None and tracks is not None and errors is not None:
         from deeplocnet.experiments.traces import plot_cdf, plot_tracks
 
+        plot_dir.mkdir(parents=True, exist_ok=True)
         title = f"{out['config']['floor']}: {cfg.folds} folds, {cfg.start} start"
         out["plots"] = [plot_cdf(errors, plot_dir / "error_cdf.png", title),
                         plot_tracks(floor, tracks, plot_dir / "tracks.png")]
-    if args.json:
-        print(dumps(out, schema="deeplocnet-evaluate-traces/1"))
-    else:
-        _table(out)
-    return 0
+    return out
 
 
 def _table(out: dict[str, Any]) -> None:

@@ -22,6 +22,8 @@ import time
 from typing import Any
 
 from deeplocnet.cli_support import deprecated_alias
+from deeplocnet.executor import Executor
+from deeplocnet.executor import add_arguments as add_executor_arguments
 from deeplocnet.experiments.cli_localize import add_common, build_config
 from deeplocnet.experiments.grid import (
     grid_cells,
@@ -62,6 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--modes", default=",".join(MODES),
                         help=f"comma list of {', '.join(MODES)} (default all)")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    add_executor_arguments(parser)
     add_common(parser)
     parser.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNGs")
@@ -104,12 +107,13 @@ def run(args: argparse.Namespace) -> int:
     if args.trials < 1:
         raise ValueError(f"--trials == {args.trials}, must be >= 1")
     cfg = build_config(args)
+    executor = Executor.from_args(args)
     cells = grid_cells(dims, algos, modes)
     _, clf_text = resolve_classifier(args.model, needed=any(m != "nc" for m in modes))
     world = make_world(args.layout, args.ini, cfg)
     t0 = time.perf_counter()
     runs = run_grid(args.layout, args.ini, cfg, cells, trials=args.trials, seed=args.seed,
-                    model=args.model, jobs=args.jobs)
+                    model=args.model, executor=executor)
     wall = time.perf_counter() - t0
     with_paper = paper_comparable(world.layout.name, cfg)
     summary = summarise(runs, paper=with_paper)
@@ -135,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
             lik += f", sensing-range evidence ({cfg.unheard_penalty:g} / {cfg.heard_penalty:g})"
         fh.write(table + f"\n\nClassifier: {clf_text}. Preset: {cfg.preset}{extra}, {lik}, "
                  f"{cfg.n_particles} particles, seed {args.seed}, "
-                 f"{wall:.0f} s on {args.jobs} processes.\n")
+                 f"{wall:.0f} s on {executor.describe()}.\n")
     with open(os.path.join(args.out, "table2.json"), "w") as fh:
         json.dump(json_clean({"config": config, "cells": summary}), fh, indent=1)
     label = "" if cfg.preset == "paper" and not cfg.odometry_noise else (

@@ -15,6 +15,8 @@ import argparse
 import sys
 from typing import Any
 
+from deeplocnet.executor import Executor
+from deeplocnet.executor import add_arguments as add_executor_arguments
 from deeplocnet.experiments.grid import Cell, paper_comparable, run_grid, summarise
 from deeplocnet.experiments.localize import ALGOS, MODES, PRESETS, LocalizeConfig, make_world
 from deeplocnet.experiments.localize_models import resolve_classifier
@@ -58,6 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dim", type=int, choices=(2, 3), default=2)
     parser.add_argument("--trials", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    add_executor_arguments(parser)
     add_common(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.add_argument("--plot", default=None, help="PNG of trial 0's trajectory on the plan")
@@ -94,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
     world = make_world(args.layout, args.ini, cfg)
     cell = Cell(args.dim, args.algo, args.mode)
     runs = run_grid(args.layout, args.ini, cfg, [cell], trials=args.trials, seed=args.seed,
-                    model=args.model, jobs=args.jobs, progress=not args.json or sys.stderr.isatty())
+                    model=args.model, executor=Executor.from_args(args),
+                    progress=not args.json or sys.stderr.isatty())
     s = summarise(runs, paper=paper_comparable(world.layout.name, cfg))[cell.label]
     out: dict[str, Any] = {
         "rmse_m": s["rmse_m"], "crlb_m": s["crlb_m"], "rmse_over_crlb": s["rmse_over_crlb"],

@@ -1,27 +1,27 @@
-"""The paper's Table II grid: (dim, algo, mode) cells x trials, spread over processes.
+"""The paper's Table II grid: (dim, algo, mode) cells x trials, spread over processes or Ray.
 
     cells = grid_cells(dims=(2, 3), algos=("pf", "fastslam"), modes=("nc", "hc", "sc"))
     runs = run_grid(layout, ini, base_cfg, cells, trials=50, seed=1, model="default", jobs=2)
     summary = summarise(runs)                      # per cell: mean, median, std, CRLB, ...
     print(markdown_table(summary))
 
-Each task is one (cell, trial). Workers load the layout, radio model and
-classifier once (``_init``) and keep a world per dimension. Trial ``k`` is the
-same walk and RSSI in every cell of a dimension (see ``localize``), so cells
-are compared on paired trials. Progress goes to stderr (tqdm).
+Each task is one (cell, trial) (``deeplocnet.executor``: local processes or
+Ray). Workers load the layout, radio model and classifier once (``_init``)
+and keep a world per dimension. Trial ``k`` is the same walk and RSSI in every
+cell of a dimension (see ``localize``), so cells are compared on paired
+trials. Progress goes to stderr (tqdm).
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import os
-import sys
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from deeplocnet.executor import Executor, run_tasks
 from deeplocnet.experiments.localize import LocalizeConfig, TrialResult, World, make_world, run_trial
 from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.output import jsonable, md_table
@@ -102,9 +102,13 @@ def _pack(res: TrialResult, keep: bool) -> dict[str, Any]:
 def run_grid(
     layout: str, ini: str, base: LocalizeConfig, cells: list[Cell], *, trials: int, seed: int,
     model: str | None = None, jobs: int = 2, keep_trials: tuple[int, ...] = (0,),
-    progress: bool = True,
+    progress: bool = True, executor: Executor | None = None,
 ) -> dict[tuple[int, str, str], list[dict[str, Any]]]:
-    """Run every (cell, trial); returns per-cell lists of per-trial dicts, in trial order."""
+    """Run every (cell, trial); returns per-cell lists of per-trial dicts, in trial order.
+
+    The tasks run on ``executor`` (default: ``jobs`` local processes); a trial's
+    result depends on (``seed``, trial) only, not on where it ran.
+    """
     if not (isinstance(trials, int) and trials >= 1):
         raise ValueError(f"trials == {trials!r}, must be an integer >= 1")
     if not (isinstance(jobs, int) and jobs >= 1):
@@ -118,36 +122,14 @@ def run_grid(
     resolve_classifier(model, needed=need_clf)      # fail fast, in this process, with one line
     tasks = [(c, k, seed, k in keep_trials) for c in cells for k in range(trials)]
     out: dict[tuple[int, str, str], list[dict[str, Any]]] = {c.key: [{}] * trials for c in cells}
-    bar = _progress(len(tasks), progress)
-    init_args = (layout, ini, base, model, need_clf)
-    if jobs == 1:
-        _init(*init_args)
-        results = map(_task, tasks)
-        for cell, k, r in results:
-            out[cell.key][k] = r
-            bar.update(1)
-    else:
-        ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        with ctx.Pool(jobs, initializer=_init, initargs=init_args) as pool:
-            for cell, k, r in pool.imap_unordered(_task, tasks, chunksize=4):
-                out[cell.key][k] = r
-                bar.update(1)
-    bar.close()
+    # absolute paths: a Ray worker need not share the driver's working directory
+    clf = os.path.abspath(model) if model and os.path.isfile(model) else model
+    init_args = (os.path.abspath(layout), os.path.abspath(ini), base, clf, need_clf)
+    ids = [f"{c.label} trial {k}" for c, k, _, _ in tasks]
+    for cell, k, r in run_tasks(_task, tasks, executor or Executor(jobs=jobs), ids=ids, init=_init,
+                                init_args=init_args, progress=progress, unit="trial"):
+        out[cell.key][k] = r
     return out
-
-
-class _NoBar:
-    def update(self, n: int) -> None: ...
-    def close(self) -> None: ...
-
-
-def _progress(total: int, on: bool) -> Any:
-    """The shared progress bar (deeplocnet/progress.py: a bar on a terminal, nothing otherwise)."""
-    if not on:
-        return _NoBar()
-    from deeplocnet.progress import bar
-
-    return bar(total=total, unit="trial")
 
 
 # -- summaries ------------------------------------------------------------------------

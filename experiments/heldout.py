@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 
 from deeplocnet.cli_support import guarded
+from deeplocnet.executor import Executor
+from deeplocnet.executor import add_arguments as add_executor_arguments
 from deeplocnet.experiments.extra import paired_difference
 from deeplocnet.experiments.grid import grid_cells, json_clean, run_grid, summarise
 from deeplocnet.experiments.localize import PRESETS, LocalizeConfig
@@ -54,6 +56,7 @@ def heldout_table(
     recipes: dict[str, str], layouts_dir: str, *, out: str, folds: int = 4, only: list[str] | None = None,
     algos: tuple[str, ...] = ALGOS, modes: tuple[str, ...] = ("hc", "sc"), trials: int = 30, seed: int = 1,
     jobs: int = 2, lut_grid: int = 1025, preset: str = "paper", odometry_noise: bool = True,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """Per held-out layout and recipe (name -> fold folder), the summaries of the grid cells.
 
@@ -76,7 +79,7 @@ def heldout_table(
             for recipe, fold_dir in recipes.items():
                 lut = fold_lut(fold_dir, k, out, recipe, lut_grid)
                 runs = run_grid(lay, ini, base, cells, trials=trials, seed=seed, model=lut,
-                                jobs=jobs, keep_trials=(), progress=False)
+                                jobs=jobs, keep_trials=(), progress=False, executor=executor)
                 table[name][recipe] = summarise(runs, paper=False)
                 means = ", ".join(f"{c} {s['rmse_m']['mean']:.2f}" for c, s in table[name][recipe].items())
                 print(f"{name} ({recipe}, fold {k}): {means}", file=sys.stderr)
@@ -115,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=30)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--jobs", type=int, default=2)
+    add_executor_arguments(p)
     p.add_argument("--lut-grid", type=int, default=1025)
     p.add_argument("--preset", default="paper",
                    help=f"one of {', '.join(PRESETS)}, or a comma list of them: each runs on the same "
@@ -139,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
                 folds=args.folds, only=args.only.split(",") if args.only else None,
                 algos=tuple(args.algos.split(",")), modes=tuple(args.modes.split(",")), trials=args.trials,
                 seed=args.seed, jobs=args.jobs, lut_grid=args.lut_grid, preset=preset,
-                odometry_noise=not args.no_odometry_noise)
+                odometry_noise=not args.no_odometry_noise, executor=Executor.from_args(args))
             for name, by_recipe in part.items():
                 for recipe, summary in by_recipe.items():
                     key = recipe if len(presets) == 1 else f"{recipe} {preset}"

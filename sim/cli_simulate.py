@@ -14,6 +14,8 @@ import os
 import sys
 
 from deeplocnet.cli_support import deprecated_alias
+from deeplocnet.executor import Executor
+from deeplocnet.executor import add_arguments as add_executor_arguments
 from deeplocnet.output import dumps
 from deeplocnet.sim.dataset import save_pairs
 from deeplocnet.sim.layout import Layout, LayoutError, load_layout, shared_layouts
@@ -39,6 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep only pairs closer than M metres (default: every heard AP)")
     parser.add_argument("--jobs", type=int, default=None, help="processes (default: 2)")
     deprecated_alias(parser, "--workers", "--jobs")
+    add_executor_arguments(parser)
     parser.add_argument("--doors-open", action="store_true",
                         help="doors (transition segments) are openings for radio too")
     d = PropagationParams()
@@ -116,10 +119,12 @@ def run(args: argparse.Namespace) -> int:
         rician_k_db=args.rician_k, wall_loss_scale=args.wall_scale, tx_power_dbm=args.tx_power,
         fading=not args.no_fading,
     )
+    jobs = args.jobs if args.jobs is not None else min(2, os.cpu_count() or 1)
+    executor = Executor.from_args(args, jobs=jobs)
     layouts, unreadable = _layouts(args)
     pairs, report = simulate_dataset(
         layouts, args.samples, seed=args.seed, params=params, dim=args.dim, sampler=args.sampler,
-        labels=args.labels, max_range_m=args.max_range, workers=args.jobs,
+        labels=args.labels, max_range_m=args.max_range, workers=args.jobs, executor=executor,
         progress=not args.quiet, agreement_pairs=args.agreement_pairs,
     )
     skipped = dict(report["skipped"])  # type: ignore[call-overload]

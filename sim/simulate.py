@@ -29,12 +29,12 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.executor import Executor, run_tasks
 from deeplocnet.runtime.ranging import RangingModel
 from deeplocnet.sim.dataset import LabelledPairs
 from deeplocnet.sim.labels import OccupancyGrid, label_agreement
@@ -209,6 +209,7 @@ def simulate_dataset(
     labels: str = "exact",
     max_range_m: float | None = None,
     workers: int | None = None,
+    executor: Executor | None = None,
     progress: bool = True,
     agreement_pairs: int = 20_000,
 ) -> tuple[LabelledPairs, dict[str, object]]:
@@ -242,21 +243,11 @@ def simulate_dataset(
     seeds = np.random.SeedSequence(seed).spawn(len(jobs) + len(good))
     tasks = [(li, n, seeds[t], params, dim, sampler, labels, max_range_m)
              for t, (li, n) in enumerate(jobs)]
-    bar = _bar(n_samples, progress)
     t0 = time.perf_counter()
-    results: list[tuple[int, _Chunk]] = []
-    if workers == 1 or len(tasks) == 1:
-        _init_worker(good)
-        for tk in tasks:
-            results.append(_task(tk))
-            bar(results[-1][1].de.shape[0])
-    else:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
-                                 initargs=(good,)) as ex:
-            for r in ex.map(_task, tasks):
-                results.append(r)
-                bar(r[1].de.shape[0])
-    bar(-1)
+    ex = executor or Executor(jobs=workers)
+    ids = [f"{good[li].name} chunk {t}" for t, (li, _) in enumerate(jobs)]
+    results = run_tasks(_task, tasks, ex, ids=ids, init=_init_worker, init_args=(good,), progress=progress,
+                        desc="simulate", unit="pair", weights=[n for _, n in jobs])
     pairs = _concat([_to_pairs(good[li], c) for li, c in results])
     seconds = time.perf_counter() - t0
     per_layout: dict[str, dict[str, float]] = {}
@@ -275,7 +266,7 @@ def simulate_dataset(
                 label_agreement(lay, rx, dim=dim)["agreement"]
     report: dict[str, object] = {
         "samples": len(pairs), "seconds": seconds, "samples_per_second": len(pairs) / seconds,
-        "workers": workers, "dim": dim, "sampler": sampler, "labels": labels,
+        "workers": workers, "executor": ex.describe(), "dim": dim, "sampler": sampler, "labels": labels,
         "los_share": float(pairs.los.mean()), "layouts": per_layout, "skipped": skipped,
     }
     return pairs, report
@@ -290,19 +281,3 @@ def _concat(parts: list[LabelledPairs]) -> LabelledPairs:
         ap=cat([p.ap for p in parts]), ap_index=cat([p.ap_index for p in parts]), units="m",
         source="deeplocnet simulate",
     )
-
-
-def _bar(total: int, enabled: bool):  # type: ignore[no-untyped-def]
-    """The shared progress bar (deeplocnet/progress.py: off unless stderr is a TTY); n done, -1 closes."""
-    if not enabled:
-        return lambda n: None
-    from deeplocnet.progress import bar as progress_bar
-
-    bar = progress_bar(total=total, unit="pair", desc="simulate")
-
-    def update(n: int) -> None:
-        if n < 0:
-            bar.close()
-        else:
-            bar.update(n)
-    return update

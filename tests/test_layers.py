@@ -32,7 +32,8 @@ ALLOWED: dict[str, set[str]] = {
 }
 # the leaf helpers every folder but the runtime may use: deeplocnet/NAME.py -> the third-party
 # modules it may import (lazily) besides the standard library
-LEAVES: dict[str, set[str]] = {"cli_support": set(), "progress": {"tqdm"}, "output": set(), "partials": set()}
+LEAVES: dict[str, set[str]] = {"cli_support": set(), "progress": {"tqdm"}, "output": set(), "partials": set(),
+                               "executor": {"ray"}}
 for name in ORDER[1:]:
     ALLOWED[name] |= set(LEAVES)
 RUNTIME_THIRD_PARTY = {"numpy"}
@@ -84,9 +85,10 @@ def test_each_folder_imports_only_the_layers_before_it(folder: str) -> None:
 @pytest.mark.parametrize("leaf", sorted(LEAVES))
 def test_the_shared_helpers_are_leaves(leaf: str) -> None:
     tree = ast.parse((REPO / "deeplocnet" / f"{leaf}.py").read_text(encoding="utf-8"))
+    siblings = {f"deeplocnet.{name}" for name in LEAVES}
     outside = [n for _, n in _imports(tree)
-               if n.split(".")[0] not in sys.stdlib_module_names | LEAVES[leaf]]
-    assert not outside, f"deeplocnet/{leaf}.py must import the standard library only: {outside}"
+               if n.split(".")[0] not in sys.stdlib_module_names | LEAVES[leaf] and n not in siblings]
+    assert not outside, f"deeplocnet/{leaf}.py may import the standard library and leaves only: {outside}"
 
 
 def test_every_package_folder_is_checked() -> None:

@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 
 from deeplocnet.cli_support import guarded
+from deeplocnet.executor import Executor, run_tasks
+from deeplocnet.executor import add_arguments as add_executor_arguments
 from deeplocnet.sim.dataset import FORMATS, load_pairs
 from deeplocnet.train.metrics import check_band_edges
 from deeplocnet.train.models import ARCHITECTURES
@@ -119,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
                          "fold instead of a random share (default 0: random share)")
     ap.add_argument("--save-dir", default=None, help="keep each fold's checkpoint here")
     ap.add_argument("--time-inference", action="store_true")
+    ap.add_argument("--jobs", type=int, default=1, help="folds trained at once (default 1)")
+    add_executor_arguments(ap)
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -129,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:
             raise ValueError(f"--bands == {args.bands!r}, must be comma-separated numbers") from None
         fields = {f.name for f in dataclasses.fields(CrossvalConfig)} - {"bands"}
-        out = crossval(CrossvalConfig(bands=bands, **{k: getattr(args, k) for k in fields}))
+        out = crossval(CrossvalConfig(bands=bands, **{k: getattr(args, k) for k in fields}),
+                       Executor.from_args(args))
         if args.json:
             print(json.dumps(out))
         else:
@@ -140,70 +145,88 @@ def main(argv: list[str] | None = None) -> int:
     return guarded(prog, run)
 
 
-def crossval(cfg: CrossvalConfig) -> dict[str, Any]:
-    """Train and test every fold of ``cfg`` (module docstring): pooled, per-fold and per-layout metrics."""
-    from deeplocnet.train.checkpoint import save_checkpoint
+# the fold task's inputs, set once per worker process by _hold (deeplocnet.executor's init)
+_FOLD_INPUT: dict[str, Any] = {}
+
+
+def _hold(cfg: CrossvalConfig, pairs: Any, n_folds: int) -> None:
+    _FOLD_INPUT.update(cfg=cfg, pairs=pairs, n_folds=n_folds)
+
+
+def _fold(task: tuple[int, list[str] | None]) -> dict[str, Any]:
+    """Fold ``k`` trained (seeded by cfg.seed) and its test pairs predicted: metrics, arrays, checkpoint."""
     from deeplocnet.train.data import describe, select_pairs
-    from deeplocnet.train.inference import checkpoint_predictor, time_inference
-    from deeplocnet.train.metrics import classification_metrics, json_safe, recall_by_band
+    from deeplocnet.train.inference import checkpoint_predictor
+    from deeplocnet.train.metrics import classification_metrics
     from deeplocnet.train.split import split_pairs
     from deeplocnet.train.trainer import train_classifier
+
+    k, test_layouts = task
+    cfg: CrossvalConfig = _FOLD_INPUT["cfg"]
+    pairs = _FOLD_INPUT["pairs"]
+    if test_layouts is None:
+        train, test = split_pairs(pairs, test_fraction=cfg.test_fraction, seed=cfg.seed)
+    else:
+        train, test = split_pairs(pairs, test_layouts=test_layouts)
+    train = select_pairs(train, max_pairs=cfg.max_pairs, seed=cfg.seed)
+    test = select_pairs(test, max_distance=cfg.max_distance)
+    if not cfg.quiet:
+        print(f"fold {k + 1}/{_FOLD_INPUT['n_folds']}: test {test_layouts or 'random'}; "
+              f"train {describe(train)}", file=sys.stderr)
+    val_layouts = None
+    if cfg.val_layouts:
+        # K of the fold's training layouts, picked by seed: buildings the model does not train on
+        names = sorted(set(train.layout.tolist()))
+        pick = np.random.default_rng([cfg.seed, k]).permutation(len(names))[:cfg.val_layouts]
+        val_layouts = [names[i] for i in sorted(pick)]
+    ckpt = train_classifier(
+        train, arch=cfg.arch, seed=cfg.seed, epochs=cfg.epochs, val_layouts=val_layouts,
+        batch_size=cfg.batch_size, learning_rate=cfg.lr, val_fraction=cfg.val_fraction,
+        patience=cfg.patience, class_weight=cfg.class_weight,
+        distance_power=cfg.distance_power, calibrate=cfg.calibrate,
+        data_description=describe(train), progress=not cfg.quiet)
+    p = checkpoint_predictor(ckpt).predict_proba(test.de, test.dr)[:, 0]
+    m = classification_metrics(test.los, p)
+    m.update({"fold": k, "test_layouts": test_layouts or "random", "val_layouts": val_layouts,
+              "n_train": len(train),
+              "temperature": ckpt["temperature"], "train_seconds": ckpt["training"]["seconds"],
+              "epochs_run": ckpt["metrics"]["epochs_run"], "validation": ckpt["metrics"]})
+    if not cfg.quiet:
+        print(f"fold {k + 1}: balanced accuracy {m['balanced_accuracy']:.4f}, "
+              f"ECE {m['ece']:.4f}", file=sys.stderr)
+    return {"metrics": m, "los": test.los, "p": p, "layout": test.layout, "de": test.de, "checkpoint": ckpt}
+
+
+def crossval(cfg: CrossvalConfig, executor: Executor | None = None) -> dict[str, Any]:
+    """Train and test every fold of ``cfg`` (module docstring): pooled, per-fold and per-layout metrics.
+
+    Each fold is one task on ``executor`` (default: this process); the driver writes the checkpoints.
+    """
+    from deeplocnet.train.checkpoint import save_checkpoint
+    from deeplocnet.train.data import select_pairs
+    from deeplocnet.train.inference import checkpoint_predictor, time_inference
+    from deeplocnet.train.metrics import classification_metrics, json_safe, recall_by_band
 
     pairs = select_pairs(load_pairs(cfg.data, cfg.format), deduplicate_rows=cfg.deduplicate)
     if cfg.split == "layouts":
         groups: list[list[str] | None] = list(layout_folds(pairs.layout.tolist(), cfg.folds))
     else:
         groups = [None]
-    los_all, p_all, lay_all, de_all, folds_out = [], [], [], [], []
-    mlp = None
-    for k, test_layouts in enumerate(groups):
-        if test_layouts is None:
-            train, test = split_pairs(pairs, test_fraction=cfg.test_fraction, seed=cfg.seed)
-        else:
-            train, test = split_pairs(pairs, test_layouts=test_layouts)
-        train = select_pairs(train, max_pairs=cfg.max_pairs, seed=cfg.seed)
-        test = select_pairs(test, max_distance=cfg.max_distance)
-        if not cfg.quiet:
-            print(f"fold {k + 1}/{len(groups)}: test {test_layouts or 'random'}; "
-                  f"train {describe(train)}", file=sys.stderr)
-        val_layouts = None
-        if cfg.val_layouts:
-            # K of the fold's training layouts, picked by seed: buildings the model does not train on
-            names = sorted(set(train.layout.tolist()))
-            pick = np.random.default_rng([cfg.seed, k]).permutation(len(names))[:cfg.val_layouts]
-            val_layouts = [names[i] for i in sorted(pick)]
-        ckpt = train_classifier(
-            train, arch=cfg.arch, seed=cfg.seed, epochs=cfg.epochs, val_layouts=val_layouts,
-            batch_size=cfg.batch_size, learning_rate=cfg.lr, val_fraction=cfg.val_fraction,
-            patience=cfg.patience, class_weight=cfg.class_weight,
-            distance_power=cfg.distance_power, calibrate=cfg.calibrate,
-            data_description=describe(train), progress=not cfg.quiet)
+    done = run_tasks(_fold, list(enumerate(groups)), executor, ids=[f"fold {k}" for k in range(len(groups))],
+                     init=_hold, init_args=(cfg, pairs, len(groups)), progress=not cfg.quiet, unit="fold")
+    for k, r in enumerate(done):
         if cfg.save_dir:
             os.makedirs(cfg.save_dir, exist_ok=True)
-            save_checkpoint(ckpt, os.path.join(cfg.save_dir, f"{cfg.arch}_fold{k}.pt"))
-        mlp = checkpoint_predictor(ckpt)
-        p = mlp.predict_proba(test.de, test.dr)[:, 0]
-        m = classification_metrics(test.los, p)
-        m.update({"fold": k, "test_layouts": test_layouts or "random", "val_layouts": val_layouts,
-                  "n_train": len(train),
-                  "temperature": ckpt["temperature"], "train_seconds": ckpt["training"]["seconds"],
-                  "epochs_run": ckpt["metrics"]["epochs_run"], "validation": ckpt["metrics"]})
-        folds_out.append(m)
-        los_all.append(test.los)
-        p_all.append(p)
-        lay_all.append(test.layout)
-        de_all.append(test.de)
-        if not cfg.quiet:
-            print(f"fold {k + 1}: balanced accuracy {m['balanced_accuracy']:.4f}, "
-                  f"ECE {m['ece']:.4f}", file=sys.stderr)
-    los, p, lay, de = (np.concatenate(a) for a in (los_all, p_all, lay_all, de_all))
+            save_checkpoint(r["checkpoint"], os.path.join(cfg.save_dir, f"{cfg.arch}_fold{k}.pt"))
+    folds_out = [r["metrics"] for r in done]
+    mlp = checkpoint_predictor(done[-1]["checkpoint"])
+    los, p, lay, de = (np.concatenate([r[key] for r in done]) for key in ("los", "p", "layout", "de"))
     out: dict[str, Any] = classification_metrics(los, p)
     names = sorted(set(lay.tolist()))
     out["per_layout"] = {name: classification_metrics(los[lay == name], p[lay == name]) for name in names}
     out["per_layout_band"] = {
         name: recall_by_band(los[lay == name], p[lay == name], de[lay == name], list(cfg.bands))
         for name in names}
-    assert mlp is not None
     out.update({"arch": cfg.arch, "parameters": mlp.meta["parameters"], "split": cfg.split,
                 "data": cfg.data, "max_distance": cfg.max_distance, "folds": folds_out,
                 "recipe": {k: getattr(cfg, k) for k in RECIPE_KEYS}})
