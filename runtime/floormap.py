@@ -15,12 +15,17 @@ lower-left corner of cell (0, 0) and ``rotation`` the map's yaw in radians:
 ``world = origin + R(rotation) @ local``. Points outside the raster, and
 NaN coordinates, count as occupied.
 
-Storage: one byte per cell (``np.bool_``) with a one-cell occupied border,
-so a lookup is an affine map, a clip and one ``np.take`` (bit-packing would
-save 7/8 of the bytes but cost a shift and a mask per lookup; a 240 m x 180 m
-floor at 0.2 m is 1.03 MiB as bytes, inside the 1.5 MiB budget with the
-scratch for 3000 points). Coordinates are float64: the flat cell index is
-formed in floating point and is exact below 2**53 cells.
+Storage: one byte per cell with a one-cell occupied border, so a lookup is
+an affine map, a clip and one ``np.take`` (bit-packing would save 7/8 of the
+bytes but cost a shift and a mask per lookup). The byte is the cell's
+*clearance*: its Chebyshev distance in cells to the nearest occupied cell
+(0 = occupied, capped at 255), computed once at construction (no second
+raster: the bool raster it replaces took the same bytes). A step shorter than
+its two end cells' clearances less one, summed, cannot touch an occupied cell,
+so :meth:`segment_blocked` walks only the other steps. A 240 m x 180 m floor
+at 0.2 m is 1.03 MiB, 1.43 MiB (1,503,052 bytes) with the scratch for 3000
+points, inside the 1.5 MiB budget. Coordinates are float64: the flat cell index is formed in
+floating point and is exact below 2**53 cells.
 
 Memory: :meth:`reserve` sizes every scratch buffer; calls on up to that many
 points allocate nothing that grows with n (a call on more points works on
@@ -48,6 +53,11 @@ SUBSTEP_CELLS = 0.5
 # measured on 3000 points x 15 sub-steps, one pass per sub-step costs ~2x this (numpy's per-call
 # overhead on 3000-element arrays), bigger chunks gain < 20 % for 4x the bytes
 CHUNK_ELEMENTS = 16384
+# clearance is stored in a byte: cells farther than this from every wall store this
+MAX_CLEARANCE = 255
+# a step is walked unless it is this much (cells) shorter than its start's clearance less one:
+# covers the rounding of the sub-step points (~1e-13 cells on a 2**20-cell-wide map)
+CLEARANCE_MARGIN = 1e-6
 # sample_free visits the raster in blocks of this many cells (bounds its temporaries)
 BLOCK_CELLS = 65536
 # sample_free keeps its in-cell jitter this far (in cells) from the cell's edges, so a sample
@@ -103,17 +113,17 @@ class FloorMap:
 
         # padded raster: a one-cell occupied border, so clipping any point into the padded
         # range sends every outside (or NaN) point to an occupied cell
-        grid = np.ones((h + 2, w + 2), dtype=np.bool_)
-        grid[1:-1, 1:-1] = occ
+        padded = np.ones((h + 2, w + 2), dtype=np.bool_)
+        padded[1:-1, 1:-1] = occ
+        grid = _clearance(padded)
         grid.setflags(write=False)
         self._grid = grid
         self._flat = grid.ravel()
         self._wp = float(w + 2)
         self._amax = float(w + 1)   # last padded column / row (both borders)
         self._bmax = float(h + 1)
-        self.occupied: NDArray[np.bool_] = grid[1:-1, 1:-1]   # read-only view, (H, W)
 
-        free = ~self.occupied
+        free = ~occ
         row_counts = free.sum(axis=1, dtype=np.int64)
         self._row_cum = np.concatenate([[0], np.cumsum(row_counts)]).astype(np.int64)
         self.n_free = int(self._row_cum[-1])
@@ -136,10 +146,11 @@ class FloorMap:
         self._capacity = 0
         self._p: list[NDArray[np.float64]] = []              # per-point float64 buffers
         self._pb = np.empty(0, dtype=np.bool_)
+        self._p8 = np.empty((2, 0), dtype=np.uint8)          # per-point clearance buffers
         self._chunk = 0
         self._ca = np.empty(0, dtype=np.float64)             # chunk buffers (rows x points)
         self._cb = np.empty(0, dtype=np.float64)
-        self._cu = np.empty(0, dtype=np.bool_)
+        self._cu = np.empty(0, dtype=np.uint8)
         self._steps = np.arange(self.max_substeps + 1, dtype=np.float64)
         self._t = np.empty(self.max_substeps + 1, dtype=np.float64)
 
@@ -149,6 +160,19 @@ class FloorMap:
     def shape(self) -> tuple[int, int]:
         """``(H, W)`` cells."""
         return (int(self.occupied.shape[0]), int(self.occupied.shape[1]))
+
+    @property
+    def occupied(self) -> NDArray[np.bool_]:
+        """``(H, W)`` bool, True where occupied: a new read-only array per access (for tools)."""
+        occ: NDArray[np.bool_] = self._grid[1:-1, 1:-1] == 0
+        occ.setflags(write=False)
+        return occ
+
+    @property
+    def clearance(self) -> NDArray[np.uint8]:
+        """``(H, W)`` uint8: each cell's Chebyshev distance in cells to the nearest occupied
+        cell or the outside (0 = occupied, capped at 255); a read-only view."""
+        return self._grid[1:-1, 1:-1]
 
     @property
     def free_fraction(self) -> float:
@@ -163,10 +187,10 @@ class FloorMap:
 
     @property
     def nbytes(self) -> int:
-        """Bytes held: the padded raster, the per-row free counts and the reserved scratch."""
+        """Bytes held: the padded clearance raster, the per-row free counts and the reserved scratch."""
         return int(self._grid.nbytes + self._row_cum.nbytes + sum(b.nbytes for b in self._p)
-                   + self._pb.nbytes + self._ca.nbytes + self._cb.nbytes + self._cu.nbytes
-                   + self._steps.nbytes + self._t.nbytes)
+                   + self._pb.nbytes + self._p8.nbytes + self._ca.nbytes + self._cb.nbytes
+                   + self._cu.nbytes + self._steps.nbytes + self._t.nbytes)
 
     def __repr__(self) -> str:
         h, w = self.shape
@@ -194,23 +218,26 @@ class FloorMap:
         if n > self._capacity:
             self._p = [np.empty(n, dtype=np.float64) for _ in range(5)]
             self._pb = np.empty(n, dtype=np.bool_)
+            self._p8 = np.empty((2, n), dtype=np.uint8)
             self._capacity = n
         chunk = max(CHUNK_ELEMENTS, n)
         if chunk > self._chunk:
             self._ca = np.empty(chunk, dtype=np.float64)
             self._cb = np.empty(chunk, dtype=np.float64)
-            self._cu = np.empty(chunk, dtype=np.bool_)
+            self._cu = np.empty(chunk, dtype=np.uint8)
             self._chunk = chunk
 
-    def _point_buffers(self, n: int) -> tuple[list[NDArray[np.float64]], NDArray[np.bool_]]:
+    def _point_buffers(self, n: int) -> tuple[list[NDArray[np.float64]], NDArray[np.bool_],
+                                              NDArray[np.uint8]]:
         if n > self._capacity:      # beyond the reservation: temporaries, not kept
-            return [np.empty(n, dtype=np.float64) for _ in range(5)], np.empty(n, dtype=np.bool_)
-        return [b[:n] for b in self._p], self._pb[:n]
+            return ([np.empty(n, dtype=np.float64) for _ in range(5)], np.empty(n, dtype=np.bool_),
+                    np.empty((2, n), dtype=np.uint8))
+        return [b[:n] for b in self._p], self._pb[:n], self._p8[:, :n]
 
-    def _chunk_buffers(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    def _chunk_buffers(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint8]]:
         if max(CHUNK_ELEMENTS, n) > self._chunk:
             size = max(CHUNK_ELEMENTS, n)
-            return np.empty(size), np.empty(size), np.empty(size, dtype=np.bool_)
+            return np.empty(size), np.empty(size), np.empty(size, dtype=np.uint8)
         return self._ca, self._cb, self._cu
 
     # ------------------------------------------------------------------ lookups
@@ -235,12 +262,15 @@ class FloorMap:
         np.fmax(b, 0.0, out=b)
         np.fmin(b, self._bmax, out=b)
 
-    def _lookup(self, a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.bool_]) -> None:
-        """``out`` <- occupancy at clipped padded coordinates; overwrites ``b`` (and ``a``)."""
+    def _lookup(self, a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.uint8],
+                idx: NDArray[np.int64] | None = None) -> None:
+        """``out`` <- clearance at clipped padded coordinates; overwrites ``b``, and ``a`` unless
+        ``idx`` (an int64 buffer like ``a``) takes the flat index."""
         np.floor(b, out=b)
         b *= self._wp
         b += a                      # floor(b) W + a: truncation below floors a (a >= 0)
-        idx = a.view(np.int64)      # a's values are dead: its bytes hold the flat index
+        if idx is None:
+            idx = a.view(np.int64)  # a's values are dead: its bytes hold the flat index
         np.copyto(idx, b, casting="unsafe")
         # mode="clip": indices are in range by construction, and "raise" would buffer `out`
         np.take(self._flat, idx, out=out, mode="clip")
@@ -257,9 +287,10 @@ class FloorMap:
         outside the map; returns ``out``."""
         n = out.shape[0]
         self._check(n, x=x, y=y, out=out)
-        (a, b, tmp, _, _), _ = self._point_buffers(n)
+        (a, b, tmp, _, _), _, (c, _) = self._point_buffers(n)
         self._cells(x, y, a, b, tmp)
-        self._lookup(a, b, out)
+        self._lookup(a, b, c)
+        np.equal(c, 0, out=out)
         return out
 
     def segment_blocked(self, x0: NDArray[np.float64], y0: NDArray[np.float64],
@@ -272,40 +303,86 @@ class FloorMap:
         ``max_substeps``). So a segment crossing more than ``resolution / 2`` of occupied
         cells in a row is always caught; one that only clips a wall's corner may not be. An
         end outside the map (or NaN) blocks the segment. Returns ``out``.
+
+        A segment shorter than its two end cells' clearances less one, summed, is free without
+        being walked (each of its points is nearer one end than that end's clearance less
+        one); the others are packed and walked, so the result is the walk's for every segment.
         """
         n = out.shape[0]
         self._check(n, x0=x0, y0=y0, x1=x1, y1=y1, out=out)
         if n == 0:
             return out
-        (a0, b0, da, db, tmp), hit = self._point_buffers(n)
-        self._cells(x0, y0, a0, b0, tmp)
-        self._cells(x1, y1, da, db, tmp)
+        (a0, b0, da, db, length), need, (acc, hit) = self._point_buffers(n)
+        ca, cb, cu = self._chunk_buffers(n)
+        self._cells(x0, y0, a0, b0, length)
+        self._cells(x1, y1, da, db, length)
+        idx = ca[:n].view(np.int64)
+        np.copyto(cb[:n], b0)
+        self._lookup(a0, cb[:n], acc, idx=idx)     # clearance at the start
+        np.copyto(cb[:n], db)
+        self._lookup(da, cb[:n], hit, idx=idx)     # and at the end
         da -= a0
         db -= b0
-        np.hypot(da, db, out=tmp)
-        longest = float(tmp.max())          # finite: the clipped coordinates are
+        np.multiply(da, da, out=length)             # squared lengths: np.hypot costs 5x here
+        np.multiply(db, db, out=cb[:n])
+        length += cb[:n]
+        i = int(np.argmax(length))
+        longest = float(np.hypot(da[i], db[i]))     # finite: the clipped coordinates are
         k = min(self.max_substeps, max(1, math.ceil(longest / SUBSTEP_CELLS)))
+        # a point closer to an end than that end's clearance less one is in a free cell, so a
+        # segment shorter than the two ends' (clearance - 1) summed needs no walk
+        reach, other = ca[:n], cb[:n]
+        np.copyto(reach, acc)
+        np.copyto(other, hit)
+        reach += other
+        reach -= 2.0 + CLEARANCE_MARGIN
+        np.fmax(reach, 0.0, out=reach)              # (an occupied end counts -1: conservative)
+        np.square(reach, out=reach)
+        np.greater_equal(length, reach, out=need)
+        m = int(np.count_nonzero(need))
+        out[...] = False
+        if m == 0:
+            return out
+        if m < n:                           # pack the segments to walk (buffers rotate)
+            sel = np.flatnonzero(need)
+            packed = (length[:m], a0[:m], b0[:m], da[:m])
+            for src, dst in zip((a0, b0, da, db), packed, strict=True):
+                np.take(src, sel, out=dst, mode="clip")
+            a0, b0, da, db = packed
+        acc, hit = acc[:m], hit[:m]
+        self._walk(k, a0, b0, da, db, acc, hit, ca, cb, cu)
+        if m < n:
+            np.equal(acc, 0, out=need[:m])
+            out[sel] = need[:m]
+        else:
+            np.equal(acc, 0, out=out)
+        return out
+
+    def _walk(self, k: int, a0: NDArray[np.float64], b0: NDArray[np.float64],
+              da: NDArray[np.float64], db: NDArray[np.float64], acc: NDArray[np.uint8],
+              hit: NDArray[np.uint8], ca: NDArray[np.float64], cb: NDArray[np.float64],
+              cu: NDArray[np.uint8]) -> None:
+        """``acc`` <- the least clearance over the ``k + 1`` points ``(a0, b0) + t (da, db)``."""
+        m = a0.shape[0]
         t = self._t[: k + 1]
         np.multiply(self._steps[: k + 1], 1.0 / k, out=t)
         t[k] = 1.0
-        ca, cb, cu = self._chunk_buffers(n)
-        rows = max(1, ca.shape[0] // n)
-        out[...] = False
+        rows = max(1, ca.shape[0] // m)
+        acc.fill(MAX_CLEARANCE)
         for j0 in range(0, k + 1, rows):
             j1 = min(k + 1, j0 + rows)
-            m = (j1 - j0) * n
-            a = ca[:m].reshape(j1 - j0, n)
-            b = cb[:m].reshape(j1 - j0, n)
-            u = cu[:m].reshape(j1 - j0, n)
+            size = (j1 - j0) * m
+            a = ca[:size].reshape(j1 - j0, m)
+            b = cb[:size].reshape(j1 - j0, m)
+            u = cu[:size].reshape(j1 - j0, m)
             tj = t[j0:j1, None]
             np.multiply(tj, da, out=a)
             a += a0
             np.multiply(tj, db, out=b)
             b += b0
             self._lookup(a, b, u)
-            np.logical_or.reduce(u, axis=0, out=hit)   # np.any(axis=0) is 4x slower here
-            out |= hit
-        return out
+            np.minimum.reduce(u, axis=0, out=hit)      # np.min(axis=0) is slower here
+            np.minimum(acc, hit, out=acc)
 
     # ------------------------------------------------------------------ sampling
 
@@ -331,14 +408,13 @@ class FloorMap:
         h, w = self.shape
         flat = np.empty(n, dtype=np.int64)
         block_rows = max(1, BLOCK_CELLS // w)
-        occ_view = self.occupied
         for r0 in range(0, h, block_rows):
             r1 = min(h, r0 + block_rows)
             lo, hi = int(self._row_cum[r0]), int(self._row_cum[r1])
             i0, i1 = np.searchsorted(k, [lo, hi])
             if i0 == i1:
                 continue
-            cells = np.flatnonzero(~occ_view[r0:r1])     # free cells of the block, raster order
+            cells = np.flatnonzero(self._grid[r0 + 1:r1 + 1, 1:-1])   # free cells of the block, raster order
             flat[i0:i1] = cells[k[i0:i1] - lo] + r0 * w
         rows, cols = np.divmod(flat, w)
         if out.flags.c_contiguous:
@@ -368,3 +444,26 @@ class FloorMap:
         vs = np.concatenate([rows, rows, rows + 1.0, rows + 1.0]) * self.resolution
         x, y = self.local_to_world(us, vs)
         return np.array([[x.min(), y.min()], [x.max(), y.max()]], dtype=np.float64)
+
+
+def _clearance(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """Each cell's Chebyshev distance (cells) to the nearest True cell, capped at MAX_CLEARANCE.
+
+    The distance is the number of 3 x 3 dilations of ``occupied`` that leave the cell
+    uncovered; each dilation is two shifted ORs per axis, so a map whose free cells are at
+    most ``r`` cells from a wall costs ``r`` passes over the raster.
+    """
+    out = np.zeros(occupied.shape, dtype=np.uint8)
+    front = occupied.copy()
+    grown = np.empty_like(front)
+    for _ in range(MAX_CLEARANCE):
+        if front.all():
+            break
+        out += ~front
+        np.copyto(grown, front)
+        grown[1:] |= front[:-1]
+        grown[:-1] |= front[1:]
+        np.copyto(front, grown)
+        front[:, 1:] |= grown[:, :-1]
+        front[:, :-1] |= grown[:, 1:]
+    return out

@@ -180,6 +180,74 @@ def test_long_segment_beyond_the_cap_still_checked() -> None:
     assert out[0] in (True, False)
 
 
+def _walk_reference(fm: FloorMap, x0: np.ndarray, y0: np.ndarray, x1: np.ndarray,
+                    y1: np.ndarray) -> np.ndarray:
+    """The documented check without the clearance shortcut: every segment at k + 1 points,
+    k from the call's longest segment, one point at a time through occupied_at."""
+    u0, v0 = fm.world_to_local(x0, y0)
+    u1, v1 = fm.world_to_local(x1, y1)
+    r = fm.resolution
+    h, w = fm.shape
+    cells = [np.clip(np.nan_to_num(c / r, nan=-1.0), -1.0, lim) for c, lim in
+             ((u0, w), (v0, h), (u1, w), (v1, h))]     # the padded raster's clip, in cells
+    length = np.hypot(cells[2] - cells[0], cells[3] - cells[1])
+    k = min(fm.max_substeps, max(1, math.ceil(float(length.max()) / 0.5)))
+    hit = np.zeros(x0.shape, dtype=bool)
+    one = np.empty(x0.shape, dtype=bool)
+    for j in range(k + 1):
+        t = 1.0 if j == k else j / k
+        xs, ys = fm.local_to_world((cells[0] + t * (cells[2] - cells[0])) * r,
+                                   (cells[1] + t * (cells[3] - cells[1])) * r)
+        hit |= fm.occupied_at(np.ascontiguousarray(xs), np.ascontiguousarray(ys), one)
+    return hit | fm.occupied_at(x0, y0, one) | ~np.isfinite(x0 + y0 + x1 + y1)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_segment_blocked_equals_the_walk_of_every_segment(seed: int) -> None:
+    """The clearance shortcut skips walks, never changes an answer: segments of all lengths,
+    near and far from walls, against the full walk (a wall-free segment whose sub-step
+    points round onto a wall cell is the only way the two could differ; none here)."""
+    rng = np.random.default_rng(seed)
+    h, w = int(rng.integers(20, 80)), int(rng.integers(20, 80))
+    occ = rng.random((h, w)) < rng.choice([0.002, 0.02, 0.1])
+    occ[:, int(rng.integers(5, w - 5))] = True
+    fm = FloorMap(occ, resolution=0.2, origin=(3.0, -1.0), rotation=float(rng.choice([0.0, 0.4])))
+    n = 2000
+    fm.reserve(n)
+    x0, y0 = _world(fm, rng.uniform(-1, w + 1, n), rng.uniform(-1, h + 1, n))
+    length = rng.exponential(rng.choice([0.4, 1.5, 5.0]), n)
+    ang = rng.uniform(0, 2 * np.pi, n)
+    x1, y1 = x0 + length * np.cos(ang), y0 + length * np.sin(ang)
+    out = np.empty(n, dtype=bool)
+    fm.segment_blocked(x0, y0, x1, y1, out)
+    want = _walk_reference(fm, x0, y0, x1, y1)
+    # the reference forms its points through the world frame, so a point within ~1e-12
+    # cells of a cell edge may land on the other side: allow a handful, on edges only
+    assert np.count_nonzero(out != want) <= 2
+    assert 0 < np.count_nonzero(out) < n
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_clearance_is_the_chebyshev_distance_to_the_nearest_wall(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    h, w = int(rng.integers(3, 25)), int(rng.integers(3, 25))
+    occ = rng.random((h, w)) < rng.choice([0.0, 0.05, 0.3])
+    occ[0, 0] = False
+    fm = FloorMap(occ, resolution=0.5)
+    walls = np.argwhere(_padded(occ)) - 1          # the outside ring counts as walls
+    rows, cols = np.mgrid[0:h, 0:w]
+    cheb = np.abs(rows[..., None] - walls[:, 0]).clip(min=np.abs(cols[..., None] - walls[:, 1]))
+    assert np.array_equal(fm.clearance, cheb.min(axis=2))
+    assert np.array_equal(fm.occupied, occ)
+    assert not fm.occupied.flags.writeable and not fm.clearance.flags.writeable
+
+
+def test_clearance_caps_at_255() -> None:
+    fm = FloorMap(np.zeros((600, 700), dtype=bool), resolution=0.1)
+    assert fm.clearance[0, 0] == 1 and fm.clearance[300, 350] == 255
+    assert fm.clearance[254, 350] == 255 and fm.clearance[253, 350] == 254
+
+
 # ----------------------------------------------------------------------------- lookups, frames
 
 
