@@ -32,28 +32,20 @@ Behaviour notes (choices the paper leaves open):
   caused it is not applied again. ``n_recoveries`` counts these.
 * Particles are clipped to ``bounds``, which keeps a huge motion step finite;
   an ``initial_position`` outside ``bounds`` is clipped into them too.
-* Kidnapped device (``kidnap_detection=True``; off by default): before each
-  scan the misfit ``mean over heard APs of ln(dr / de)^2`` at the estimate is
-  added to a fast and a slow running mean (weights 0.5 and 0.05 a scan); once
-  10 scans are in and the fast one exceeds the slow one by ``kidnap_threshold``
-  (default 0.3), the cloud is resampled and ``kidnap_fraction`` (default 0.2)
-  of it re-scattered uniformly (over the free cells with a floor map, over
-  ``bounds`` without); the test then waits 3 scans. ``n_kidnaps`` counts it.
-  The scan's evidence was tried first and rejected: far APs' ranges have a
-  long tail, so it flagged 52-352 false kidnaps over 30 normal walks at
-  thresholds that caught half the jumps. Measured (tests/test_runtime_kidnap.py,
-  24 seeds): no trigger over 80-scan normal walks, a 30 m jump caught in 22
-  of 24, back to tracking accuracy within 10 scans in 19 of 24 (median 5).
-  Six to ten scans after the jump the mean error is 4.95 m against 3.52 m for
-  a filter reset at the true position and 19.8 m without detection: the
-  re-scattered cloud converges at the global-localisation rate, so the
-  issue's "back within 10 scans" holds in about half the runs (13 of 24
-  within 1.3x the reset filter), whatever the share re-scattered (0.2-1.0).
-  Off by default: on Table II's paper preset (NLOS, ranging stds up to 25 m)
-  the misfit rises without a kidnap, and with detection on every cell gets
-  worse (2D PF-SC 0.66 -> 1.83 m, 2D FS-SC 1.05 -> 2.67 m, 3D PF-HC 0.37 ->
-  0.68 m; 50 trials, seed 1). Use it where readings are mostly LOS, or raise
-  ``kidnap_threshold``.
+* Kidnapped device (``kidnap_detection=True``; off by default; runtime/kidnap.py): before
+  each scan the misfit ``mean over heard APs of ln(dr / de)^2`` at the estimate feeds a
+  fast and a slow running mean; when the fast one rises 0.15 above the slow one, ``N``
+  candidates spread over ``bounds`` (the free cells with a floor map) are weighed by how
+  well they explain the scan, and if the best explains it ``kidnap_threshold`` (default
+  12, log-likelihood) better than the estimate does, the cloud is resampled and
+  ``kidnap_fraction`` (default 0.2) of it re-drawn from the candidates by their weights;
+  the test then waits 3 scans. ``n_kidnaps`` counts it. Measured (tests/test_runtime_kidnap.py,
+  24 seeds, a 30 m jump): caught in 24 of 24, back to tracking accuracy within 10 scans in
+  20 of 24 (as often as a filter reset at the truth with a 5 m spread), 1 trigger over 24
+  normal walks. Table II's paper grid (Office, 12 cells x 50 trials, seed 1) and the
+  realistic preset (2D, 8 cells x 20 trials): no trigger. Off by default all the same: the
+  test costs a little per scan, its draws shift the random stream (Table II's cells move by
+  up to 0.04 m with it on), and real phone walks are not yet measured.
 * Physical ranges, checked in the constructor (runtime/_checks.py, the
   bridge's limits): coordinates within 1e6 m, stds and ``sensing_range`` at
   most 1e4 m, ``n_particles`` at most 10^7 and ``n_particles x n_aps`` at most
@@ -105,7 +97,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from deeplocnet.runtime import _checks, db_likelihood
+from deeplocnet.runtime import _checks, db_likelihood, kidnap
 from deeplocnet.runtime.classifier import Classifier
 from deeplocnet.runtime.db_likelihood import DEVICE_OFFSETS, LIKELIHOODS, DbModel
 from deeplocnet.runtime.floormap import FloorMap
@@ -124,12 +116,6 @@ MAX_RANGE_M = 1e5
 # tempering: bisection steps for beta (2^-12 resolution) and the start's default length
 TEMPER_STEPS = 12
 DEFAULT_TEMPER_SCANS = 5
-# kidnap test (see the module docstring): the running means' weights per scan, the scans seen
-# before it may fire, the scans it waits after firing, and the defaults of its keywords
-KIDNAP_FAST, KIDNAP_SLOW = 0.5, 0.05
-KIDNAP_WARMUP, KIDNAP_HOLD = 10, 3
-DEFAULT_KIDNAP_THRESHOLD = 0.3
-DEFAULT_KIDNAP_FRACTION = 0.2
 
 PARAMETERS_DOC = """
     Parameters
@@ -199,8 +185,8 @@ PARAMETERS_DOC = """
     kidnap_detection : re-scatter ``kidnap_fraction`` of the particles when the
         scans stop fitting the estimate (default False; see ``_base``'s
         "Kidnapped device").
-    kidnap_threshold : rise of the running mean of ``ln(dr / de)^2`` that fires
-        it, > 0 (default 0.3).
+    kidnap_threshold : how much better (log-likelihood) the best candidate must explain
+        the scan than the estimate does to re-draw, > 0 (default 12).
     kidnap_fraction : share re-scattered when it fires, in (0, 1] (default 0.2).
 
     Attributes: ``nbytes``, ``particles`` ``(N, dim)``, ``w``, ``ess`` (before
@@ -237,8 +223,8 @@ class FilterBase:
         floor_map: FloorMap | None = None, wall_penalty: float = 3.0,
         temper_scans: int | None = None, temper_ess: float = 0.5,
         unheard_penalty: float = 0.0, heard_penalty: float = 0.0, unheard_margin_m: float = 1.0,
-        kidnap_detection: bool = False, kidnap_threshold: float = DEFAULT_KIDNAP_THRESHOLD,
-        kidnap_fraction: float = DEFAULT_KIDNAP_FRACTION,
+        kidnap_detection: bool = False, kidnap_threshold: float = kidnap.DEFAULT_THRESHOLD,
+        kidnap_fraction: float = kidnap.DEFAULT_FRACTION,
     ) -> None:
         self.aps = _checks.points("aps", aps)
         self.n_aps, self.dim = self.aps.shape
@@ -294,7 +280,8 @@ class FilterBase:
         self.kidnap_threshold = _checks.positive_float("kidnap_threshold", kidnap_threshold)
         self.kidnap_fraction = _checks.fraction("kidnap_fraction", kidnap_fraction)
         self.n_kidnaps = 0
-        self._kidnap_reset()
+        self._kidnap = (kidnap.KidnapState(self.n_aps, n, self.dim, self.kidnap_fraction)
+                        if self.kidnap_detection else None)
         self.bounds = self._bounds(bounds)
         self.measurement = MeasurementConfig(
             mode=self.mode, classifier=classifier, sensing_range=self.sensing_range,
@@ -452,6 +439,8 @@ class FilterBase:
         extra: list[NDArray[Any]] = [self._blocked, self._nwork, self._ancestry, self._anc_next]
         if self._pose is not None:
             extra += self._pose.arrays
+        if self._kidnap is not None:
+            extra += self._kidnap.arrays
         if self.db is not None:
             extra += [self.db.ref_dbm, self.db.c10n, self.db.cn, self.db.var]
         return [self._pos, self._pos_next, self._pos32, self.logw, self.w, self._noise,
@@ -638,11 +627,11 @@ class FilterBase:
         if tempered:
             self._temper_left -= 1
             self._temper()
-        misfit = self._misfit(idx, r) if self.kidnap_detection and not tempered else math.nan
+        misfit = self._misfit(idx, r) if self._kidnap is not None and not tempered else math.nan
         self._weigh(self._ll)
         if self.ess == 0.0:
             self._recover()
-        elif self.kidnap_detection and self._kidnap_test(misfit):
+        elif self._kidnap_found(misfit):
             self._kidnapped()
         elif self.ess < self.resample_threshold * self.n_particles:
             self._resample()
@@ -809,19 +798,14 @@ class FilterBase:
             self._pose.gather(idx)
 
     def _kidnap_reset(self) -> None:
-        self._kid_fast = self._kid_slow = 0.0
-        self._kid_seen = 0                  # scans in the running means
-        self._kid_hold = 0                  # scans the test still waits after firing
+        if self._kidnap is not None:
+            self._kidnap.reset()
 
     def _misfit(self, idx: NDArray[np.intp], r: NDArray[np.float64]) -> float:
-        """Mean over the heard APs of ``ln(dr / de)^2`` at the estimate before the scan: dr
-        the reading's range (the dB model inverted with ``likelihood="db"``), de the
-        distance from the weighted mean, both floored at 1 m. Log-distance shadowing makes
-        ``ln(dr / d)`` Gaussian (4 dB at n = 2: std 0.46), so the mean is not ruled by the
-        long tail of far APs' ranges as the scan's evidence is. ``r``: the ``(M,)`` scan,
-        ``idx`` its usable readings (the ranging model's parameters may be per AP)."""
-        mean = self._pos @ self.w
-        de = np.sqrt(((self.aps[idx] - mean) ** 2).sum(axis=1))
+        """The kidnap test's misfit (runtime/kidnap.py) at the estimate before the scan: ``r``
+        the ``(M,)`` scan, ``idx`` its usable readings, ranged by the dB model inverted with
+        ``likelihood="db"``, else by the ranging model (its parameters may be per AP)."""
+        assert self._kidnap is not None
         if self.db is not None:
             dr = self.db.classifier_range(idx, r[idx], 0.0)[:, 0].astype(np.float64)
         else:
@@ -829,34 +813,30 @@ class FilterBase:
             usable[idx] = r[idx]
             full = np.broadcast_to(self.ranging.distance(usable), r.shape)
             dr = np.minimum(full[idx], MAX_RANGE_M)
-        z = np.log(np.maximum(dr, 1.0) / np.maximum(de, 1.0))
-        return float(np.mean(z * z))
+        return self._kidnap.misfit(self.aps, self._pos @ self.w, idx, dr)
 
-    def _kidnap_test(self, inc: float) -> bool:
-        """The last scan's misfit against its running level: True = kidnapped."""
-        if not math.isfinite(inc):    # tempered (its scan is scaled) or nothing usable
+    def _kidnap_found(self, misfit: float) -> bool:
+        """The kidnap test (runtime/kidnap.py): the misfit's rise, then candidates over the
+        bounds weighed by the scan, the best explaining it ``kidnap_threshold`` better."""
+        state = self._kidnap
+        if state is None or not state.observe(misfit):
             return False
-        self._kid_seen += 1
-        if self._kid_seen == 1:
-            self._kid_fast = self._kid_slow = inc
-        else:
-            self._kid_fast += KIDNAP_FAST * (inc - self._kid_fast)
-            self._kid_slow += KIDNAP_SLOW * (inc - self._kid_slow)
-        if self._kid_hold > 0:
-            self._kid_hold -= 1
-            return False
-        return (self._kid_seen >= KIDNAP_WARMUP
-                and self._kid_fast - self._kid_slow > self.kidnap_threshold)
+        self._uniform(state.cand)
+        state.weigh_candidates(self.aps)
+        return state.gain() > self.kidnap_threshold
 
     def _kidnapped(self) -> None:
-        """Resample (the cloud keeps its best), then re-scatter ``kidnap_fraction`` of it."""
+        """Resample (the cloud keeps its best), then re-draw ``kidnap_fraction`` of it from
+        the candidates by their weights."""
+        state = self._kidnap
+        assert state is not None
         self.n_kidnaps += 1
         self._resample()
-        slow, seen = self._kid_slow, self._kid_seen
-        self._scatter(self.kidnap_fraction)
-        # the slow level is what tracking looked like; the fast one starts again from it
-        self._kid_fast, self._kid_slow, self._kid_seen = slow, slow, seen
-        self._kid_hold = KIDNAP_HOLD
+        normalise(state.loglik, self.w)          # w: scratch until _scatter resets it
+        systematic_indices(self.w, self.rng.random(), self._resample_ws, state.pick)
+        self.rng.shuffle(state.pick)             # its first n are a fair share of the draw
+        self._scatter(self.kidnap_fraction, state.pick)
+        state.fired()
 
     def _recover(self) -> None:
         """Every weight is zero: keep the cloud but re-scatter a share of it uniformly."""
@@ -864,8 +844,9 @@ class FilterBase:
         self._scatter(self.recovery_fraction)
         self._temper_left = self._temper_start()          # a partial global start
 
-    def _scatter(self, fraction: float) -> None:
-        """Re-scatter ``fraction`` of the particles, chosen at random, uniformly; weights 1/N."""
+    def _scatter(self, fraction: float, drawn: NDArray[np.intp] | None = None) -> None:
+        """Re-scatter ``fraction`` of the particles, chosen at random, uniformly (or, ``drawn``,
+        at the kidnap candidates ``drawn[:n]``); weights 1/N."""
         n_new = max(1, int(round(fraction * self.n_particles)))
         order = self._idx
         order[...] = self._resample_ws.rank
@@ -873,13 +854,19 @@ class FilterBase:
         self.rng.shuffle(order)                      # in place
         chosen = order[:n_new]
         fresh = self._noise.reshape(-1)[: self.dim * n_new].reshape(self.dim, n_new)  # contiguous
-        self._uniform(fresh)
+        if drawn is None:
+            self._uniform(fresh)
+        else:
+            assert self._kidnap is not None
+            np.take(self._kidnap.cand, drawn[:n_new], axis=1, out=fresh)
+            self._kidnap.spread(self.rng, fresh, self.bounds)
         self._reinit_particles(chosen, fresh)
         self._sync32()
         self.logw.fill(0.0)
         self.w.fill(1.0 / self.n_particles)
         self.ess = float(self.n_particles)
-        self._kidnap_reset()
+        if drawn is None:                            # a recovery: the kidnap test starts again
+            self._kidnap_reset()
 
     def _reinit_particles(self, chosen: NDArray[np.intp], fresh: NDArray[np.float64]) -> None:
         self._pos[:, chosen] = fresh
