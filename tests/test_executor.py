@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -28,13 +29,14 @@ EXECUTORS = [Executor("local", 1), Executor("local", 2), Executor("ray", 2)]
 
 
 @pytest.fixture(scope="module")
-def ray_cluster() -> Iterator[None]:
+def ray_cluster() -> Iterator[str]:
+    """The address of a local Ray, for commands run in another process (``--ray-address``)."""
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, object_store_memory=100 * 1024**2, include_dashboard=False,
              logging_level="WARNING", log_to_driver=False)
     # this module's helpers travel by value: the workers cannot import tests/
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    yield
+    yield str(ray.get_runtime_context().gcs_address)
     ray.shutdown()
 
 
@@ -69,7 +71,7 @@ def _json(capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
     return out
 
 
-def test_localize_trials_are_the_same_on_ray(ray_cluster: None, capsys: pytest.CaptureFixture[str]) -> None:
+def test_localize_trials_are_the_same_on_ray(ray_cluster: str, capsys: pytest.CaptureFixture[str]) -> None:
     args = ["localize", "--layout", OFFICE[0], "--ini", OFFICE[1], "--trials", "8", "--particles", "200",
             "--model", "ratio-rule", "--seed", "3", "--json"]
     assert main(args) == 0
@@ -88,8 +90,10 @@ def _without_timings(obj: Any) -> Any:
     return obj
 
 
-def test_crossval_folds_are_the_same_on_ray(ray_cluster: None, tmp_path: Path,
+def test_crossval_folds_are_the_same_on_ray(ray_cluster: str, tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """In this process on one job, and as ``python -m`` on the cluster (its task functions then
+    live in ``__main__``, which Ray pickles by value: the case that once lost the fold inputs)."""
     pytest.importorskip("torch")
     from deeplocnet.sim.dataset import save_pairs
     from deeplocnet.train.crossval import main as cv_main
@@ -99,17 +103,18 @@ def test_crossval_folds_are_the_same_on_ray(ray_cluster: None, tmp_path: Path,
     save_pairs(data, separable_pairs(n=1600, seed=9, n_layouts=2))
     args = ["--data", str(data), "--arch", "tiny", "--folds", "2", "--epochs", "2", "--batch-size", "128",
             "--quiet", "--json"]
-    outs = {}
-    for name, extra in [("local", []), ("ray", ["--executor", "ray", "--jobs", "2",
-                                                "--save-dir", str(tmp_path / "ckpt")])]:
-        assert cv_main([*args, *extra]) == 0
-        outs[name] = _without_timings(_json(capsys))
-    assert len(outs["local"]["folds"]) == 2
-    assert outs["ray"] == outs["local"]
+    assert cv_main(args) == 0
+    local = _without_timings(_json(capsys))
+    run = subprocess.run([sys.executable, "-m", "deeplocnet.train.crossval", *args, "--executor", "ray",
+                          "--ray-address", ray_cluster, "--save-dir", str(tmp_path / "ckpt")],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert len(local["folds"]) == 2
+    assert _without_timings(json.loads(run.stdout)) == local
     assert sorted(os.listdir(tmp_path / "ckpt")) == ["tiny_fold0.pt", "tiny_fold1.pt"]  # by the driver
 
 
-def test_simulate_layouts_arrays_are_the_same_on_ray(ray_cluster: None, shared_data: Path,
+def test_simulate_layouts_arrays_are_the_same_on_ray(ray_cluster: str, shared_data: Path,
                                                      tmp_path: Path) -> None:
     src = tmp_path / "two"
     src.mkdir()

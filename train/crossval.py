@@ -236,4 +236,8 @@ def crossval(cfg: CrossvalConfig, executor: Executor | None = None) -> dict[str,
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # through the importable module: Ray pickles __main__'s functions by value, each with its own
+    # copy of _FOLD_INPUT, so _hold's data would never reach _fold
+    from deeplocnet.train.crossval import main as module_main
+
+    sys.exit(module_main())
