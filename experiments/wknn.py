@@ -71,8 +71,11 @@ class WKNN:
             raise ValueError("no fingerprints: the survey has no fresh scan between two waypoints")
         return cls(np.concatenate(rows), np.concatenate(pos), vocab, k=k, missing_dbm=missing_dbm)
 
-    def locate(self, queries: ArrayLike) -> NDArray[np.float64]:
-        """``(Q, V)`` dBm (NaN = not heard) -> ``(Q, 2)`` positions; NaN rows for all-NaN queries."""
+    def neighbours(self, queries: ArrayLike, k: int | None = None
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        """The ``k`` (default ``self.k``) nearest fingerprints of each query: their positions
+        ``(Q, k, 2)``, inverse-distance weights ``(Q, k)`` summing to 1, and which queries
+        heard anything known ``(Q,)`` (the others' rows are meaningless)."""
         qq = np.asarray(queries, dtype=np.float64)
         if qq.ndim == 1:
             qq = qq[None, :]
@@ -82,10 +85,15 @@ class WKNN:
         q = np.where(np.isnan(qq), self.missing_dbm, qq)
         d2 = np.einsum("qv,qv->q", q, q)[:, None] + self._sq[None, :] - 2.0 * (q @ self.fingerprints.T)
         dist = np.sqrt(np.maximum(d2, 0.0))
-        k = min(self.k, dist.shape[1])
+        k = min(self.k if k is None else k, dist.shape[1])
         nn = np.argpartition(dist, k - 1, axis=1)[:, :k]
         w = 1.0 / (np.take_along_axis(dist, nn, axis=1) + EPS_DB)
         w /= w.sum(axis=1, keepdims=True)
-        out = np.einsum("qk,qkd->qd", w, self.positions[nn])
+        return self.positions[nn], w, heard
+
+    def locate(self, queries: ArrayLike) -> NDArray[np.float64]:
+        """``(Q, V)`` dBm (NaN = not heard) -> ``(Q, 2)`` positions; NaN rows for all-NaN queries."""
+        pos, w, heard = self.neighbours(queries)
+        out = np.einsum("qk,qkd->qd", w, pos)
         out[~heard] = np.nan
         return out

@@ -637,6 +637,21 @@ class FilterBase:
             self._resample()
         return self.n_used
 
+    def weigh(self, log_likelihood: ArrayLike) -> None:
+        """Weight by evidence from outside the filter: ``(N,)`` log-likelihood per particle, in
+        ``particles`` order (a fingerprint match, a position fix; -inf = impossible), then as
+        after a scan: the recovery if every weight is lost, a resampling on low ESS. Not
+        tempered; adds to ``log_evidence``. ``ValueError`` on another shape, NaN or +inf."""
+        ll = np.asarray(log_likelihood, dtype=np.float64)
+        if ll.shape != (self.n_particles,) or bool(np.any(np.isnan(ll) | (ll == np.inf))):
+            raise ValueError(f"log_likelihood has shape {ll.shape}, must be ({self.n_particles},) "
+                             "with no NaN or +inf")
+        self._weigh(ll)
+        if self.ess == 0.0:
+            self._recover()
+        elif self.ess < self.resample_threshold * self.n_particles:
+            self._resample()
+
     def _sensing_range_evidence(self, heard: NDArray[np.bool_], valid: NDArray[np.bool_]) -> bool:
         """``logw -=`` the sensing-range evidence (``unheard_penalty``, ``heard_penalty``); True if any.
 
