@@ -44,7 +44,11 @@ constant per AP), so they use the bare kernel, as the range modes do; FastSLAM p
 innovation variance S per pair and gets ``-log(S / var) / 2`` as well; mix carries both
 branches' ``-log(std)``. The mixture is summed exactly, in a form that needs one exp and
 one log per pair: ``m + log(q + (1 - q) exp(-|a - b|))``, m the larger branch and q its
-weight (p floored to [1e-6, 1 - 1e-6]), finite whatever the branches.
+weight (p floored to [1e-6, 1 - 1e-6]), finite whatever the branches. For a Student-t with
+1 to 5 degrees of freedom (``ROOT_POWER_DOFS``; the replay's 4) the two branches' logs and
+that exp fold into one power of the branches' ratio, ``-h log A + log(p + (1 - p) c (A/B)^h)``
+with ``h = (dof + 1) / 2`` a whole or half power (multiplies and one sqrt): two logs per pair
+instead of four, the same value to float32 rounding (``_student_mixture``).
 """
 
 from __future__ import annotations
@@ -62,6 +66,10 @@ DEVICE_OFFSETS = ("marginal", "none")
 MIN_DB_VARIANCE = 1e-2                     # (0.1 dB)^2: keeps e^2 / var finite in float32
 P_FLOOR = 1e-6                             # p_LOS kept in [1e-6, 1 - 1e-6] in the mixture
 LN10 = math.log(10.0)
+# Student-t degrees of freedom whose mixture takes the two-log form (_student_mixture): the
+# density's power (dof + 1) / 2 is then a whole or half power, a few multiplies and one sqrt
+ROOT_POWER_DOFS = (1.0, 2.0, 3.0, 4.0, 5.0)
+MAX_NLOS_RATIO = 1e30                      # the two-log form's cap on the NLOS-to-LOS density ratio
 
 
 @dataclass(frozen=True)
@@ -224,6 +232,9 @@ def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv
              inv_varn: NDArray[Any], out: NDArray[np.float32], t: NDArray[np.float32],
              u: NDArray[np.float32]) -> None:
     """``out = log(p N(z; 0, var) + (1-p) N(z + L; 0, varn))`` per pair, exactly (``z``, ``p`` kept)."""
+    if model.dof is not None and model.dof in ROOT_POWER_DOFS:
+        _student_mixture(model.dof, model.nlos_loss_db, z, p, inv_var, inv_varn, out, t, u)
+        return
     kernel(z, inv_var, model.dof, out)
     _add_half_log(out, inv_var, u)                          # a = LOS log-density (no 2 pi)
     np.add(z, F32(model.nlos_loss_db), out=t)
@@ -244,3 +255,59 @@ def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv
     t += F32(1.0)                                           # q (1 - x) + x = q + (1 - q) x
     np.log(t, out=t)                                        # >= log(1e-6): finite
     out += t
+
+
+def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p: NDArray[np.float32],
+                     inv_var: NDArray[Any], inv_varn: NDArray[Any], out: NDArray[np.float32],
+                     t: NDArray[np.float32], u: NDArray[np.float32]) -> None:
+    """The Student-t mixture with two logs instead of four (``dof`` in ROOT_POWER_DOFS).
+
+    With ``A = 1 + z^2 / (dof var)``, ``B = 1 + (z + L)^2 / (dof varn)``, ``h = (dof + 1) / 2``:
+
+        log(p A^-h / std + (1 - p) B^-h / std_n)
+            = -h log A - log std + log(p + (1 - p) (std / std_n) (A / B)^h)
+
+    The NLOS-to-LOS ratio ``(std / std_n) (A / B)^h`` is capped at MAX_NLOS_RATIO (1e30, a
+    float32 overflow becomes the cap; for ``std <= std_n`` only a residual of over 10^5 LOS
+    standard deviations gets there), and a vanishing one leaves ``log p``. Agrees
+    with the four-log form to ~2e-6 per pair (tests/test_runtime_db_mixture.py).
+    """
+    e = int(dof) + 1                                   # the power is e / 2
+    np.square(z, out=out)
+    out *= inv_var
+    out *= F32(1.0 / dof)
+    out += F32(1.0)                                    # A
+    np.add(z, F32(nlos_loss_db), out=t)
+    np.square(t, out=t)
+    t *= inv_varn
+    t *= F32(1.0 / dof)
+    t += F32(1.0)                                      # B
+    np.divide(out, t, out=t)                           # R = A / B
+    _root_power(t, e, u)                               # R^(e/2)
+    if inv_var.shape == t.shape:                       # std / std_n = sqrt(inv_varn / inv_var)
+        np.divide(inv_varn, inv_var, out=u)
+        np.sqrt(u, out=u)
+        t *= u
+    else:
+        t *= np.sqrt(inv_varn / inv_var).astype(F32)
+    np.minimum(t, F32(MAX_NLOS_RATIO), out=t)          # an overflow (inf) becomes the cap
+    np.subtract(F32(1.0), p, out=u)
+    t *= u
+    t += p
+    np.log(t, out=t)                                   # >= log(1e-6): finite
+    np.log(out, out=out)
+    out *= F32(-0.5 * e)
+    out += t
+    _add_half_log(out, inv_var, u)                     # -log std
+
+
+def _root_power(t: NDArray[np.float32], e: int, u: NDArray[np.float32]) -> None:
+    """``t <- t ** (e / 2)`` in place for a whole ``e >= 2``: powers of ``sqrt(t)`` (``u``), left to right."""
+    np.sqrt(t, out=u)                                  # b; t is b^2
+    bits = bin(e)[2:]
+    if bits[1] == "1":
+        t *= u                                         # b^3
+    for bit in bits[2:]:
+        t *= t
+        if bit == "1":
+            t *= u
