@@ -59,6 +59,7 @@ __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", 
 
 PRESETS = ("paper", "realistic", "realistic-nomap")
 LIKELIHOODS = ("range", "db")
+PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 
 
 # The realistic preset's filter (issue 13): one frozen set, chosen by measurement on the Office,
@@ -363,6 +364,7 @@ class TrialResult:
     ap_error_final_m: float | None = None
     ap_estimates: NDArray[np.float64] | None = None
     ap_prior: NDArray[np.float64] | None = None
+    spread_m: NDArray[np.float64] | None = None   # (T,) sqrt(trace) of the filter's covariance
 
 
 def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
@@ -392,8 +394,14 @@ def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
 
 
 def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
-              classifier: Classifier | None) -> TrialResult:
-    """Draw trial ``trial`` and run the configured filter over it."""
+              classifier: Classifier | None, pf_map: str = "true") -> TrialResult:
+    """Draw trial ``trial`` and run the configured filter over it.
+
+    ``pf_map="prior"`` gives the PF FastSLAM's prior map instead of the true one (a diagnosis:
+    the PF with the map error FastSLAM starts from, docs/results/realistic_diagnosis.py).
+    """
+    if pf_map not in PF_MAPS:
+        raise ValueError(f"pf_map == {pf_map!r}, must be one of {PF_MAPS}")
     if cfg.dim != world.dim:
         raise ValueError(f"cfg.dim == {cfg.dim} but the world was built for dim {world.dim}")
     if cfg.mode != "nc" and classifier is None:
@@ -419,14 +427,16 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
     if cfg.algo == "fastslam":
         filt = FastSLAM(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
     else:
-        filt = ParticleFilter(world.ap_true, **kw)
+        filt = ParticleFilter(world.ap_true if pf_map == "true" else tw.ap_prior, **kw)
     est = np.empty_like(tw.path)
+    spread = np.empty(tw.path.shape[0])
     for t in range(tw.path.shape[0]):
         if t > 0:
             filt.predict(tw.odometry[t - 1])
         if tw.scan_rows[t]:
             filt.update(tw.rssi[t])
-        est[t] = filt.estimate()[0]
+        est[t], cov = filt.estimate()
+        spread[t] = math.sqrt(max(float(np.trace(cov)), 0.0))
     err = np.linalg.norm(est - tw.path, axis=1)
     heard = ~np.isnan(tw.rssi)
     bound = rss_crlb(tw.path, world.ap_true, sigma_db=world.effective_sigma_db,
@@ -443,7 +453,7 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
         rmse_m=float(np.sqrt(np.mean(err**2))), errors_m=err, estimate=est, truth=tw.path,
         crlb_m=float(bound[finite].mean()) if finite.any() else float("inf"),
         crlb_finite_share=float(finite.mean()), pcrlb_m=float(pbound.mean()),
-        n_heard_mean=float(heard.sum(axis=1).mean()),
+        n_heard_mean=float(heard.sum(axis=1).mean()), spread_m=spread,
     )
     if isinstance(filt, FastSLAM):
         ap_mean, _ = filt.ap_estimates()

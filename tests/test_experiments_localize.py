@@ -190,3 +190,24 @@ def test_unheard_evidence_against_a_closed_form() -> None:
     np.testing.assert_allclose(pf.w, ref / ref.sum(), rtol=1e-12)
     with pytest.raises(ValueError, match="unheard_penalty"):
         PF(aps, n_particles=4, unheard_penalty=-1.0)
+
+
+def test_pf_on_the_prior_map_and_the_spread(office: tuple[str, str]) -> None:
+    # pf_map="prior" builds the PF on FastSLAM's prior: the same run when the prior is exact (the
+    # paper preset with no prior error), another when it is off (realistic: a 0.8 m ball)
+    clf = ratio_rule_classifier()
+    exact = LocalizeConfig.from_preset("paper", algo="pf", mode="hc", dim=2, n_particles=200,
+                                       ap_noise_max_m=0.0)
+    world = make_world(*office, exact)
+    a = run_trial(world, exact, trial=1, seed=4, classifier=clf)
+    b = run_trial(world, exact, trial=1, seed=4, classifier=clf, pf_map="prior")
+    np.testing.assert_array_equal(a.estimate, b.estimate)
+    off = LocalizeConfig.from_preset("realistic", algo="pf", mode="hc", dim=2, n_particles=200)
+    c = run_trial(world, off, trial=1, seed=4, classifier=clf)
+    d = run_trial(world, off, trial=1, seed=4, classifier=clf, pf_map="prior")
+    assert not np.array_equal(c.estimate, d.estimate)
+    # the spread: sqrt(trace cov) per waypoint, wide at an unknown start, narrow at a known one
+    assert c.spread_m is not None and c.spread_m.shape == (c.truth.shape[0],)
+    assert a.spread_m is not None and a.spread_m[0] < 1e-6 and c.spread_m[0] > 1.0
+    with pytest.raises(ValueError, match="pf_map"):
+        run_trial(world, off, trial=1, seed=4, classifier=clf, pf_map="truth")
