@@ -273,23 +273,33 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
     with the four-log form to ~2e-6 per pair (tests/test_runtime_db_mixture.py).
     """
     e = int(dof) + 1                                   # the power is e / 2
+    per_ap = inv_var.shape != z.shape                  # (k, 1) precisions: fold the constants
+    if per_ap:   # c R^h = (A / (kappa B))^h with kappa = c^(-2/e): kappa goes into B's terms
+        kappa = np.power(inv_varn / inv_var, -1.0 / e).astype(F32)
+        ka = (inv_var * F32(1.0 / dof)).astype(F32)
+        kb = (inv_varn * kappa * F32(1.0 / dof)).astype(F32)
     np.square(z, out=out)
-    out *= inv_var
-    out *= F32(1.0 / dof)
+    if per_ap:
+        out *= ka
+    else:
+        out *= inv_var
+        out *= F32(1.0 / dof)
     out += F32(1.0)                                    # A
     np.add(z, F32(nlos_loss_db), out=t)
     np.square(t, out=t)
-    t *= inv_varn
-    t *= F32(1.0 / dof)
-    t += F32(1.0)                                      # B
-    np.divide(out, t, out=t)                           # R = A / B
+    if per_ap:
+        t *= kb
+        t += kappa                                     # kappa B
+    else:
+        t *= inv_varn
+        t *= F32(1.0 / dof)
+        t += F32(1.0)                                  # B
+    np.divide(out, t, out=t)                           # R = A / B (per AP: A / (kappa B))
     _root_power(t, e, u)                               # R^(e/2)
-    if inv_var.shape == t.shape:                       # std / std_n = sqrt(inv_varn / inv_var)
+    if not per_ap:                                     # c = std / std_n = sqrt(inv_varn / inv_var)
         np.divide(inv_varn, inv_var, out=u)
         np.sqrt(u, out=u)
         t *= u
-    else:
-        t *= np.sqrt(inv_varn / inv_var).astype(F32)
     np.minimum(t, F32(MAX_NLOS_RATIO), out=t)          # an overflow (inf) becomes the cap
     np.subtract(F32(1.0), p, out=u)
     t *= u
