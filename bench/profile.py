@@ -2,11 +2,15 @@
 
     python -m deeplocnet.bench.profile pf --particles 3000 --aps 20 --dim 2 --mode sc
     python -m deeplocnet.bench.profile fs --steps 300 --min-share 2
+    python -m deeplocnet.bench.profile pf --real       # issue 13: pose + floor map + dB likelihood
 
 Profiles the runtime's hot functions (measurement model, LUT, distances,
 weights, resampling) over ``--steps`` steps after 20 warm-up steps, and
 prints the lines taking at least ``--min-share`` percent of their
-function. For a sampling view of the same loop use py-spy::
+function. ``--real`` profiles bench.suite_real's filter instead (the row
+``real.<kind>.sc.2d.n3000.m20`` with any ``--particles`` / ``--aps``): the
+pose walk, the wall check and the dB likelihood join the hot functions.
+For a sampling view of the same loop use py-spy::
 
     py-spy record -r 500 -o step.svg -- python -m deeplocnet.bench.profile pf --no-lines
 """
@@ -22,13 +26,29 @@ from typing import Any
 from deeplocnet.cli_support import guarded
 
 
-def hot_functions() -> list[Any]:
-    from deeplocnet.runtime import _base, classifier, fastslam, measurement, particle_filter, weights
+def hot_functions(real: bool = False) -> list[Any]:
+    from deeplocnet.runtime import (
+        _base,
+        classifier,
+        db_likelihood,
+        fastslam,
+        floormap,
+        measurement,
+        particle_filter,
+        weights,
+    )
 
-    return [measurement.pair_loglik, classifier.LUTClassifier.p_los, classifier.LUTClassifier._coord,
-            _base.FilterBase.update, _base.FilterBase.predict, _base.FilterBase._distances,
-            _base.FilterBase._resample, particle_filter.ParticleFilter._measure, fastslam.FastSLAM._measure,
-            weights.normalise, weights.systematic_indices]
+    lut = classifier.LUTClassifier
+    base = _base.FilterBase
+    fns = [lut.p_los, lut._p_los_rows, lut._fine, base.update, base.predict, base._distances,
+           base._resample, weights.normalise, weights.systematic_indices]
+    if not real:
+        return fns + [measurement.pair_loglik, particle_filter.ParticleFilter._measure,
+                      fastslam.FastSLAM._measure]
+    return fns + [base._move, base._walls, base._p_los,
+                  particle_filter.ParticleFilter._measure_db, fastslam.FastSLAM._measure_db,
+                  db_likelihood.residual, db_likelihood.loglik, db_likelihood._mixture,
+                  db_likelihood._student_mixture, floormap.FloorMap.segment_blocked, floormap.FloorMap._walk]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -42,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=500)
     p.add_argument("--min-share", type=float, default=3.0, help="hide lines below this %% of their function")
     p.add_argument("--no-lines", action="store_true", help="just run the loop (for py-spy)")
+    p.add_argument("--real", action="store_true",
+                   help="the issue-13 filter of bench.suite_real (pose + floor map + dB likelihood, 2D sc)")
     args = p.parse_args(argv)
 
     def run() -> int:
@@ -51,8 +73,15 @@ def main(argv: list[str] | None = None) -> int:
         from deeplocnet.bench.suite_filters import make_filter
 
         ctx = Context(quick=True, threads=1, workdir=tempfile.mkdtemp(prefix="deeplocnet-profile-"))
+        if args.real and (args.dim, args.mode) != (2, "sc"):
+            raise ValueError(f"--real is the 2D sc filter, got --dim {args.dim} --mode {args.mode}")
         sc = make_scenario(args.aps, args.dim)
-        f = make_filter(args.kind, sc, args.particles, args.mode, ctx.lut)
+        if args.real:
+            from deeplocnet.bench.suite_real import floor_map, make_real_filter
+
+            f = make_real_filter(args.kind, sc, args.particles, args.mode, ctx.lut, floor_map())
+        else:
+            f = make_filter(args.kind, sc, args.particles, args.mode, ctx.lut)
 
         def step(i: int) -> None:
             delta, rssi = sc.step(i)
@@ -71,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             print("line_profiler is not installed: pip install -e '.[dev]'", file=sys.stderr)
             return 2
         lp = LineProfiler()
-        for fn in hot_functions():
+        for fn in hot_functions(args.real):
             lp.add_function(fn)
         lp.enable_by_count()
         for i in range(args.steps):
