@@ -86,6 +86,9 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 #   simulated device's hard cut): the largest single gain (Office PF-HC 3.3 -> 2.0 m, SC 4.0 ->
 #   1.9 m with 3 / 1 m; 8 / 0.3 m a further 0.05-0.15 m in the Office, TC1_METIS, Luebbers).
 # * motion std 0.3 m per axis per step (the world's white odometry noise is at most 0.3).
+# * FastSLAM gets the same set: its 0.07-0.09 m behind the PF is its 0.54 m-off prior map, not
+#   a setting (a PF on that prior scores the same; the evidence margin widened by twice the
+#   prior's std is no better: docs/results/realistic_diagnosis.py).
 REALISTIC_FILTER: dict[str, Any] = {
     "floor_map": True, "map_resolution_m": 0.1, "wall_penalty": 0.5,
     "pose": True, "heading_std": 0.025, "initial_heading_std": 0.05, "initial_drift_std": 0.005,
