@@ -9,20 +9,31 @@ the data came from, MIT) is a floor folder as ``sites/`` reads one, plus:
 
 * ``trace.txt.gz``: the demo trace, chosen by :func:`pick_trace`'s rule (the
   lower-median length among the floor's traces of 60-120 s from the first to
-  the last waypoint; length only, no error looked at). Its metadata lines and
-  the line types the demo reads (waypoints, accelerometer, gyroscope, rotation
-  vector, WiFi) are kept byte for byte; the others (magnetometer, the
-  uncalibrated sensors, Bluetooth beacons) are dropped to halve the file.
+  the last waypoint; length only, no error looked at). The lines the demo reads,
+  each byte for byte (:func:`trim_trace`): metadata, waypoints, accelerometer,
+  gyroscope, the rotation vector's first ``ALIGN_S + ROTATION_MARGIN_S`` s (the
+  gyro heading's compass offset reads no more), the fresh WiFi readings of the
+  BSSIDs below; :func:`check_trimmed` fails the build unless the demo reads
+  the same from it as from the full trace (steps included).
 * ``apmap.json``: ``fit_apmap`` (the calibration ``deeplocnet calibrate`` runs,
   default config) on the floor's OTHER traces: the demo trace is not in its
-  survey (leave-one-out). Only its usable APs (the filter reads no other),
-  positions rounded to 1 mm.
+  survey (leave-one-out). Only the usable APs the demo trace hears (the filter
+  reads no other), positions rounded to 1 mm. The filter's track is not the
+  one over all usable APs: ``trace_filters.strongest`` keeps each scan's 30
+  strongest readings with ``argpartition``, whose pick among equal levels at
+  the cut depends on the number of columns (seed 1: PF 4.24 -> 4.00 m mean).
+* ``floor_info.json`` byte for byte; ``geojson_map.json`` with each feature's
+  geometry and name only, coordinates to ``GEOJSON_DECIMALS`` places
+  (:func:`check_same_floor_map`: the same walkable map, cell for cell);
+  ``floor_image.png`` in a 64-colour palette (mean error 0.5 of 255 per channel).
 * ``fingerprints.npz``: WKNN fingerprints of the same other traces
-  (``experiments.wknn.WKNN.from_traces``) in a sparse form: per fingerprint
-  (row) its heard BSSIDs as CSR (``indptr`` int32, ``indices`` uint16 into
-  ``vocab``, ``rssi_dbm`` int8: the readings are whole dBm, so exact), the
-  positions float32 (within 1e-5 m). :func:`load_fingerprints` gives the
-  ``WKNN`` back, the same fingerprints as ``from_traces``.
+  (``experiments.wknn.WKNN.from_traces``) on the BSSIDs the demo trace hears
+  fresh, in a sparse form: ``heard_bits`` (a bit per BSSID and fingerprint,
+  BSSID-major), ``rssi_dbm`` int8 (the readings are whole dBm, so exact), the
+  positions float32 (within 1e-5 m), and ``rest_sq_db2``: per fingerprint, what
+  the other BSSIDs add to the squared distance from a query that hears none of
+  them. :func:`load_fingerprints` gives the ``WKNN`` back; its distances from
+  the demo trace's scans are those over the full vocabulary (the same WKNN track, to the bit).
 
 :func:`run_phone_demo` tracks the trace with PDR alone, WKNN and the particle
 filter (pose states, the floor map, the dB likelihood from the AP map, known
@@ -47,6 +58,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.experiments.gyro_heading import ALIGN_S
+
 DATA_DIR = Path(__file__).with_name("phone_demo_data")
 TRACE = "trace.txt.gz"
 APMAP = "apmap.json"
@@ -58,6 +71,13 @@ MIN_S, MAX_S = 60.0, 120.0   # the demo trace's length range (first to last wayp
 METHODS = ("pdr", "wknn", "pf")
 N_PARTICLES = 1000           # as evaluate-traces
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+REST_COLUMN = "(other bssids)"  # load_fingerprints' column for the BSSIDs a file left out
+# rotation-vector lines kept: the gyro heading reads the compass over its first ALIGN_S s only
+# (experiments.gyro_heading), plus a margin holding the next sample for its interpolation
+ROTATION_MARGIN_S = 1.0
+# the ILC's 6-decimal degrees carry float noise near 1e-12; at 9 places one cell of the map moves
+GEOJSON_DECIMALS = 10
+FLOOR_IMAGE_COLOURS = 64    # palette of the shipped floor image (the source has 4519 RGBA colours)
 
 
 # -- building the shipped files --------------------------------------------------------------
@@ -71,22 +91,38 @@ def pick_trace(durations: dict[str, float]) -> str:
     return cand[(len(cand) - 1) // 2][1]
 
 
-def trim_trace(src: str | Path, dst: str | Path) -> dict[str, int]:
-    """Copy ``src`` (.txt or .txt.gz) to ``dst`` (.txt.gz) keeping ``#`` lines and ``KEPT_TYPES``
-    lines byte for byte; gzip level 9 without a name or time stamp (same bytes every build)."""
-    from deeplocnet.sites.phone_trace import _read_bytes
+def trim_trace(src: str | Path, dst: str | Path, *, bssids: set[str] | None = None,
+               rotation_until_s: float | None = None) -> dict[str, int]:
+    """Copy ``src`` (.txt or .txt.gz) to ``dst`` (.txt.gz): the ``#`` lines and the ``KEPT_TYPES``
+    lines, each byte for byte, grouped by type in file order (the reader sorts every type by
+    time; grouped, gzip packs them 15 % smaller). With ``bssids``, of the WiFi lines only the
+    fresh readings of those BSSIDs, and each scan's first line (so every scan stays); with
+    ``rotation_until_s``, only the rotation-vector lines up to that time. gzip level 9 without a
+    name or time stamp (same bytes every build)."""
+    from deeplocnet.sites.phone_trace import CACHED_AGE_S, _read_bytes
 
     raw, _ = _read_bytes(Path(src))
-    kept, dropped = [], 0
-    keep = {t.encode() for t in KEPT_TYPES}
+    groups: dict[bytes, list[bytes]] = {t: [] for t in (b"#", *(t.encode() for t in KEPT_TYPES))}
+    dropped = 0
+    scans: set[bytes] = set()
     for line in raw.split(b"\n"):
         if not line:
             continue
-        parts = line.split(b"\t", 2)
-        if line.startswith(b"#") or (len(parts) > 1 and parts[1] in keep):
-            kept.append(line)
+        f = line.split(b"\t")
+        kind = b"#" if line.startswith(b"#") else f[1] if len(f) > 1 else b""
+        keep = kind in groups
+        if keep and kind == b"TYPE_WIFI" and bssids is not None and len(f) >= 7:
+            # as the reader: cached when the scan's time minus the last-seen time > CACHED_AGE_S
+            fresh = float(f[0]) * 1e-3 - float(f[-1]) * 1e-3 <= CACHED_AGE_S
+            keep = f[0] not in scans or (fresh and f[-4].decode("utf-8", "replace").lower() in bssids)
+            scans.add(f[0])
+        if keep and kind == b"TYPE_ROTATION_VECTOR" and rotation_until_s is not None:
+            keep = float(f[0]) * 1e-3 <= rotation_until_s
+        if keep:
+            groups[kind].append(line)
         else:
             dropped += 1
+    kept = [line for lines in groups.values() for line in lines]
     data = b"\n".join(kept) + b"\n"
     with open(dst, "wb") as fh, gzip.GzipFile(filename="", mode="wb", fileobj=fh, compresslevel=9,
                                               mtime=0) as gz:
@@ -94,25 +130,34 @@ def trim_trace(src: str | Path, dst: str | Path) -> dict[str, int]:
     return {"lines_kept": len(kept), "lines_dropped": dropped}
 
 
-def save_fingerprints(wk: Any, path: str | Path, survey_ids: list[str]) -> None:
-    """``wk`` (a WKNN) as the sparse npz of the module docstring, byte-identical across builds."""
-    fp = wk.fingerprints
-    heard = fp != wk.missing_dbm
-    if len(wk.vocab) > np.iinfo(np.uint16).max + 1:
-        raise ValueError(f"{len(wk.vocab)} BSSIDs: more than a uint16 index holds")
-    vals = fp[heard]
+def save_fingerprints(wk: Any, path: str | Path, survey_ids: list[str], keep: set[str] | None = None) -> None:
+    """``wk`` (a WKNN) as the sparse npz of the module docstring, byte-identical across builds.
+
+    With ``keep``, only those BSSIDs' columns, and per fingerprint ``rest_sq_db2``: the sum of
+    ``(reading - missing_dbm)^2`` over the other columns (whole dBm: an exact integer), which is
+    what they add to the WKNN distance from any query that hears none of them."""
+    cut = np.array([keep is not None and b not in keep for b in wk.vocab], dtype=bool)
+    fp = wk.fingerprints[:, ~cut]
+    vocab = [b for b, c in zip(wk.vocab, cut.tolist(), strict=True) if not c]
+    heard = (fp != wk.missing_dbm).T   # BSSID-major: each BSSID's fingerprints in a run
+    vals = wk.fingerprints[wk.fingerprints != wk.missing_dbm]
     if np.any(vals != np.round(vals)) or vals.min(initial=0) < -128 or vals.max(initial=-128) > 127:
         raise ValueError("fingerprint readings are not whole dBm in [-128, 127]: int8 would change them")
-    rows, cols = np.nonzero(heard)
+    rest = {}
+    if keep is not None:
+        sq = ((wk.fingerprints[:, cut] - wk.missing_dbm) ** 2).sum(axis=1)
+        if sq.max(initial=0) > np.iinfo(np.uint32).max:
+            raise ValueError("rest_sq_db2 does not fit uint32")
+        rest["rest_sq_db2"] = sq.astype(np.uint32)
     arrays = {
-        "vocab": np.array([b.encode("ascii") for b in wk.vocab], dtype=bytes),
+        "vocab": np.array([b.encode("ascii") for b in vocab], dtype=bytes),
         "positions": wk.positions.astype(np.float32),
-        "indptr": np.concatenate([[0], np.cumsum(heard.sum(axis=1))]).astype(np.int32),
-        "indices": cols.astype(np.uint16),
-        "rssi_dbm": fp[rows, cols].astype(np.int8),
+        "heard_bits": np.packbits(heard),
+        "rssi_dbm": fp.T[heard].astype(np.int8),
         "k": np.array(wk.k, dtype=np.int32),
         "missing_dbm": np.array(wk.missing_dbm, dtype=np.float64),
         "survey_traces": np.array([i.encode("ascii") for i in survey_ids], dtype=bytes),
+        **rest,
     }
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
         for name, a in arrays.items():
@@ -124,19 +169,29 @@ def save_fingerprints(wk: Any, path: str | Path, survey_ids: list[str]) -> None:
 
 
 def load_fingerprints(path: str | Path, k: int | None = None) -> Any:
-    """The ``WKNN`` of a fingerprint file written by :func:`save_fingerprints`."""
+    """The ``WKNN`` of a fingerprint file written by :func:`save_fingerprints`. A file with
+    ``rest_sq_db2`` gets one more column, :data:`REST_COLUMN`, at ``missing_dbm + sqrt(rest)``:
+    a query never hears it, so it adds ``rest`` to the squared distance, as the columns it
+    stands for would for a query hearing none of them."""
     from deeplocnet.experiments.wknn import WKNN
 
     with np.load(path, allow_pickle=False) as z:
         vocab = [b.decode("ascii") for b in z["vocab"].tolist()]
-        indptr, idx, val = z["indptr"].astype(np.intp), z["indices"].astype(np.intp), z["rssi_dbm"]
+        bits, val = z["heard_bits"], z["rssi_dbm"]
         pos = z["positions"].astype(np.float64)
         kk = int(z["k"]) if k is None else k
         missing = float(z["missing_dbm"])
-    if indptr.shape != (pos.shape[0] + 1,) or indptr[-1] != idx.size or idx.size != val.size:
-        raise ValueError(f"{path}: indptr/indices/rssi_dbm/positions disagree in length")
-    fp = np.full((pos.shape[0], len(vocab)), np.nan)
-    fp[np.repeat(np.arange(pos.shape[0]), np.diff(indptr)), idx] = val
+        rest = z["rest_sq_db2"].astype(np.float64) if "rest_sq_db2" in z.files else None
+    n = len(vocab) * pos.shape[0]
+    heard = np.unpackbits(bits, count=n).astype(bool) if bits.size == (n + 7) // 8 else None
+    if heard is None or int(heard.sum()) != val.size or (rest is not None and rest.shape != (pos.shape[0],)):
+        raise ValueError(f"{path}: heard_bits/rssi_dbm/positions/vocab/rest_sq_db2 disagree in length")
+    fp_t = np.full((len(vocab), pos.shape[0]), np.nan)
+    fp_t[heard.reshape(fp_t.shape)] = val
+    fp = fp_t.T
+    if rest is not None:
+        fp = np.column_stack([fp, missing + np.sqrt(rest)])
+        vocab.append(REST_COLUMN)
     return WKNN(fp, pos, vocab, k=kk, missing_dbm=missing)
 
 
@@ -165,34 +220,117 @@ def build(floor_dir: str | Path, out: str | Path, *, trace_id: str | None = None
     others = sorted(i for i in traces if i != demo)
     cfg = TraceEvalConfig()
     survey = [traces[i] for i in others]
+    tr = traces[demo]
     amap = fit_apmap(survey_readings(survey, fresh_only=cfg.calibration.fresh_only, trace_ids=others),
                      cfg.calibration, floor=floor_id(floor))
-    ok = amap.select(amap.usable)   # what the filter reads (the other flags' APs are never used)
+    wk = WKNN.from_traces(survey, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
+    # the demo reads the trace's fresh readings of BSSIDs in the fingerprints or the usable map
+    heard = fresh_bssids(tr)
+    used = amap.usable & np.isin(amap.bssids, sorted(heard))
+    ok = amap.select(used)   # the filter reads no other AP (other flags, or never heard here)
     ok.positions = np.round(ok.positions, 3)
     ok.meta.pop("seconds", None)    # the fit's run time: not the same twice
-    ok.meta.update(left_out=demo, shipped=f"usable APs only: {ok.n_aps} of {amap.n_aps}, positions to 1 mm")
+    ok.meta.update(left_out=demo, shipped=f"the usable APs the demo trace hears: {ok.n_aps} of "
+                                          f"{int(amap.usable.sum())} usable, {amap.n_aps} fitted; "
+                                          f"positions to 1 mm")
     ok.save(dst / APMAP)
-    wk = WKNN.from_traces(survey, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
-    save_fingerprints(wk, dst / FINGERPRINTS, others)
-    lines = trim_trace(path_of[demo], dst / TRACE)
-    for name in FLOOR_FILES:
-        shutil.copyfile(floor / name, dst / name)
+    save_fingerprints(wk, dst / FINGERPRINTS, others, keep=heard)
+    read = heard & (set(wk.vocab) | set(ok.bssids))
+    lines = trim_trace(path_of[demo], dst / TRACE, bssids=read,
+                       rotation_until_s=float(tr.gyro[0, 0]) + ALIGN_S + ROTATION_MARGIN_S)
+    check_trimmed(tr, load_trace(dst / TRACE), sorted(read))
+    shutil.copyfile(floor / "floor_info.json", dst / "floor_info.json")
+    slim_geojson(floor / "geojson_map.json", dst / "geojson_map.json")
+    check_same_floor_map(floor, dst)
+    image_error = palette_png(floor / "floor_image.png", dst / "floor_image.png")
     lic = floor.parent.parent / "LICENSE"
     if not lic.is_file():
         raise FileNotFoundError(f"{lic}: the data's licence is not there (two levels above the floor)")
     shutil.copyfile(lic, dst / "LICENSE")
-    tr = traces[demo]
-    info = {"floor": floor_id(floor), "trace": demo, "source_file": path_of[demo].name,
-            "duration_s": round(tr.duration_s, 1), "waypoints": int(tr.waypoints.shape[0]),
-            "scans": int(tr.wifi.n_scans), "phone": tr.phone, "survey_traces": len(others),
-            "candidates_60_120_s": sum(MIN_S <= d <= MAX_S for d in durations.values()),
-            "aps": amap.n_aps, "usable_aps": ok.n_aps,
-            "fingerprints": int(wk.fingerprints.shape[0]), "vocab": len(wk.vocab),
-            "readings": int((wk.fingerprints != wk.missing_dbm).sum()), **lines}
+    shipped = np.isin(wk.vocab, sorted(heard))
+    info: dict[str, Any] = {
+        "floor": floor_id(floor), "trace": demo, "source_file": path_of[demo].name,
+        "duration_s": round(tr.duration_s, 1), "waypoints": int(tr.waypoints.shape[0]),
+        "scans": int(tr.wifi.n_scans), "phone": tr.phone, "survey_traces": len(others),
+        "candidates_60_120_s": sum(MIN_S <= d <= MAX_S for d in durations.values()),
+        "aps": amap.n_aps, "usable_aps": int(amap.usable.sum()), "shipped_aps": ok.n_aps,
+        "fingerprints": int(wk.fingerprints.shape[0]), "vocab": len(wk.vocab),
+        "shipped_vocab": int(shipped.sum()),
+        "readings": int((wk.fingerprints != wk.missing_dbm).sum()),
+        "shipped_readings": int((wk.fingerprints[:, shipped] != wk.missing_dbm).sum()),
+        "floor_image_mean_abs_error": round(image_error, 3), **lines,
+    }
     (dst / "README.md").write_text(_readme(info, dst), encoding="utf-8")
     info["bytes"] = {n: (dst / n).stat().st_size for n in FILES}
     info["sha256"] = {n: hashlib.sha256((dst / n).read_bytes()).hexdigest()[:16] for n in FILES}
     return info
+
+
+def fresh_bssids(trace: Any) -> set[str]:
+    """The BSSIDs of a trace's fresh readings: all the WKNN and the filter read of its WiFi."""
+    w = trace.wifi
+    return {w.bssids[i] for i in np.unique(w.bssid[~w.cached]).tolist()}
+
+
+def check_trimmed(full: Any, trimmed: Any, bssids: list[str]) -> None:
+    """Raise unless the trimmed trace gives the demo what the full one does: waypoints, the
+    accelerometer and gyroscope, the scans, the fresh readings of ``bssids``, the PDR steps."""
+    from deeplocnet.experiments.traces import steps_of
+
+    same = {
+        "waypoints": np.array_equal(full.waypoints, trimmed.waypoints),
+        "accel": np.array_equal(full.accel, trimmed.accel),
+        "gyro": np.array_equal(full.gyro, trimmed.gyro),
+        "scan times": np.array_equal(full.wifi.t, trimmed.wifi.t),
+        "readings": np.array_equal(full.wifi.matrix(bssids), trimmed.wifi.matrix(bssids), equal_nan=True),
+        "steps": np.array_equal(steps_of(full, "gyro"), steps_of(trimmed, "gyro")),
+    }
+    bad = [k for k, v in same.items() if not v]
+    if bad:
+        raise ValueError(f"the trimmed trace changes what the demo reads: {', '.join(bad)}")
+
+
+def slim_geojson(src: Path, dst: Path) -> None:
+    """``geojson_map.json`` with what ``sites.floorplans`` reads - each feature's geometry and
+    name - in compact JSON, coordinates rounded to ``GEOJSON_DECIMALS``."""
+    def rounded(c: Any) -> Any:
+        return round(c, GEOJSON_DECIMALS) if isinstance(c, float) else [rounded(x) for x in c]
+
+    geo = json.loads(src.read_text(encoding="utf-8"))
+    feats = []
+    for f in geo["features"]:
+        props = f.get("properties") or {}
+        g = f.get("geometry")
+        if isinstance(g, dict) and "coordinates" in g:
+            g = {"type": g.get("type"), "coordinates": rounded(g["coordinates"])}
+        feats.append({"type": "Feature", "properties": {"name": props["name"]} if "name" in props else {},
+                      "geometry": g})
+    out = {"type": geo.get("type", "FeatureCollection"), "features": feats}
+    dst.write_text(json.dumps(out, separators=(",", ":"), ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def check_same_floor_map(src: Path, dst: Path) -> None:
+    """Raise unless the slimmed GeoJSON gives the walkable map of the source's, cell for cell."""
+    from deeplocnet.sites.floorplans import floor_map_from_geojson
+
+    a, b = floor_map_from_geojson(src), floor_map_from_geojson(dst)
+    if not (np.array_equal(a.occupied, b.occupied) and np.array_equal(a.origin, b.origin)
+            and a.resolution == b.resolution):
+        raise ValueError(f"{dst / 'geojson_map.json'}: the slimmed GeoJSON changes the floor map")
+
+
+def palette_png(src: Path, dst: Path) -> float:
+    """The floor image as a ``FLOOR_IMAGE_COLOURS``-colour palette PNG (Pillow, no dithering);
+    returns the mean absolute difference per RGBA channel, on 0-255."""
+    from PIL import Image
+
+    with Image.open(src) as im:
+        rgba = im.convert("RGBA")
+    q = rgba.quantize(colors=FLOOR_IMAGE_COLOURS, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+    q.save(dst, format="PNG", optimize=True)
+    with Image.open(dst) as back:
+        diff = np.asarray(back.convert("RGBA"), dtype=np.int16) - np.asarray(rgba, dtype=np.int16)
+    return float(np.abs(diff).mean())
 
 
 def _readme(info: dict[str, Any], dst: Path) -> str:
@@ -204,7 +342,7 @@ def _readme(info: dict[str, Any], dst: Path) -> str:
 Real data from the Indoor Location Competition 2.0 sample repository
 (`location-competition/indoor-location-competition-20` on GitHub, MIT licence: `LICENSE` here,
 copied from `../shared/data/ilc2020/LICENSE`), floor {info['floor']} of a shopping mall
-(Hangzhou). Regenerate every file (same bytes) with
+(Hangzhou). Regenerate every file (same bytes, with the same Pillow for the image) with
 
     python -m deeplocnet.experiments.phone_demo build --floor ../shared/data/ilc2020/site1/F1 \\
         --out experiments/phone_demo_data
@@ -214,22 +352,32 @@ copied from `../shared/data/ilc2020/LICENSE`), floor {info['floor']} of a shoppi
 {rows}
 | total (without this README) | {total / 1024:.0f} KB |
 
-* `floor_info.json`, `geojson_map.json`, `floor_image.png`: the floor's files, byte for byte.
+* `floor_info.json`: the floor's, byte for byte. `geojson_map.json`: the floor's with each
+  feature's geometry and name only (what `sites.floorplans` reads), coordinates rounded to
+  {GEOJSON_DECIMALS} decimal places (the build checks: the same walkable map, cell for cell).
+  `floor_image.png`: the floor's in a {FLOOR_IMAGE_COLOURS}-colour palette (Pillow, no dithering;
+  mean difference {info['floor_image_mean_abs_error']} of 255 per RGBA channel).
 * `trace.txt.gz`: trace `{info['source_file']}` ({info['phone']}, {info['duration_s']} s from
   the first to the last of its {info['waypoints']} waypoints, {info['scans']} WiFi scans).
   Picked by a rule before any error was looked at: the lower median by length among the
-  floor's {info['candidates_60_120_s']} traces of 60-120 s. Its `#` metadata lines and its
-  `TYPE_WAYPOINT`, `TYPE_ACCELEROMETER`, `TYPE_GYROSCOPE`, `TYPE_ROTATION_VECTOR` and
-  `TYPE_WIFI` lines are kept byte for byte ({info['lines_kept']} lines); the other
-  {info['lines_dropped']} (magnetometer, uncalibrated sensors, Bluetooth) are dropped.
+  floor's {info['candidates_60_120_s']} traces of 60-120 s. The lines the demo reads, each byte
+  for byte and grouped by type ({info['lines_kept']} lines; {info['lines_dropped']} dropped): the `#`
+  metadata, `TYPE_WAYPOINT`, `TYPE_ACCELEROMETER`, `TYPE_GYROSCOPE`, the first
+  {ALIGN_S + ROTATION_MARGIN_S:g} s of `TYPE_ROTATION_VECTOR` (the gyro heading takes its compass
+  offset from the first {ALIGN_S:g} s), and the `TYPE_WIFI` lines of fresh readings of BSSIDs in
+  the AP map or the fingerprints (plus each scan's first line). The build checks that the demo
+  reads the same from it as from the full trace (steps, scans, readings).
 * `apmap.json`: the AP map calibrated (`deeplocnet calibrate`'s fit, default config) on the
-  floor's other {info['survey_traces']} traces, not this one: of its {info['aps']} BSSIDs the
-  {info['usable_aps']} usable ones (quality "ok", the only ones the filter reads), positions rounded
-  to 1 mm (docs/FORMATS.md, "AP map").
+  floor's other {info['survey_traces']} traces, not this one: of its {info['aps']} BSSIDs, the
+  {info['shipped_aps']} of the {info['usable_aps']} usable ones (quality "ok", the only ones the
+  filter reads) that the demo trace hears, positions rounded to 1 mm (docs/FORMATS.md, "AP map").
 * `fingerprints.npz`: WKNN fingerprints of the same {info['survey_traces']} traces
-  ({info['fingerprints']} fingerprints, {info['vocab']} BSSIDs, {info['readings']} readings),
-  sparse: `indptr` int32, `indices` uint16 into `vocab`, `rssi_dbm` int8 (not heard = -100 dBm,
-  not stored), `positions` float32 m; `experiments/phone_demo.py` `load_fingerprints` reads it.
+  ({info['fingerprints']} fingerprints, {info['vocab']} BSSIDs, {info['readings']} readings) on
+  the {info['shipped_vocab']} BSSIDs the demo trace hears ({info['shipped_readings']} readings):
+  `heard_bits` (one bit per BSSID and fingerprint), `rssi_dbm` int8 (not heard = -100 dBm, not
+  stored), `positions` float32 m, `rest_sq_db2` (per fingerprint, the squared distance the
+  other BSSIDs add for a query that hears none of them);
+  `experiments/phone_demo.py` `load_fingerprints` reads it.
 """
 
 

@@ -1,6 +1,6 @@
 """The bridge's imu line: raw accelerometer and rotation-vector batches through the runtime's PDR.
 
-A real trace (the phone demo's, OPPO PBCM10, 77 s) cut into batches of varying size must give the
+A real trace (the phone demo's, site1/F1, OPPO PBCM10, 77 s) cut into batches of varying size must give the
 steps of the offline PDR (``experiments.pdr_eval.run_pdr``) on the same samples, and the filter
 the state that the equivalent step lines give. Bad batches answer one error line and change
 nothing.
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -44,11 +45,14 @@ def answer(b: Bridge, line: str) -> dict[str, Any]:
 
 
 @pytest.fixture(scope="module")
-def trace() -> Any:
-    from deeplocnet.experiments.phone_demo import DATA_DIR, TRACE
+def trace(shared_data: Path) -> Any:
+    """The phone demo's trace in full (the shipped copy keeps 4 s of the rotation vector)."""
     from deeplocnet.sites.phone_trace import load_trace
 
-    return load_trace(DATA_DIR / TRACE)
+    path = shared_data / "ilc2020/site1/F1/path_data_files/5dd9e7b29191710006b5705b.txt.gz"
+    if not path.is_file():
+        pytest.skip(f"{path} not found")
+    return load_trace(path)
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,8 @@
 """The phone demo's shipped data (experiments/phone_demo_data/) and its part of ``deeplocnet demo``.
 
 Measured on the shipped files (seed 1, 1000 particles, 12 waypoints after the first):
-mean waypoint error PDR alone 5.11 m, WKNN 7.64 m, PF (PDR + floor map + AP map) 4.24 m
-(seeds 0 and 2: 4.09 / 4.08 m). The bounds below are about 1.3x those, and the filter must
+mean waypoint error PDR alone 5.11 m, WKNN 7.64 m, PF (PDR + floor map + AP map) 4.00 m
+(seeds 0 and 2: 3.96 / 4.15 m). The bounds below are about 1.3x those, and the filter must
 beat PDR alone and WKNN.
 """
 
@@ -32,19 +32,25 @@ def test_shipped_files_load():
     for name in pd.FILES:
         assert (d / name).is_file(), name
     total = sum((d / n).stat().st_size for n in pd.FILES)
-    assert total < 1.3e6, f"{total} bytes shipped"
+    assert total < 420_000, f"{total} bytes shipped"           # 410,615 measured (was 1.14 MB)
     tr = load_trace(d / pd.TRACE)
     assert tr.waypoints.shape == (13, 3) and tr.wifi.n_scans == 35 and tr.bad_lines == 0
     assert 60 <= tr.duration_s <= 120 and tr.accel.shape[0] > 1000 and tr.gyro.shape[0] > 1000
     assert tr.magnet.shape[0] == 0 and not tr.skipped          # the dropped line types
+    # the rotation vector only as far as the gyro heading's compass offset reads it
+    assert 0 < tr.rotvec[-1, 0] - tr.gyro[0, 0] <= pd.ALIGN_S + pd.ROTATION_MARGIN_S
+    heard = pd.fresh_bssids(tr)
     amap = APMap.load(d / pd.APMAP)
-    assert amap.n_aps > 1000 and bool(amap.usable.all()) and amap.floor == "site1/F1"
+    assert amap.n_aps > 300 and bool(amap.usable.all()) and amap.floor == "site1/F1"
+    assert set(amap.bssids) <= heard                            # only APs the trace hears
     assert amap.meta["left_out"] == "5dd9e7b29191710006b5705b"
     assert amap.meta["left_out"] not in amap.meta["trace_ids"]  # leave-one-out
     wk = pd.load_fingerprints(d / pd.FINGERPRINTS)
-    assert wk.fingerprints.shape == (1600, len(wk.vocab)) and len(wk.vocab) > 2000
+    assert wk.fingerprints.shape == (1600, len(wk.vocab)) and len(wk.vocab) > 400
+    assert wk.vocab[-1] == pd.REST_COLUMN and set(wk.vocab[:-1]) <= heard
     with np.load(d / pd.FINGERPRINTS) as z:
-        assert z["rssi_dbm"].dtype == np.int8 and z["indices"].dtype == np.uint16
+        assert z["rssi_dbm"].dtype == np.int8 and z["heard_bits"].dtype == np.uint8
+        assert z["rest_sq_db2"].shape == (1600,) and int(z["rest_sq_db2"].max()) > 0
         assert "5dd9e7b29191710006b5705b" not in [b.decode() for b in z["survey_traces"].tolist()]
     fm = floor_map_from_geojson(d)
     floor = read_geojson_floor(d)
@@ -73,6 +79,16 @@ def test_fingerprint_file_round_trip(tmp_path):
     np.testing.assert_allclose(back.positions, wk.positions, atol=1e-5)
     q = rng.integers(-90, -30, (5, 7)).astype(float)
     np.testing.assert_allclose(back.locate(q), wk.locate(q), atol=1e-4)
+    # kept columns only: for queries that hear no other BSSID, the same neighbours and positions
+    pd.save_fingerprints(wk, tmp_path / "c.npz", ["x", "y"], keep=set(wk.vocab[:4]))
+    part = pd.load_fingerprints(tmp_path / "c.npz")
+    assert part.vocab == [*wk.vocab[:4], pd.REST_COLUMN]
+    q[:, 4:] = np.nan
+    q_part = np.column_stack([q[:, :4], np.full(5, np.nan)])
+    np.testing.assert_allclose(part.locate(q_part), back.locate(q), atol=1e-9)
+    # the rest column is what keeps them: the kept columns alone give other positions
+    cut = WKNN(fp[:, :4], part.positions, wk.vocab[:4], k=3)
+    assert np.abs(cut.locate(q[:, :4]) - back.locate(q)).max() > 0.1
 
 
 def test_pick_trace_rule():
@@ -89,7 +105,7 @@ def test_phone_demo_runs_and_the_filter_wins(tmp_path):
     assert set(m) == {"pdr", "wknn", "pf"}
     for s in m.values():
         assert s["n"] == 12 and all(math.isfinite(s[k]) for k in ("mean_m", "median_m", "p90_m"))
-    assert m["pf"]["mean_m"] <= 5.5            # measured 4.24 m
+    assert m["pf"]["mean_m"] <= 5.2            # measured 4.00 m
     assert m["pdr"]["mean_m"] <= 6.6           # 5.11 m (deterministic)
     assert m["wknn"]["mean_m"] <= 9.9          # 7.64 m (deterministic)
     assert m["pf"]["mean_m"] < m["pdr"]["mean_m"] and m["pf"]["mean_m"] < m["wknn"]["mean_m"]
@@ -144,3 +160,25 @@ def test_package_data_lists_the_shipped_files():
         assert any(fnmatch.fnmatch(f"{rel}/{name}", p) for p in pats), name
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
     assert all(f'"{name}"' in ci for name in pd.FILES)
+
+
+def test_trimmed_trace_is_the_shipped_one_and_reads_the_same(shared_data, tmp_path):
+    """trim_trace on the full source trace gives the shipped bytes; check_trimmed passes on
+    it and fails when the rotation vector is cut inside the gyro heading's alignment window."""
+    from deeplocnet.runtime.apmap import APMap
+    from deeplocnet.sites.phone_trace import load_trace
+
+    src = shared_data / "ilc2020/site1/F1/path_data_files/5dd9e7b29191710006b5705b.txt.gz"
+    if not src.is_file():
+        pytest.skip(f"{src} not found")
+    d = pd.DATA_DIR
+    full = load_trace(src)
+    read = set(APMap.load(d / pd.APMAP).bssids) | set(pd.load_fingerprints(d / pd.FINGERPRINTS).vocab[:-1])
+    until = float(full.gyro[0, 0]) + pd.ALIGN_S + pd.ROTATION_MARGIN_S
+    out = tmp_path / "t.txt.gz"
+    pd.trim_trace(src, out, bssids=read, rotation_until_s=until)
+    assert out.read_bytes() == (d / pd.TRACE).read_bytes()
+    pd.check_trimmed(full, load_trace(out), sorted(read))
+    pd.trim_trace(src, out, bssids=read, rotation_until_s=until - pd.ALIGN_S)
+    with pytest.raises(ValueError, match="steps"):
+        pd.check_trimmed(full, load_trace(out), sorted(read))
