@@ -615,6 +615,7 @@ class FilterBase:
                 elif self.ess < self.resample_threshold * self.n_particles:
                     self._resample()
             return 0
+        dr: NDArray[np.float64] | None = None
         if self.db is not None:
             self._measure_db(idx, r[idx])
         else:
@@ -627,7 +628,7 @@ class FilterBase:
         if tempered:
             self._temper_left -= 1
             self._temper()
-        misfit = self._misfit(idx, r) if self._kidnap is not None and not tempered else math.nan
+        misfit = self._misfit(idx, r, dr) if self._kidnap is not None and not tempered else math.nan
         self._weigh(self._ll)
         if self.ess == 0.0:
             self._recover()
@@ -816,18 +817,15 @@ class FilterBase:
         if self._kidnap is not None:
             self._kidnap.reset()
 
-    def _misfit(self, idx: NDArray[np.intp], r: NDArray[np.float64]) -> float:
+    def _misfit(self, idx: NDArray[np.intp], r: NDArray[np.float64],
+                dr: NDArray[np.float64] | None) -> float:
         """The kidnap test's misfit (runtime/kidnap.py) at the estimate before the scan: ``r``
-        the ``(M,)`` scan, ``idx`` its usable readings, ranged by the dB model inverted with
-        ``likelihood="db"``, else by the ranging model (its parameters may be per AP)."""
+        the ``(M,)`` scan, ``idx`` its usable readings, ``dr`` their ranges from the update
+        (None with ``likelihood="db"``: the dB model inverted here)."""
         assert self._kidnap is not None
-        if self.db is not None:
+        if dr is None:
+            assert self.db is not None
             dr = self.db.classifier_range(idx, r[idx], 0.0)[:, 0].astype(np.float64)
-        else:
-            usable = np.full(r.shape, -60.0)         # a placeholder where unusable, as update's
-            usable[idx] = r[idx]
-            full = np.broadcast_to(self.ranging.distance(usable), r.shape)
-            dr = np.minimum(full[idx], MAX_RANGE_M)
         return self._kidnap.misfit(self.aps, self._pos @ self.w, idx, dr)
 
     def _kidnap_found(self, misfit: float) -> bool:

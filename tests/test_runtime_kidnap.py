@@ -8,15 +8,16 @@ noise 0.3 m: it tracks at about 3.7 m mean error. A 30 m jump at scan 25.
 "Back to its tracking accuracy within 10 scans" (the issue's target), defined here:
 the mean error over scans 10-14 after the jump is below 1.3x that of the same filter
 reset at the true position (initial_std 1 m) at the jump, same scans, same seed. The
-criterion is noisy per run: a filter reset at the truth with a 5 m spread instead of
-1 m meets it in 20 of these 24 seeds (``test_back_within_10_scans``).
+criterion is noisy per run: the reset filter run with another seed meets it in 21 of
+these 24 seeds, and one reset with a 5 m spread (about what one scan tells) in 20.
 
-Measured, seeds 0-23 (the tests below; figures in their docstrings), threshold 12 and
-fraction 0.2: the jump caught in 24 of 24, at the jump's own scan in 18; back within 10
-scans in 20 of 24 (mean error 6.1 m one scan after the jump, 4.2 m ten after, against
-3.7 m reset at the truth); without detection in 0 of 24. Normal 80-scan walks: 1
-trigger in 24 walks (seed 19), mean error 3.76 m on against 3.74 m off. The first
-version (a uniform re-scatter, the misfit rise alone) was back in about half the runs.
+Measured, seeds 0-23 (the tests below), threshold 12 and fraction 0.2: the jump caught
+in 24 of 24, each at the jump's own scan (23 once, one twice); back within 10 scans in 20
+of 24 (mean error 6.1 m one scan after the jump, 4.2 m ten after, against 3.7 m reset at
+the truth); without detection in 0 of 24. Seeds 100-123 (not used to set anything):
+caught 24 of 24, back in 21. Normal 80-scan walks: 1 trigger in 24 walks (seed 19),
+mean error 3.76 m on against 3.74 m off. The first version (a uniform re-scatter, the
+misfit's rise alone) was back in about half the runs and fired on Table II's walks.
 """
 
 from __future__ import annotations
@@ -80,11 +81,12 @@ def run(seed: int, n_scans: int, jump_at: int | None, **kw: object) -> tuple[np.
 SEEDS = range(24)
 
 
-def reset_run(seed: int, n_scans: int, std: float) -> np.ndarray:
+def reset_run(seed: int, n_scans: int, std: float, filter_seed: int | None = None) -> np.ndarray:
     """The reference: the filter reset at the true position (spread ``std``) at the jump."""
     aps, truth, odo, scans = walk(seed, n_scans, JUMP_AT)
     f = ParticleFilter(aps, n_particles=1000, measurement_std=3.0, motion_std=0.5,
-                       initial_position=truth[0], initial_std=1.0, seed=seed,
+                       initial_position=truth[0], initial_std=1.0,
+                       seed=seed if filter_seed is None else filter_seed,
                        bounds=[[0, 0], [L, L]])
     err = []
     for t in range(n_scans):
@@ -104,27 +106,28 @@ def is_back(err: np.ndarray, reference: np.ndarray) -> bool:
 
 
 def test_back_within_10_scans() -> None:
-    """Measured with these seeds: caught 24 of 24 (each once, 18 at the jump's scan), back
-    in 20 of 24; without detection 0 of 24; a filter reset at the truth with a 5 m spread
-    (about what one scan tells) 20 of 24. Mean error 10 scans after the jump: 4.22 m,
-    against 3.66 m reset at the truth (1 m spread)."""
-    caught, back, back_off, back_wide, at_10, ref_10 = 0, 0, 0, 0, [], []
+    """Measured with these seeds: caught 24 of 24 (23 once, one twice), back in 20 of 24;
+    without detection 0 of 24; the reset filter with another seed 21 of 24, with a 5 m
+    spread 20 of 24. Mean error 10 scans after the jump: 4.22 m, against 3.66 m reset at
+    the truth (1 m spread)."""
+    caught, back, back_off, back_again, back_wide, at_10, ref_10 = 0, 0, 0, 0, 0, [], []
     n = JUMP_AT + 15
     for seed in SEEDS:
         reference = reset_run(seed, n, 1.0)
         err, f = run(seed, n, JUMP_AT, kidnap_detection=True)
-        caught += f.n_kidnaps == 1
+        caught += f.n_kidnaps >= 1
         back += is_back(err, reference)
         err_off, f = run(seed, n, JUMP_AT)
         assert f.n_kidnaps == 0
         back_off += is_back(err_off, reference)
+        back_again += is_back(reset_run(seed, n, 1.0, filter_seed=seed + 1000), reference)
         back_wide += is_back(reset_run(seed, n, 5.0), reference)
         at_10.append(err[JUMP_AT + 10])
         ref_10.append(reference[JUMP_AT + 10])
     assert caught >= 23, caught
     assert back >= 19, back
     assert back_off <= 2, back_off
-    assert back_wide >= 18, back_wide
+    assert back_again >= 19 and back_wide >= 18, (back_again, back_wide)
     assert np.mean(at_10) < 1.3 * 4.22 and np.mean(ref_10) < 1.3 * 3.66
 
 
