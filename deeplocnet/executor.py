@@ -16,7 +16,8 @@ bar (``deeplocnet.progress``) counts the tasks, or their ``weights``.
 
 ``local``: ``jobs`` processes (fork on Linux), or this process for one job.
 ``ray``: tasks on ``ray_address`` (``ray start --head`` prints it), or on a
-local Ray started for the run with ``jobs`` CPUs and shut down at exit; an
+local Ray started for the run with ``jobs`` CPUs and shut down at exit (its
+workers with the driver's BLAS thread count, :func:`ray_init_kwargs`); an
 already initialised Ray (a test's) is used as it is. Functions and their
 arguments are pickled: they must be importable on the workers (the package
 installed there), and file paths must name files every node can read.
@@ -31,6 +32,7 @@ import argparse
 import atexit
 import logging
 import multiprocessing as mp
+import os
 import sys
 import uuid
 from collections.abc import Callable, Sequence
@@ -39,7 +41,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-__all__ = ["EXECUTORS", "Executor", "TaskFailed", "add_arguments", "run_tasks"]
+__all__ = ["EXECUTORS", "Executor", "TaskFailed", "add_arguments", "blas_threads", "ray_init_kwargs",
+           "run_tasks"]
 
 EXECUTORS = ("local", "ray")
 RAY_MISSING = '--executor ray needs Ray: pip install -e ".[distributed]"'
@@ -191,17 +194,38 @@ def _ray_task(run: str, setup: list[Any], fn: Callable[[Any], Any], arg: Any) ->
     return fn(arg)
 
 
+def blas_threads() -> int:
+    """The thread count this process's OpenBLAS uses (its variables in its order, else the CPUs)."""
+    for name in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS"):
+        value = os.environ.get(name, "")
+        if value.isdigit() and int(value) > 0:
+            return int(value)
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def ray_init_kwargs(ex: Executor) -> dict[str, Any]:
+    """What :func:`run_tasks` passes to ``ray.init`` when no Ray is running.
+
+    The workers get the driver's BLAS thread count: OpenBLAS splits some
+    products by thread, so numpy's last bits depend on it (Ray's default is one
+    thread per task), and results would differ from a local run.
+    """
+    n = str(blas_threads())
+    env = {"env_vars": {v: n for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")}}
+    kwargs: dict[str, Any] = {"logging_level": logging.WARNING, "runtime_env": env}
+    if ex.ray_address:
+        return {**kwargs, "address": ex.ray_address}
+    return {**kwargs, "num_cpus": ex.jobs, "include_dashboard": False,
+            "object_store_memory": LOCAL_RAY_OBJECT_STORE_BYTES}
+
+
 def _ray(ex: Executor) -> Any:
     try:
         import ray
     except ImportError:
         raise ModuleNotFoundError(RAY_MISSING) from None
     if not ray.is_initialized():
-        if ex.ray_address:
-            ray.init(address=ex.ray_address, logging_level=logging.WARNING)
-        else:
-            ray.init(num_cpus=ex.jobs, include_dashboard=False, logging_level=logging.WARNING,
-                     object_store_memory=LOCAL_RAY_OBJECT_STORE_BYTES)
+        ray.init(**ray_init_kwargs(ex))
         atexit.register(ray.shutdown)
     return ray
 

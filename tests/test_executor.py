@@ -7,6 +7,7 @@ when Ray (the ``distributed`` extra) is not installed.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 
 from deeplocnet.cli import main
-from deeplocnet.executor import RAY_MISSING, Executor, TaskFailed, run_tasks
+from deeplocnet.executor import RAY_MISSING, Executor, TaskFailed, ray_init_kwargs, run_tasks
 from deeplocnet.sim.dataset import load_pairs
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,8 +33,8 @@ EXECUTORS = [Executor("local", 1), Executor("local", 2), Executor("ray", 2)]
 def ray_cluster() -> Iterator[str]:
     """The address of a local Ray, for commands run in another process (``--ray-address``)."""
     ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, object_store_memory=100 * 1024**2, include_dashboard=False,
-             logging_level="WARNING", log_to_driver=False)
+    ray.init(**{**ray_init_kwargs(Executor("ray", 2)), "object_store_memory": 100 * 1024**2,
+                "log_to_driver": False})
     # this module's helpers travel by value: the workers cannot import tests/
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     yield str(ray.get_runtime_context().gcs_address)
@@ -64,6 +65,19 @@ def test_results_in_task_order_a_flaky_task_retried_a_failing_one_named(
     with pytest.raises(TaskFailed, match=r"^task bad one failed twice: ValueError: math domain error$") as e:
         run_tasks(math.sqrt, [4.0, -1.0, 9.0], executor, ids=["fine", "bad one", "also fine"], progress=False)
     assert e.value.task_id == "bad one"
+
+
+def _product_digest(seed: int) -> str:
+    """A 500 x 500 product: OpenBLAS sums it differently on 1 and 2 threads (the last bits)."""
+    r = np.random.default_rng(seed)
+    return hashlib.sha1((r.standard_normal((500, 500)) @ r.standard_normal((500, 500))).tobytes()).hexdigest()
+
+
+@pytest.mark.parametrize("executor", EXECUTORS[1:], ids=lambda e: f"{e.kind}{e.jobs}")
+def test_workers_sum_as_this_process_does(executor: Executor, request: pytest.FixtureRequest) -> None:
+    _needs(executor, request)
+    here = [_product_digest(s) for s in range(3)]
+    assert run_tasks(_product_digest, [0, 1, 2], executor, progress=False) == here
 
 
 def _json(capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
