@@ -306,7 +306,8 @@ class FloorMap:
 
         A segment shorter than its two end cells' clearances less one, summed, is free without
         being walked (each of its points is nearer one end than that end's clearance less
-        one); the others are packed and walked, so the result is the walk's for every segment.
+        one), one with an end point in an occupied cell is blocked without being walked; the
+        others are packed and walked, so the result is the walk's for every segment.
         """
         n = out.shape[0]
         self._check(n, x0=x0, y0=y0, x1=x1, y1=y1, out=out)
@@ -316,13 +317,14 @@ class FloorMap:
         ca, cb, cu = self._chunk_buffers(n)
         self._cells(x0, y0, a0, b0, length)
         self._cells(x1, y1, da, db, length)
-        idx = ca[:n].view(np.int64)
-        np.copyto(cb[:n], b0)
-        self._lookup(a0, cb[:n], acc, idx=idx)     # clearance at the start
-        np.copyto(cb[:n], db)
-        self._lookup(da, cb[:n], hit, idx=idx)     # and at the end
         da -= a0
         db -= b0
+        idx = ca[:n].view(np.int64)
+        np.copyto(cb[:n], b0)
+        self._lookup(a0, cb[:n], acc, idx=idx)     # clearance at the start, the walk's first point
+        np.add(da, a0, out=ca[:n])                  # the walk's last point: a0 + 1.0 * da
+        np.add(db, b0, out=cb[:n])
+        self._lookup(ca[:n], cb[:n], hit)           # clearance there
         np.multiply(da, da, out=length)             # squared lengths: np.hypot costs 5x here
         np.multiply(db, db, out=cb[:n])
         length += cb[:n]
@@ -339,8 +341,10 @@ class FloorMap:
         np.fmax(reach, 0.0, out=reach)              # (an occupied end counts -1: conservative)
         np.square(reach, out=reach)
         np.greater_equal(length, reach, out=need)
+        np.minimum(acc, hit, out=acc)
+        np.equal(acc, 0, out=out)                   # an end in an occupied cell: blocked, unwalked
+        np.greater(need, out, out=need)             # need and not out
         m = int(np.count_nonzero(need))
-        out[...] = False
         if m == 0:
             return out
         if m < n:                           # pack the segments to walk (buffers rotate)
@@ -376,9 +380,13 @@ class FloorMap:
             b = cb[:size].reshape(j1 - j0, m)
             u = cu[:size].reshape(j1 - j0, m)
             tj = t[j0:j1, None]
-            np.multiply(tj, da, out=a)
+            # copy, scale, shift: one broadcast operand per call (numpy buffers each broadcast
+            # operand of a short-rowed call, 64 KiB apiece; the two-operand multiply took twice that)
+            np.copyto(a, da)
+            a *= tj
             a += a0
-            np.multiply(tj, db, out=b)
+            np.copyto(b, db)
+            b *= tj
             b += b0
             self._lookup(a, b, u)
             np.minimum.reduce(u, axis=0, out=hit)      # np.min(axis=0) is slower here
