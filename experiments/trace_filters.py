@@ -48,13 +48,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.experiments.wknn import WKNN
 from deeplocnet.runtime.apmap import APMap
 
 ALGOS = ("pf", "fastslam")
 MIN_DB_STD = 4.0        # dB: the fit's robust std of a well-sampled AP is 3-5 dB
 DB_STD_SCALE = 6.0      # inflation for correlated errors within a scan (measured: see the docstring)
 MAX_APS_PER_SCAN = 30   # the strongest mapped readings of a scan that an update uses
-UNKNOWN_START_STD_M = 8.0   # m: spread around the first scan's fix (about its typical error)
 DB_DOF = 4.0            # Student-t: NLOS readings 15 dB low must not kill a particle
 START_STD_M = 1.0       # m: the tapped first waypoint is a metre or so off
 MOTION_STD_M = 0.15     # m per step, per axis
@@ -63,6 +63,15 @@ INITIAL_HEADING_STD = 0.25  # rad: the compass-to-map offset at the start (about
 INITIAL_SCALE_STD = 0.1     # log-scale: step length varies about 10 % between walkers
 WALL_PENALTY = 10.0     # log-weight lost for a step into a shop or across a wall
 AP_STD_M = 3.0          # FastSLAM: prior std of a calibrated AP position
+MODE_CELL_M = 2.0       # mode_mean: the bins, and the radius around the densest one it averages
+MODE_RADIUS_M = 5.0
+# the unknown start (see the docstring): particles, and the fingerprint density of its first scans
+UNKNOWN_PARTICLE_FACTOR = 10   # x n_particles: the cloud starts over the whole walkable floor
+FP_NEIGHBOURS = 10      # nearest survey fingerprints per scan
+FP_STD_M = 3.0          # m: each neighbour's kernel
+FP_OUTLIER = 0.1        # share of the density spread over the free area (no neighbour is near)
+FP_SCANS = 10           # placeable scans weighed by it after an unknown start
+FP_LATER_POWER = 0.4    # the density's power after the first: consecutive scans' neighbours err alike
 
 
 def filter_options(amap: APMap) -> dict[str, Any]:
@@ -113,9 +122,52 @@ def strongest(z: NDArray[np.float64], k: int) -> NDArray[np.float64]:
     return out
 
 
+class FingerprintDensity:
+    """Per scan, a position density from the survey's fingerprints: the ``FP_NEIGHBOURS``
+    nearest (WKNN's distance and inverse-distance weights), a Gaussian of ``FP_STD_M`` around
+    each, and ``FP_OUTLIER`` of the mass uniform over ``area_m2``."""
+
+    def __init__(self, wknn: WKNN, trace: Any, area_m2: float) -> None:
+        q = trace.wifi.matrix(wknn.vocab, fresh_only=True) if trace.wifi.n_scans else np.zeros((0, 0))
+        self.placeable = (np.isfinite(q).sum(axis=1) >= 3) if q.size else np.zeros(0, dtype=bool)
+        self.pos: NDArray[np.float64] = np.zeros((0, 1, 2))
+        self.w: NDArray[np.float64] = np.zeros((0, 1))
+        if self.placeable.any():
+            self.pos, self.w, _ = wknn.neighbours(q, FP_NEIGHBOURS)
+        self.floor = FP_OUTLIER / area_m2
+
+    def log_density(self, scan: int, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(N,)`` log density at ``xy`` ``(N, 2)`` given scan ``scan`` (a placeable one)."""
+        d2 = ((xy[:, None, :] - self.pos[scan][None, :, :]) ** 2).sum(axis=2)
+        kern = np.exp(-0.5 * d2 / FP_STD_M**2) @ self.w[scan] / (2.0 * np.pi * FP_STD_M**2)
+        out: NDArray[np.float64] = np.log((1.0 - FP_OUTLIER) * kern + self.floor)
+        return out
+
+
+def mode_mean(xy: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The weighted mean of the particles within ``MODE_RADIUS_M`` of the densest place (the
+    weights binned in ``MODE_CELL_M`` cells, summed over 3 x 3 cells): the weighted mean of a
+    cloud split by a wall or a junction lies between its modes, often in a wall."""
+    lo = xy.min(axis=0)
+    ij = ((xy - lo) // MODE_CELL_M).astype(np.intp) + 1
+    h, wd = int(ij[:, 0].max()) + 2, int(ij[:, 1].max()) + 2
+    grid = np.bincount(ij[:, 0] * wd + ij[:, 1], weights=w, minlength=h * wd).reshape(h, wd)
+    pad = np.pad(grid, 1)
+    box = np.zeros_like(grid)
+    for a in (0, 1, 2):
+        for b in (0, 1, 2):
+            box += pad[a : a + h, b : b + wd]
+    i, j = np.unravel_index(int(np.argmax(box)), box.shape)
+    centre = lo + (np.array([i, j], dtype=np.float64) - 0.5) * MODE_CELL_M
+    near = ((xy - centre) ** 2).sum(axis=1) <= MODE_RADIUS_M**2
+    wn = w[near]
+    out: NDArray[np.float64] = wn @ xy[near] / wn.sum()
+    return out
+
+
 def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArray[np.float64],
                 start_xy: NDArray[np.float64] | None, n_particles: int,
-                rng: np.random.Generator, start_std: float = START_STD_M) -> Any:
+                rng: np.random.Generator) -> Any:
     """A ParticleFilter or FastSLAM over ``amap`` (usable APs only), set up as the module says."""
     from deeplocnet.runtime.fastslam import FastSLAM
     from deeplocnet.runtime.particle_filter import ParticleFilter
@@ -126,7 +178,7 @@ def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArra
         **filter_options(amap), "n_particles": n_particles, "mode": "nc", "motion_std": MOTION_STD_M,
         "pose": True, "heading_std": HEADING_STD, "initial_heading_std": INITIAL_HEADING_STD,
         "initial_scale_std": INITIAL_SCALE_STD, "seed": rng,
-        "initial_position": start_xy, "initial_std": start_std if start_xy is not None else 0.0,
+        "initial_position": start_xy, "initial_std": START_STD_M if start_xy is not None else 0.0,
     }
     if floor_map is not None:
         kw.update(floor_map=floor_map, wall_penalty=WALL_PENALTY)
@@ -138,20 +190,26 @@ def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArra
 
 
 def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: str, start: str,
-                 start_xy: NDArray[np.float64], n_particles: int, rng: np.random.Generator) -> Any:
-    """Track one trace (module docstring); returns an ``experiments.traces.Track``."""
+                 start_xy: NDArray[np.float64] | None, n_particles: int, rng: np.random.Generator) -> Any:
+    """Track one trace (module docstring); returns an ``experiments.traces.Track``.
+
+    ``start_xy``: the first waypoint (known start), ignored with an unknown start.
+    """
     from deeplocnet.experiments.traces import Track
 
     amap = survey.amap.select(survey.amap.usable)
     known = start == "known"
     t0 = float(trace.waypoints[0, 0])
+    fpd = None if known or survey.wknn is None else FingerprintDensity(survey.wknn, trace, _free_area(survey))
     flt = make_filter(amap, algo=algo, floor_map=survey.floor_map, bounds=survey.bounds,
-                      start_xy=start_xy, n_particles=n_particles, rng=rng,
-                      start_std=START_STD_M if known else UNKNOWN_START_STD_M)
+                      start_xy=start_xy if known else None, rng=rng,
+                      n_particles=n_particles if known else n_particles * UNKNOWN_PARTICLE_FACTOR)
     t_scan = np.asarray(trace.wifi.t, dtype=np.float64)
     z = trace.wifi.matrix(amap.bssids, fresh_only=True) if t_scan.size else np.zeros((0, amap.n_aps))
     z = strongest(one_per_radio(z, radio_groups(amap.bssids, amap.freq_mhz)), MAX_APS_PER_SCAN)
     has = np.isfinite(z).any(axis=1)
+    if fpd is not None:
+        has |= fpd.placeable
     scans = np.flatnonzero(has & ((t_scan >= t0) if known else True))
     st = steps[steps[:, 0] > t0] if known else steps
     # merge: (time, kind, index); a scan at the same time as a step comes after it
@@ -161,16 +219,34 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     order = np.lexsort((ev_kind, ev_t))
     out_t = np.empty(order.size + 1)
     out_xy = np.empty((order.size + 1, 2))
-    mean, _ = flt.estimate()
+    fp_scans = [] if fpd is None else np.flatnonzero(fpd.placeable)[:FP_SCANS].tolist()
+    if fpd is not None and fp_scans:    # the cloud over the floor, weighed by the first scan's density
+        flt.weigh(fpd.log_density(fp_scans[0], flt.particles[:, :2]))
     out_t[0] = t0 if known else (float(ev_t[order[0]]) if order.size else t0)
-    out_xy[0] = mean[:2]
+    out_xy[0] = _estimate(flt)
     for i, e in enumerate(order, start=1):
+        j = ev_idx[e]
         if ev_kind[e] == 0:
-            s = st[ev_idx[e]]
-            flt.predict_step(float(s[1]), float(s[2]))
+            flt.predict_step(float(st[j, 1]), float(st[j, 2]))
         else:
-            flt.update(z[ev_idx[e]])
-        mean, _ = flt.estimate()
+            if np.isfinite(z[j]).any():
+                flt.update(z[j])
+            if fpd is not None and j in fp_scans[1:]:
+                flt.weigh(FP_LATER_POWER * fpd.log_density(j, flt.particles[:, :2]))
         out_t[i] = ev_t[e]
-        out_xy[i] = mean[:2]
+        out_xy[i] = _estimate(flt)
     return Track(out_t, out_xy)
+
+
+def _estimate(flt: Any) -> NDArray[np.float64]:
+    return mode_mean(flt.particles[:, :2], flt.w)
+
+
+def _free_area(survey: Any) -> float:
+    """m^2 the unknown start spreads over: the floor map's free cells, else the bounds' box."""
+    fm = survey.floor_map
+    if fm is not None:
+        h, w = fm.shape
+        area: float = float(fm.free_fraction) * h * w * float(fm.resolution) ** 2
+        return area
+    return float(np.prod(np.asarray(survey.bounds[1] - survey.bounds[0], dtype=np.float64)))

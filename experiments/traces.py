@@ -26,11 +26,11 @@ Protocol (issue 14, items 4-5):
              (``experiments.apmodel``), usable APs only;
   ``pf``, ``fastslam`` - the runtime filters fed the steps and the fresh
              scans in time order with the floor map (``experiments.trace_filters``).
-* Start: ``known`` puts PDR and the filters at the first waypoint; with
-  ``unknown`` both start at the first scan's ``apmodel`` fix (the calibrated
-  map and one scan: what an app without a start has), the filters with a
-  wide spread around it (``trace_filters.UNKNOWN_START_STD_M``); a trace
-  with no placeable scan starts the filters uniformly over the walkable floor.
+* Start: ``known`` puts PDR and the filters at the first waypoint. With
+  ``unknown`` PDR starts at the first scan's fix (:func:`first_fix`: one scan
+  and the survey, what an app without a start has); the filters start over the
+  whole walkable floor and weigh their first scans by the survey's fingerprints
+  as well (``trace_filters``: a multi-hypothesis start, not one fix).
 """
 
 from __future__ import annotations
@@ -307,7 +307,8 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
 
 def start_position(trace: Any, start: str, survey: Survey) -> NDArray[np.float64] | None:
     """Known: the first waypoint. Unknown: the first scan's fix (what an app without a start
-    has: one scan and the survey), None without one; see :func:`first_fix`."""
+    has: one scan and the survey; PDR's start, the filters do not use it), None without one;
+    see :func:`first_fix`."""
     if start == "known":
         return np.asarray(trace.waypoints[0, 1:], dtype=np.float64).copy()
     fix = first_fix(trace, survey)
@@ -319,8 +320,9 @@ def first_fix(trace: Any, survey: Survey) -> tuple[float, NDArray[np.float64]] |
 
     By WKNN on the survey's fingerprints when the survey has them, else by the apmodel on the
     AP map: per scan WKNN is the closer of the two on both ILC floors (6.5 against 8.4 / 10.9 m
-    mean), and a filter started from it ends closer too (unknown start, 5 folds, PF: F1 6.05 ->
-    5.02 m, F2 11.19 -> 5.33 m; docs/results/phones)."""
+    mean), and a filter started around it ended closer too (unknown start, 5 folds, PF: F1
+    6.05 -> 5.02 m, F2 11.19 -> 5.33 m), before the filters' multi-hypothesis start replaced
+    it (``trace_filters``)."""
     if survey.wknn is not None and trace.wifi.n_scans > 0:
         q = trace.wifi.matrix(survey.wknn.vocab, fresh_only=True)
         for s in np.flatnonzero(np.isfinite(q).sum(axis=1) >= 3)[:1]:

@@ -81,7 +81,7 @@ class WKNN:
             qq = qq[None, :]
         if qq.ndim != 2 or qq.shape[1] != len(self.vocab):
             raise ValueError(f"queries has shape {qq.shape}, must be (Q, {len(self.vocab)})")
-        heard = np.isfinite(qq).any(axis=1)
+        heard: NDArray[np.bool_] = np.asarray(np.isfinite(qq).any(axis=1))
         q = np.where(np.isnan(qq), self.missing_dbm, qq)
         d2 = np.einsum("qv,qv->q", q, q)[:, None] + self._sq[None, :] - 2.0 * (q @ self.fingerprints.T)
         dist = np.sqrt(np.maximum(d2, 0.0))
@@ -94,6 +94,6 @@ class WKNN:
     def locate(self, queries: ArrayLike) -> NDArray[np.float64]:
         """``(Q, V)`` dBm (NaN = not heard) -> ``(Q, 2)`` positions; NaN rows for all-NaN queries."""
         pos, w, heard = self.neighbours(queries)
-        out = np.einsum("qk,qkd->qd", w, pos)
+        out: NDArray[np.float64] = np.einsum("qk,qkd->qd", w, pos)
         out[~heard] = np.nan
         return out
