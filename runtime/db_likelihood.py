@@ -142,11 +142,12 @@ def los_offset(e: NDArray[np.float32], inv_var: NDArray[Any], tau2: float,
                num: NDArray[np.float32], den: NDArray[np.float32], tmp: NDArray[np.float32],
                ) -> None:
     """Every pair as LOS: ``num = sum_j e inv_var``, ``den = 1/tau^2 + sum_j inv_var`` (per particle)."""
-    np.multiply(e, inv_var, out=tmp)
-    np.add.reduce(tmp, axis=0, out=num)
-    if inv_var.shape[1] == 1:
+    if inv_var.shape[1] == 1:       # per-AP precisions: a matrix-vector product (see loglik)
+        np.dot(inv_var[:, 0], e, out=num)
         den.fill(F32(1.0 / tau2) + F32(inv_var.sum(dtype=F32)))
     else:
+        np.multiply(e, inv_var, out=tmp)
+        np.add.reduce(tmp, axis=0, out=num)
         np.add.reduce(inv_var, axis=0, out=den)
         den += F32(1.0 / tau2)
 
@@ -167,6 +168,9 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
     """
     tau2 = model.offset_var
     num, den, b = nwork[0], nwork[1], nwork[2]
+    # the PF's per-AP (k, 1) precisions turn the offset's sums over APs into matrix-vector
+    # products (BLAS): ~6x faster than the broadcast passes and axis-0 reductions they replace
+    per_ap = inv_var.shape[1] == 1 and inv_varn.shape[1] == 1
     if mode == "hc":
         np.greater_equal(p, F32(0.5), out=t)                # 1 where LOS, 0 dropped
     elif mode != "nc":
@@ -174,12 +178,20 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
     if tau2 is not None:
         if mode == "nc":
             los_offset(e, inv_var, tau2, num, den, u)
+        elif mode == "hc" and per_ap:                       # kept precision t / var
+            np.dot(inv_var[:, 0], t, out=den)
+            den += F32(1.0 / tau2)
+            np.multiply(t, e, out=u)
+            np.dot(inv_var[:, 0], u, out=num)
         elif mode == "hc":
             np.multiply(t, inv_var, out=u)                  # kept precision
             np.add.reduce(u, axis=0, out=den)
             den += F32(1.0 / tau2)
             u *= e
             np.add.reduce(u, axis=0, out=num)
+        elif per_ap:
+            _expected_offset_sums(model.nlos_loss_db, tau2, e, p, inv_var[:, 0], inv_varn[:, 0],
+                                  num, den, b, t)
         else:                                               # expected precision; NLOS says e + L
             np.subtract(inv_var, inv_varn, out=t)
             t *= p
@@ -216,6 +228,26 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
         np.square(b, out=num)
         num *= F32(-0.5 / tau2)
         ll += num
+
+
+def _expected_offset_sums(nlos_loss_db: float, tau2: float, e: NDArray[np.float32],
+                          p: NDArray[np.float32], iv: NDArray[np.float32], ivn: NDArray[np.float32],
+                          num: NDArray[np.float32], den: NDArray[np.float32], tmp: NDArray[np.float32],
+                          pe: NDArray[np.float32]) -> None:
+    """sc/mix with per-AP precisions ``iv``, ``ivn`` (``(k,)``): with ``w = p iv + (1 - p) ivn``,
+    ``den = 1/tau^2 + sum_j w`` and ``num = sum_j w e + (1 - p) ivn L``, expanded into products
+    of ``p``, ``p e`` and ``e`` with per-AP vectors. ``tmp`` (N,) and ``pe`` (k, N): scratch."""
+    d = iv - ivn
+    ivn_l = ivn * F32(nlos_loss_db)
+    np.dot(d, p, out=den)
+    den += F32(1.0 / tau2) + ivn.sum(dtype=F32)
+    np.multiply(p, e, out=pe)
+    np.dot(d, pe, out=num)                                  # sum p (iv - ivn) e
+    np.dot(ivn, e, out=tmp)
+    num += tmp                                              # + sum ivn e
+    np.dot(ivn_l, p, out=tmp)
+    num -= tmp                                              # - sum p ivn L
+    num += ivn_l.sum(dtype=F32)                             # + sum ivn L
 
 
 def _add_half_log(x: NDArray[np.float32], inv_var: NDArray[Any], tmp: NDArray[np.float32]) -> None:
