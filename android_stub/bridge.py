@@ -151,7 +151,7 @@ class Bridge:
             "seed": cfg.seed, "motion_std": opts["motion_floor_std"],
         }
         for key in ("sensing_range", "measurement_std", "bounds", "initial_position",
-                    "initial_std", "nlos_model"):
+                    "initial_std", "nlos_model", "kidnap_detection"):
             if key in opts:
                 kwargs[key] = np.asarray(opts[key]) if key == "bounds" else opts[key]
         if cfg.algo == "fastslam" and "ap_std" in opts:

@@ -13,7 +13,8 @@ Line types (units: metres, radians, dBm, MHz, seconds):
 - ``config``: ``aps`` (list of ``{"bssid", "x", "y"[, "z"]}``), optional ``algo``
   (``pf``/``fastslam``), ``mode`` (``nc``/``hc``/``sc``/``mix``), ``n_particles``, ``seed``
   and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS` /
-  :data:`CONFIG_CHOICES` (``nlos_model``: ``fixed``/``learned``, mix's NLOS density). Unknown keys are
+  :data:`CONFIG_CHOICES` (``nlos_model``: ``fixed``/``learned``, mix's NLOS density) /
+  :data:`CONFIG_FLAGS` (``kidnap_detection``: true/false, the runtime's). Unknown keys are
   refused (a typo in a config should not pass silently). Numbers are held to physical ranges
   (:data:`CONFIG_LIMITS`; coordinates within :data:`MAX_COORD_M` of the origin of a local
   frame; ``n_particles x len(aps)`` at most :data:`MAX_PAIRS`), so a config cannot ask for
@@ -97,8 +98,10 @@ MAX_ROTATION_COMPONENT = 1.001
 CONFIG_VECTORS = ("initial_position", "bounds")
 # optional string choices in a config: mix's NLOS range density (runtime/measurement.py)
 CONFIG_CHOICES = {"nlos_model": NLOS_MODELS}
+# optional true/false switches in a config: the runtime's kidnap test (runtime/kidnap.py)
+CONFIG_FLAGS = ("kidnap_detection",)
 CONFIG_KEYS = {"type", "aps", "algo", "mode", "n_particles", "seed", "dim", "model",
-               *CONFIG_NUMBERS, *CONFIG_SIGNED, *CONFIG_VECTORS, *CONFIG_CHOICES}
+               *CONFIG_NUMBERS, *CONFIG_SIGNED, *CONFIG_VECTORS, *CONFIG_CHOICES, *CONFIG_FLAGS}
 
 
 class ProtocolError(ValueError):
@@ -382,6 +385,11 @@ def _config(obj: dict[str, Any]) -> Config:
         if obj.get(key) is not None:
             if obj[key] not in allowed:
                 raise ProtocolError(f"config: {key} == {obj[key]!r}, must be one of {', '.join(allowed)}")
+            options[key] = obj[key]
+    for key in CONFIG_FLAGS:
+        if obj.get(key) is not None:
+            if not isinstance(obj[key], bool):
+                raise ProtocolError(f"config: {key} == {_short(obj[key])}, must be true or false")
             options[key] = obj[key]
     return Config(tuple(parsed), dim, algo, mode, n, seed, model, tuple(sorted(options.items())))
 

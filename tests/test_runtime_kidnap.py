@@ -214,3 +214,24 @@ def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.Mon
                     assert f.kidnap_detection
                     triggers += f.n_kidnaps
     assert triggers == 0, triggers
+
+
+def test_bridge_config_switch() -> None:
+    """The bridge's ``kidnap_detection`` config key reaches the filter; off unless asked;
+    a non-boolean is a one-line error."""
+    import json
+
+    from deeplocnet.android_stub import Bridge
+
+    aps = [{"bssid": f"aa:bb:cc:00:00:{i:02x}", "x": float(x), "y": float(y)}
+           for i, (x, y) in enumerate([(0, 0), (10, 0), (0, 10), (10, 10)])]
+    for extra, expect in (({}, False), ({"kidnap_detection": True}, True),
+                          ({"kidnap_detection": False}, False)):
+        bridge = Bridge()
+        answer = json.loads(bridge.handle(json.dumps({"type": "config", "aps": aps, **extra})) or "{}")
+        assert answer["ok"] == "config"
+        assert bridge.filter is not None and bridge.filter.kidnap_detection is expect
+    for bad in (1, "yes"):
+        answer = json.loads(Bridge().handle(json.dumps({"type": "config", "aps": aps,
+                                                        "kidnap_detection": bad})) or "{}")
+        assert answer["error"] == f"config: kidnap_detection == {bad!r}, must be true or false", answer
