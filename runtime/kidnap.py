@@ -1,28 +1,38 @@
-"""Kidnapped device: notice that the scans stopped fitting the estimate, and re-scatter
-part of the cloud where the scan says the device is (the filters' ``kidnap_detection``).
+"""Kidnapped device: notice that the scans stopped fitting the estimate, and re-draw part
+of the cloud where the scan says the device is (the filters' ``kidnap_detection``).
 
-    state = KidnapState(n_aps, n_particles, dim, threshold=0.3, fraction=0.2)
-    z2 = state.misfit(aps, mean, idx, dr)     # before each scan; stores the scan's ranges
-    if state.observe(z2): ...                 # True: kidnapped (the filter then re-scatters)
-    state.weigh_candidates(aps)               # state.loglik <- the scan's fit at state.cand
+    state = KidnapState(n_aps, n_particles, dim, fraction=0.2)
+    z2 = state.misfit(aps, mean, idx, dr)     # each scan; keeps the scan's ranges
+    if state.observe(z2):                     # suspect: the misfit rose
+        fill state.cand                       # the filter: N points over its bounds
+        state.weigh_candidates(aps)           # state.loglik <- each one's fit to the scan
+        if state.gain() > threshold: ...      # kidnapped: re-draw from the candidates
 
-The test: ``ln(dr / de)^2`` averaged over the heard APs at the estimate (``dr`` the
-reading's range, ``de`` the distance from the estimate, both floored at 1 m) feeds a fast
-and a slow running mean (weights ``FAST`` and ``SLOW`` a scan); after ``WARMUP`` scans,
-the fast one above the slow one by ``threshold`` fires, and the test then waits ``HOLD``
-scans. Log-distance shadowing makes ``ln(dr / d)`` Gaussian, so the mean is not ruled
-by the long tail of far APs' ranges as the scan's evidence is.
+The test has two stages. First the misfit ``ln(dr / de)^2`` averaged over the heard APs
+at the estimate (``dr`` the reading's range, ``de`` the distance from the estimate, both
+floored at 1 m) feeds a fast and a slow running mean (weights ``FAST`` and ``SLOW`` a
+scan); after ``WARMUP`` scans, the fast one ``SUSPECT_RISE`` above the slow one makes a
+suspicion. Log-distance shadowing makes ``ln(dr / d)`` Gaussian, so the mean is not
+ruled by the long tail of far APs' ranges as the scan's evidence is. The rise alone
+cannot tell a kidnap from a stretch of NLOS scans (both raise it); the second stage can:
+``N`` candidates over the bounds are weighed by a Student-t on ``ln(dr / de)`` (``DOF``
+degrees of freedom, its squared scale the slow mean, i.e. the misfit the filter showed
+while tracking), and the device is kidnapped only if the best candidate explains the scan
+``threshold`` (log-likelihood) better than the estimate does. Under NLOS no place fits
+much better than the estimate; after a jump one does.
 
-The re-scatter draws by importance, not uniformly: the filter fills ``cand`` with ``N``
-candidates spread over its bounds (its free cells with a floor map), each is weighed by
-how well it explains the scan that fired the test (a Student-t on ``ln(dr / de)``, ``DOF``
-degrees of freedom, its scale the slow mean, i.e. the misfit the filter showed while it
-was tracking), and the re-scattered particles are drawn from those weights by systematic
-resampling. A uniform re-scatter leaves a few particles near the device, converging at the
-rate of a global start; these start where the scan points. A false trigger costs little:
-the scan then points where the cloud already is.
+The re-draw: ``fraction`` of the cloud (after a resampling) is drawn from the candidates
+by their weights (systematic resampling, jittered by ``JITTER`` candidate spacings), the
+rest kept, every weight 1/N; the next scans decide between the two. A uniform re-scatter
+leaves a few particles near the device and converges at the rate of a global start; these
+start where the scan points. The test then waits ``HOLD`` scans.
 
-Memory: every buffer is sized here, once (``arrays``); nothing grows per scan.
+Cost: the misfit is ``(k,)`` work per scan; a suspicion weighs ``N x k`` candidate-AP
+pairs, about three updates' time (a scratch timing, 3000 particles, 20 APs: 8 ms against
+2.5 ms a step), and comes in about one scan in a hundred of a normal walk. Memory: every
+buffer is sized here, once (``arrays``); per scan only ``(k,)`` temporaries (with a floor
+map a suspicion's candidates come from its sampler, which allocates ``(N,)`` ones, as at a
+start).
 """
 
 from __future__ import annotations
@@ -46,7 +56,7 @@ JITTER = 1.0
 
 
 class KidnapState:
-    """The running test and the buffers of the importance re-scatter."""
+    """The running test and the buffers of the re-draw."""
 
     def __init__(self, n_aps: int, n_particles: int, dim: int, fraction: float) -> None:
         self.fraction = fraction
