@@ -1,7 +1,7 @@
 """The runtime filters on a phone trace: PDR steps + fresh scans in time order, floor map, AP map.
 
-    tr = filter_track(trace, steps, survey, algo="pf", start="known", start_xy=xy0,
-                      n_particles=1000, rng=np.random.default_rng(0))      # a Track
+    tr, _ = filter_track(trace, steps, survey, algo="pf", start="known", start_xy=xy0,
+                         n_particles=1000, rng=np.random.default_rng(0))   # (online Track, None)
 
 Per trace, with the fold's calibrated map restricted to its usable APs:
 
@@ -18,27 +18,56 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   with at least one mapped fresh reading ``update(vector)`` with its
   ``MAX_APS_PER_SCAN`` strongest mapped readings, one per radio
   (:func:`radio_groups`: a box's virtual BSSIDs repeat one measurement); the
-  estimate (weighted mean) is recorded after every event.
+  estimate is recorded after every event: :func:`mode_mean`, the weighted mean
+  of the densest part of the cloud (online: from the events up to then).
 * Known start: the particles start at the first waypoint (``START_STD_M``
-  spread) and events before its time are skipped. Unknown start: around the
-  first scan's fix (WKNN's when the survey has fingerprints, else the apmodel's;
-  ``UNKNOWN_START_STD_M``; given by the caller), or
-  uniform over the walkable cells without one; every event used.
+  spread) and events before its time are skipped.
+* Unknown start, a multi-hypothesis one: ``UNKNOWN_PARTICLE_FACTOR`` x the
+  particles, stratified over the walkable cells (the runtime's start without a
+  position, its first scans tempered), then weighed (``FilterBase.weigh``) by
+  the first placeable scan's :class:`FingerprintDensity` (its ``FP_NEIGHBOURS``
+  nearest survey fingerprints, a ``FP_STD_M`` kernel on each, ``FP_OUTLIER`` of
+  the mass over the free area): importance sampling of the floor, several
+  modes kept, instead of a Gaussian around one fix. The next ``FP_SCANS`` - 1
+  placeable scans weigh by their density too, after their dB update, at power
+  ``FP_LATER_POWER`` (consecutive scans' neighbours err alike). Every event is
+  used. Without fingerprints (or a floor map) the cloud starts uniform alone.
+* ``smooth=True``: also the smoothed track (the particles the final cloud
+  descends from, traced back through ``ancestry``): it sees the whole trace.
 
 The constants were chosen on site1/F1 only (folds 0 and 1 of 5, seed 0,
-known start, PF, 1000 particles; mean waypoint error; PDR alone 3.93 m,
-PDR + floor map + pose without WiFi 3.11 m) and are used unchanged on every
-floor. ``DB_STD_SCALE`` with all heard APs: 1.5 -> 4.64 m, 3 -> 3.96, 6 ->
-2.86, 10 -> 2.72, 15 -> 2.70; the strongest 30 with 6: 2.76 (and a third of
-the time). Student-t (4) vs Gaussian at 6: 2.86 vs 2.81. ``HEADING_STD``
-0.015 / 0.03 / 0.05: 2.93 / 2.86 / 2.87. Then with gyro headings (2.59 m):
-one reading per radio 2.49 m (unknown start 6.72 -> 6.51 m). Why one per radio:
-on site1/F1 the 1248 pairs of usable BSSIDs that differ only in their first
-two hex digits, same band, were fitted 0.6-0.8 m apart (median; random pairs
-72 m): one radio under several SSIDs, its readings the same measurement.
+PF, 1000 particles; mean waypoint error) and are used unchanged on every
+floor; site1/F2 is the clean test. Known start (PDR alone 3.93 m, PDR + floor
+map + pose without WiFi 3.11 m): ``DB_STD_SCALE`` with all heard APs: 1.5 ->
+4.64 m, 3 -> 3.96, 6 -> 2.86, 10 -> 2.72, 15 -> 2.70; the strongest 30 with
+6: 2.76 (and a third of the time). Student-t (4) vs Gaussian at 6: 2.86 vs
+2.81. ``HEADING_STD`` 0.015 / 0.03 / 0.05: 2.93 / 2.86 / 2.87. Then with
+gyro headings (2.59 m): one reading per radio 2.49 m. Why one per radio: on
+site1/F1 the 1248 pairs of usable BSSIDs that differ only in their first two
+hex digits, same band, were fitted 0.6-0.8 m apart (median; random pairs 72
+m): one radio under several SSIDs, its readings the same measurement.
 Cross-band pairs differing in the last digit (432, the 2.4/5 GHz radios of one
 box, probably) are 4.0 m apart (median) and stay separate: their levels and
 exponents differ, and the calibration keeps them as separate APs.
+
+The estimate: :func:`mode_mean` against the weighted mean, known start 2.44 ->
+2.36 m (seed 1: 2.52 -> 2.47; medians 2.09 -> 1.92), unknown 4.75 -> 4.87
+(seed 1: 4.70 -> 4.71; medians 3.58 -> 3.18): one estimator for both starts.
+
+The unknown start (weighted-mean estimates): around the first WKNN fix
+(8 m std) 6.11 m, still 5.4 m 40 s in (known start: 3.2): the dB model on the
+calibrated map pulls a cloud slowly (10000 particles 5.61; ``DB_STD_SCALE`` 3
+5.31). Stratified over the walkable cells alone (10000 particles, tempered):
+11.4 m, the cloud's mean mid-floor for the first scans. With the fingerprint
+start and later scans as above: 4.75 m (seed 1: 4.70). Variants, one at a
+time: later power 0.2 / 0.7: 5.25 / 4.97; 5 / 30 fingerprint scans: 4.74 /
+4.85; kernel 2 / 4 m: 4.82 / 4.92; the first weighing at the scan's time
+rather than at the start (the uniform cloud walks, walls thin it, first):
+5.10; outlier share 0.3 / 0.5 (power 1 on all ten scans): 5.69 / 5.91 (0.1:
+5.39). The fingerprint weighing on every scan of a known start costs: 2.44 ->
+2.87 m (power 1), 2.54 (0.3), so it is kept to the unknown start, where the
+cloud has no other anchor. Smoothed (``smooth=True``): known 2.10 m, unknown
+3.95 m (online with the mode estimate: 2.36 / 4.88).
 """
 
 from __future__ import annotations
@@ -190,8 +219,12 @@ def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArra
 
 
 def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: str, start: str,
-                 start_xy: NDArray[np.float64] | None, n_particles: int, rng: np.random.Generator) -> Any:
-    """Track one trace (module docstring); returns an ``experiments.traces.Track``.
+                 start_xy: NDArray[np.float64] | None, n_particles: int, rng: np.random.Generator,
+                 smooth: bool = False) -> tuple[Any, Any | None]:
+    """Track one trace (module docstring): the online ``experiments.traces.Track`` and, with
+    ``smooth``, the smoothed one (None without): at every event the particles that the final
+    cloud descends from (``mark_ancestry`` / ``ancestry``), their ``mode_mean`` under the final
+    weights. The smoothed track uses the whole trace, so it is no online estimate.
 
     ``start_xy``: the first waypoint (known start), ignored with an unknown start.
     """
@@ -219,27 +252,37 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     order = np.lexsort((ev_kind, ev_t))
     out_t = np.empty(order.size + 1)
     out_xy = np.empty((order.size + 1, 2))
+    hist = np.empty((order.size + 1 if smooth else 0, flt.n_particles, 2))
+    parent = np.empty((hist.shape[0], flt.n_particles), dtype=np.intp)
     fp_scans = [] if fpd is None else np.flatnonzero(fpd.placeable)[:FP_SCANS].tolist()
     if fpd is not None and fp_scans:    # the cloud over the floor, weighed by the first scan's density
         flt.weigh(fpd.log_density(fp_scans[0], flt.particles[:, :2]))
     out_t[0] = t0 if known else (float(ev_t[order[0]]) if order.size else t0)
-    out_xy[0] = _estimate(flt)
-    for i, e in enumerate(order, start=1):
-        j = ev_idx[e]
-        if ev_kind[e] == 0:
-            flt.predict_step(float(st[j, 1]), float(st[j, 2]))
-        else:
-            if np.isfinite(z[j]).any():
-                flt.update(z[j])
-            if fpd is not None and j in fp_scans[1:]:
-                flt.weigh(FP_LATER_POWER * fpd.log_density(j, flt.particles[:, :2]))
-        out_t[i] = ev_t[e]
-        out_xy[i] = _estimate(flt)
-    return Track(out_t, out_xy)
-
-
-def _estimate(flt: Any) -> NDArray[np.float64]:
-    return mode_mean(flt.particles[:, :2], flt.w)
+    for i in range(order.size + 1):
+        if i > 0:
+            flt.mark_ancestry()
+            e, j = order[i - 1], ev_idx[order[i - 1]]
+            if ev_kind[e] == 0:
+                flt.predict_step(float(st[j, 1]), float(st[j, 2]))
+            else:
+                if np.isfinite(z[j]).any():
+                    flt.update(z[j])
+                if fpd is not None and j in fp_scans[1:]:
+                    flt.weigh(FP_LATER_POWER * fpd.log_density(j, flt.particles[:, :2]))
+            out_t[i] = ev_t[e]
+        out_xy[i] = mode_mean(flt.particles[:, :2], flt.w)
+        if smooth:
+            hist[i] = flt.particles[:, :2]
+            parent[i] = flt.ancestry
+    if not smooth:
+        return Track(out_t, out_xy), None
+    sm = np.empty_like(out_xy)
+    idx = np.arange(flt.n_particles)
+    w = flt.w.copy()
+    for i in range(order.size, -1, -1):
+        sm[i] = mode_mean(hist[i][idx], w)
+        idx = parent[i][idx]
+    return Track(out_t, out_xy), Track(out_t.copy(), sm)
 
 
 def _free_area(survey: Any) -> float:

@@ -24,7 +24,7 @@ from deeplocnet.output import md_table
 
 __all__ = ["markdown"]
 
-COLUMNS = ("pdr", "wknn", "apmodel", "pf", "fastslam")
+COLUMNS = ("pdr", "wknn", "apmodel", "pf", "fastslam", "pf_smoothed", "fastslam_smoothed")
 
 
 def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
@@ -36,7 +36,9 @@ def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
         rows.append([floor, start, r["traces"], r["waypoints"], *cells, f"{best / m['wknn']['mean_m']:.2f}"])
     table = md_table(["floor", "start", "traces", "waypoints", *COLUMNS, "best filter / WKNN"], rows)
     return ("Waypoint error in m, mean / median over every waypoint after the first, K folds by trace "
-            "(calibrated on the other folds). pf / fastslam: PDR steps + floor map + calibrated AP map.\n\n"
+            "(calibrated on the other folds). pf / fastslam: PDR steps + floor map + calibrated AP map, "
+            "online; *_smoothed: the same runs smoothed over the whole trace (not online; not in the "
+            "ratio).\n\n"
             + table + "\n")
 
 

@@ -25,7 +25,11 @@ Protocol (issue 14, items 4-5):
   ``apmodel`` - the per-scan ML position on the calibrated map
              (``experiments.apmodel``), usable APs only;
   ``pf``, ``fastslam`` - the runtime filters fed the steps and the fresh
-             scans in time order with the floor map (``experiments.trace_filters``).
+             scans in time order with the floor map (``experiments.trace_filters``);
+             online: each estimate from the events up to its time;
+  ``pf_smoothed``, ``fastslam_smoothed`` - the same runs' smoothed tracks (the
+             particles the final cloud descends from): they use the whole trace,
+             no online estimate.
 * Start: ``known`` puts PDR and the filters at the first waypoint. With
   ``unknown`` PDR starts at the first scan's fix (:func:`first_fix`: one scan
   and the survey, what an app without a start has); the filters start over the
@@ -59,11 +63,11 @@ from deeplocnet.sites.apmap_calibration import (
     trace_paths,
 )
 
-METHODS = ("pdr", "wknn", "apmodel", "pf", "fastslam")
+METHODS = ("pdr", "wknn", "apmodel", "pf", "fastslam", "pf_smoothed", "fastslam_smoothed")
 STARTS = ("known", "unknown")
 HEADINGS = ("gyro", "compass")  # step headings: experiments.gyro_heading, or the runtime PDR's compass
 # methods whose estimate depends on the start (the per-scan ones do not)
-_STARTED = ("pdr", "pf", "fastslam")
+_STARTED = ("pdr", "pf", "fastslam", "pf_smoothed", "fastslam_smoothed")
 
 
 @dataclass(frozen=True)
@@ -291,7 +295,8 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
             tracks["pdr"] = pdr_track(steps, start_xy, start_t)
     tick("pdr", t0)
     for algo in ("pf", "fastslam"):
-        if algo not in want:
+        smoothed = f"{algo}_smoothed"
+        if algo not in want and smoothed not in want:
             continue
         t0 = time.perf_counter()
         try:
@@ -299,8 +304,12 @@ def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.rand
         except ImportError as exc:
             skipped[algo] = f"the filter API is not available ({exc})"
             continue
-        tracks[algo] = filter_track(trace, steps, survey, algo=algo, start=cfg.start,
-                                    start_xy=start_xy, n_particles=cfg.n_particles, rng=rng)
+        online, smooth = filter_track(trace, steps, survey, algo=algo, start=cfg.start, start_xy=start_xy,
+                                      n_particles=cfg.n_particles, rng=rng, smooth=smoothed in want)
+        if algo in want:
+            tracks[algo] = online
+        if smooth is not None:
+            tracks[smoothed] = smooth
         tick(algo, t0)
     return tracks, skipped
 
