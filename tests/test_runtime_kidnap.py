@@ -235,3 +235,32 @@ def test_bridge_config_switch() -> None:
         answer = json.loads(Bridge().handle(json.dumps({"type": "config", "aps": aps,
                                                         "kidnap_detection": bad})) or "{}")
         assert answer["error"] == f"config: kidnap_detection == {bad!r}, must be true or false", answer
+
+
+@pytest.mark.parametrize("variant", ["floor_map", "fastslam"])
+def test_floor_map_and_fastslam(variant: str) -> None:
+    """The same jump with a floor map (candidates from its free cells; a 25 m wall) and in
+    FastSLAM (a re-drawn particle's AP map restarts from the prior). Measured, seeds 0-7:
+    caught in 8 of 8 both; mean error 10 scans after the jump 4.26 m (map), 4.02 m
+    (FastSLAM)."""
+    from deeplocnet.runtime import FastSLAM, FloorMap
+
+    occupied = np.zeros((120, 120), dtype=bool)
+    occupied[60, :50] = True
+    fm = FloorMap(occupied, resolution=0.5, origin=(0.0, 0.0))
+    caught, at_10 = 0, []
+    for seed in range(8):
+        aps, truth, odo, scans = walk(seed, JUMP_AT + 11, JUMP_AT)
+        kw: dict[str, Any] = dict(n_particles=1000, measurement_std=3.0, motion_std=0.5,
+                                  initial_position=truth[0], initial_std=1.0, seed=seed,
+                                  kidnap_detection=True)
+        f = (ParticleFilter(aps, floor_map=fm, **kw) if variant == "floor_map"
+             else FastSLAM(aps, ap_std=1.0, bounds=[[0, 0], [L, L]], **kw))
+        for t in range(JUMP_AT + 11):
+            if t:
+                f.predict(odo[t])
+            f.update(scans[t])
+        caught += f.n_kidnaps >= 1
+        at_10.append(float(np.linalg.norm(f.estimate()[0] - truth[-1])))
+    assert caught >= 7, caught
+    assert np.mean(at_10) < 1.3 * {"floor_map": 4.26, "fastslam": 4.02}[variant], at_10
