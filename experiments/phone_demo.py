@@ -21,7 +21,8 @@ the data came from, MIT) is a floor folder as ``sites/`` reads one, plus:
   reads no other), positions rounded to 1 mm. The filter's track is not the
   one over all usable APs: ``trace_filters.strongest`` keeps each scan's 30
   strongest readings with ``argpartition``, whose pick among equal levels at
-  the cut depends on the number of columns (seed 1: PF 4.24 -> 4.00 m mean).
+  the cut depends on the number of columns (seed 1 at 89e5c29: PF 4.32 m mean with all
+  usable APs, 4.03 m with these).
 * ``floor_info.json`` byte for byte; ``geojson_map.json`` with each feature's
   geometry and name only, coordinates to ``GEOJSON_DECIMALS`` places
   (:func:`check_same_floor_map`: the same walkable map, cell for cell);

@@ -1,8 +1,8 @@
 """The phone demo's shipped data (experiments/phone_demo_data/) and its part of ``deeplocnet demo``.
 
 Measured on the shipped files (seed 1, 1000 particles, 12 waypoints after the first):
-mean waypoint error PDR alone 5.11 m, WKNN 7.64 m, PF (PDR + floor map + AP map) 4.00 m
-(seeds 0 and 2: 3.96 / 4.15 m). The bounds below are about 1.3x those, and the filter must
+mean waypoint error PDR alone 5.11 m, WKNN 7.64 m, PF (PDR + floor map + AP map) 4.03 m
+(seeds 0 and 2: 3.94 / 4.21 m; at 89e5c29). The bounds below are about 1.3x those, and the filter must
 beat PDR alone and WKNN.
 """
 
@@ -105,7 +105,7 @@ def test_phone_demo_runs_and_the_filter_wins(tmp_path):
     assert set(m) == {"pdr", "wknn", "pf"}
     for s in m.values():
         assert s["n"] == 12 and all(math.isfinite(s[k]) for k in ("mean_m", "median_m", "p90_m"))
-    assert m["pf"]["mean_m"] <= 5.2            # measured 4.00 m
+    assert m["pf"]["mean_m"] <= 5.2            # measured 4.03 m
     assert m["pdr"]["mean_m"] <= 6.6           # 5.11 m (deterministic)
     assert m["wknn"]["mean_m"] <= 9.9          # 7.64 m (deterministic)
     assert m["pf"]["mean_m"] < m["pdr"]["mean_m"] and m["pf"]["mean_m"] < m["wknn"]["mean_m"]
