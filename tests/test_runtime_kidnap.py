@@ -12,9 +12,10 @@ criterion is noisy per run: the reset filter run with another seed meets it in 2
 these 24 seeds, and one reset with a 5 m spread (about what one scan tells) in 20.
 
 Measured, seeds 0-23 (the tests below), threshold 12 and fraction 0.2: the jump caught
-in 24 of 24, each at the jump's own scan (23 once, one twice); back within 10 scans in 20
-of 24 (mean error 6.1 m one scan after the jump, 4.2 m ten after, against 3.7 m reset at
-the truth); without detection in 0 of 24. Seeds 100-123 (not used to set anything):
+in 24 of 24, each at the jump's own scan (seed 19 also fires 5 scans before it: the one
+false trigger of its normal walk, below); back within 10 scans in 20 of 24 (mean error
+6.1 m one scan after the jump, 4.2 m ten after, against 3.7 m reset at the truth);
+without detection in 0 of 24. Seeds 100-123 (not used to set anything):
 caught 24 of 24, back in 21. Normal 80-scan walks: 1 trigger in 24 walks (seed 19),
 mean error 3.76 m on against 3.74 m off. The first version (a uniform re-scatter, the
 misfit's rise alone) was back in about half the runs and fired on Table II's walks.
@@ -106,7 +107,7 @@ def is_back(err: np.ndarray, reference: np.ndarray) -> bool:
 
 
 def test_back_within_10_scans() -> None:
-    """Measured with these seeds: caught 24 of 24 (23 once, one twice), back in 20 of 24;
+    """Measured with these seeds: caught 24 of 24 (at the jump's scan), back in 20 of 24;
     without detection 0 of 24; the reset filter with another seed 21 of 24, with a 5 m
     spread 20 of 24. Mean error 10 scans after the jump: 4.22 m, against 3.66 m reset at
     the truth (1 m spread)."""
