@@ -169,7 +169,9 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
     tau2 = model.offset_var
     num, den, b = nwork[0], nwork[1], nwork[2]
     # the PF's per-AP (k, 1) precisions turn the offset's sums over APs into matrix-vector
-    # products (BLAS): ~6x faster than the broadcast passes and axis-0 reductions they replace
+    # products (BLAS): ~6x faster than the broadcast passes and axis-0 reductions they replace.
+    # OpenBLAS 0.3.31 gives the same bits at 1 and 2 threads up to 45 x 10,000 pairs, not at
+    # 200 x 50,000 (it splits the sums there): huge filters then vary with the thread count
     per_ap = inv_var.shape[1] == 1 and inv_varn.shape[1] == 1
     if mode == "hc":
         np.greater_equal(p, F32(0.5), out=t)                # 1 where LOS, 0 dropped
