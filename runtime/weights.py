@@ -19,8 +19,10 @@ def normalise(logw: NDArray[np.float64], w: NDArray[np.float64]) -> float:
     ``1 / sum(w^2)``, or 0.0 when every weight is -inf (the caller must
     recover; ``w`` is then left as it was).
     """
-    np.nan_to_num(logw, copy=False, nan=-np.inf, posinf=-np.inf, neginf=-np.inf)
-    top = float(logw.max())
+    top = float(logw.max())   # NaN if any is NaN, +inf if any is +inf: finite means nothing to clean
+    if not np.isfinite(top):
+        np.nan_to_num(logw, copy=False, nan=-np.inf, posinf=-np.inf, neginf=-np.inf)
+        top = float(logw.max())
     if top == -np.inf:
         return 0.0
     logw -= top  # the best particle has log-weight 0: exp cannot overflow
