@@ -145,6 +145,28 @@ def test_simulate_layouts_arrays_are_the_same_on_ray(ray_cluster: str, shared_da
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
 
 
+def test_a_failing_task_fails_the_run_in_one_line_and_writes_nothing(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import deeplocnet.sim.simulate as sim
+
+    real = sim._chunk
+
+    def broken_on_the_office(lay: Any, *args: Any) -> Any:
+        if lay.name == "TA-Office":
+            raise ValueError("planted")
+        return real(lay, *args)
+
+    monkeypatch.setattr(sim, "_chunk", broken_on_the_office)   # one chunk: run in this process
+    out = tmp_path / "d.npz"
+    rc = main(["simulate", "--layouts", str(REPO / "sim" / "layouts"), "--samples", "3000", "--jobs", "2",
+               "--agreement-pairs", "0", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 3 and len(err) == 1, err
+    assert "task TA-Office chunk 0 failed twice: ValueError: planted" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_without_ray_the_cli_says_what_to_install(monkeypatch: pytest.MonkeyPatch,
                                                   capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)      # import ray now raises ImportError
