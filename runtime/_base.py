@@ -42,10 +42,10 @@ Behaviour notes (choices the paper leaves open):
   the test then waits 3 scans. ``n_kidnaps`` counts it. Measured (tests/test_runtime_kidnap.py,
   24 seeds, a 30 m jump): caught in 24 of 24, back to tracking accuracy within 10 scans in
   20 of 24 (as often as a filter reset at the truth with a 5 m spread), 1 trigger over 24
-  normal walks. Table II's paper grid (Office, 12 cells x 50 trials, seed 1) and the
-  realistic preset (2D, 8 cells x 20 trials): no trigger. Off by default all the same: the
-  test costs a little per scan, its draws shift the random stream (Table II's cells move by
-  up to 0.04 m with it on), and real phone walks are not yet measured.
+  normal walks; Table II's paper grid (Office, 12 cells x 50 trials, seed 1; 4026 scans
+  past the 10-scan warm-up): no trigger. Off by default all the same: a suspicion costs
+  about three updates, the candidate draws shift the random stream, and no repo command
+  measures it on real phone walks (whose short walks barely pass the warm-up).
 * Physical ranges, checked in the constructor (runtime/_checks.py, the
   bridge's limits): coordinates within 1e6 m, stds and ``sensing_range`` at
   most 1e4 m, ``n_particles`` at most 10^7 and ``n_particles x n_aps`` at most

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from deeplocnet.runtime import ParticleFilter, RangingModel
+from deeplocnet.runtime import ParticleFilter, RangingModel, kidnap
 
 L = 60.0
 JUMP_AT = 25
@@ -188,9 +188,10 @@ def test_keywords_are_checked() -> None:
 def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Table II's paper grid (Office, NLOS-heavy scans, ranging stds up to 25 m: where the
     first version's misfit rise alone fired and worsened every cell) with detection on:
-    no trigger. Measured: 0 over the 12 nc/hc/sc cells x 50 trials, seed 1
-    (``DEEPLOCNET_KIDNAP_TRIALS=50``; the default here is 10), the cells' mean RMSE within
-    0.04 m of Table II's (the test's candidate draws shift the random stream)."""
+    no trigger. The walks are short (12-24 scans) and the test arms after ``WARMUP`` = 10,
+    so ``armed`` counts the scans it judged. Measured: 0 triggers over the 12 nc/hc/sc
+    cells x 50 trials, seed 1 (``DEEPLOCNET_KIDNAP_TRIALS=50``: 4026 armed scans; the
+    default here, 10 trials: 798)."""
     from deeplocnet.experiments import localize
     from deeplocnet.runtime import Classifier, FastSLAM
 
@@ -203,7 +204,7 @@ def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.Mon
     lay, ini = (str(shared_data / "layouts" / f"TA-Office.{ext}") for ext in ("lay", "ini"))
     clf = Classifier.load_default()
     trials = int(os.environ.get("DEEPLOCNET_KIDNAP_TRIALS", "10"))
-    triggers = 0
+    triggers = armed = 0
     for dim in (2, 3):
         world = localize.make_world(lay, ini, localize.LocalizeConfig.from_preset("paper", dim=dim))
         for algo in ("pf", "fastslam"):
@@ -211,10 +212,13 @@ def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.Mon
                 cfg = localize.LocalizeConfig.from_preset("paper", dim=dim, algo=algo, mode=mode)
                 for k in range(trials):
                     localize.run_trial(world, cfg, trial=k, seed=1, classifier=clf)
+                    scans = int(localize.draw_trial(world, cfg, trial=k, seed=1).scan_rows.sum())
+                    armed += max(0, scans - kidnap.WARMUP)
                     f = built.pop()
                     assert f.kidnap_detection
                     triggers += f.n_kidnaps
     assert triggers == 0, triggers
+    assert armed >= 60 * trials, armed
 
 
 def test_bridge_config_switch() -> None:
