@@ -36,8 +36,9 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   descends from, traced back through ``ancestry``): it sees the whole trace.
 
 The constants were chosen on site1/F1 only (folds 0 and 1 of 5, seed 0,
-PF, 1000 particles; mean waypoint error) and are used unchanged on every
-floor; site1/F2 is the clean test. Known start (PDR alone 3.93 m, PDR + floor
+PF, 1000 particles; mean waypoint error; scratch runs of this module over
+those folds' traces and surveys, not a repo command) and are used unchanged
+on every floor; site1/F2 is the clean test. Known start (PDR alone 3.93 m, PDR + floor
 map + pose without WiFi 3.11 m): ``DB_STD_SCALE`` with all heard APs: 1.5 ->
 4.64 m, 3 -> 3.96, 6 -> 2.86, 10 -> 2.72, 15 -> 2.70; the strongest 30 with
 6: 2.76 (and a third of the time). Student-t (4) vs Gaussian at 6: 2.86 vs
@@ -68,6 +69,10 @@ rather than at the start (the uniform cloud walks, walls thin it, first):
 2.87 m (power 1), 2.54 (0.3), so it is kept to the unknown start, where the
 cloud has no other anchor. Smoothed (``smooth=True``): known 2.10 m, unknown
 3.95 m (online with the mode estimate: 2.36 / 4.88).
+
+All folds, both floors (``python -m deeplocnet.experiments.trace_table``, docs/results/phones):
+known start PF 2.50 / 2.04 m, FastSLAM 2.41 / 1.93 (F1 / F2); unknown PF 4.57 / 4.65,
+FastSLAM 4.54 / 4.86 (around the WKNN fix before: 5.02 / 5.33, 5.13 / 5.43).
 """
 
 from __future__ import annotations
