@@ -69,7 +69,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--heading", choices=HEADINGS, default=d.heading,
                         help="step headings: gyro (aligned to the compass at the start) or compass")
     parser.add_argument("--methods", type=_methods, default=d.methods, help=f"default {','.join(METHODS)}")
-    parser.add_argument("--particles", type=int, default=d.n_particles)
+    parser.add_argument("--particles", type=int, default=d.n_particles,
+                        help="per filter; 10x with --start unknown (the cloud covers the floor)")
     parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--traces", nargs="+", default=None, metavar="ID",
                         help="only these traces of the floor")

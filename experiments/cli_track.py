@@ -40,7 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start", choices=STARTS, default=d.start)
     parser.add_argument("--heading", choices=HEADINGS, default=d.heading,
                         help="step headings: gyro (aligned to the compass at the start) or compass")
-    parser.add_argument("--particles", type=int, default=d.n_particles)
+    parser.add_argument("--particles", type=int, default=d.n_particles,
+                        help="per filter; 10x with --start unknown (the cloud covers the floor)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True,
                         help="trajectory NAME.csv (t_s,x_m,y_m,heading_rad) and NAME.tum (TUM) beside it")
