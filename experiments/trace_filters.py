@@ -149,7 +149,9 @@ def strongest(z: NDArray[np.float64], k: int) -> NDArray[np.float64]:
     if z.shape[1] <= k:
         return z
     filled = np.where(np.isfinite(z), z, -np.inf)
-    keep = np.argpartition(-filled, k - 1, axis=1)[:, :k]
+    # a stable sort: among equal levels the lower column wins, whatever the other columns hold
+    # (argpartition's pick among ties changed with the map's column count)
+    keep = np.argsort(-filled, axis=1, kind="stable")[:, :k]
     out = np.full_like(z, np.nan)
     rows = np.arange(z.shape[0])[:, None]
     out[rows, keep] = z[rows, keep]   # NaN stays NaN where a row has fewer than k readings

@@ -110,6 +110,24 @@ def test_strongest_keeps_k_per_row():
     assert got[0, 0] == -50.0 and got[1, 2] == -80.0
 
 
+def test_strongest_ties_do_not_depend_on_unheard_columns():
+    """Among equal levels the lower column is kept, with or without unheard columns around
+    (the former argpartition picked among ties by the row's length: a trimmed AP map changed
+    which readings a scan used)."""
+    from deeplocnet.experiments.trace_filters import strongest
+
+    rng = np.random.default_rng(3)
+    z = rng.choice([-50.0, -60.0, -70.0, np.nan], size=(40, 60))
+    padded = np.full((40, 250), np.nan)
+    cols = np.sort(rng.choice(250, size=60, replace=False))
+    padded[:, cols] = z
+    got, got_padded = strongest(z, 12), strongest(padded, 12)
+    np.testing.assert_array_equal(got_padded[:, cols], got)
+    assert np.isnan(np.delete(got_padded, cols, axis=1)).all()
+    tie = strongest(np.array([[-60.0, -50.0, -60.0, -60.0]]), 2)
+    np.testing.assert_array_equal(np.isfinite(tie), [[True, True, False, False]])
+
+
 @pytest.mark.skipif(not F1.is_dir(), reason="site1/F1 data not present")
 def test_evaluate_six_real_traces(tmp_path, capsys):
     """The CLI on 6 real traces, 2 folds, every method: JSON shape, finite numbers, < 60 s."""
