@@ -202,7 +202,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.what == "splice":
             names = {"table2": "table2.md", "realistic": "realistic/table2.md",
                      "realistic_nomap": "realistic_nomap/table2.md",
-                     "realistic_ablation": "realistic/ablation.md", "sz": "sz_study.md",
+                     "realistic_ablation": "realistic/ablation.md",
+                     "realistic_diagnosis": "realistic/diagnosis.md", "sz": "sz_study.md",
                      "replay": "replay_trial1.md", "mix": "paired_mix_vs_sc.md", "hc": "paired_hc_vs_sc.md",
                      "demo": "demo.txt", "physical": "physical/table2.md",
                      "physical_mix": "physical/paired_mix_vs_sc.md",

@@ -22,6 +22,8 @@ deeplocnet experiments "${OFFICE[@]}" --preset realistic-nomap --dim 2 --trials 
     --out "$OUT/realistic_nomap"
 # the realistic filter's parts removed one at a time (PF-HC / PF-SC, the same walks; shipped model)
 python docs/results/realistic_ablation.py > "$OUT/realistic/ablation.md"
+# why FastSLAM trails the PF there and Luebbers trails the Office (the prior map; the unknown start)
+python docs/results/realistic_diagnosis.py > "$OUT/realistic/diagnosis.md"
 # the same with odometry noise added to the step fed (the authors feed the true step)
 deeplocnet experiments "${OFFICE[@]}" --trials 50 --seed 1 --model "$M" --odometry-noise \
     --out "$OUT/odometry_noise"
