@@ -113,25 +113,22 @@ def run_tasks(
     sizes = [1] * len(args) if weights is None else [int(w) for w in weights]
     if len(names) != len(args) or len(sizes) != len(args):
         raise ValueError(f"{len(args)} tasks, {len(names)} ids and {len(sizes)} weights")
+    if not progress:
+        return _dispatch(fn, args, names, ex, init, init_args, lambda i: None)
     from deeplocnet.progress import bar
 
-    with bar(total=sum(sizes), desc=desc, unit=unit) if progress else _NoBar() as b:
-        def done(i: int) -> None:
-            b.update(sizes[i])
-        if ex.kind == "ray":
-            return _on_ray(fn, args, names, ex, init, init_args, done)
-        if ex.jobs == 1 or len(args) <= 1:
-            return _in_process(fn, args, names, init, init_args, done)
-        return _on_processes(fn, args, names, ex.jobs, init, init_args, done)
+    with bar(total=sum(sizes), desc=desc, unit=unit) as b:
+        return _dispatch(fn, args, names, ex, init, init_args, lambda i: b.update(sizes[i]))
 
 
-class _NoBar:
-    def update(self, n: int = 1) -> None: ...
-
-    def __enter__(self) -> _NoBar:
-        return self
-
-    def __exit__(self, *exc: object) -> None: ...
+def _dispatch(fn: Callable[[A], R], args: Sequence[A], names: list[str], ex: Executor,
+              init: Callable[..., None] | None, init_args: tuple[Any, ...],
+              done: Callable[[int], None]) -> list[R]:
+    if ex.kind == "ray":
+        return _on_ray(fn, args, names, ex, init, init_args, done)
+    if ex.jobs == 1 or len(args) <= 1:
+        return _in_process(fn, args, names, init, init_args, done)
+    return _on_processes(fn, args, names, ex.jobs, init, init_args, done)
 
 
 def _in_process(fn: Callable[[A], R], args: Sequence[A], names: list[str],
