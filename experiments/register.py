@@ -33,7 +33,11 @@ from deeplocnet.sites.robot_trial import Trial
 
 __all__ = ["REGISTRATION_SEEDS", "register"]
 
-REGISTRATION_SEEDS = (1000, 1001, 1002)
+# The evidence of one replay is noisy: on trial 1 (3000 particles) one seed's log evidence has a
+# std of 2-6 nats (HC) and 6-70 (SC) across seeds, as large as the gaps between registrations
+# 10 m apart along a corridor. With 3 seeds a float32 rounding change moved HC's winner 10 m;
+# 12 seeds put the standard error of the mean at 1-2 nats for the leading candidates.
+REGISTRATION_SEEDS = tuple(range(1000, 1012))
 
 
 def _evidence(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, reg: Registration,

@@ -80,8 +80,8 @@ def test_footprint_candidates_include_the_planted_transform() -> None:
 
 
 def test_register_recovers_a_planted_rotation_and_offset() -> None:
-    """Geometry narrows the search, the filter's evidence picks (3 seeds x 800 particles).
-    Measured: mean AP error 1.81 m, rotation 31 deg against the planted 35."""
+    """Geometry narrows the search, the filter's evidence picks (12 seeds x 800 particles).
+    Measured: mean AP error 1.81 m, rotation 31 deg against the planted 35 (the same with 3 seeds)."""
     trial = _trial(np.random.default_rng(0))
     fm = _l_corridor()
     cfg = ReplayConfig(algo="pf", mode="nc", map_particles=800)
