@@ -18,11 +18,11 @@ the data came from, MIT) is a floor folder as ``sites/`` reads one, plus:
 * ``apmap.json``: ``fit_apmap`` (the calibration ``deeplocnet calibrate`` runs,
   default config) on the floor's OTHER traces: the demo trace is not in its
   survey (leave-one-out). Only the usable APs the demo trace hears (the filter
-  reads no other), positions rounded to 1 mm. The filter's track is not the
-  one over all usable APs: ``trace_filters.strongest`` keeps each scan's 30
-  strongest readings with ``argpartition``, whose pick among equal levels at
-  the cut depends on the number of columns (seed 1 at 89e5c29: PF 4.32 m mean with all
-  usable APs, 4.03 m with these).
+  reads no other), positions rounded to 1 mm. The filter's track is the one
+  over all usable APs: ``trace_filters.strongest`` keeps each scan's 30
+  strongest readings with a stable sort, so ties at the cut do not depend on
+  the number of columns (with ``argpartition`` they did: seed 1 at 89e5c29,
+  PF 4.32 m mean with all usable APs, 4.03 m with these).
 * ``floor_info.json`` byte for byte; ``geojson_map.json`` with each feature's
   geometry and name only, coordinates to ``GEOJSON_DECIMALS`` places
   (:func:`check_same_floor_map`: the same walkable map, cell for cell);
