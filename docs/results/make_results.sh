@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates every number and figure in docs/RESULTS.md (about 4 minutes on 2 cores).
+# Regenerates every number and figure in docs/RESULTS.md (over 20 minutes on 2 cores, the phone table ~17).
 # Run from the repo root:  bash docs/results/make_results.sh      (MODEL=path.npz to override)
 set -euo pipefail
 L=../shared/data/layouts
@@ -39,7 +39,7 @@ deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/tria
     --json > "$OUT/replay_trial1_fs_sc.json"
 # real trial 1 with the real-data defaults, without and with the floor map (issue 13), 10 seeds
 python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" --out "$OUT/real_trial"
-# phone traces of the two ILC 2020 floors, 5 folds, known and unknown start (issue 14; ~10 min)
+# phone traces of the two ILC 2020 floors, 5 folds, known and unknown start (issue 14; ~2 + 6-7 min per floor)
 I=../shared/data/ilc2020/site1
 python -m deeplocnet.experiments.trace_table --floor "$I/F1" --floor "$I/F2" --folds 5 --seed 0 --out "$OUT/phones"
 # the demo, as a user runs it
