@@ -644,9 +644,12 @@ class FilterBase:
         after a scan: the recovery if every weight is lost, a resampling on low ESS. Not
         tempered; adds to ``log_evidence``. ``ValueError`` on another shape, NaN or +inf."""
         ll = np.asarray(log_likelihood, dtype=np.float64)
-        if ll.shape != (self.n_particles,) or bool(np.any(np.isnan(ll) | (ll == np.inf))):
-            raise ValueError(f"log_likelihood has shape {ll.shape}, must be ({self.n_particles},) "
-                             "with no NaN or +inf")
+        if ll.shape != (self.n_particles,):
+            raise ValueError(f"log_likelihood has shape {ll.shape}, must be ({self.n_particles},)")
+        bad = int(np.count_nonzero(np.isnan(ll) | (ll == np.inf)))
+        if bad:
+            raise ValueError(f"log_likelihood has {bad} NaN or +inf values, must have none "
+                             "(-inf = impossible)")
         self._weigh(ll)
         if self.ess == 0.0:
             self._recover()
