@@ -55,7 +55,7 @@ SUBSTEP_CELLS = 0.5
 CHUNK_ELEMENTS = 16384
 # clearance is stored in a byte: cells farther than this from every wall store this
 MAX_CLEARANCE = 255
-# a step is walked unless it is this much (cells) shorter than its start's clearance less one:
+# a step is walked unless it is this much (cells) shorter than its two ends' clearances less one, summed:
 # covers the rounding of the sub-step points (~1e-13 cells on a 2**20-cell-wide map)
 CLEARANCE_MARGIN = 1e-6
 # sample_free visits the raster in blocks of this many cells (bounds its temporaries)
