@@ -2,8 +2,8 @@
 
 Measured on the shipped files (seed 1, 1000 particles, 12 waypoints after the first):
 mean waypoint error PDR alone 5.11 m, WKNN 7.64 m, PF (PDR + floor map + AP map) 4.05 m
-(seeds 0 and 2: 3.90 / 4.27 m; at 67734a6, `phone_demo run --seed N`). The bounds below are about 1.3x those, and the filter must
-beat PDR alone and WKNN.
+(seeds 0 and 2: 3.90 / 4.27 m; at 67734a6, `phone_demo run --seed N`). The bounds below
+are about 1.3x those, and the filter must beat PDR alone and WKNN.
 """
 
 from __future__ import annotations
