@@ -60,8 +60,9 @@ def _methods(value: str) -> tuple[str, ...]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     d = TraceEvalConfig()
-    parser.add_argument("--floor", required=True, nargs="+", metavar="DIR",
-                        help="floor folder(s) (path_data_files/, floor_info.json, geojson_map.json)")
+    parser.add_argument("--floor", required=True, nargs="+", action="extend", metavar="DIR",
+                        help="floor folder(s) (path_data_files/, floor_info.json, geojson_map.json); "
+                             "several after one --floor or one per --floor")
     parser.add_argument("--folds", type=int, default=d.folds, help="K folds by trace (>= 2)")
     parser.add_argument("--survey-traces", type=_survey, default=None, metavar="N|all",
                         help="calibrate each fold on N traces drawn from the other folds (default all)")
@@ -107,10 +108,14 @@ def run(args: argparse.Namespace) -> int:
     tasks = [(str(f.resolve()), cfg, args.traces, alone, 3 if plot_dir else 0) for f in floors]
     outs = run_tasks(_score_floor, tasks, executor, ids=[str(f) for f in floors], progress=not alone,
                      unit="floor")
+    names = subdirs = [out["config"]["floor"] for out in outs]      # site/floor
+    if len(set(names)) < len(names):    # the same site/floor names in two buildings: key by folder
+        subdirs = [f"{i + 1}_{n.replace('/', '_')}" for i, n in enumerate(names)]
+        names = [str(f) for f in floors]
     by_floor = {}
-    for floor, out in zip(floors, outs, strict=True):
-        here = plot_dir if plot_dir is None or len(floors) == 1 else plot_dir / out["config"]["floor"]
-        by_floor[out["config"]["floor"]] = _finish(floor, out, cfg, here, args.per_trace)
+    for floor, out, name, sub in zip(floors, outs, names, subdirs, strict=True):
+        here = plot_dir if plot_dir is None or len(floors) == 1 else plot_dir / sub
+        by_floor[name] = _finish(floor, out, cfg, here, args.per_trace)
     if args.json:
         doc = next(iter(by_floor.values())) if len(floors) == 1 else {"floors": by_floor}
         print(dumps(doc, schema="deeplocnet-evaluate-traces/1"))

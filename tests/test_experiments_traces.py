@@ -164,6 +164,18 @@ def test_cli_errors(tmp_path, capsys):
     assert rc == 2 and "m.json: no such file" in err and "\n" not in err
 
 
+def test_cli_floor_repeated_keeps_every_floor(tmp_path, capsys):
+    """``--floor A --floor B`` (trace_table's form) scores both, as ``--floor A B`` does: the
+    former parser kept only B. Checked through the folder test, which names the first missing."""
+    from deeplocnet.experiments import cli_evaluate_traces
+
+    (tmp_path / "b").mkdir()
+    for argv in (["--floor", str(tmp_path / "a"), "--floor", str(tmp_path / "b")],
+                 ["--floor", str(tmp_path / "a"), str(tmp_path / "b")]):
+        assert cli_evaluate_traces.main([*argv, "--json"]) == 2
+        assert "a: no such folder" in capsys.readouterr().err
+
+
 def test_gyro_heading_on_a_synthetic_turn():
     """A phone held flat turning at 0.5 rad/s after 4 s, compass reading 0.3 rad off throughout:
     the gyro heading follows the turn and takes the compass's offset from the first 3 s."""
