@@ -53,11 +53,13 @@ R = TypeVar("R")
 
 
 class TaskFailed(RuntimeError):
-    """A task raised twice (the first run and its retry); ``task_id`` names it."""
+    """A task raised twice (the first run and its retry), or its worker pool broke (a worker
+    died or the initializer raised: no retry, the task named is the first one to surface it);
+    ``task_id`` names it."""
 
-    def __init__(self, task_id: str, cause: BaseException) -> None:
+    def __init__(self, task_id: str, cause: BaseException, *, why: str = "failed twice") -> None:
         text = str(cause).strip().splitlines()
-        super().__init__(f"task {task_id} failed twice: {type(cause).__name__}: "
+        super().__init__(f"task {task_id} {why}: {type(cause).__name__}: "
                          f"{text[0] if text else '(no message)'}")
         self.task_id = task_id
 
@@ -168,7 +170,9 @@ def _on_processes(fn: Callable[[A], R], args: Sequence[A], names: list[str], job
                         pending[pool.submit(fn, args[i])] = (i, 1)
                         continue
                     pool.shutdown(wait=True, cancel_futures=True)
-                    raise TaskFailed(names[i], exc) from exc
+                    broken = isinstance(exc, BrokenProcessPool)
+                    raise TaskFailed(names[i], exc, why="lost its worker pool (a worker died or the "
+                                     "initializer failed)" if broken else "failed twice") from exc
                 done(i)
     return [out[i] for i in range(len(args))]
 

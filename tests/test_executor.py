@@ -67,6 +67,17 @@ def test_results_in_task_order_a_flaky_task_retried_a_failing_one_named(
     assert e.value.task_id == "bad one"
 
 
+def _dies(x: int) -> int:
+    if x == 1:
+        os._exit(3)     # the worker process dies: the pool is broken, nothing to retry on
+    return x
+
+
+def test_a_dead_worker_is_reported_as_such_not_as_a_task_that_failed_twice() -> None:
+    with pytest.raises(TaskFailed, match=r"^task 1 lost its worker pool .*BrokenProcessPool"):
+        run_tasks(_dies, [0, 1, 2], Executor(jobs=2), progress=False)
+
+
 def _product_digest(seed: int) -> str:
     """A 500 x 500 product: OpenBLAS sums it differently on 1 and 2 threads (the last bits)."""
     r = np.random.default_rng(seed)
