@@ -14,8 +14,10 @@ shell: ``deeplocnet-bridge < lines.jsonl``. Line types: see :mod:`.protocol`.
 Answers: a scan answers its pose (``z`` is null in 2D) with ``cov``, ``n_used`` (readings
 the filter used), ``n_unknown`` (BSSIDs not in the config, ignored) and ``n_rejected``
 (levels no chip reports, e.g. >= 0 dBm); config and reset answer ``{"ok": ...}``; an imu
-line answers ``{"ok": "imu", "steps": [[t, length, heading], ...]}``, the steps it found (sample
-clock, metres, map-frame radians); motion and step lines answer nothing. Any bad line answers
+line answers ``{"ok": "imu", "steps": [[t, length, heading], ...]}``, the steps it found and
+applied (sample clock, metres, map-frame radians), with ``"no_heading": n`` when n steps came
+before the session's first rotation sample (their heading is unknown: counted, not applied);
+motion and step lines answer nothing. Any bad line answers
 ``{"error": "...", "line": k}`` and changes nothing; the stream goes on.
 
 Motion is accumulated, not applied line by line: the filter predicts once per scan with the
@@ -129,7 +131,8 @@ class Bridge:
             self._step(msg.length, msg.heading)
             return None
         if isinstance(msg, Imu):
-            return {"ok": "imu", "steps": self._imu(msg)}
+            steps, no_heading = self._imu(msg)
+            return {"ok": "imu", "steps": steps, **({"no_heading": no_heading} if no_heading else {})}
         return self._scan(msg)
 
     # -- state --------------------------------------------------------------
@@ -200,8 +203,10 @@ class Bridge:
                 raise ProtocolError(f"{key}[0] t == {rows[0][0]!r} is not after the previous imu "
                                     f"line's last {key} sample, t == {last!r}")
 
-    def _imu(self, msg: Imu) -> list[list[float]]:
-        """Feed the samples to the PDR in time order; apply and return the steps found."""
+    def _imu(self, msg: Imu) -> tuple[list[list[float]], int]:
+        """Feed the samples to the PDR in time order; apply and return the steps found, and the
+        number left out for want of a heading (before the first rotation sample: they come first)."""
+        before = self.pdr.n_steps_without_heading
         acc = np.array(msg.acc, dtype=np.float64).reshape(-1, 4)
         rot = np.array(msg.rot, dtype=np.float64).reshape(len(msg.rot), len(msg.rot[0]) if msg.rot else 4)
         if len(acc):
@@ -219,11 +224,12 @@ class Bridge:
             ia = max(ia, ja)
         if ia < len(acc):
             events += self.pdr.feed_accel(*acc[ia:].T)
+        no_heading = self.pdr.n_steps_without_heading - before
         offset = self._opts["map_x_bearing"] - math.pi / 2
-        steps = [[ev.t, ev.length, ev.heading + offset] for ev in events]
+        steps = [[ev.t, ev.length, ev.heading + offset] for ev in events[no_heading:]]
         for _, length, heading in steps:
             self._step(length, heading)
-        return steps
+        return steps, no_heading
 
     def _scan(self, msg: Scan) -> dict[str, Any]:
         assert self.filter is not None and self.config is not None

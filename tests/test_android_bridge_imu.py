@@ -222,3 +222,21 @@ def test_parse_line_gives_an_imu_message() -> None:
     msg = parse_line(imu(3.0, acc=ACC[:2], rot=ROT[:1]))
     assert msg == Imu(3.0, tuple(tuple(r) for r in ACC[:2]), (tuple(ROT[0]),))
     assert parse_line(imu(3.0, rot=[[1, 0, 0, 0]])) == Imu(3.0, (), ((1.0, 0.0, 0.0, 0.0),))
+
+
+def test_steps_before_the_first_rotation_sample_are_counted_not_applied() -> None:
+    """Their heading is unknown: applying them at some default heading would move the cloud in
+    a made-up direction. The answer counts them; the pose does not move; later steps apply."""
+    walk = [[3.0 + i * 0.02, 0.0, 0.0, 9.8 + 4.0 * math.sin(2 * math.pi * 1.8 * i * 0.02)]
+            for i in range(150)]
+    b = Bridge()
+    answer(b, config())
+    answer(b, scan(1.0))
+    assert b.filter is not None
+    before = b.filter.particles.copy()
+    got = answer(b, imu(6.0, acc=walk))
+    assert got["steps"] == [] and got["no_heading"] >= 3, got
+    np.testing.assert_array_equal(b.filter.particles, before)
+    later = [[6.0 + r[0], *r[1:]] for r in walk]
+    got = answer(b, imu(12.0, acc=later, rot=[[8.9, 0.0, 0.0, 0.7071, 0.7071]]))
+    assert len(got["steps"]) >= 3 and "no_heading" not in got, got
