@@ -876,6 +876,10 @@ class FilterBase:
             assert self._kidnap is not None
             np.take(self._kidnap.cand, drawn[:n_new], axis=1, out=fresh)
             self._kidnap.spread(self.rng, fresh, self.bounds)
+            if self.floor_map is not None:   # jittered into a wall: back to its (free) candidate
+                walled = self.floor_map.occupied_at(fresh[0], fresh[1], np.empty(n_new, dtype=bool))
+                if walled.any():
+                    fresh[:, walled] = self._kidnap.cand[:, drawn[:n_new][walled]]
         self._reinit_particles(chosen, fresh)
         self._sync32()
         self.logw.fill(0.0)

@@ -246,8 +246,8 @@ def test_bridge_config_switch() -> None:
 def test_floor_map_and_fastslam(variant: str) -> None:
     """The same jump with a floor map (candidates from its free cells; a 25 m wall) and in
     FastSLAM (a re-drawn particle's AP map restarts from the prior). Measured, seeds 0-7:
-    caught in 8 of 8 both; mean error 10 scans after the jump 4.26 m (map), 4.02 m
-    (FastSLAM)."""
+    caught in 8 of 8 both; mean error 10 scans after the jump 4.26 m (map; 4.16 m since
+    re-drawn particles jittered into a wall go back to their candidate), 4.02 m (FastSLAM)."""
     from deeplocnet.runtime import FastSLAM, FloorMap
 
     occupied = np.zeros((120, 120), dtype=bool)
@@ -269,3 +269,25 @@ def test_floor_map_and_fastslam(variant: str) -> None:
         at_10.append(float(np.linalg.norm(f.estimate()[0] - truth[-1])))
     assert caught >= 7, caught
     assert np.mean(at_10) < 1.3 * {"floor_map": 4.26, "fastslam": 4.02}[variant], at_10
+
+
+def test_redrawn_particles_never_land_in_a_wall() -> None:
+    """The re-draw jitters the chosen candidates by about a candidate spacing (1.9 m here);
+    with a floor map a jittered point inside a wall goes back to its candidate, a free cell.
+    Walls 0.5 m thick every metre: about half the jittered points would land in one."""
+    from deeplocnet.runtime import FloorMap
+
+    occupied = np.zeros((120, 120), dtype=bool)
+    occupied[:, ::2] = True
+    fm = FloorMap(occupied, resolution=0.5, origin=(0.0, 0.0))
+    aps, truth, _, scans = walk(0, 2, None)
+    f = ParticleFilter(aps, n_particles=1000, measurement_std=3.0, floor_map=fm, seed=0,
+                       kidnap_detection=True)
+    state = f._kidnap
+    assert state is not None
+    fm.sample_free(f.rng, state.cand[:2])
+    drawn = np.arange(state.cand.shape[1], dtype=np.intp)
+    f._scatter(1.0, drawn)
+    xy = f.particles[:, :2]
+    assert not fm.occupied_at(xy[:, 0].copy(), xy[:, 1].copy(), np.empty(len(xy), dtype=bool)).any()
+    assert np.mean(np.isin(xy[:, 0], state.cand[0])) < 0.9   # most kept their jitter
