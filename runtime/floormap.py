@@ -159,7 +159,7 @@ class FloorMap:
     @property
     def shape(self) -> tuple[int, int]:
         """``(H, W)`` cells."""
-        return (int(self.occupied.shape[0]), int(self.occupied.shape[1]))
+        return (int(self._grid.shape[0]) - 2, int(self._grid.shape[1]) - 2)   # the raster is padded by 1
 
     @property
     def occupied(self) -> NDArray[np.bool_]:
