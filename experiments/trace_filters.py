@@ -71,8 +71,21 @@ cloud has no other anchor. Smoothed (``smooth=True``): known 2.10 m, unknown
 3.95 m (online with the mode estimate: 2.36 / 4.88).
 
 All folds, both floors (``python -m deeplocnet.experiments.trace_table``, docs/results/phones):
-known start PF 2.50 / 2.04 m, FastSLAM 2.41 / 1.93 (F1 / F2); unknown PF 4.57 / 4.65,
-FastSLAM 4.54 / 4.86 (around the WKNN fix before: 5.02 / 5.33, 5.13 / 5.43).
+known start PF 2.50 / 2.02 m, FastSLAM 2.39 / 1.91 (F1 / F2); unknown PF 4.59 / 4.46,
+FastSLAM 4.53 / 6.57 (around the WKNN fix before: 5.02 / 5.33, 5.13 / 5.43).
+
+FastSLAM's F2 unknown-start mean is one walk (5dda5a8b, fold 4) tracked about 77 m off
+for its whole length. Tested and not adopted (issue 14): holding FastSLAM's maps after an
+unknown start (``FastSLAM.refine_map`` off: weighed on the prior map as a PF) until the cloud's
+weighted RMS spread is below a threshold. F1 folds 0-1 (scratch runs as above, PF +
+FastSLAM): FastSLAM 4.65 m without it, 4.83 / 4.67 / 4.65 with 3 / 5 / 10 m, while the PF,
+which the guard does not touch, moved 4.61-4.68 from the shared generator alone: no gain.
+That walk alone (``filter_track`` with its fold's survey, generator seeds 200-219): the PF
+is 66-78 m off (mean over its waypoints) in 3 runs, FastSLAM 67-71 m in 3 (means 19.7 /
+18.7 m, medians 10.4 / 10.0), with the 5 m guard over 40 m in 2 (17.8, median 12.8): both
+filters make the far lock-on, so it is the walk's, not FastSLAM's map fitting, and which
+filter makes it in the table is the draw. (All five F2 folds
+with the 5 m guard: FastSLAM 4.53 m, and PF 4.64 instead of 4.46, the draw again.)
 """
 
 from __future__ import annotations

@@ -77,7 +77,11 @@ class FastSLAM(FilterBase):
         "FastSLAM 1.0 over a prior AP map: ``predict``, ``update``, ``estimate``, "
         "``ap_estimates() -> (means, covs)``.\n" + PARAMETERS_DOC +
         "    ap_std : prior std of each AP's position in metres, a scalar or ``(M,)``.\n"
+        "Attribute ``refine_map`` (bool, default True): when False, ``update`` weighs each\n"
+        "particle on its map's means taken as exact (S = sigma^2: a ParticleFilter's weights\n"
+        "on that map) and leaves the maps unchanged; set it True again to refine them.\n"
     )
+    refine_map: bool
     _n_pair_buffers = 6
 
     def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, **options: Any) -> None:
@@ -103,6 +107,7 @@ class FastSLAM(FilterBase):
         self._spare = np.empty((m, n), dtype=F32)       # resampling target, one component at a time
         self._ll_part = np.empty(n if rows < m else 0, dtype=F32)   # a later chunk's log-likelihood
         self._initial_std = std
+        self.refine_map = True                          # see the class docstring
         # AP means stay inside the walking bounds and the prior map's 5-sigma box: with extreme
         # settings (a 10 km prior std and a 1 cm ranging std, say) the linearised update of an
         # ill-conditioned P can throw a mean arbitrarily far, and float32 squares overflow at 1e19
@@ -146,6 +151,15 @@ class FastSLAM(FilterBase):
         self._cov.fill(0.0)
         for a in range(self.dim):
             self._cov[self._pk[a][a]] = (self._initial_std**2)[:, None]
+
+    def _gather_cov(self, idx: NDArray[np.intp], cov: NDArray[np.float32]) -> None:
+        """The heard APs' packed covariances into the work rows ``cov``; zeros while
+        ``refine_map`` is off (each particle's map means taken as exact, as a ParticleFilter)."""
+        if not self.refine_map:
+            cov.fill(0.0)
+            return
+        for c in range(len(self._cov)):
+            np.take(self._cov[c], idx, axis=0, out=cov[c], mode="clip")
 
     def _ekf_write(self, idx: NDArray[np.intp], mu: NDArray[np.float32], cov: NDArray[np.float32],
                    ph: NDArray[np.float32], nu: NDArray[np.float32], inv_s: NDArray[np.float32],
@@ -198,14 +212,12 @@ class FastSLAM(FilterBase):
                       ) -> None:
         """One chunk of heard APs (at most the work buffers' rows): ``ll_out`` <- its log-likelihood."""
         k, d, pk = idx.size, self.dim, self._pk
-        n_packed = len(self._cov)
         # the heard APs' maps, gathered row by row into contiguous work rows
         mu = self._mu_w[:, :k]
         cov = self._cov_w[:, :k]
         for a in range(d):
             np.take(self._mu[a], idx, axis=0, out=mu[a], mode="clip")
-        for c in range(n_packed):
-            np.take(self._cov[c], idx, axis=0, out=cov[c], mode="clip")
+        self._gather_cov(idx, cov)
         h_buf, ll_buf, s_buf, nu_buf, r_buf, u_buf = self._pair
         tmp = ll_buf[:k]                                    # scratch until pair_loglik
         h = self._distances([mu[a] for a in range(d)], k, h_buf, nu_buf)
@@ -232,6 +244,8 @@ class FastSLAM(FilterBase):
         ll = pair_loglik(self.measurement, h, dr, s, ll_buf[:k],
                          [r_buf[:k], nu_buf[:k], u_buf[:k]], self.rng, var_ref=var)
         np.add.reduce(ll, axis=0, out=ll_out)
+        if not self.refine_map:
+            return
         tmp = ll_buf[:k]                                    # free again
         p, mask, u = r_buf[:k], nu_buf[:k], u_buf[:k]       # p_LOS and the kept-pair mask
         # EKF update with r = sigma^2 / g: g = 1 (nc), LOS mask (hc), p_LOS (sc, mix), 0 if dropped
@@ -266,13 +280,11 @@ class FastSLAM(FilterBase):
         db = self.db
         assert db is not None
         k, d, pk = idx.size, self.dim, self._pk
-        n_packed = len(self._cov)
         mu = self._mu_w[:, :k]
         cov = self._cov_w[:, :k]
         for a in range(d):
             np.take(self._mu[a], idx, axis=0, out=mu[a], mode="clip")
-        for c in range(n_packed):
-            np.take(self._cov[c], idx, axis=0, out=cov[c], mode="clip")
+        self._gather_cov(idx, cov)
         h_buf, e_buf, p_buf, out, t, u = (b[:k] for b in self._pair)
         h = self._distances([mu[a] for a in range(d)], k, h_buf, u)
         e = db_likelihood.residual(db, idx, r, h, e_buf)
@@ -308,6 +320,8 @@ class FastSLAM(FilterBase):
             self._p_los(h, e, idx, r, inv_s, p_buf, u)
         db_likelihood.loglik(db, self.mode, e, p_buf, inv_s, inv_sn, var, out, t, u,
                              self._nwork, self._ll32)
+        if not self.refine_map:
+            return
         nu, p, mask = e, p_buf, t                           # e is now z, the corrected residual
         if self.mode in ("nc", "hc"):
             gain = u
