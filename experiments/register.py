@@ -53,14 +53,17 @@ def register(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, *, classifier
              progress: Any = None) -> tuple[Registration, list[dict[str, Any]]]:
     """The best registration of ``trial.ap_pos`` onto ``floor_map`` and every candidate's score.
 
-    ``cfg`` is the replay's (its algorithm is replaced by the PF here: the evidence
-    compares registrations, and the PF is the cheaper filter). ``progress`` is
-    called with a one-line message per evaluated candidate.
+    ``cfg`` is the replay's, with the PF for its algorithm (the evidence compares
+    registrations, and the PF is the cheaper filter) and ``sc`` for ``hc``: hard
+    classification drops a different set of readings at each particle, so its
+    "evidence" is not the probability of the same data under each registration; sc's
+    LOS/NLOS mixture weighs every reading. ``progress`` is called with a one-line
+    message per evaluated candidate.
     """
     if candidates < 1 or particles < 1 or not seeds:
         raise ValueError(f"candidates == {candidates}, particles == {particles}, seeds == {seeds!r}: "
                          "need at least one of each")
-    pf_cfg = replace(cfg, algo="pf")
+    pf_cfg = replace(cfg, algo="pf", mode="sc" if cfg.mode == "hc" else cfg.mode)
     table: list[dict[str, Any]] = []
 
     def score(reg: Registration, stage: str) -> float:

@@ -101,3 +101,23 @@ def test_bad_arguments_are_named() -> None:
     with pytest.raises(ValueError, match="near_m"):
         footprint_candidates(_l_corridor(), APS_MAP, near_m=0.0)
 
+
+
+def test_an_hc_replay_is_registered_with_the_mixture(monkeypatch: pytest.MonkeyPatch) -> None:
+    """hc drops a different set of readings at each particle, so its evidence is not that of
+    the same data under each registration: the search runs the PF in sc for an hc replay."""
+    from deeplocnet.experiments import register as reg_mod
+
+    seen: list[tuple[str, str]] = []
+
+    def fake(trial, floor_map, cfg, reg, classifier, particles, seeds):  # type: ignore[no-untyped-def]
+        seen.append((cfg.algo, cfg.mode))
+        return 0.0
+
+    monkeypatch.setattr(reg_mod, "_evidence", fake)
+    trial, fm = _trial(np.random.default_rng(0)), _l_corridor()
+    for mode, expect in (("hc", "sc"), ("sc", "sc"), ("nc", "nc"), ("mix", "mix")):
+        seen.clear()
+        reg_mod.register(trial, fm, ReplayConfig(algo="fastslam", mode=mode), classifier=None,
+                         candidates=2)
+        assert seen and set(seen) == {("pf", expect)}, (mode, seen)
