@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from deeplocnet.experiments.localize_models import resolve_classifier
-from deeplocnet.experiments.register import register
+from deeplocnet.experiments.register import MIN_FRESH_SCANS, register, runner_up_gap
 from deeplocnet.experiments.replay import (
     ESTIMATES,
     PRESETS,
@@ -212,7 +212,13 @@ def run(args: argparse.Namespace) -> int:
     out = res.to_json()
     out.update(classifier=clf_text, seed=args.seed)
     if table is not None:
+        assert reg is not None
         out["registration_search"] = table
+        out["registration_gap_nats"] = runner_up_gap(table, trial.ap_pos, reg)
+        if int(res.used_rows.sum()) < MIN_FRESH_SCANS:
+            out["warnings"] = [f"{int(res.used_rows.sum())} fresh scans: the registration is not "
+                               f"checked by any other scan (a wrong one fits as well); "
+                               f"{MIN_FRESH_SCANS} or more identify it"]
     if args.out:
         out["files"] = write_trajectory(args.out, np.arange(trial.rssi.shape[0], dtype=float),
                                         res.trajectory, res.headings)
@@ -226,7 +232,12 @@ def run(args: argparse.Namespace) -> int:
     if reg is not None:
         r = reg.to_json()
         how = "given" if args.registration else f"found from the run, evidence {reg.score:.1f}"
+        gap = out.get("registration_gap_nats")
+        if gap is not None:
+            how += f", {gap:.1f} above the best registration elsewhere"
         print(f"AP plan -> map: rotation {r['rotation_deg']:.1f} deg, offset {r['offset_m']} m ({how})")
+        for w in out.get("warnings", []):
+            print(f"warning: {w}", file=sys.stderr)
     else:
         print(f"odometry -> AP frame: heading {out['initial_heading_deg']:.1f} deg "
               f"({'given' if args.heading is not None else 'from WiFi fixes'})")

@@ -31,13 +31,17 @@ from deeplocnet.runtime import Classifier, FloorMap
 from deeplocnet.sites.registration import Registration, footprint_candidates
 from deeplocnet.sites.robot_trial import Trial
 
-__all__ = ["REGISTRATION_SEEDS", "register"]
+__all__ = ["MIN_FRESH_SCANS", "REGISTRATION_SEEDS", "register", "runner_up_gap"]
 
 # The evidence of one replay is noisy: on trial 1 (3000 particles) one seed's log evidence has a
 # std of 2-6 nats (HC) and 6-70 (SC) across seeds, as large as the gaps between registrations
 # 10 m apart along a corridor. With 3 seeds a float32 rounding change moved HC's winner 10 m;
 # 12 seeds put the standard error of the mean at 1-2 nats for the leading candidates.
 REGISTRATION_SEEDS = tuple(range(1000, 1012))
+# Two fixes fit any rotation and offset exactly: only a third scan can disagree with a wrong one
+MIN_FRESH_SCANS = 3
+# registrations whose APs sit this far apart on average are different places, not refinements
+DISTINCT_M = 5.0
 
 
 def _evidence(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, reg: Registration,
@@ -90,3 +94,16 @@ def register(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, *, classifier
         if not improved:
             break
     return Registration(best.rotation_rad, best.offset, best_ev), table
+
+
+def runner_up_gap(table: list[dict[str, Any]], ap_xy: Any, best: Registration) -> float | None:
+    """Evidence of ``best`` less that of the best searched registration that puts the APs
+    ``DISTINCT_M`` or more away on average (another place); None if every one is a refinement.
+    A gap of a few nats is within the evidence's noise (see ``REGISTRATION_SEEDS``)."""
+    xy = np.asarray(ap_xy, dtype=np.float64)[:, :2]
+    at = best.apply(xy)
+    others = [row["log_evidence"] for row in table
+              if np.mean(np.linalg.norm(Registration(math.radians(row["rotation_deg"]), row["offset_m"])
+                                        .apply(xy) - at, axis=1)) >= DISTINCT_M
+              and math.isfinite(row["log_evidence"])]
+    return round(best.score - max(others), 3) if others else None

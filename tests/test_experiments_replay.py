@@ -141,3 +141,36 @@ def test_replay_map_cells_follow_the_maps_resolution(tmp_path: Path, resolution:
     (tmp_path / "m.yaml").write_text(f"image: m.pgm\nresolution: {resolution}\norigin: [0.0, 0.0, 0.0]\n"
                                      "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
     assert load_floor_map(str(tmp_path / "m.yaml")).resolution == pytest.approx(cell)
+
+
+def test_cli_map_search_reports_its_margin_and_warns_with_two_scans(
+        shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Rows 22-47 of trial 1 hold 2 fresh scans (rows 22 and 34): two fixes fit any rotation
+    and offset, so the search's answer goes unchecked, and the CLI says so."""
+    d = shared_data / "name-building"
+    for name in ("wifi.csv", "odom.csv"):
+        lines = (d / "trial1" / name).read_text().splitlines()
+        (tmp_path / name).write_text("\n".join(lines[22:]) + "\n")
+    rc, out, err = _cli(["--aps", str(d / "aps.csv"), "--wifi", str(tmp_path / "wifi.csv"),
+                         "--odom", str(tmp_path / "odom.csv"), "--map", str(d / "map" / "NAME.yaml"),
+                         "--algo", "pf", "--mode", "nc", "--map-particles", "1500", "--json"], capsys)
+    assert rc == 0, err
+    got = json.loads(out)
+    assert got["n_scans_used"] == 2
+    assert len(got["warnings"]) == 1 and "2 fresh scans" in got["warnings"][0]
+    gap = got["registration_gap_nats"]
+    assert gap is None or (math.isfinite(gap) and gap >= 0.0)
+
+
+def test_runner_up_gap_counts_only_registrations_elsewhere() -> None:
+    from deeplocnet.experiments.register import runner_up_gap
+    from deeplocnet.sites.registration import Registration
+
+    aps = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    best = Registration(0.0, (0.0, 0.0), -10.0)
+    table = [{"rotation_deg": 0.0, "offset_m": [0.0, 0.0], "log_evidence": -10.0},
+             {"rotation_deg": 0.0, "offset_m": [2.0, 0.0], "log_evidence": -10.5},   # a refinement
+             {"rotation_deg": 0.0, "offset_m": [0.0, 9.0], "log_evidence": -13.0},   # elsewhere
+             {"rotation_deg": 180.0, "offset_m": [10.0, 10.0], "log_evidence": -float("inf")}]
+    assert runner_up_gap(table, aps, best) == pytest.approx(3.0)
+    assert runner_up_gap(table[:2], aps, best) is None
