@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.experiments.alignment import ate, umeyama
+from deeplocnet.experiments.smoothing import trace_back, weighted_mean
 from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, _checks
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
@@ -385,7 +386,7 @@ def _run(filt: ParticleFilter | FastSLAM, steps: NDArray[np.float64], rssi: NDAr
     rows, n = rssi.shape[0], filt.n_particles
     traj = np.empty((rows, 2))
     heading = np.empty(rows)
-    hist = np.empty((rows, 2, n))
+    hist = np.empty((rows, n, 2))
     parent = np.empty((rows, n), dtype=np.intp)
     for i in range(rows):
         filt.mark_ancestry()
@@ -395,14 +396,9 @@ def _run(filt: ParticleFilter | FastSLAM, steps: NDArray[np.float64], rssi: NDAr
             filt.update(rssi[i])
         traj[i] = filt.estimate()[0][:2]
         heading[i] = filt.estimate_heading()[0]
-        hist[i] = filt.particles[:, :2].T
+        hist[i] = filt.particles[:, :2]
         parent[i] = filt.ancestry
-    smoothed = np.empty((rows, 2))
-    idx = np.arange(n)
-    w = filt.w.copy()
-    for i in range(rows - 1, -1, -1):
-        smoothed[i] = hist[i][:, idx] @ w
-        idx = parent[i][idx]
+    smoothed = trace_back(hist, parent, filt.w, weighted_mean)
     return traj, smoothed, heading
 
 

@@ -95,6 +95,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.experiments.smoothing import trace_back
 from deeplocnet.experiments.wknn import WKNN
 from deeplocnet.runtime.apmap import APMap
 
@@ -275,6 +276,7 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     hist = np.empty((order.size + 1 if smooth else 0, flt.n_particles, 2))
     parent = np.empty((hist.shape[0], flt.n_particles), dtype=np.intp)
     fp_scans = [] if fpd is None else np.flatnonzero(fpd.placeable)[:FP_SCANS].tolist()
+    later_fp = set(fp_scans[1:])
     if fpd is not None and fp_scans:    # the cloud over the floor, weighed by the first scan's density
         flt.weigh(fpd.log_density(fp_scans[0], flt.particles[:, :2]))
     out_t[0] = t0 if known else (float(ev_t[order[0]]) if order.size else t0)
@@ -287,7 +289,7 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
             else:
                 if np.isfinite(z[j]).any():
                     flt.update(z[j])
-                if fpd is not None and j in fp_scans[1:]:
+                if fpd is not None and j in later_fp:
                     flt.weigh(FP_LATER_POWER * fpd.log_density(j, flt.particles[:, :2]))
             out_t[i] = ev_t[e]
         out_xy[i] = mode_mean(flt.particles[:, :2], flt.w)
@@ -296,20 +298,12 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
             parent[i] = flt.ancestry
     if not smooth:
         return Track(out_t, out_xy), None
-    sm = np.empty_like(out_xy)
-    idx = np.arange(flt.n_particles)
-    w = flt.w.copy()
-    for i in range(order.size, -1, -1):
-        sm[i] = mode_mean(hist[i][idx], w)
-        idx = parent[i][idx]
-    return Track(out_t, out_xy), Track(out_t.copy(), sm)
+    return Track(out_t, out_xy), Track(out_t.copy(), trace_back(hist, parent, flt.w, mode_mean))
 
 
 def _free_area(survey: Any) -> float:
     """m^2 the unknown start spreads over: the floor map's free cells, else the bounds' box."""
     fm = survey.floor_map
     if fm is not None:
-        h, w = fm.shape
-        area: float = float(fm.free_fraction) * h * w * float(fm.resolution) ** 2
-        return area
+        return float(fm.n_free) * float(fm.resolution) ** 2
     return float(np.prod(np.asarray(survey.bounds[1] - survey.bounds[0], dtype=np.float64)))

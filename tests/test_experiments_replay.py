@@ -174,3 +174,15 @@ def test_runner_up_gap_counts_only_registrations_elsewhere() -> None:
              {"rotation_deg": 180.0, "offset_m": [10.0, 10.0], "log_evidence": -float("inf")}]
     assert runner_up_gap(table, aps, best) == pytest.approx(3.0)
     assert runner_up_gap(table[:2], aps, best) is None
+
+
+def test_trace_back_follows_the_final_particles_ancestors() -> None:
+    """Two steps, three particles: after step 1 particle 0 was copied to slots 0 and 1 (slot 2
+    kept its own); the final weights sit on slots 1 and 2."""
+    from deeplocnet.experiments.smoothing import trace_back, weighted_mean
+
+    hist = np.array([[[0.0, 0.0], [5.0, 5.0], [9.0, 0.0]],
+                     [[1.0, 0.0], [1.0, 2.0], [9.0, 1.0]]])
+    parent = np.array([[0, 1, 2], [0, 0, 2]])
+    w = np.array([0.0, 0.5, 0.5])
+    np.testing.assert_allclose(trace_back(hist, parent, w, weighted_mean), [[4.5, 0.0], [5.0, 1.5]])
