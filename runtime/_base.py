@@ -559,15 +559,9 @@ class FilterBase:
                                                  out=self._blocked)
         if not blocked.any():
             return
-        before = -math.log(float(self.w.max()))          # log sum exp(logw): its max is 0
         np.subtract(self.logw, self.wall_penalty, out=self.logw, where=blocked)
-        top = float(self.logw.max())
-        self.ess = normalise(self.logw, self.w)
-        self._add_evidence(before, top)
-        if self.ess == 0.0:
-            self._recover()
-        elif math.isinf(self.wall_penalty) or self.ess < self.resample_threshold * self.n_particles:
-            self._resample()    # hard walls: the dead are replaced at once
+        self._renormalise()
+        self._settle(resample=math.isinf(self.wall_penalty))   # hard walls: the dead are replaced at once
 
     def estimate_heading(self) -> tuple[float, float]:
         """Weighted circular mean and std (radians) of each particle's heading.
@@ -606,14 +600,8 @@ class FilterBase:
         penalised = self._sensing_range_evidence(heard, valid)
         if idx.size == 0:
             if penalised:                              # nothing ranged, but the silence weighs
-                before = -math.log(float(self.w.max()))
-                top = float(self.logw.max())
-                self.ess = normalise(self.logw, self.w)
-                self._add_evidence(before, top)
-                if self.ess == 0.0:
-                    self._recover()
-                elif self.ess < self.resample_threshold * self.n_particles:
-                    self._resample()
+                self._renormalise()
+                self._settle()
             return 0
         dr: NDArray[np.float64] | None = None
         if self.db is not None:
@@ -630,12 +618,10 @@ class FilterBase:
             self._temper()
         misfit = self._misfit(idx, r, dr) if self._kidnap is not None and not tempered else math.nan
         self._weigh(self._ll)
-        if self.ess == 0.0:
-            self._recover()
-        elif self._kidnap_found(misfit):
+        if self.ess != 0.0 and self._kidnap_found(misfit):
             self._kidnapped()
-        elif self.ess < self.resample_threshold * self.n_particles:
-            self._resample()
+        else:
+            self._settle()
         return self.n_used
 
     def weigh(self, log_likelihood: ArrayLike) -> None:
@@ -651,10 +637,7 @@ class FilterBase:
             raise ValueError(f"log_likelihood has {bad} NaN or +inf values, must have none "
                              "(-inf = impossible)")
         self._weigh(ll)
-        if self.ess == 0.0:
-            self._recover()
-        elif self.ess < self.resample_threshold * self.n_particles:
-            self._resample()
+        self._settle()
 
     def _sensing_range_evidence(self, heard: NDArray[np.bool_], valid: NDArray[np.bool_]) -> bool:
         """``logw -=`` the sensing-range evidence (``unheard_penalty``, ``heard_penalty``); True if any.
@@ -779,11 +762,24 @@ class FilterBase:
 
     def _weigh(self, ll: NDArray[np.float64]) -> None:
         """``logw += ll``, normalised, with the scan's evidence added to ``log_evidence``."""
-        before = -math.log(float(self.w.max()))          # log sum exp(logw): its max is 0
         self.logw += ll
+        self._renormalise()
+
+    def _renormalise(self) -> None:
+        """``logw`` changed since ``w`` was normalised: normalise it, and add the change's
+        evidence (``w`` still holds the former weights, whose log-sum-exp is ``-log(max w)``)."""
+        before = -math.log(float(self.w.max()))          # log sum exp(logw): its max is 0
         top = float(self.logw.max())
         self.ess = normalise(self.logw, self.w)
         self._add_evidence(before, top)
+
+    def _settle(self, resample: bool = False) -> None:
+        """After a weighting: the recovery if every weight is lost, else a resampling on low
+        ESS (or at once, ``resample``)."""
+        if self.ess == 0.0:
+            self._recover()
+        elif resample or self.ess < self.resample_threshold * self.n_particles:
+            self._resample()
 
     def _add_evidence(self, before: float, top: float) -> None:
         # log sum_i w_i l_i = (top + log sum exp(logw - top)) - log sum exp(logw_before), and the
