@@ -26,10 +26,11 @@ import numpy as np
 
 from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.localize_models import resolve_classifier
-from deeplocnet.experiments.register import register
+from deeplocnet.experiments.register import register, registration_mode
 from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, load_floor_map, replay
 from deeplocnet.output import md_table
 from deeplocnet.runtime.algorithms import ALGOS
+from deeplocnet.sites.registration import Registration
 from deeplocnet.sites.robot_trial import Trial, load_trial
 
 __all__ = ["real_trial_table"]
@@ -59,10 +60,15 @@ def real_trial_table(trial: Trial, map_yaml: str, *, seeds: int, model: str | No
     registrations: dict[str, Any] = {}
     t0 = time.perf_counter()
     figure: tuple[ReplayResult, Any] | None = None
+    found: dict[str, tuple[Registration, float]] = {}   # by the mode that registers (hc: sc's)
     for mode in modes:
-        t_reg = time.perf_counter()
-        reg, _ = register(trial, fm, ReplayConfig(mode=mode), classifier=clf)
-        registrations[mode] = {**reg.to_json(), "seconds": round(time.perf_counter() - t_reg, 1)}
+        key = registration_mode(mode)
+        if key not in found:
+            t_reg = time.perf_counter()
+            reg, _ = register(trial, fm, ReplayConfig(mode=mode), classifier=clf)
+            found[key] = (reg, time.perf_counter() - t_reg)
+        reg, secs = found[key]
+        registrations[mode] = {**reg.to_json(), "seconds": round(secs, 1)}
         say(f"{mode}: registration {registrations[mode]}")
         for algo in ALGOS:
             row: dict[str, Any] = {"algo": algo, "mode": mode}

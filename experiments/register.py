@@ -31,7 +31,7 @@ from deeplocnet.runtime import Classifier, FloorMap
 from deeplocnet.sites.registration import Registration, footprint_candidates
 from deeplocnet.sites.robot_trial import Trial
 
-__all__ = ["MIN_FRESH_SCANS", "REGISTRATION_SEEDS", "register", "runner_up_gap"]
+__all__ = ["MIN_FRESH_SCANS", "REGISTRATION_SEEDS", "register", "registration_mode", "runner_up_gap"]
 
 # The evidence of one replay is noisy: on trial 1 (3000 particles) one seed's log evidence has a
 # std of 2-6 nats (HC) and 6-70 (SC) across seeds, as large as the gaps between registrations
@@ -42,6 +42,11 @@ REGISTRATION_SEEDS = tuple(range(1000, 1012))
 MIN_FRESH_SCANS = 3
 # registrations whose APs sit this far apart on average are different places, not refinements
 DISTINCT_M = 5.0
+
+
+def registration_mode(mode: str) -> str:
+    """The mode whose evidence registers a replay in ``mode`` (:func:`register`: sc for hc)."""
+    return "sc" if mode == "hc" else mode
 
 
 def _evidence(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, reg: Registration,
@@ -67,7 +72,7 @@ def register(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, *, classifier
     if candidates < 1 or particles < 1 or not seeds:
         raise ValueError(f"candidates == {candidates}, particles == {particles}, seeds == {seeds!r}: "
                          "need at least one of each")
-    pf_cfg = replace(cfg, algo="pf", mode="sc" if cfg.mode == "hc" else cfg.mode)
+    pf_cfg = replace(cfg, algo="pf", mode=registration_mode(cfg.mode))
     table: list[dict[str, Any]] = []
 
     def score(reg: Registration, stage: str) -> float:
