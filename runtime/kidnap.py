@@ -69,6 +69,7 @@ class KidnapState:
         self._d2 = np.empty(n_particles)
         self._t = np.empty(n_particles)
         self.pick = np.empty(n_particles, dtype=np.intp)
+        self.judged = 0                 # scans the test judged (armed, not holding), ever
         self.reset()
 
     @property
@@ -107,7 +108,10 @@ class KidnapState:
         if self.hold > 0:
             self.hold -= 1
             return False
-        return self.seen >= WARMUP and self.fast - self.slow > SUSPECT_RISE
+        if self.seen < WARMUP:
+            return False
+        self.judged += 1
+        return self.fast - self.slow > SUSPECT_RISE
 
     def fired(self) -> None:
         """After a re-scatter: the slow level is what tracking looked like; start the fast

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from deeplocnet.runtime import ParticleFilter, RangingModel, kidnap
+from deeplocnet.runtime import ParticleFilter, RangingModel
 
 L = 60.0
 JUMP_AT = 25
@@ -189,9 +189,10 @@ def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.Mon
     """Table II's paper grid (Office, NLOS-heavy scans, ranging stds up to 25 m: where the
     first version's misfit rise alone fired and worsened every cell) with detection on:
     no trigger. The walks are short (12-24 scans) and the test arms after ``WARMUP`` = 10,
-    so ``armed`` counts the scans it judged. Measured: 0 triggers over the 12 nc/hc/sc
-    cells x 50 trials, seed 1 (``DEEPLOCNET_KIDNAP_TRIALS=50``: 4026 armed scans; the
-    default here, 10 trials: 798)."""
+    so ``armed`` counts the scans it judged (``KidnapState.judged``; the first count,
+    ``scans - WARMUP``, was one short per walk). Measured: 0 triggers over the 12 nc/hc/sc
+    cells x 50 trials, seed 1 (``DEEPLOCNET_KIDNAP_TRIALS=50``: 4626 judged scans; the
+    default here, 10 trials: 918)."""
     from deeplocnet.experiments import localize
     from deeplocnet.runtime import Classifier, FastSLAM
 
@@ -212,13 +213,12 @@ def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.Mon
                 cfg = localize.LocalizeConfig.from_preset("paper", dim=dim, algo=algo, mode=mode)
                 for k in range(trials):
                     localize.run_trial(world, cfg, trial=k, seed=1, classifier=clf)
-                    scans = int(localize.draw_trial(world, cfg, trial=k, seed=1).scan_rows.sum())
-                    armed += max(0, scans - kidnap.WARMUP)
                     f = built.pop()
-                    assert f.kidnap_detection
+                    assert f.kidnap_detection and f._kidnap is not None
                     triggers += f.n_kidnaps
+                    armed += f._kidnap.judged
     assert triggers == 0, triggers
-    assert armed >= 60 * trials, armed
+    assert armed >= 80 * trials, armed
 
 
 def test_bridge_config_switch() -> None:
