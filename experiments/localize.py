@@ -148,6 +148,9 @@ class LocalizeConfig:
     unheard_penalty: float = 0.0              # log-weight per AP not heard within R (runtime option)
     unheard_margin_m: float = 1.0             # ... counted only closer than R - this
     heard_penalty: float = 0.0                # log-weight per AP heard but farther than R + margin
+    wall_loss_db: float = 0.0                 # db: multi-wall term, dB per wall (0: off; needs floor_map)
+    wall_count_resolution_m: float = 0.5      # ... its wall-count raster's cell
+    wall_count_max: int = 5                   # ... the cap on a count
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -169,6 +172,11 @@ class LocalizeConfig:
             raise ValueError(f"temper_scans == {self.temper_scans!r}, must be an integer >= 0 or None")
         if not 0 < self.temper_ess <= 1:
             raise ValueError(f"temper_ess == {self.temper_ess!r}, must be in (0, 1]")
+        if self.wall_loss_db > 0 and not (self.floor_map and self.likelihood == "db"):
+            raise ValueError(f"wall_loss_db == {self.wall_loss_db!r} needs floor_map=True and "
+                             "likelihood='db'")
+        if not (isinstance(self.wall_count_max, int) and 1 <= self.wall_count_max <= 255):
+            raise ValueError(f"wall_count_max == {self.wall_count_max!r}, must be an integer in [1, 255]")
         if self.dim not in (2, 3):
             raise ValueError(f"dim == {self.dim!r}, must be 2 or 3")
         if not (isinstance(self.n_particles, int) and self.n_particles > 0):
@@ -176,14 +184,14 @@ class LocalizeConfig:
         if not (isinstance(self.scan_every, int) and self.scan_every >= 1):
             raise ValueError(f"scan_every == {self.scan_every!r}, must be an integer >= 1")
         for name in ("step_m", "motion_std_max_m", "sensing_range_m", "map_resolution_m", "db_std",
-                     "nlos_db_std"):
+                     "nlos_db_std", "wall_count_resolution_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and > 0")
         for name in ("min_walk_m", "ap_noise_max_m", "ap_noise_ball_m", "heading_drift_deg",
                      "heading_bias_deg", "scale_error", "heading_std", "initial_heading_std",
                      "initial_drift_std", "initial_scale_std", "scale_std", "nlos_loss_db",
-                     "unheard_penalty", "unheard_margin_m", "heard_penalty"):
+                     "unheard_penalty", "unheard_margin_m", "heard_penalty", "wall_loss_db"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and >= 0")
@@ -393,6 +401,9 @@ def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
         # exponent of the ranging model (P_tx, FSPL at each AP's frequency), taken by the filter
         kw.update(likelihood="db", db_std=cfg.db_std, db_dof=cfg.db_dof, nlos_loss_db=cfg.nlos_loss_db,
                   nlos_db_std=cfg.nlos_db_std, device_offset=cfg.device_offset)
+        if cfg.wall_loss_db > 0:                       # the multi-wall term: the map's walls counted
+            kw.update(wall_loss_db=cfg.wall_loss_db, wall_count_resolution_m=cfg.wall_count_resolution_m,
+                      wall_count_max=cfg.wall_count_max)
     return kw
 
 

@@ -92,12 +92,13 @@ Beyond the paper (issue 13; all off by default, and off they change no number):
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from deeplocnet.runtime import _checks, db_likelihood, kidnap
+from deeplocnet.runtime import _checks, db_likelihood, kidnap, wallcount
 from deeplocnet.runtime.classifier import Classifier
 from deeplocnet.runtime.db_likelihood import DEVICE_OFFSETS, LIKELIHOODS, DbModel
 from deeplocnet.runtime.floormap import FloorMap
@@ -158,6 +159,10 @@ PARAMETERS_DOC = """
         offset_std_db^2) marginalised per particle) or "none".
     offset_std_db : prior std of the device offset (default 6 dB).
     db_min_distance_m : the model's distance clamp (default 1 m, as ``APMap``).
+    wall_loss_db : the dB model's multi-wall term, dB lost per wall between AP and
+        particle, >= 0 (default 0: off; needs ``floor_map``; runtime/wallcount.py).
+    wall_count_resolution_m : the wall-count raster's cell, > 0 (default 0.5 m).
+    wall_count_max : the cap on a wall count, an int in [1, 255] (default 5).
     pose : per-particle heading offset, drift rate and scale (default False).
     heading_std : the offset's random walk, rad per sqrt(unit) (default 0.005).
     initial_heading_std : prior std of the offset, rad (default 0.05).
@@ -217,6 +222,7 @@ class FilterBase:
         path_loss_exponent: ArrayLike | None = None, db_std: ArrayLike = 6.0,
         db_dof: float | None = None, nlos_loss_db: float = 6.0, nlos_db_std: float = 8.0,
         device_offset: str = "marginal", offset_std_db: float = 6.0, db_min_distance_m: float = 1.0,
+        wall_loss_db: float = 0.0, wall_count_resolution_m: float = 0.5, wall_count_max: int = 5,
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
         drift_std: float = 0.0, initial_drift_std: float = 0.02, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
@@ -256,6 +262,8 @@ class FilterBase:
         self.db = self._db_model(ref_dbm, path_loss_exponent, db_std, db_dof, nlos_loss_db,
                                  nlos_db_std, device_offset, offset_std_db, db_min_distance_m,
                                  bool(range_gate))
+        self.db = self._db_walls(self.db, floor_map, wall_loss_db, wall_count_resolution_m,
+                                 wall_count_max, n)
         self.pose = _checks.boolean("pose", pose)
         pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
             ("heading_std", heading_std), ("initial_heading_std", initial_heading_std),
@@ -329,6 +337,27 @@ class FilterBase:
         """Rows of the (rows, N) pair buffers and of the classifier's reservation: all M APs
         (FastSLAM's range update works in chunks of AP rows, fewer)."""
         return m
+
+    def _db_walls(self, db: DbModel | None, floor_map: FloorMap | None, wall_loss_db: float,
+                  resolution_m: float, max_walls: int, n: int) -> DbModel | None:
+        """The dB model with its multi-wall term (runtime/wallcount.py; validated even if off):
+        ``wall_loss_db > 0`` needs ``likelihood="db"`` and a ``floor_map``; the counts are built
+        from ``aps`` (FastSLAM: the prior map, not rebuilt as its APs move)."""
+        loss = _checks.non_negative_float("wall_loss_db", wall_loss_db)
+        res = _checks.positive_float("wall_count_resolution_m", resolution_m, _checks.MAX_COORD_M)
+        cap = _checks.positive_int("wall_count_max", max_walls)
+        if cap > wallcount.MAX_WALLS_LIMIT:
+            raise ValueError(f"wall_count_max == {max_walls!r}, must be <= {wallcount.MAX_WALLS_LIMIT}")
+        if loss == 0.0:
+            return db
+        if db is None:
+            raise ValueError(f"wall_loss_db == {wall_loss_db!r} needs likelihood='db' (the range "
+                             "likelihood has no dB model)")
+        if floor_map is None:
+            raise ValueError(f"wall_loss_db == {wall_loss_db!r} needs a floor_map (the walls to count)")
+        walls = wallcount.WallCounts(floor_map, self.aps, resolution_m=res, max_walls=cap)
+        walls.reserve(n)
+        return replace(db, walls=walls, wall_loss_db=loss)
 
     def _db_model(self, ref_dbm: ArrayLike | None, path_loss_exponent: ArrayLike | None,
                   db_std: ArrayLike, db_dof: float | None, nlos_loss_db: float, nlos_db_std: float,
@@ -443,6 +472,8 @@ class FilterBase:
             extra += self._kidnap.arrays
         if self.db is not None:
             extra += [self.db.ref_dbm, self.db.c10n, self.db.cn, self.db.var]
+            if self.db.walls is not None:
+                extra += self.db.walls.arrays
         return [self._pos, self._pos_next, self._pos32, self.logw, self.w, self._noise,
                 self._ll, self._ll32, *self._pair, self._idx, self._var32, *extra]
 
@@ -605,6 +636,8 @@ class FilterBase:
             return 0
         dr: NDArray[np.float64] | None = None
         if self.db is not None:
+            if self.db.walls is not None:              # each particle's cell for the wall counts
+                self.db.walls.locate(self._pos[0], self._pos[1])
             self._measure_db(idx, r[idx])
         else:
             # range only usable readings (a placeholder elsewhere: no overflow from absurd values)

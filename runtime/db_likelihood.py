@@ -11,6 +11,19 @@ Per heard AP j and particle n at distance d = max(|x_n - a_j|, db_min_distance_m
     LOS:    e - b ~ N(0, db_std_j^2)           or Student-t with ``db_dof`` degrees of freedom
     NLOS:   e - b ~ N(-nlos_loss_db, nlos_db_std^2)      (walls only take power away)
 
+Multi-wall term (``wall_loss_db > 0`` on the filters, which need a ``floor_map``): the model
+level also loses ``wall_loss_db`` per wall between the AP and the particle (Motley-Keenan,
+one loss for every wall: the runtime knows no materials),
+
+    mu_jn = ref_dbm_j - 10 n_j log10(d) - wall_loss_db * count(j, cell(x_n))
+
+with ``count`` read from a per-AP raster built once from the floor map and the AP positions
+(runtime/wallcount.py: walls crossed by the segment from the cell's centre to the AP, capped
+at ``max_walls``; FastSLAM builds it from its prior AP positions). The LOS/NLOS branches stay
+on top, for what the count does not explain (the walls' real losses differ, furniture, people);
+the classifier is unchanged (its dr is per AP, not per pair). ``wall_loss_db = 0`` (default)
+builds no raster and leaves every number as it was, bit for bit.
+
 ``b`` is the scan's device offset (phones read several dB apart, and an uncalibrated
 ``ref_dbm`` is the same thing seen from the AP side). Modes:
 
@@ -60,6 +73,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.runtime.wallcount import WallCounts
+
 F32 = np.float32
 LIKELIHOODS = ("range", "db")              # declared once: the filters' checks read them
 DEVICE_OFFSETS = ("marginal", "none")
@@ -85,6 +100,8 @@ class DbModel:
     nlos_var: float                        # nlos_db_std^2, floored
     offset_var: float | None               # tau^2; None = no device offset
     min_distance_m: float
+    walls: WallCounts | None = None        # the multi-wall term's counts (None: off)
+    wall_loss_db: float = 0.0              # dB per wall counted
 
     @classmethod
     def build(cls, *, ref_dbm: NDArray[np.float64], path_loss_exponent: NDArray[np.float64],
@@ -114,11 +131,14 @@ class DbModel:
 
 def residual(model: DbModel, idx: NDArray[np.intp], r: NDArray[np.float64], de: NDArray[np.float32],
              out: NDArray[np.float32]) -> NDArray[np.float32]:
-    """``out = r - mu(de)`` per pair, ``de`` ``(k, N)`` metres, ``r`` ``(k,)`` dBm."""
+    """``out = r - mu(de)`` per pair, ``de`` ``(k, N)`` metres, ``r`` ``(k,)`` dBm; with the
+    multi-wall term, ``mu`` at the particles of the walls' last ``locate`` (the filter's)."""
     np.maximum(de, F32(model.min_distance_m), out=out)
     np.log(out, out=out)                                    # float32 log10 costs 3.4x log here
     out *= model.cn[idx][:, None]
     out += (r - model.ref_dbm[idx]).astype(F32)[:, None]    # e = r - ref + 10 n log10 d
+    if model.walls is not None:
+        model.walls.add_loss(idx, model.wall_loss_db, out)  # + wall_loss_db * count
     return out
 
 

@@ -1,0 +1,277 @@
+"""Per-AP wall-count rasters: how many walls lie between each AP and each place of a floor.
+
+    wc = WallCounts(floor_map, aps_xy, resolution_m=0.5, max_walls=5)    # built once
+    wc.counts                                # (M, rows, cols) uint8, read-only
+    wc.count_at(x, y)                        # (M, n) walls between each AP and each point (tools)
+    wc.reserve(3000); wc.locate(x, y)        # the filter: each particle's cell, before a scan
+    wc.add_loss(idx, loss_db, out)           # out (k, N) float32 += loss_db * count per pair
+
+The dB likelihood's multi-wall term (Motley-Keenan: a fixed loss per wall crossed, the
+same for every wall: the runtime does not know materials) reads these counts:
+``mu_jn = ref_j - 10 n_j log10(d) - wall_loss_db * count(j, cell(x_n))``
+(runtime/db_likelihood.py, the filters' ``wall_loss_db``).
+
+The raster: a grid of ``resolution_m`` cells over the floor map's own (local) frame, aligned
+with its cells; for each AP j and grid cell, the number of walls the straight segment from
+the cell's centre to the AP crosses, where a wall is a run of occupied floor-map cells met
+along the segment (entering one counts; an AP standing in an occupied cell does not count
+the wall it stands in). The segment is sampled from the AP outwards at points
+``a + min(i s, L) u`` (``i = 1, 2, ...``, ``u`` the unit direction, ``L`` the length,
+``s = substep_m``, default half a floor-map cell, so a wall one cell thick is not stepped
+over except at a corner); outside the floor map counts as open (radio passes where walking
+stops). Counts are capped at ``max_walls`` (default 5: past four or five walls the
+per-wall model overstates the loss, COST 231 flattens it, and such a reading is rare and
+in the NLOS branch anyway) and stored in one byte. Doors and openings that the floor map
+leaves passable count as no wall.
+
+Built once, vectorised over the cells (the cells sorted by distance from the AP, so
+sub-step ``i`` only visits the cells farther than ``(i - 1) s``: the work is the segments'
+total length over ``s``). ``max_distance_m`` (default None: everywhere) bounds it: cells
+farther from an AP than that get ``max_walls``. Memory: ``M x rows x cols`` bytes, e.g.
+20 APs over a 240 m x 180 m floor at 0.5 m: 20 x 360 x 480 = 3.46 MB (3,456,000 bytes);
+at 1 m, 0.86 MB. ``reserve(n)`` adds 29 n bytes of per-particle scratch (the cell index, two float64
+rows, a count row and a float32 row); ``nbytes`` counts both.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from deeplocnet.runtime import _checks
+from deeplocnet.runtime.floormap import FloorMap
+
+__all__ = ["WallCounts", "DEFAULT_MAX_WALLS", "DEFAULT_RESOLUTION_M"]
+
+DEFAULT_RESOLUTION_M = 0.5      # the raster's cell: a particle cloud is wider, a wall count changes slowly
+DEFAULT_MAX_WALLS = 5           # the cap on the count (see the module docstring)
+MAX_WALLS_LIMIT = 255           # a byte
+# cells per pass of the construction: bounds its temporaries (~10 float64 arrays of this size)
+BUILD_BLOCK_CELLS = 1 << 18
+
+
+class WallCounts:
+    """Wall counts between ``aps`` ``(M, 2)`` (world x, y in metres) and a grid over ``floor_map``.
+
+    Parameters
+    ----------
+    floor_map : the :class:`FloorMap` whose occupied cells are the walls.
+    aps : ``(M, 2)`` or ``(M, 3)`` AP positions (x, y used), world metres.
+    resolution_m : the raster's cell size, > 0 (default 0.5 m).
+    max_walls : the cap on a count, an int in [1, 255] (default 5).
+    substep_m : spacing of the points along a segment, > 0 (default: half the floor map's cell).
+    max_distance_m : cells farther than this from an AP get ``max_walls`` without a walk
+        (default None: every cell is walked).
+    """
+
+    def __init__(self, floor_map: FloorMap, aps: ArrayLike, *,
+                 resolution_m: float = DEFAULT_RESOLUTION_M, max_walls: int = DEFAULT_MAX_WALLS,
+                 substep_m: float | None = None, max_distance_m: float | None = None) -> None:
+        if not isinstance(floor_map, FloorMap):
+            raise ValueError(f"floor_map == {floor_map!r}, must be a FloorMap")
+        pts = _checks.points("aps", aps)
+        self.resolution_m = _checks.positive_float("resolution_m", resolution_m, _checks.MAX_COORD_M)
+        self.max_walls = _checks.positive_int("max_walls", max_walls)
+        if self.max_walls > MAX_WALLS_LIMIT:
+            raise ValueError(f"max_walls == {max_walls!r}, must be <= {MAX_WALLS_LIMIT}")
+        self.substep_m = (0.5 * floor_map.resolution if substep_m is None
+                          else _checks.positive_float("substep_m", substep_m, _checks.MAX_COORD_M))
+        self.max_distance_m = (None if max_distance_m is None
+                               else _checks.positive_float("max_distance_m", max_distance_m))
+        self.n_aps = int(pts.shape[0])
+        h, w = floor_map.shape
+        res = float(floor_map.resolution)
+        self._fine = res
+        # the grid covers the floor map's local extent [0, w res) x [0, h res)
+        self.cols = max(1, int(math.ceil(w * res / self.resolution_m - 1e-9)))
+        self.rows = max(1, int(math.ceil(h * res / self.resolution_m - 1e-9)))
+        c, s = math.cos(floor_map.rotation), math.sin(floor_map.rotation)
+        if floor_map.rotation == 0.0:
+            c, s = 1.0, 0.0
+        self._c, self._s = c, s
+        self._ox, self._oy = float(floor_map.origin[0]), float(floor_map.origin[1])
+        # the APs in the map's local frame (metres)
+        dx, dy = pts[:, 0] - self._ox, pts[:, 1] - self._oy
+        self.aps_local = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
+        # occupancy padded by one free cell: every point outside the raster is clipped onto it
+        occ = np.zeros((h + 2, w + 2), dtype=np.bool_)
+        occ[1:-1, 1:-1] = floor_map.occupied
+        self._occ = occ.ravel()
+        self._w2 = w + 2
+        self._hw = (h, w)
+        counts = self._build().reshape(self.n_aps, self.rows, self.cols)
+        counts.setflags(write=False)
+        self._counts = counts
+        self._flat = counts.reshape(self.n_aps, -1)
+        self._occ = np.empty(0, dtype=np.bool_)           # construction only: not kept
+        self._capacity = 0
+        self._cell = np.empty(0, dtype=np.intp)
+        self._row8 = np.empty(0, dtype=np.uint8)
+        self._rowf = np.empty(0, dtype=np.float32)
+        self._xf = np.empty((2, 0), dtype=np.float64)
+        self._n = 0
+
+    # ------------------------------------------------------------------ construction
+
+    def _occupied(self, u: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.bool_],
+                  tmp: NDArray[np.float64], idx: NDArray[np.intp]) -> NDArray[np.bool_]:
+        """Occupancy at local points (metres): floor(u / res) + 1 clipped into the padded raster."""
+        h, w = self._hw
+        np.divide(u, self._fine, out=tmp)
+        np.floor(tmp, out=tmp)
+        tmp += 1.0
+        np.clip(tmp, 0.0, float(w + 1), out=tmp)
+        idx[...] = tmp
+        np.divide(v, self._fine, out=tmp)
+        np.floor(tmp, out=tmp)
+        tmp += 1.0
+        np.clip(tmp, 0.0, float(h + 1), out=tmp)
+        tmp *= float(self._w2)
+        idx += tmp.astype(np.intp)
+        np.take(self._occ, idx, out=out)
+        return out
+
+    def centres(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Local ``(u, v)`` metres of every grid cell's centre, row-major ``(rows * cols,)``."""
+        r = self.resolution_m
+        u = (np.arange(self.cols, dtype=np.float64) + 0.5) * r
+        v = (np.arange(self.rows, dtype=np.float64) + 0.5) * r
+        uu, vv = np.meshgrid(u, v)
+        return uu.ravel(), vv.ravel()
+
+    def _build(self) -> NDArray[np.uint8]:
+        """Every AP's counts over the grid, ``(M * rows * cols,)`` AP-major, capped: all (AP, cell)
+        pairs walked together, sorted by length (see the module docstring)."""
+        cu, cv = self.centres()
+        n_cells = cu.size
+        au = np.repeat(self.aps_local[:, 0], n_cells)
+        av = np.repeat(self.aps_local[:, 1], n_cells)
+        du, dv = np.tile(cu, self.n_aps) - au, np.tile(cv, self.n_aps) - av
+        dist = np.hypot(du, dv)
+        order = np.argsort(dist, kind="stable")
+        dist, au, av = dist[order], au[order], av[order]
+        safe = np.where(dist > 0.0, dist, 1.0)
+        ux, uy = du[order] / safe, dv[order] / safe
+        result = np.full(dist.size, self.max_walls, dtype=np.uint8)
+        walked = dist.size if self.max_distance_m is None else int(
+            np.searchsorted(dist, self.max_distance_m, side="right"))
+        for b0 in range(0, walked, BUILD_BLOCK_CELLS):
+            part = slice(b0, min(walked, b0 + BUILD_BLOCK_CELLS))
+            result[order[part]] = self._walk(au[part], av[part], dist[part], ux[part], uy[part])
+        return result
+
+    def _walk(self, au: NDArray[np.float64], av: NDArray[np.float64], dist: NDArray[np.float64],
+              ux: NDArray[np.float64], uy: NDArray[np.float64]) -> NDArray[np.uint8]:
+        """Counts of segments sorted by ``dist`` (AP ``(au, av)``, unit direction ``(ux, uy)``):
+        sub-step i visits the suffix with dist > (i - 1) s, at ``a + min(i s, L) u``."""
+        n, s = dist.size, self.substep_m
+        count = np.zeros(n, dtype=np.int32)
+        prev = np.empty(n, dtype=np.bool_)
+        occ = np.empty(n, dtype=np.bool_)
+        t, pu, pv, tmp = (np.empty(n) for _ in range(4))
+        idx = np.empty(n, dtype=np.intp)
+        self._occupied(au, av, prev, tmp, idx)              # the wall an AP stands in is not crossed
+        n_steps = int(math.ceil(float(dist[-1]) / s)) if n else 0
+        for i in range(1, n_steps + 1):
+            lo = int(np.searchsorted(dist, (i - 1) * s, side="right"))
+            if lo >= n:
+                break
+            sl = slice(lo, n)
+            k = n - lo
+            np.minimum(dist[sl], i * s, out=t[:k])             # t = min(i s, L)
+            np.multiply(t[:k], ux[sl], out=pu[:k])
+            pu[:k] += au[sl]
+            np.multiply(t[:k], uy[sl], out=pv[:k])
+            pv[:k] += av[sl]
+            o = self._occupied(pu[:k], pv[:k], occ[:k], tmp[:k], idx[:k])
+            count[sl] += o & ~prev[sl]                          # entering a run of walls
+            prev[sl] = o
+        np.minimum(count, self.max_walls, out=count)
+        return count.astype(np.uint8)
+
+    # ------------------------------------------------------------------ description
+
+    @property
+    def counts(self) -> NDArray[np.uint8]:
+        """``(M, rows, cols)`` uint8, row 0 at the map's local bottom (read-only)."""
+        return self._counts
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held: the rasters and the reserved per-particle scratch."""
+        return int(self._counts.nbytes + self._cell.nbytes + self._row8.nbytes + self._rowf.nbytes
+                   + self._xf.nbytes)
+
+    @property
+    def arrays(self) -> list[NDArray[Any]]:
+        return [self._counts, self._cell, self._row8, self._rowf, self._xf]
+
+    def __repr__(self) -> str:
+        return (f"WallCounts({self.n_aps} APs x {self.rows}x{self.cols} cells at "
+                f"{self.resolution_m:g} m, max_walls={self.max_walls})")
+
+    # ------------------------------------------------------------------ lookups
+
+    def reserve(self, n: int) -> None:
+        """Scratch for :meth:`locate` / :meth:`add_loss` on ``n`` points, allocated once."""
+        n = _checks.positive_int("n", n)
+        if n > self._capacity:
+            self._cell = np.empty(n, dtype=np.intp)
+            self._row8 = np.empty(n, dtype=np.uint8)
+            self._rowf = np.empty(n, dtype=np.float32)
+            self._xf = np.empty((2, n), dtype=np.float64)
+            self._capacity = n
+
+    def _cells(self, x: NDArray[np.float64], y: NDArray[np.float64], out: NDArray[np.intp],
+               tmp: NDArray[np.float64], tmp2: NDArray[np.float64]) -> None:
+        """Grid cell (flat, row-major) of world points, clipped onto the grid's edge cells (NaN: cell 0)."""
+        inv = 1.0 / self.resolution_m
+        for axis, (ca, cb, hi) in enumerate(((self._c, self._s, self.cols), (self._c, -self._s, self.rows))):
+            # u = c (x - ox) + s (y - oy), v = c (y - oy) - s (x - ox); cell = floor(. / r), clipped
+            a, b, oa, ob = (x, y, self._ox, self._oy) if axis == 0 else (y, x, self._oy, self._ox)
+            np.subtract(a, oa, out=tmp)
+            tmp *= ca * inv
+            if cb != 0.0:
+                np.subtract(b, ob, out=tmp2)
+                tmp2 *= cb * inv
+                tmp += tmp2
+            np.floor(tmp, out=tmp)
+            np.clip(tmp, 0.0, float(hi - 1), out=tmp)
+            np.nan_to_num(tmp, copy=False, nan=0.0)
+            if axis == 0:
+                out[...] = tmp                                # the column, until the row is known
+            else:
+                tmp *= float(self.cols)
+                np.add(tmp, out, out=tmp)                     # exact: whole numbers below 2**53
+                out[...] = tmp
+
+    def locate(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
+        """Remember each point's grid cell (world x, y ``(n,)``, n <= the reserved size) for
+        :meth:`add_loss`; points off the grid take its nearest edge cell."""
+        n = int(np.shape(x)[0])
+        if n > self._capacity:
+            self.reserve(n)
+        self._n = n
+        self._cells(x, y, self._cell[:n], self._xf[0, :n], self._xf[1, :n])
+
+    def add_loss(self, idx: NDArray[np.intp], loss_db: float, out: NDArray[np.float32]) -> None:
+        """``out[i] += loss_db * count(idx[i], cell)`` for the points of the last :meth:`locate`:
+        ``out`` ``(k, n)`` float32, ``idx`` ``(k,)`` AP indices."""
+        n = self._n
+        cell, row8, rowf = self._cell[:n], self._row8[:n], self._rowf[:n]
+        table = (np.arange(self.max_walls + 1, dtype=np.float64) * loss_db).astype(np.float32)
+        for i, j in enumerate(idx):
+            np.take(self._flat[int(j)], cell, out=row8)
+            np.take(table, row8, out=rowf)
+            out[i] += rowf
+
+    def count_at(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.uint8]:
+        """``(M, n)`` counts at world points ``x``, ``y`` ``(n,)`` (allocates; for tools and tests)."""
+        xa = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        ya = np.atleast_1d(np.asarray(y, dtype=np.float64))
+        cell = np.empty(xa.size, dtype=np.intp)
+        self._cells(xa, ya, cell, np.empty(xa.size), np.empty(xa.size))
+        return self._flat[:, cell]

@@ -1,0 +1,244 @@
+"""runtime/wallcount.py and the dB likelihood's multi-wall term (``wall_loss_db``).
+
+The raster is checked against a slow per-segment loop over the same sub-steps (Python
+floats, one point at a time) and against counts read off a hand-made map; the filter's
+likelihood with the wall term against a per-particle float64 loop; ``wall_loss_db=0``
+against a filter built without the option; memory and bad arguments.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter
+from deeplocnet.runtime.floormap import FloorMap
+from deeplocnet.runtime.wallcount import WallCounts
+
+RES = 0.1            # the hand map's cell (m)
+
+
+def hand_map() -> FloorMap:
+    """A 6 m x 4 m floor at 0.1 m: a vertical wall at x = 2.0-2.1 m with a door (y 1.0-1.8 m),
+    a thick vertical wall at x = 4.0-4.3 m, a horizontal wall at y = 3.0-3.1 m for x < 2 m."""
+    occ = np.zeros((40, 60), dtype=bool)
+    occ[:, 20] = True
+    occ[10:18, 20] = False                     # the door
+    occ[:, 40:43] = True
+    occ[30, :20] = True
+    return FloorMap(occ, resolution=RES, origin=(1.0, -2.0))
+
+
+def ref_count(occ: NDArray[np.bool_], a: tuple[float, float], c: tuple[float, float], s: float,
+              cap: int) -> int:
+    """Walls entered along a -> c, local metres, one sub-step at a time (outside = open)."""
+    h, w = occ.shape
+
+    def at(u: float, v: float) -> bool:
+        col = min(max(math.floor(u / RES) + 1.0, 0.0), w + 1.0)
+        row = min(max(math.floor(v / RES) + 1.0, 0.0), h + 1.0)
+        col_i, row_i = int(col) - 1, int(row) - 1
+        return 0 <= col_i < w and 0 <= row_i < h and bool(occ[row_i, col_i])
+
+    du, dv = c[0] - a[0], c[1] - a[1]
+    dist = math.hypot(du, dv)
+    ux, uy = (du / dist, dv / dist) if dist > 0 else (0.0, 0.0)
+    prev, n = at(a[0], a[1]), 0
+    for i in range(1, math.ceil(dist / s) + 1):
+        if not dist > (i - 1) * s:
+            break
+        t = min(dist, i * s)
+        o = at(t * ux + a[0], t * uy + a[1])
+        n += o and not prev
+        prev = o
+    return min(n, cap)
+
+
+@pytest.mark.parametrize("resolution, cap", [(0.5, 5), (0.3, 2)])
+def test_raster_matches_per_segment_loop(resolution: float, cap: int) -> None:
+    fm = hand_map()
+    aps = np.array([[1.55, -1.45], [6.2, 1.0], [4.1, 0.5], [0.5, 3.0], [2.05, 2.55]])   # world
+    wc = WallCounts(fm, aps, resolution_m=resolution, max_walls=cap)
+    occ = np.asarray(fm.occupied)
+    cu, cv = wc.centres()
+    assert wc.counts.shape == (5, wc.rows, wc.cols) and wc.counts.dtype == np.uint8
+    for j in range(len(aps)):
+        a = (float(wc.aps_local[j, 0]), float(wc.aps_local[j, 1]))
+        ref = [ref_count(occ, a, (float(u), float(v)), wc.substep_m, cap)
+               for u, v in zip(cu, cv, strict=True)]
+        np.testing.assert_array_equal(wc.counts[j].ravel(), ref)
+    assert wc.counts.max() == min(cap, 3) and wc.counts.min() == 0     # three walls at most here
+
+
+def test_hand_counts_read_off_the_map() -> None:
+    fm = hand_map()                                   # world = local + (1, -2)
+    wc = WallCounts(fm, [[1.5, -1.5]], resolution_m=0.25)
+    # world points: beside the AP, past the first wall, past both, through the door, above y = 3
+    pts = np.array([[2.0, -1.0], [4.0, -1.5], [6.0, -1.5], [4.0, 0.0], [1.6, 1.5], [3.0, 1.5]])
+    np.testing.assert_array_equal(wc.count_at(pts[:, 0], pts[:, 1])[0], [0, 1, 2, 0, 1, 2])
+    wc.reserve(4)
+    wc.locate(pts[:4, 0], pts[:4, 1])
+    out = np.ones((1, 4), dtype=np.float32)
+    wc.add_loss(np.array([0]), 2.5, out)
+    np.testing.assert_array_equal(out[0], [1.0, 3.5, 6.0, 1.0])
+
+
+def test_max_distance_caps_far_cells_and_rotation_is_followed() -> None:
+    fm = hand_map()
+    full = WallCounts(fm, [[1.5, -1.5]], resolution_m=0.5)
+    near = WallCounts(fm, [[1.5, -1.5]], resolution_m=0.5, max_distance_m=2.0)
+    cu, cv = full.centres()
+    far = np.hypot(cu - 0.5, cv - 0.5) > 2.0
+    np.testing.assert_array_equal(near.counts[0].ravel()[~far], full.counts[0].ravel()[~far])
+    assert np.all(near.counts[0].ravel()[far] == near.max_walls)
+    # the same map turned by 90 degrees about its origin: the same counts at the turned points
+    rot = FloorMap(np.asarray(fm.occupied), resolution=RES, origin=(1.0, -2.0), rotation=math.pi / 2)
+    x, y = np.array([2.0, 4.0, 6.0, 4.0]), np.array([-1.0, -1.5, -1.5, 0.0])
+
+    def turn(px: Any, py: Any) -> tuple[Any, Any]:
+        return 1.0 - (np.asarray(py) + 2.0), -2.0 + (np.asarray(px) - 1.0)
+
+    wr = WallCounts(rot, np.array(turn([1.5], [-1.5])).T, resolution_m=0.25)
+    np.testing.assert_array_equal(wr.count_at(*turn(x, y))[0], [0, 1, 2, 0])
+
+
+class StepClassifier(Classifier):
+    """p_LOS = 0.8 where dr < 1.3 de, else 0.3 (an easy classifier to write a loop for)."""
+
+    meta: dict[str, Any] = {"kind": "step"}
+
+    def p_los(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None = None,
+              ) -> NDArray[np.float32]:
+        p = np.where(np.asarray(dr) < 1.3 * np.asarray(de), 0.8, 0.3).astype(np.float32)
+        if out is None:
+            return p
+        out[...] = p
+        return out
+
+
+def scene() -> dict[str, Any]:
+    rng = np.random.default_rng(3)
+    aps = np.array([[1.5, -1.5], [6.5, 1.5], [4.6, -0.2], [2.0, 1.6]])
+    return {"aps": aps, "ref": np.array([-40.0, -42.0, -38.0, -41.0]), "expo": np.array([2.0, 2.4, 2.2, 1.9]),
+            "std": np.array([3.0, 4.0, 3.5, 5.0]),
+            "rssi": np.array([-55.0, -72.0, -60.0, np.nan]) + rng.normal(0, 1, 4)}
+
+
+def ll_loop(particles: NDArray[Any], w_prev: NDArray[Any], sc: dict[str, Any], wc: WallCounts,
+            mode: str, loss: float, l_nlos: float, std_nlos: float) -> NDArray[np.float64]:
+    """The PF's weights after one scan, float64, one particle and one AP at a time."""
+    fm = hand_map()
+    occ = np.asarray(fm.occupied)
+    r = sc["rssi"]
+    heard = [j for j in range(len(r)) if math.isfinite(r[j])]
+    logw = np.log(w_prev)
+    for i, x in enumerate(particles):
+        # the particle's raster cell (local = world - origin here), its centre, the loop count
+        col = min(max(math.floor((x[0] - 1.0) / wc.resolution_m), 0), wc.cols - 1)
+        row = min(max(math.floor((x[1] + 2.0) / wc.resolution_m), 0), wc.rows - 1)
+        centre = ((col + 0.5) * wc.resolution_m, (row + 0.5) * wc.resolution_m)
+        for j in heard:
+            a = (sc["aps"][j, 0] - 1.0, sc["aps"][j, 1] + 2.0)
+            n_walls = ref_count(occ, a, centre, wc.substep_m, wc.max_walls)
+            de = math.dist(x, sc["aps"][j])
+            mu = sc["ref"][j] - 10 * sc["expo"][j] * math.log10(max(de, 1.0)) - loss * n_walls
+            e, var = r[j] - mu, sc["std"][j] ** 2
+            if mode == "nc":
+                logw[i] += -e * e / (2 * var)
+                continue
+            dr = 10 ** ((sc["ref"][j] - r[j]) / (10 * sc["expo"][j]))
+            p = 0.8 if dr < 1.3 * de else 0.3
+            logw[i] += math.log(p * math.exp(-e * e / (2 * var)) / math.sqrt(var)
+                                + (1 - p) * math.exp(-(e + l_nlos) ** 2 / (2 * std_nlos**2)) / std_nlos)
+    w = np.exp(logw - logw.max())
+    return np.asarray(w / w.sum())
+
+
+def make_pf(sc: dict[str, Any], mode: str, cls: type[ParticleFilter] = ParticleFilter,
+            **kw: Any) -> ParticleFilter:
+    return cls(sc["aps"], n_particles=300, mode=mode, likelihood="db",
+               classifier=StepClassifier() if mode != "nc" else None, ref_dbm=sc["ref"],
+               path_loss_exponent=sc["expo"], db_std=sc["std"], nlos_loss_db=4.0, nlos_db_std=7.0,
+               device_offset="none", floor_map=hand_map(), wall_penalty=1.0,
+               bounds=[[1.0, -2.0], [7.0, 2.0]], temper_scans=0,
+               resample_threshold=1e-9, seed=5, **kw)
+
+
+@pytest.mark.parametrize("mode", ["nc", "mix"])
+def test_pf_wall_term_matches_per_particle_loop(mode: str) -> None:
+    sc = scene()
+    pf = make_pf(sc, mode, wall_loss_db=3.5, wall_count_resolution_m=0.4)
+    pf.update(sc["rssi"] + 2.0)                       # non-uniform weights first
+    w_prev, particles = pf.w.copy(), pf.particles.copy()
+    assert pf.update(sc["rssi"]) == 3
+    walls = pf.db.walls if pf.db is not None else None
+    assert walls is not None
+    ref = ll_loop(particles, w_prev, sc, walls, mode, 3.5, 4.0, 7.0)
+    np.testing.assert_allclose(pf.w, ref, rtol=3e-4, atol=1e-7 * ref.max())
+    off = ll_loop(particles, w_prev, sc, walls, mode, 0.0, 4.0, 7.0)
+    assert np.max(np.abs(off - ref)) > 1e-2 * ref.max()          # the wall term matters here
+
+
+@pytest.mark.parametrize("cls", [ParticleFilter, FastSLAM])
+def test_wall_loss_zero_is_bit_identical(cls: type[ParticleFilter]) -> None:
+    sc = scene()
+    extra: dict[str, Any] = {"ap_std": 0.5} if cls is FastSLAM else {}
+    a = make_pf(sc, "mix", cls, **extra)
+    b = make_pf(sc, "mix", cls, wall_loss_db=0.0, wall_count_resolution_m=0.7, wall_count_max=3, **extra)
+    c = make_pf(sc, "mix", cls, wall_loss_db=2.0, **extra)
+    assert b.db is not None and b.db.walls is None
+    for step in range(6):
+        for f in (a, b, c):
+            f.predict([0.3, 0.1 * (step % 3 - 1)])
+            f.update(sc["rssi"] + 0.5 * step)
+    np.testing.assert_array_equal(a.particles, b.particles)
+    np.testing.assert_array_equal(a.w, b.w)
+    assert a.nbytes == b.nbytes
+    assert not np.array_equal(a.w, c.w)
+
+
+def test_nbytes_counts_the_rasters() -> None:
+    sc = scene()
+    base = make_pf(sc, "nc")
+    pf = make_pf(sc, "nc", wall_loss_db=3.0, wall_count_resolution_m=0.25)
+    walls = pf.db.walls if pf.db is not None else None
+    assert walls is not None
+    assert walls.counts.nbytes == 4 * walls.rows * walls.cols == 4 * 16 * 24
+    assert walls.nbytes == walls.counts.nbytes + 300 * (8 + 1 + 4 + 16)      # cell, row, float row, 2 x f64
+    assert pf.nbytes == base.nbytes + walls.nbytes
+    # 20 APs over a 240 m x 180 m floor at 0.5 m: 20 x 480 x 360 bytes
+    big = FloorMap(np.zeros((900, 1200), dtype=bool), resolution=0.2)
+    wc = WallCounts(big, np.array([[10.0, 10.0], [200.0, 150.0]] * 10), max_distance_m=1.0)
+    assert wc.counts.shape == (20, 360, 480) and wc.counts.nbytes == 3_456_000
+
+
+@pytest.mark.parametrize("kw, name", [
+    ({"wall_loss_db": -1.0}, "wall_loss_db"),
+    ({"wall_loss_db": math.nan}, "wall_loss_db"),
+    ({"wall_count_resolution_m": 0.0}, "wall_count_resolution_m"),
+    ({"wall_count_resolution_m": -0.5}, "wall_count_resolution_m"),
+    ({"wall_count_max": 0}, "wall_count_max"),
+    ({"wall_count_max": 256}, "wall_count_max"),
+    ({"wall_count_max": 2.5}, "wall_count_max"),
+])
+def test_bad_arguments_name_the_parameter(kw: dict[str, Any], name: str) -> None:
+    with pytest.raises(ValueError, match=name):
+        make_pf(scene(), "nc", **kw)
+
+
+def test_wall_term_needs_a_map_and_the_db_likelihood() -> None:
+    sc = scene()
+    with pytest.raises(ValueError, match="wall_loss_db.*floor_map"):
+        ParticleFilter(sc["aps"], n_particles=10, likelihood="db", wall_loss_db=3.0)
+    with pytest.raises(ValueError, match="wall_loss_db.*likelihood='db'"):
+        ParticleFilter(sc["aps"], n_particles=10, floor_map=hand_map(), wall_loss_db=3.0)
+    for kw, name in (({"resolution_m": 0.0}, "resolution_m"), ({"max_walls": 0}, "max_walls"),
+                     ({"substep_m": -1.0}, "substep_m"), ({"max_distance_m": 0.0}, "max_distance_m")):
+        with pytest.raises(ValueError, match=name):
+            WallCounts(hand_map(), sc["aps"], **kw)
+    with pytest.raises(ValueError, match="floor_map"):
+        WallCounts(np.zeros((3, 3), dtype=bool), sc["aps"])   # type: ignore[arg-type]
