@@ -242,3 +242,20 @@ def test_wall_term_needs_a_map_and_the_db_likelihood() -> None:
             WallCounts(hand_map(), sc["aps"], **kw)
     with pytest.raises(ValueError, match="floor_map"):
         WallCounts(np.zeros((3, 3), dtype=bool), sc["aps"])   # type: ignore[arg-type]
+
+
+def test_realistic_preset_passes_the_wall_term(shared_data: Any) -> None:
+    from deeplocnet.experiments.localize import LocalizeConfig, filter_extras, make_world
+
+    cfg = LocalizeConfig.from_preset("realistic", algo="pf", mode="hc", dim=2, n_particles=200)
+    lay = shared_data / "layouts"
+    world = make_world(lay / "TA-Office.lay", lay / "TA-Office.ini", cfg)
+    kw = filter_extras(world, cfg)
+    assert kw["wall_loss_db"] == cfg.wall_loss_db > 0 and kw["wall_count_max"] == cfg.wall_count_max
+    pf = ParticleFilter(world.ap_true, n_particles=200, ranging=world.ranging, seed=1, **kw)
+    assert pf.db is not None and pf.db.walls is not None and pf.db.walls.n_aps == world.ap_true.shape[0]
+    assert "wall_loss_db" not in filter_extras(world, cfg.with_(wall_loss_db=0.0))
+    with pytest.raises(ValueError, match="wall_loss_db"):
+        LocalizeConfig.from_preset("realistic", floor_map=False)
+    with pytest.raises(ValueError, match="wall_count_max"):
+        LocalizeConfig.from_preset("realistic", wall_count_max=0)
