@@ -3,6 +3,7 @@
     python -m deeplocnet.bench.profile pf --particles 3000 --aps 20 --dim 2 --mode sc
     python -m deeplocnet.bench.profile fs --steps 300 --min-share 2
     python -m deeplocnet.bench.profile pf --real       # issue 13: pose + floor map + dB likelihood
+    python -m deeplocnet.bench.profile pf --real --parts   # CPU medians of the step's parts, no tracing
 
 Profiles the runtime's hot functions (measurement model, LUT, distances,
 weights, resampling) over ``--steps`` steps after 20 warm-up steps, and
@@ -10,6 +11,12 @@ prints the lines taking at least ``--min-share`` percent of their
 function. ``--real`` profiles bench.suite_real's filter instead (the row
 ``real.<kind>.sc.2d.n3000.m20`` with any ``--particles`` / ``--aps``): the
 pose walk, the wall check and the dB likelihood join the hot functions.
+``--parts`` (no line_profiler) times the step, predict, update and the
+pieces of predict the filter calls (the pose walk and rotation, the clip,
+``segment_blocked``, the renormalisation and resampling after a penalty) with
+the thread's CPU clock, each call wrapped on the instance, and prints per-step
+medians; "predict, rest" is what predict spends outside them (its noise draw,
+the copies, the penalty). The wrappers add about 1 us per call.
 For a sampling view of the same loop use py-spy::
 
     py-spy record -r 500 -o step.svg -- python -m deeplocnet.bench.profile pf --no-lines
@@ -64,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-lines", action="store_true", help="just run the loop (for py-spy)")
     p.add_argument("--real", action="store_true",
                    help="the issue-13 filter of bench.suite_real (pose + floor map + dB likelihood, 2D sc)")
+    p.add_argument("--parts", action="store_true",
+                   help="CPU medians per step of the step's parts instead of a line profile")
     args = p.parse_args(argv)
 
     def run() -> int:
@@ -90,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
 
         for i in range(20):
             step(i)
+        if args.parts:
+            print(parts_table(f, sc, args.steps))
+            return 0
         if args.no_lines:
             for i in range(args.steps):
                 step(i)
@@ -119,6 +131,57 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     return guarded(p.prog, run)
+
+
+def parts_table(f: Any, sc: Any, steps: int, start: int = 20) -> str:
+    """Per-step CPU medians (ms) of ``f``'s step parts over scenario steps ``start ..``."""
+    import time
+
+    import numpy as np
+
+    clock = time.thread_time_ns
+    spent: dict[str, int] = {}
+
+    def wrap(obj: Any, name: str, label: str) -> None:
+        fn = getattr(obj, name)
+
+        def timed(*a: Any, **k: Any) -> Any:
+            t0 = clock()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[label] = spent.get(label, 0) + clock() - t0
+        setattr(obj, name, timed)
+
+    inner = [("_clip", "clip + float32 mirror"), ("_renormalise", "renormalise (after a penalty)"),
+             ("_settle", "resample check (after a penalty)")]
+    if f._pose is not None:
+        wrap(f._pose, "walk", "pose walk (draws, trig)")
+        wrap(f._pose, "rotate_into", "pose rotation")
+    if f.floor_map is not None:
+        wrap(f.floor_map, "segment_blocked", "segment_blocked")
+    rows: dict[str, list[int]] = {}
+    for i in range(start, start + steps):
+        delta, rssi = sc.step(i)
+        spent.clear()
+        for name, label in inner:      # inside predict only: update calls them too
+            wrap(f, name, label)
+        t0 = clock()
+        f.predict(delta)
+        t1 = clock()
+        for name, _ in inner:
+            delattr(f, name)
+        f.update(rssi)
+        t2 = clock()
+        inside = sum(spent.values())
+        for label, v in [("step", t2 - t0), ("predict", t1 - t0), ("update", t2 - t1),
+                         *spent.items(), ("predict, rest", t1 - t0 - inside)]:
+            rows.setdefault(label, []).append(v)
+    lines = [f"{'part':34s} {'median ms':>10s} {'mean ms':>9s} {'calls':>6s}"]
+    for label, v in rows.items():
+        lines.append(f"{label:34s} {np.median(v) / 1e6:10.3f} {np.mean(v) / 1e6:9.3f} {len(v):6d}")
+    lines.append(f"({steps} steps after {start}; medians and means over the steps that call the part)")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
