@@ -34,16 +34,17 @@ Behaviour notes (choices the paper leaves open):
   an ``initial_position`` outside ``bounds`` is clipped into them too.
 * Kidnapped device (``kidnap_detection=True``; off by default; runtime/kidnap.py): before
   each scan the misfit ``mean over heard APs of ln(dr / de)^2`` at the estimate feeds a
-  fast and a slow running mean; when the fast one rises 0.15 above the slow one, ``N``
+  fast and a slow running mean; when the fast one rises 0.10 above the slow one, ``N``
   candidates spread over ``bounds`` (the free cells with a floor map) are weighed by how
   well they explain the scan, and if the best explains it ``kidnap_threshold`` (default
-  12, log-likelihood) better than the estimate does, the cloud is resampled and
+  12, log-likelihood) better than the estimate does, and the estimate is more than 3
+  spreads of the scan's fix from it (a jump, not a lapse), the cloud is resampled and
   ``kidnap_fraction`` (default 0.2) of it re-drawn from the candidates by their weights;
   the test then waits 3 scans. ``n_kidnaps`` counts it. Measured (tests/test_runtime_kidnap.py,
-  24 seeds, a 30 m jump): caught in 24 of 24, back to tracking accuracy within 10 scans in
-  20 of 24 (as often as a filter reset at the truth with a 5 m spread), 1 trigger over 24
-  normal walks; Table II's paper grid (Office, 12 cells x 50 trials, seed 1; 4026 scans
-  past the 10-scan warm-up): no trigger. Off by default all the same: a suspicion costs
+  24 seeds, a 30 m jump): caught in 24 of 24 at the jump's scan, back at scan 10 (within
+  1.3x the undisturbed filter) in 20 of 24 (a filter reset 5 m from the truth: 21), no
+  trigger over 100 normal walks; Table II's paper grid (Office, 12 cells x 50 trials, seed
+  1; 4626 judged scans): no trigger. Off by default all the same: a suspicion costs
   about three updates, the candidate draws shift the random stream, and no repo command
   measures it on real phone walks (whose short walks barely pass the warm-up).
 * Physical ranges, checked in the constructor (runtime/_checks.py, the
@@ -862,13 +863,14 @@ class FilterBase:
 
     def _kidnap_found(self, misfit: float) -> bool:
         """The kidnap test (runtime/kidnap.py): the misfit's rise, then candidates over the
-        bounds weighed by the scan, the best explaining it ``kidnap_threshold`` better."""
+        bounds weighed by the scan, the best explaining it ``kidnap_threshold`` better, and
+        the estimate more than ``kidnap.KAPPA`` of the scan's fix's spreads from that fix."""
         state = self._kidnap
         if state is None or not state.observe(misfit):
             return False
         self._uniform(state.cand)
         state.weigh_candidates(self.aps)
-        return state.gain() > self.kidnap_threshold
+        return state.gain() > self.kidnap_threshold and state.offset() > kidnap.KAPPA
 
     def _kidnapped(self) -> None:
         """Resample (the cloud keeps its best), then re-draw ``kidnap_fraction`` of it from

@@ -6,7 +6,7 @@ of the cloud where the scan says the device is (the filters' ``kidnap_detection`
     if state.observe(z2):                     # suspect: the misfit rose
         fill state.cand                       # the filter: N points over its bounds
         state.weigh_candidates(aps)           # state.loglik <- each one's fit to the scan
-        if state.gain() > threshold: ...      # kidnapped: re-draw from the candidates
+        if state.gain() > threshold and state.offset() > KAPPA: ...   # kidnapped: re-draw
 
 The test has two stages. First the misfit ``ln(dr / de)^2`` averaged over the heard APs
 at the estimate (``dr`` the reading's range, ``de`` the distance from the estimate, both
@@ -18,8 +18,14 @@ cannot tell a kidnap from a stretch of NLOS scans (both raise it); the second st
 ``N`` candidates over the bounds are weighed by a Student-t on ``ln(dr / de)`` (``DOF``
 degrees of freedom, its squared scale the slow mean, i.e. the misfit the filter showed
 while tracking), and the device is kidnapped only if the best candidate explains the scan
-``threshold`` (log-likelihood) better than the estimate does. Under NLOS no place fits
-much better than the estimate; after a jump one does.
+``threshold`` (log-likelihood) better than the estimate does, and the estimate lies more
+than ``KAPPA`` spreads of the scan's fix from it (the fix: the candidates' mean weighted
+by their fits; its spread: their weighted rms distance from it, 5-10 m for one scan here).
+Under NLOS no place fits much better than the estimate; after a jump one does. The
+second condition tells a jump from a tracking lapse: a lapse leaves the estimate a few
+metres off, within what one scan resolves (the next scans mend it), a kidnap puts it far
+outside; without it the issue's normal walks fired once in 100 (a 6 m lapse, the
+estimate 2.6 spreads from the fix), with it none.
 
 The re-draw: ``fraction`` of the cloud (after a resampling) is drawn from the candidates
 by their weights (systematic resampling, jittered by ``JITTER`` candidate spacings), the
@@ -27,9 +33,18 @@ rest kept, every weight 1/N; the next scans decide between the two. A uniform re
 leaves a few particles near the device and converges at the rate of a global start; these
 start where the scan points. The test then waits ``HOLD`` scans.
 
+What does not pay (tests/test_runtime_kidnap.py's scenario, scratch measurements in
+docs/RESULTS.md): a larger ``fraction`` (0.5, 1), less jitter, the re-drawn particles
+weighed at once by the firing scan, or the candidates' fits summed over the scans of a
+held suspicion (which catches every late jump but fires in 17 of 100 normal walks). The
+runs that are slow to return start, like a filter reset 5 m from the truth, from one
+scan's fix; the PF's convergence from there, not the detection, sets the pace.
+
 Cost: the misfit is ``(k,)`` work per scan; a suspicion weighs ``N x k`` candidate-AP
 pairs, about three updates' time (a scratch timing, 3000 particles, 20 APs: 8 ms against
-2.5 ms a step), and comes in about one scan in a hundred of a normal walk. Memory: every
+2.5 ms a step), and comes in about 4 scans in a hundred of the issue's normal walks
+(``SUSPECT_RISE`` 0.10; 0.15 had 0.8 in a hundred, but caught 4 of 76 more jumps a scan or
+more late), a third of Table II's NLOS-heavy scans. Memory: every
 buffer is sized here, once (``arrays``); per scan only ``(k,)`` temporaries (with a floor
 map a suspicion's candidates come from its sampler, which allocates ``(N,)`` ones, as at a
 start).
@@ -45,7 +60,7 @@ from numpy.typing import NDArray
 FAST, SLOW = 0.5, 0.05
 WARMUP, HOLD = 10, 3
 # the rise of the fast mean over the slow one that has the candidates weighed
-SUSPECT_RISE = 0.15
+SUSPECT_RISE = 0.10
 DEFAULT_THRESHOLD = 12.0
 DEFAULT_FRACTION = 0.2
 # the candidates' Student-t: degrees of freedom, and a floor on its squared scale (ln units)
@@ -53,6 +68,10 @@ DOF = 4.0
 MIN_SCALE2 = 0.02
 # jitter of a drawn candidate, in candidate spacings ((volume of the bounds / N)^(1/dim))
 JITTER = 1.0
+# a kidnap puts the estimate more than KAPPA spreads of the scan's fix (the candidates'
+# weighted rms distance from their weighted mean) from that fix; nearer, a better fit is a
+# tracking lapse within what one scan resolves, which the next scans mend by themselves
+KAPPA = 3.0
 
 
 class KidnapState:
@@ -64,6 +83,7 @@ class KidnapState:
         self.z2 = np.empty(n_aps)                      # ... and ln(dr / de)^2 at the estimate
         self.heard = np.empty(n_aps, dtype=np.intp)    # ... and their AP indices
         self.n_heard = 0
+        self.at = np.zeros(dim)                        # ... and the estimate it was judged at
         self.cand = np.empty((dim, n_particles))       # candidates, filled by the filter
         self.loglik = np.empty(n_particles)
         self._d2 = np.empty(n_particles)
@@ -74,7 +94,8 @@ class KidnapState:
 
     @property
     def arrays(self) -> list[NDArray[np.generic]]:
-        return [self.ranges, self.z2, self.heard, self.cand, self.loglik, self._d2, self._t, self.pick]
+        return [self.ranges, self.z2, self.heard, self.at, self.cand, self.loglik, self._d2, self._t,
+                self.pick]
 
     def reset(self) -> None:
         self.fast = self.slow = 0.0
@@ -88,6 +109,7 @@ class KidnapState:
         k = idx.size
         self.n_heard = k
         self.heard[:k] = idx
+        self.at[...] = mean
         np.maximum(dr, 1.0, out=self.ranges[:k])
         de = np.sqrt(((aps[idx] - mean) ** 2).sum(axis=1))
         z2 = self.z2[:k]
@@ -125,6 +147,22 @@ class KidnapState:
         scale2 = DOF * max(self.slow, MIN_SCALE2)
         at_estimate = -0.5 * (DOF + 1.0) * float(np.log1p(self.z2[:self.n_heard] / scale2).sum())
         return float(self.loglik.max()) - at_estimate
+
+    def offset(self) -> float:
+        """The estimate's distance from the scan's fix (the candidates' mean weighted by
+        ``exp(loglik)``) in units of the fix's spread (their weighted rms distance from it)."""
+        w, d2, t = self._t, self._d2, self._d2
+        np.subtract(self.loglik, self.loglik.max(), out=w)
+        np.exp(w, out=w)
+        w /= w.sum()
+        spread2 = off2 = 0.0
+        for a in range(self.cand.shape[0]):
+            mu = float(np.dot(self.cand[a], w))
+            np.subtract(self.cand[a], mu, out=d2)
+            np.square(d2, out=t)
+            spread2 += float(np.dot(t, w))
+            off2 += (float(self.at[a]) - mu) ** 2
+        return math.sqrt(off2 / max(spread2, 1e-12))
 
     def weigh_candidates(self, aps: NDArray[np.float64]) -> None:
         """``loglik`` <- each candidate's Student-t log-fit of ``ln(dr / de)`` over the APs

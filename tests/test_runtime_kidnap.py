@@ -5,25 +5,34 @@ square, 4 dB log-normal shadowing on the readings (the default RangingModel),
 measurement_std 3 m, motion_std 0.5 m, a 2 m step and a scan per step, odometry
 noise 0.3 m: it tracks at about 3.7 m mean error. A 30 m jump at scan 25.
 
-"Back to its tracking accuracy within 10 scans" (the issue's target), defined here:
-the mean error over scans 10-14 after the jump is below 1.3x that of the same filter
-reset at the true position (initial_std 1 m) at the jump, same scans, same seed. The
-criterion is noisy per run: the reset filter run with another seed meets it in 21 of
-these 24 seeds, and one reset with a 5 m spread (about what one scan tells) in 20.
+"Back to its tracking accuracy within 10 scans" (the issue's target), defined here
+against the undisturbed filter: the same filter seed on the same scans, every particle
+moved by the jump at the jump (common random numbers: the filter that was not kidnapped).
+"Back at scan k": the mean error over scans k .. k+4 after the jump below 1.3x the
+undisturbed filter's over the same scans. Two readings: (A) back at scan 10; (B) back at
+some k <= 10 (it has returned within 10 scans). An oracle meets them: the undisturbed
+filter with another filter seed is back by (A) in 23 of seeds 0-23 and by (B) in 24
+(seeds 0-99: 96 and 100). The first session's criterion (1.3x the filter reset at the
+truth with a 1 m spread, same seed) is kept as ``back_reset``; it is noisier (the reset
+filter with another seed: 21 of 24 by it, 23 by (A)).
 
-Measured, seeds 0-23 (the tests below), threshold 12 and fraction 0.2: the jump caught
-in 24 of 24, each at the jump's own scan (seed 19 also fires 5 scans before it: the one
-false trigger of its normal walk, below); back within 10 scans in 20 of 24 (mean error
-6.1 m one scan after the jump, 4.2 m ten after, against 3.7 m reset at the truth);
-without detection in 0 of 24. Seeds 100-123 (not used to set anything):
-caught 24 of 24, back in 21. Normal 80-scan walks: 1 trigger in 24 walks (seed 19),
-mean error 3.76 m on against 3.74 m off. The first version (a uniform re-scatter, the
-misfit's rise alone) was back in about half the runs and fired on Table II's walks.
+Measured, seeds 0-23 (``python tests/test_runtime_kidnap.py 0 24``), threshold 12,
+fraction 0.2: caught 24 of 24, each at the jump's own scan, no trigger before it; (A) 20
+of 24, (B) 21 of 24, without detection 0. A filter reset with a 5 m spread at the truth
+(about what one scan tells) makes (A) 21 and (B) 22: the runs not back are those where
+the scan's fix is wide and the PF converges from it slowly, as it does from a 5 m reset.
+Mean error 10 scans after the jump 4.27 m (undisturbed 3.66 m); over scans 10-14 3.65 m
+(3.36 m). Seeds 100-123, not used to set anything: caught 24, 22 at the jump's scan; (A)
+18, (B) 19 (the oracle 23 and 24; a 5 m reset 21 and 22; the first session's test: 19
+and 20). Normal 80-scan walks: no trigger over seeds 0-99 (7100 judged scans) nor
+100-123. The first version (a uniform re-scatter, the misfit's rise alone) was back in
+about half the runs and fired on Table II's walks.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -65,85 +74,154 @@ def walk(seed: int, n_scans: int, jump_at: int | None) -> tuple[np.ndarray, ...]
     return aps, np.array(truth), np.array(odo), np.array(scans)
 
 
-def run(seed: int, n_scans: int, jump_at: int | None, **kw: object) -> tuple[np.ndarray, ParticleFilter]:
+def jump_vector(seed: int) -> np.ndarray:
+    """Where the jump put the device, less where the same walk would have been without it."""
+    return walk(seed, JUMP_AT + 1, JUMP_AT)[1][JUMP_AT] - walk(seed, JUMP_AT + 1, None)[1][JUMP_AT]
+
+
+def run(seed: int, n_scans: int, jump_at: int | None, *, filter_seed: int | None = None,
+        at_jump: str | None = None, **kw: object) -> tuple[np.ndarray, ParticleFilter]:
+    """The filter's error per scan. ``at_jump``, the references: ``"move"`` moves every
+    particle by the jump (the undisturbed filter: with ``filter_seed`` None it is the same
+    filter on the same scans, common random numbers), ``"reset1"``/``"reset5"`` restart it
+    at the true position with a 1 m / 5 m spread."""
     aps, truth, odo, scans = walk(seed, n_scans, jump_at)
     f = ParticleFilter(aps, n_particles=1000, measurement_std=3.0, motion_std=0.5,
-                       initial_position=truth[0], initial_std=1.0, seed=seed,
+                       initial_position=truth[0], initial_std=1.0,
+                       seed=seed if filter_seed is None else filter_seed,
                        bounds=[[0, 0], [L, L]], **kw)
     err = []
     for t in range(n_scans):
         if t:
             f.predict(odo[t])
+        if t == jump_at and at_jump == "move":
+            f._pos += jump_vector(seed)[:, None]
+            f._clip()
+        elif t == jump_at and at_jump is not None:
+            f.reset(initial_position=truth[t], initial_std={"reset1": 1.0, "reset5": 5.0}[at_jump])
         f.update(scans[t])
         err.append(float(np.linalg.norm(f.estimate()[0] - truth[t])))
     return np.array(err), f
 
 
 SEEDS = range(24)
+WINDOW = 5          # "back at scan k": the mean error over scans k .. k+4 after the jump ...
+FACTOR = 1.3        # ... below 1.3x the reference's over the same scans
 
 
-def reset_run(seed: int, n_scans: int, std: float, filter_seed: int | None = None) -> np.ndarray:
-    """The reference: the filter reset at the true position (spread ``std``) at the jump."""
-    aps, truth, odo, scans = walk(seed, n_scans, JUMP_AT)
-    f = ParticleFilter(aps, n_particles=1000, measurement_std=3.0, motion_std=0.5,
-                       initial_position=truth[0], initial_std=1.0,
-                       seed=seed if filter_seed is None else filter_seed,
-                       bounds=[[0, 0], [L, L]])
-    err = []
-    for t in range(n_scans):
-        if t:
-            f.predict(odo[t])
-        if t == JUMP_AT:
-            f.reset(initial_position=truth[t], initial_std=std)
-        f.update(scans[t])
-        err.append(float(np.linalg.norm(f.estimate()[0] - truth[t])))
-    return np.array(err)
+def window(err: np.ndarray, k: int) -> float:
+    return float(np.mean(err[JUMP_AT + k:JUMP_AT + k + WINDOW]))
 
 
-def is_back(err: np.ndarray, reference: np.ndarray) -> bool:
-    """Scans 10-14 after the jump: mean error below 1.3x the reference's (module docstring)."""
-    window = slice(JUMP_AT + 10, JUMP_AT + 15)
-    return bool(np.mean(err[window]) < 1.3 * np.mean(reference[window]))
+def is_back(err: np.ndarray, reference: np.ndarray, k: int = 10) -> bool:
+    return window(err, k) < FACTOR * window(reference, k)
+
+
+def scans_to_back(err: np.ndarray, reference: np.ndarray) -> int:
+    """The first k >= 1 at which ``err`` is back against ``reference`` (a large number if never)."""
+    last = len(err) - JUMP_AT - WINDOW
+    return next((k for k in range(1, last + 1) if is_back(err, reference, k)), 99)
+
+
+def measure(seeds: range, n_after: int = 30) -> dict[str, Any]:
+    """The jump at scan 25 for each seed: with detection, without, and the references (the
+    undisturbed filter, same and another filter seed; the reset at the truth, 1 m and 5 m,
+    same and another seed). ``back``: back at scan 10 against the undisturbed filter with
+    the same seed (the criterion); ``back_reset``: against the reset at the truth (the first
+    session's criterion)."""
+    n = JUMP_AT + n_after
+    out: dict[str, Any] = dict(caught=0, at_jump=0, early=0, back=0, back_reset=0, to_back=[],
+                               err10=[], und10=[], win=[], und_win=[], back_off=0)
+    oracles = {"move other seed": dict(at_jump="move", filter_seed=1000),
+               "reset1 other seed": dict(at_jump="reset1", filter_seed=1000),
+               "reset5": dict(at_jump="reset5"), "reset1": dict(at_jump="reset1")}
+    for name in oracles:
+        out[name] = 0
+        out[name + " to_back"] = []
+    for seed in seeds:
+        und, _ = run(seed, n, JUMP_AT, at_jump="move")
+        reset1, _ = run(seed, n, JUMP_AT, at_jump="reset1")
+        err, f = run(seed, n, JUMP_AT, kidnap_detection=True)
+        fired = []
+        aps, truth, odo, scans = walk(seed, n, JUMP_AT)
+        g = ParticleFilter(aps, n_particles=1000, measurement_std=3.0, motion_std=0.5,
+                           initial_position=truth[0], initial_std=1.0, seed=seed,
+                           bounds=[[0, 0], [L, L]], kidnap_detection=True)
+        for t in range(JUMP_AT + 10):
+            if t:
+                g.predict(odo[t])
+            k0 = g.n_kidnaps
+            g.update(scans[t])
+            if g.n_kidnaps > k0:
+                fired.append(t)
+        out["caught"] += any(t >= JUMP_AT for t in fired)
+        out["at_jump"] += JUMP_AT in fired
+        out["early"] += sum(t < JUMP_AT for t in fired)
+        out["back"] += is_back(err, und)
+        out["back_reset"] += is_back(err, reset1)
+        out["to_back"].append(scans_to_back(err, und))
+        out["err10"].append(err[JUMP_AT + 10])
+        out["und10"].append(und[JUMP_AT + 10])
+        out["win"].append(window(err, 10))
+        out["und_win"].append(window(und, 10))
+        out["back_off"] += is_back(run(seed, n, JUMP_AT)[0], und)
+        for name, kw in oracles.items():
+            ref_err = reset1 if name == "reset1" else run(
+                seed, n, JUMP_AT, **{**kw, "filter_seed": None if "filter_seed" not in kw
+                                     else seed + int(kw["filter_seed"])})[0]
+            out[name] += is_back(ref_err, und)
+            out[name + " to_back"].append(scans_to_back(ref_err, und))
+    return out
 
 
 def test_back_within_10_scans() -> None:
-    """Measured with these seeds: caught 24 of 24 (at the jump's scan), back in 20 of 24;
-    without detection 0 of 24; the reset filter with another seed 21 of 24, with a 5 m
-    spread 20 of 24. Mean error 10 scans after the jump: 4.22 m, against 3.66 m reset at
-    the truth (1 m spread)."""
-    caught, back, back_off, back_again, back_wide, at_10, ref_10 = 0, 0, 0, 0, 0, [], []
-    n = JUMP_AT + 15
-    for seed in SEEDS:
-        reference = reset_run(seed, n, 1.0)
-        err, f = run(seed, n, JUMP_AT, kidnap_detection=True)
-        caught += f.n_kidnaps >= 1
-        back += is_back(err, reference)
-        err_off, f = run(seed, n, JUMP_AT)
-        assert f.n_kidnaps == 0
-        back_off += is_back(err_off, reference)
-        back_again += is_back(reset_run(seed, n, 1.0, filter_seed=seed + 1000), reference)
-        back_wide += is_back(reset_run(seed, n, 5.0), reference)
-        at_10.append(err[JUMP_AT + 10])
-        ref_10.append(reference[JUMP_AT + 10])
-    assert caught >= 23, caught
-    assert back >= 19, back
-    assert back_off <= 2, back_off
-    assert back_again >= 19 and back_wide >= 18, (back_again, back_wide)
-    assert np.mean(at_10) < 1.3 * 4.22 and np.mean(ref_10) < 1.3 * 3.66
+    """Seeds 0-23 (``python tests/test_runtime_kidnap.py 0 24`` prints these): caught 24 of
+    24, each at the jump's own scan, no trigger before it. Back at scan 10 (reading A) in 20
+    of 24, back at some scan <= 10 (B) in 21 (the first time back: median 5 scans, the
+    slowest 17); without detection 0 of 24. The references on the same criterion: the
+    undisturbed filter with another seed 23 (A) and 24 (B), reset at the truth (1 m) with
+    another seed 23 and 24, reset with a 5 m spread 21 and 22. Against the first session's
+    reference (the reset at the truth, same seed): 21. Mean error 10 scans after the jump
+    4.27 m (3.66 m undisturbed); over scans 10-14 3.65 m (3.36 m)."""
+    m = measure(SEEDS)
+    assert m["caught"] >= 23 and m["at_jump"] >= 22 and m["early"] == 0, m
+    assert m["back"] >= 18 and sum(k <= 10 for k in m["to_back"]) >= 19 and m["back_off"] == 0, m
+    assert m["move other seed"] >= 21 and m["reset5"] >= 19, m
+    assert np.mean(m["err10"]) < 1.3 * 4.27 and np.mean(m["win"]) < 1.3 * 3.65
 
 
-def test_normal_walks_trigger_rarely_and_cost_nothing() -> None:
-    """Measured with these seeds: 1 trigger over 24 normal 80-scan walks (1920 scans; seed
-    19: the re-drawn particles land where the cloud is); mean error (scans 10-79) 3.76 m on,
-    3.74 m off. Seeds 100-123: no trigger, 3.96 m on, 4.00 m off."""
-    false, on, off = 0, [], []
-    for seed in SEEDS:
-        err, f = run(seed, 80, None, kidnap_detection=True)
+def normal_walks(seeds: range, n: int = 80) -> tuple[int, int, float, float]:
+    """Triggers, judged scans, mean error (scans 10+) with detection and without."""
+    false = judged = 0
+    on, off = [], []
+    for seed in seeds:
+        err, f = run(seed, n, None, kidnap_detection=True)
+        assert f._kidnap is not None
         false += f.n_kidnaps
+        judged += f._kidnap.judged
         on.append(np.mean(err[10:]))
-        off.append(np.mean(run(seed, 80, None)[0][10:]))
-    assert false <= 1, false
-    assert np.mean(on) < 1.05 * np.mean(off)
+        off.append(np.mean(run(seed, n, None)[0][10:]))
+    return false, judged, float(np.mean(on)), float(np.mean(off))
+
+
+def test_normal_walks_never_trigger() -> None:
+    """Measured (``python tests/test_runtime_kidnap.py 0 100``): no trigger over the 100
+    normal 80-scan walks of seeds 0-99 (7100 judged scans; the candidates weighed in 296 of
+    them, a scratch count); mean error (scans 10-79) 3.76 m on, 3.78 m off. Seeds 100-123:
+    none. The first session's test fired once in these walks (seed 19, scan 20: its estimate
+    6.4 m off after three scans of drift, two APs' ranges a factor 6 from it; the best
+    candidate, 4 m from the truth, fit the scan 13.1 better): a tracking lapse, the
+    estimate 2.6 spreads of the scan's fix from that fix, within what one scan resolves;
+    the test now also needs more than ``KAPPA`` = 3 (a scratch measurement with the first
+    session's test: at the 90 jumps of seeds 0-99 it caught at their own scan, at least 3.3
+    but for one scan whose fix spread 23 m, now caught a scan later; over the suspicions
+    of the normal walks at most 3.9, 3.0 at their 90th percentile).
+    ``DEEPLOCNET_KIDNAP_WALKS`` (default 24) sets the number of walks."""
+    walks = int(os.environ.get("DEEPLOCNET_KIDNAP_WALKS", "24"))
+    false, judged, on, off = normal_walks(range(walks))
+    assert false == 0, false
+    assert judged >= 70 * walks
+    assert on < 1.02 * off, (on, off)
 
 
 def test_buffers_are_counted() -> None:
@@ -191,8 +269,9 @@ def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.Mon
     no trigger. The walks are short (12-24 scans) and the test arms after ``WARMUP`` = 10,
     so ``armed`` counts the scans it judged (``KidnapState.judged``; the first count,
     ``scans - WARMUP``, was one short per walk). Measured: 0 triggers over the 12 nc/hc/sc
-    cells x 50 trials, seed 1 (``DEEPLOCNET_KIDNAP_TRIALS=50``: 4626 judged scans; the
-    default here, 10 trials: 918)."""
+    cells x 50 trials, seed 1 (``DEEPLOCNET_KIDNAP_TRIALS=50``: 4626 judged scans; 200
+    trials: 18342; the default here, 10 trials: 918). These NLOS-heavy scans have the
+    candidates weighed often: in 1736 of the 4626 (a scratch count)."""
     from deeplocnet.experiments import localize
     from deeplocnet.runtime import Classifier, FastSLAM
 
@@ -246,8 +325,8 @@ def test_bridge_config_switch() -> None:
 def test_floor_map_and_fastslam(variant: str) -> None:
     """The same jump with a floor map (candidates from its free cells; a 25 m wall) and in
     FastSLAM (a re-drawn particle's AP map restarts from the prior). Measured, seeds 0-7:
-    caught in 8 of 8 both; mean error 10 scans after the jump 4.26 m (map; 4.16 m since
-    re-drawn particles jittered into a wall go back to their candidate), 4.02 m (FastSLAM)."""
+    caught in 8 of 8 both; mean error 10 scans after the jump 4.34 m (map), 3.89 m
+    (FastSLAM) (before ``KAPPA`` and ``SUSPECT_RISE`` 0.10: 4.16 m and 4.02 m)."""
     from deeplocnet.runtime import FastSLAM, FloorMap
 
     occupied = np.zeros((120, 120), dtype=bool)
@@ -268,7 +347,7 @@ def test_floor_map_and_fastslam(variant: str) -> None:
         caught += f.n_kidnaps >= 1
         at_10.append(float(np.linalg.norm(f.estimate()[0] - truth[-1])))
     assert caught >= 7, caught
-    assert np.mean(at_10) < 1.3 * {"floor_map": 4.26, "fastslam": 4.02}[variant], at_10
+    assert np.mean(at_10) < 1.3 * {"floor_map": 4.34, "fastslam": 3.89}[variant], at_10
 
 
 def test_redrawn_particles_never_land_in_a_wall() -> None:
@@ -291,3 +370,15 @@ def test_redrawn_particles_never_land_in_a_wall() -> None:
     xy = f.particles[:, :2]
     assert not fm.occupied_at(xy[:, 0].copy(), xy[:, 1].copy(), np.empty(len(xy), dtype=bool)).any()
     assert np.mean(np.isin(xy[:, 0], state.cand[0])) < 0.9   # most kept their jitter
+
+
+if __name__ == "__main__":      # the measurements in the docstrings: first and end seed
+    lo, hi = (int(a) for a in sys.argv[1:3])
+    m = measure(range(lo, hi))
+    print({k: v for k, v in m.items() if not isinstance(v, list)})
+    for k in ("to_back", "move other seed to_back", "reset1 other seed to_back", "reset5 to_back"):
+        print(k, "median", np.median(m[k]), "max", max(m[k]), "<= 10:", sum(x <= 10 for x in m[k]))
+    print(f"err 10 scans after {np.mean(m['err10']):.2f} (undisturbed {np.mean(m['und10']):.2f}); "
+          f"scans 10-14 {np.mean(m['win']):.2f} ({np.mean(m['und_win']):.2f})")
+    false, judged, on, off = normal_walks(range(lo, hi))
+    print(f"normal walks: triggers {false}, judged {judged}, error on {on:.3f} off {off:.3f}")
