@@ -20,7 +20,7 @@ degrees of freedom, its squared scale the slow mean, i.e. the misfit the filter 
 while tracking), and the device is kidnapped only if the best candidate explains the scan
 ``threshold`` (log-likelihood) better than the estimate does, and the estimate lies more
 than ``KAPPA`` spreads of the scan's fix from it (the fix: the candidates' mean weighted
-by their fits; its spread: their weighted rms distance from it, 5-10 m for one scan here).
+by their fits; its spread: their weighted rms distance from it, several metres here).
 Under NLOS no place fits much better than the estimate; after a jump one does. The
 second condition tells a jump from a tracking lapse: a lapse leaves the estimate a few
 metres off, within what one scan resolves (the next scans mend it), a kidnap puts it far
