@@ -174,12 +174,13 @@ def parts_table(f: Any, sc: Any, steps: int, start: int = 20) -> str:
         f.update(rssi)
         t2 = clock()
         inside = sum(spent.values())
-        for label, v in [("step", t2 - t0), ("predict", t1 - t0), ("update", t2 - t1),
-                         *spent.items(), ("predict, rest", t1 - t0 - inside)]:
-            rows.setdefault(label, []).append(v)
+        for label, ns in [("step", t2 - t0), ("predict", t1 - t0), ("update", t2 - t1),
+                          *spent.items(), ("predict, rest", t1 - t0 - inside)]:
+            rows.setdefault(label, []).append(ns)
     lines = [f"{'part':34s} {'median ms':>10s} {'mean ms':>9s} {'calls':>6s}"]
-    for label, v in rows.items():
-        lines.append(f"{label:34s} {np.median(v) / 1e6:10.3f} {np.mean(v) / 1e6:9.3f} {len(v):6d}")
+    for label, times in rows.items():       # ns per step
+        ms = np.median(times) / 1e6, np.mean(times) / 1e6
+        lines.append(f"{label:34s} {ms[0]:10.3f} {ms[1]:9.3f} {len(times):6d}")
     lines.append(f"({steps} steps after {start}; medians and means over the steps that call the part)")
     return "\n".join(lines)
 
