@@ -88,7 +88,11 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 #   The simulated RSSI at the true positions loses 2-17 dB per counted wall by building (Office
 #   3.3, TC1_METIS 1.7, homeK_vf 5.9, Luebbers 17): one value is a compromise, and Luebbers gains
 #   least (3.29-3.49 -> 3.17-3.46 m). Counts at 0.25 m or capped at 3 walls: the same within
-#   0.02 m. docs/results/realistic/wall_loss.md.
+#   0.02 m. docs/results/realistic/wall_loss.md. Counted within 45 m of each AP (3 x the 15 m
+#   sensing range, beyond which the sensing-range evidence has spoken; farther cells count 5):
+#   the raster's build on TC2_METIS's 371 m x 534 m plan 7.6 -> 0.33 s a filter; the Office's
+#   counts are unchanged, Luebbers' in 1 % of its cells (its far corners; the sweep counted
+#   everywhere).
 # * no tempering: the runtime's default (5 scans with a map) costs 0.1-0.4 m; with the sensing-
 #   range evidence below the first scan is the best one there is.
 # * the sensing-range evidence (the runtime's unheard_penalty / heard_penalty): an AP not heard
@@ -105,7 +109,7 @@ REALISTIC_FILTER: dict[str, Any] = {
     "pose": True, "heading_std": 0.025, "initial_heading_std": 0.05, "initial_drift_std": 0.005,
     "initial_scale_std": 0.05, "scale_std": 0.0,
     "likelihood": "db", "db_std": 3.5, "db_dof": None, "nlos_loss_db": 0.0, "nlos_db_std": 6.0,
-    "wall_loss_db": 3.0, "wall_count_resolution_m": 0.5, "wall_count_max": 5,
+    "wall_loss_db": 3.0, "wall_count_resolution_m": 0.5, "wall_count_max": 5, "wall_count_range_m": 45.0,
     "device_offset": "none", "temper_scans": 0, "temper_ess": 0.5,
     "unheard_penalty": 8.0, "unheard_margin_m": 0.3, "heard_penalty": 8.0,
     "filter_motion_std_m": 0.3,
@@ -163,6 +167,7 @@ class LocalizeConfig:
     wall_loss_db: float = 0.0                 # db: multi-wall term, dB per wall (0: off; needs floor_map)
     wall_count_resolution_m: float = 0.5      # ... its wall-count raster's cell
     wall_count_max: int = 5                   # ... the cap on a count
+    wall_count_range_m: float | None = None   # ... counted this far from each AP (None: everywhere)
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -211,7 +216,7 @@ class LocalizeConfig:
         if not (0 < lo <= hi and math.isfinite(hi)):
             raise ValueError(
                 f"measurement_std_range_m == {self.measurement_std_range_m!r}, need 0 < lo <= hi")
-        for name in ("filter_motion_std_m", "shadowing_sigma_db", "db_dof"):
+        for name in ("filter_motion_std_m", "shadowing_sigma_db", "db_dof", "wall_count_range_m"):
             f = getattr(self, name)
             if f is not None and not (math.isfinite(f) and f > 0):
                 raise ValueError(f"{name} == {f!r}, must be > 0 or None")
@@ -415,7 +420,7 @@ def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
                   nlos_db_std=cfg.nlos_db_std, device_offset=cfg.device_offset)
         if cfg.wall_loss_db > 0:                       # the multi-wall term: the map's walls counted
             kw.update(wall_loss_db=cfg.wall_loss_db, wall_count_resolution_m=cfg.wall_count_resolution_m,
-                      wall_count_max=cfg.wall_count_max)
+                      wall_count_max=cfg.wall_count_max, wall_count_range_m=cfg.wall_count_range_m)
     return kw
 
 

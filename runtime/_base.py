@@ -164,6 +164,8 @@ PARAMETERS_DOC = """
         particle, >= 0 (default 0: off; needs ``floor_map``; runtime/wallcount.py).
     wall_count_resolution_m : the wall-count raster's cell, > 0 (default 0.5 m).
     wall_count_max : the cap on a wall count, an int in [1, 255] (default 5).
+    wall_count_range_m : counts walked only this far from each AP, > 0; farther cells
+        count ``wall_count_max`` (default None: the whole map).
     pose : per-particle heading offset, drift rate and scale (default False).
     heading_std : the offset's random walk, rad per sqrt(unit) (default 0.005).
     initial_heading_std : prior std of the offset, rad (default 0.05).
@@ -224,6 +226,7 @@ class FilterBase:
         db_dof: float | None = None, nlos_loss_db: float = 6.0, nlos_db_std: float = 8.0,
         device_offset: str = "marginal", offset_std_db: float = 6.0, db_min_distance_m: float = 1.0,
         wall_loss_db: float = 0.0, wall_count_resolution_m: float = 0.5, wall_count_max: int = 5,
+        wall_count_range_m: float | None = None,
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
         drift_std: float = 0.0, initial_drift_std: float = 0.02, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
@@ -264,7 +267,7 @@ class FilterBase:
                                  nlos_db_std, device_offset, offset_std_db, db_min_distance_m,
                                  bool(range_gate))
         self.db = self._db_walls(self.db, floor_map, wall_loss_db, wall_count_resolution_m,
-                                 wall_count_max, n)
+                                 wall_count_max, wall_count_range_m, n)
         self.pose = _checks.boolean("pose", pose)
         pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
             ("heading_std", heading_std), ("initial_heading_std", initial_heading_std),
@@ -340,7 +343,8 @@ class FilterBase:
         return m
 
     def _db_walls(self, db: DbModel | None, floor_map: FloorMap | None, wall_loss_db: float,
-                  resolution_m: float, max_walls: int, n: int) -> DbModel | None:
+                  resolution_m: float, max_walls: int, range_m: float | None, n: int,
+                  ) -> DbModel | None:
         """The dB model with its multi-wall term (runtime/wallcount.py; validated even if off):
         ``wall_loss_db > 0`` needs ``likelihood="db"`` and a ``floor_map``; the counts are built
         from ``aps`` (FastSLAM: the prior map, not rebuilt as its APs move)."""
@@ -349,6 +353,7 @@ class FilterBase:
         cap = _checks.positive_int("wall_count_max", max_walls)
         if cap > wallcount.MAX_WALLS_LIMIT:
             raise ValueError(f"wall_count_max == {max_walls!r}, must be <= {wallcount.MAX_WALLS_LIMIT}")
+        reach = None if range_m is None else _checks.positive_float("wall_count_range_m", range_m)
         if loss == 0.0:
             return db
         if db is None:
@@ -356,7 +361,8 @@ class FilterBase:
                              "likelihood has no dB model)")
         if floor_map is None:
             raise ValueError(f"wall_loss_db == {wall_loss_db!r} needs a floor_map (the walls to count)")
-        walls = wallcount.WallCounts(floor_map, self.aps, resolution_m=res, max_walls=cap)
+        walls = wallcount.WallCounts(floor_map, self.aps, resolution_m=res, max_walls=cap,
+                                     max_distance_m=reach)
         walls.reserve(n)
         return replace(db, walls=walls, wall_loss_db=loss)
 

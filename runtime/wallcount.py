@@ -15,19 +15,25 @@ The raster: a grid of ``resolution_m`` cells over the floor map's own (local) fr
 with its cells; for each AP j and grid cell, the number of walls the straight segment from
 the cell's centre to the AP crosses, where a wall is a run of occupied floor-map cells met
 along the segment (entering one counts; an AP standing in an occupied cell does not count
-the wall it stands in). The segment is sampled from the AP outwards at points
-``a + min(i s, L) u`` (``i = 1, 2, ...``, ``u`` the unit direction, ``L`` the length,
-``s = substep_m``, default half a floor-map cell, so a wall one cell thick is not stepped
-over except at a corner); outside the floor map counts as open (radio passes where walking
+the wall it stands in). The segment is walked from the AP outwards at points
+``a + t u`` (``u`` the unit direction, ``t`` from 0 to the length ``L``, the last point the
+cell's centre), each step ``max(c - 1, s / r)`` floor-map cells long, ``c`` the floor map's
+clearance at the point (its Chebyshev distance in cells to the nearest wall: a step of
+``c - 1`` cells cannot reach an occupied cell, so open space is crossed in long steps) and
+``s = substep_m``, default half a cell, near walls (so a wall one cell thick is not stepped
+over except at a corner). Outside the floor map counts as open (radio passes where walking
 stops). Counts are capped at ``max_walls`` (default 5: past four or five walls the
 per-wall model overstates the loss, COST 231 flattens it, and such a reading is rare and
 in the NLOS branch anyway) and stored in one byte. Doors and openings that the floor map
 leaves passable count as no wall.
 
-Built once, vectorised over the cells (the cells sorted by distance from the AP, so
-sub-step ``i`` only visits the cells farther than ``(i - 1) s``: the work is the segments'
-total length over ``s``). ``max_distance_m`` (default None: everywhere) bounds it: cells
-farther from an AP than that get ``max_walls``. Memory: ``M x rows x cols`` bytes, e.g.
+Built once, vectorised over all (AP, cell) segments, each step visiting only the segments not
+yet at their end: the work is the number of steps, long in open space, half a cell near
+walls (one loaded core: the Office's 9 APs at 0.1 m, 21,600 segments, 0.06 s, the same counts
+as fixed half-cell steps on all ten simulated layouts with walls; TC2_METIS, 371 m x 534 m,
+4 APs, 3.2 million segments, 7.6 s, 0.33 s with ``max_distance_m=45``).
+``max_distance_m`` (default None: everywhere) bounds it: cells farther
+from an AP than that get ``max_walls`` without a walk. Memory: ``M x rows x cols`` bytes, e.g.
 20 APs over a 240 m x 180 m floor at 0.5 m: 20 x 360 x 480 = 3.46 MB (3,456,000 bytes);
 at 1 m, 0.86 MB. ``reserve(n)`` adds 29 n bytes of per-particle scratch (the cell index, two float64
 rows, a count row and a float32 row); ``nbytes`` counts both.
@@ -62,7 +68,8 @@ class WallCounts:
     aps : ``(M, 2)`` or ``(M, 3)`` AP positions (x, y used), world metres.
     resolution_m : the raster's cell size, > 0 (default 0.5 m).
     max_walls : the cap on a count, an int in [1, 255] (default 5).
-    substep_m : spacing of the points along a segment, > 0 (default: half the floor map's cell).
+    substep_m : the shortest step along a segment (near walls), > 0 (default: half the floor
+        map's cell).
     max_distance_m : cells farther than this from an AP get ``max_walls`` without a walk
         (default None: every cell is walked).
     """
@@ -96,17 +103,18 @@ class WallCounts:
         # the APs in the map's local frame (metres)
         dx, dy = pts[:, 0] - self._ox, pts[:, 1] - self._oy
         self.aps_local = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
-        # occupancy padded by one free cell: every point outside the raster is clipped onto it
-        occ = np.zeros((h + 2, w + 2), dtype=np.bool_)
-        occ[1:-1, 1:-1] = floor_map.occupied
-        self._occ = occ.ravel()
+        # clearance padded by one open cell (clearance 1: steps stay short there): every point
+        # outside the raster is clipped onto it
+        clear = np.ones((h + 2, w + 2), dtype=np.uint8)
+        clear[1:-1, 1:-1] = floor_map.clearance
+        self._clear = clear.ravel()
         self._w2 = w + 2
         self._hw = (h, w)
         counts = self._build().reshape(self.n_aps, self.rows, self.cols)
         counts.setflags(write=False)
         self._counts = counts
         self._flat = counts.reshape(self.n_aps, -1)
-        self._occ = np.empty(0, dtype=np.bool_)           # construction only: not kept
+        self._clear = np.empty(0, dtype=np.uint8)         # construction only: not kept
         self._capacity = 0
         self._cell = np.empty(0, dtype=np.intp)
         self._row8 = np.empty(0, dtype=np.uint8)
@@ -116,9 +124,9 @@ class WallCounts:
 
     # ------------------------------------------------------------------ construction
 
-    def _occupied(self, u: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.bool_],
-                  tmp: NDArray[np.float64], idx: NDArray[np.intp]) -> NDArray[np.bool_]:
-        """Occupancy at local points (metres): floor(u / res) + 1 clipped into the padded raster."""
+    def _clearance_at(self, u: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.uint8],
+                      tmp: NDArray[np.float64], idx: NDArray[np.intp]) -> NDArray[np.uint8]:
+        """Clearance at local points (metres): cell floor(u / res) + 1 clipped into the padded raster."""
         h, w = self._hw
         np.divide(u, self._fine, out=tmp)
         np.floor(tmp, out=tmp)
@@ -131,7 +139,7 @@ class WallCounts:
         np.clip(tmp, 0.0, float(h + 1), out=tmp)
         tmp *= float(self._w2)
         idx += tmp.astype(np.intp)
-        np.take(self._occ, idx, out=out)
+        np.take(self._clear, idx, out=out)
         return out
 
     def centres(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -165,30 +173,33 @@ class WallCounts:
 
     def _walk(self, au: NDArray[np.float64], av: NDArray[np.float64], dist: NDArray[np.float64],
               ux: NDArray[np.float64], uy: NDArray[np.float64]) -> NDArray[np.uint8]:
-        """Counts of segments sorted by ``dist`` (AP ``(au, av)``, unit direction ``(ux, uy)``):
-        sub-step i visits the suffix with dist > (i - 1) s, at ``a + min(i s, L) u``."""
-        n, s = dist.size, self.substep_m
+        """Counts of segments (AP ``(au, av)``, unit direction ``(ux, uy)``, length ``dist``):
+        every step evaluates the point at ``t`` of the segments not yet at their end, then
+        ``t = min(t + max(c - 1, s / r) r, L)`` (see the module docstring)."""
+        n = dist.size
         count = np.zeros(n, dtype=np.int32)
-        prev = np.empty(n, dtype=np.bool_)
-        occ = np.empty(n, dtype=np.bool_)
-        t, pu, pv, tmp = (np.empty(n) for _ in range(4))
+        t = np.zeros(n)
+        clear = np.empty(n, dtype=np.uint8)
+        tmp = np.empty(n)
         idx = np.empty(n, dtype=np.intp)
-        self._occupied(au, av, prev, tmp, idx)              # the wall an AP stands in is not crossed
-        n_steps = int(math.ceil(float(dist[-1]) / s)) if n else 0
-        for i in range(1, n_steps + 1):
-            lo = int(np.searchsorted(dist, (i - 1) * s, side="right"))
-            if lo >= n:
-                break
-            sl = slice(lo, n)
-            k = n - lo
-            np.minimum(dist[sl], i * s, out=t[:k])             # t = min(i s, L)
-            np.multiply(t[:k], ux[sl], out=pu[:k])
-            pu[:k] += au[sl]
-            np.multiply(t[:k], uy[sl], out=pv[:k])
-            pv[:k] += av[sl]
-            o = self._occupied(pu[:k], pv[:k], occ[:k], tmp[:k], idx[:k])
-            count[sl] += o & ~prev[sl]                          # entering a run of walls
-            prev[sl] = o
+        self._clearance_at(au, av, clear, tmp, idx)
+        prev = clear == 0                                  # the wall an AP stands in is not crossed
+        min_cells = self.substep_m / self._fine
+        live = np.arange(n)                                # segments not yet at their end
+        while live.size:
+            tl = t[live]
+            pu = au[live] + tl * ux[live]
+            pv = av[live] + tl * uy[live]
+            c = self._clearance_at(pu, pv, clear[:live.size], tmp[:live.size], idx[:live.size])
+            o = c == 0
+            count[live] += o & ~prev[live]                 # entering a run of walls
+            prev[live] = o
+            end = dist[live]
+            going = tl < end
+            step = np.maximum(c.astype(np.float64) - 1.0, min_cells)
+            step *= self._fine
+            t[live] = np.minimum(tl + step, end)
+            live = live[going]
         np.minimum(count, self.max_walls, out=count)
         return count.astype(np.uint8)
 

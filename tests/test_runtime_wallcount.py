@@ -33,29 +33,29 @@ def hand_map() -> FloorMap:
     return FloorMap(occ, resolution=RES, origin=(1.0, -2.0))
 
 
-def ref_count(occ: NDArray[np.bool_], a: tuple[float, float], c: tuple[float, float], s: float,
+def ref_count(clear: NDArray[np.uint8], a: tuple[float, float], c: tuple[float, float], s: float,
               cap: int) -> int:
-    """Walls entered along a -> c, local metres, one sub-step at a time (outside = open)."""
-    h, w = occ.shape
+    """Walls entered along a -> c (local metres), one point at a time: each step max(clearance
+    - 1, s / RES) cells, the last point c itself (outside the map: open, clearance 1)."""
+    h, w = clear.shape
 
-    def at(u: float, v: float) -> bool:
-        col = min(max(math.floor(u / RES) + 1.0, 0.0), w + 1.0)
-        row = min(max(math.floor(v / RES) + 1.0, 0.0), h + 1.0)
-        col_i, row_i = int(col) - 1, int(row) - 1
-        return 0 <= col_i < w and 0 <= row_i < h and bool(occ[row_i, col_i])
+    def at(u: float, v: float) -> int:
+        col = int(min(max(math.floor(u / RES) + 1.0, 0.0), w + 1.0)) - 1
+        row = int(min(max(math.floor(v / RES) + 1.0, 0.0), h + 1.0)) - 1
+        return int(clear[row, col]) if 0 <= col < w and 0 <= row < h else 1
 
     du, dv = c[0] - a[0], c[1] - a[1]
     dist = math.hypot(du, dv)
     ux, uy = (du / dist, dv / dist) if dist > 0 else (0.0, 0.0)
-    prev, n = at(a[0], a[1]), 0
-    for i in range(1, math.ceil(dist / s) + 1):
-        if not dist > (i - 1) * s:
-            break
-        t = min(dist, i * s)
-        o = at(t * ux + a[0], t * uy + a[1])
+    prev, n, t = at(a[0], a[1]) == 0, 0, 0.0
+    while True:
+        cl = at(a[0] + t * ux, a[1] + t * uy)
+        o = cl == 0
         n += o and not prev
         prev = o
-    return min(n, cap)
+        if not t < dist:
+            return min(n, cap)
+        t = min(t + max(cl - 1.0, s / RES) * RES, dist)
 
 
 @pytest.mark.parametrize("resolution, cap", [(0.5, 5), (0.3, 2)])
@@ -63,12 +63,12 @@ def test_raster_matches_per_segment_loop(resolution: float, cap: int) -> None:
     fm = hand_map()
     aps = np.array([[1.55, -1.45], [6.2, 1.0], [4.1, 0.5], [0.5, 3.0], [2.05, 2.55]])   # world
     wc = WallCounts(fm, aps, resolution_m=resolution, max_walls=cap)
-    occ = np.asarray(fm.occupied)
+    clear = np.asarray(fm.clearance)
     cu, cv = wc.centres()
     assert wc.counts.shape == (5, wc.rows, wc.cols) and wc.counts.dtype == np.uint8
     for j in range(len(aps)):
         a = (float(wc.aps_local[j, 0]), float(wc.aps_local[j, 1]))
-        ref = [ref_count(occ, a, (float(u), float(v)), wc.substep_m, cap)
+        ref = [ref_count(clear, a, (float(u), float(v)), wc.substep_m, cap)
                for u, v in zip(cu, cv, strict=True)]
         np.testing.assert_array_equal(wc.counts[j].ravel(), ref)
     assert wc.counts.max() == min(cap, 3) and wc.counts.min() == 0     # three walls at most here
@@ -91,6 +91,8 @@ def test_max_distance_caps_far_cells_and_rotation_is_followed() -> None:
     fm = hand_map()
     full = WallCounts(fm, [[1.5, -1.5]], resolution_m=0.5)
     near = WallCounts(fm, [[1.5, -1.5]], resolution_m=0.5, max_distance_m=2.0)
+    pf = make_pf(scene(), "nc", wall_loss_db=1.0, wall_count_resolution_m=0.5, wall_count_range_m=2.0)
+    assert pf.db is not None and pf.db.walls is not None and pf.db.walls.max_distance_m == 2.0
     cu, cv = full.centres()
     far = np.hypot(cu - 0.5, cv - 0.5) > 2.0
     np.testing.assert_array_equal(near.counts[0].ravel()[~far], full.counts[0].ravel()[~far])
@@ -131,8 +133,7 @@ def scene() -> dict[str, Any]:
 def ll_loop(particles: NDArray[Any], w_prev: NDArray[Any], sc: dict[str, Any], wc: WallCounts,
             mode: str, loss: float, l_nlos: float, std_nlos: float) -> NDArray[np.float64]:
     """The PF's weights after one scan, float64, one particle and one AP at a time."""
-    fm = hand_map()
-    occ = np.asarray(fm.occupied)
+    clear = np.asarray(hand_map().clearance)
     r = sc["rssi"]
     heard = [j for j in range(len(r)) if math.isfinite(r[j])]
     logw = np.log(w_prev)
@@ -143,7 +144,7 @@ def ll_loop(particles: NDArray[Any], w_prev: NDArray[Any], sc: dict[str, Any], w
         centre = ((col + 0.5) * wc.resolution_m, (row + 0.5) * wc.resolution_m)
         for j in heard:
             a = (sc["aps"][j, 0] - 1.0, sc["aps"][j, 1] + 2.0)
-            n_walls = ref_count(occ, a, centre, wc.substep_m, wc.max_walls)
+            n_walls = ref_count(clear, a, centre, wc.substep_m, wc.max_walls)
             de = math.dist(x, sc["aps"][j])
             mu = sc["ref"][j] - 10 * sc["expo"][j] * math.log10(max(de, 1.0)) - loss * n_walls
             e, var = r[j] - mu, sc["std"][j] ** 2
@@ -224,6 +225,7 @@ def test_nbytes_counts_the_rasters() -> None:
     ({"wall_count_max": 0}, "wall_count_max"),
     ({"wall_count_max": 256}, "wall_count_max"),
     ({"wall_count_max": 2.5}, "wall_count_max"),
+    ({"wall_count_range_m": 0.0}, "wall_count_range_m"),
 ])
 def test_bad_arguments_name_the_parameter(kw: dict[str, Any], name: str) -> None:
     with pytest.raises(ValueError, match=name):
