@@ -102,6 +102,7 @@ from deeplocnet.runtime.apmap import APMap
 ALGOS = ("pf", "fastslam")
 MIN_DB_STD = 4.0        # dB: the fit's robust std of a well-sampled AP is 3-5 dB
 DB_STD_SCALE = 6.0      # inflation for correlated errors within a scan (measured: see the docstring)
+UNKNOWN_DB_STD_SCALE = 4.0  # the same after an unknown start: the cloud spans far-apart places
 MAX_APS_PER_SCAN = 30   # the strongest mapped readings of a scan that an update uses
 DB_DOF = 4.0            # Student-t: NLOS readings 15 dB low must not kill a particle
 START_STD_M = 1.0       # m: the tapped first waypoint is a metre or so off
@@ -122,11 +123,13 @@ FP_SCANS = 10           # placeable scans weighed by it after an unknown start
 FP_LATER_POWER = 0.4    # the density's power after the first: consecutive scans' neighbours err alike
 
 
-def filter_options(amap: APMap) -> dict[str, Any]:
-    """The dB likelihood's per-AP arguments from a (usable-only) AP map."""
+def filter_options(amap: APMap, db_std_scale: float = DB_STD_SCALE) -> dict[str, Any]:
+    """The dB likelihood's per-AP arguments from a (usable-only) AP map; ``db_std_scale``
+    inflates the per-AP std (``DB_STD_SCALE``, or ``UNKNOWN_DB_STD_SCALE`` after an unknown
+    start)."""
     return {
         "likelihood": "db", "ref_dbm": amap.ref_dbm, "path_loss_exponent": amap.exponent,
-        "db_std": np.maximum(amap.residual_std_db, MIN_DB_STD) * DB_STD_SCALE, "db_dof": DB_DOF,
+        "db_std": np.maximum(amap.residual_std_db, MIN_DB_STD) * db_std_scale, "db_dof": DB_DOF,
         "db_min_distance_m": amap.min_distance_m,
     }
 
@@ -218,14 +221,16 @@ def mode_mean(xy: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.flo
 def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArray[np.float64],
                 start_xy: NDArray[np.float64] | None, n_particles: int,
                 rng: np.random.Generator) -> Any:
-    """A ParticleFilter or FastSLAM over ``amap`` (usable APs only), set up as the module says."""
+    """A ParticleFilter or FastSLAM over ``amap`` (usable APs only), set up as the module says
+    (``start_xy`` None: the unknown start, with ``UNKNOWN_DB_STD_SCALE``)."""
     from deeplocnet.runtime.fastslam import FastSLAM
     from deeplocnet.runtime.particle_filter import ParticleFilter
 
     if algo not in ALGOS:
         raise ValueError(f"algo == {algo!r}, must be one of {', '.join(ALGOS)}")
     kw: dict[str, Any] = {
-        **filter_options(amap), "n_particles": n_particles, "mode": "nc", "motion_std": MOTION_STD_M,
+        **filter_options(amap, DB_STD_SCALE if start_xy is not None else UNKNOWN_DB_STD_SCALE),
+        "n_particles": n_particles, "mode": "nc", "motion_std": MOTION_STD_M,
         "pose": True, "heading_std": HEADING_STD, "initial_heading_std": INITIAL_HEADING_STD,
         "initial_scale_std": INITIAL_SCALE_STD, "seed": rng,
         "initial_position": start_xy, "initial_std": START_STD_M if start_xy is not None else 0.0,

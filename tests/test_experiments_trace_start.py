@@ -80,3 +80,23 @@ def test_unknown_start_begins_over_the_floor_and_settles_on_the_first_scans_neig
     np.testing.assert_array_equal(smoothed.t, got.t)
     assert np.abs(smoothed.xy[0] - got.xy[0]).max() > 1e-6
     np.testing.assert_allclose(smoothed.xy[-1], got.xy[-1])   # at the end both are the final cloud
+
+
+def test_unknown_start_uses_its_own_db_std_inflation() -> None:
+    """The known start's filter inflates each AP's dB std by DB_STD_SCALE, the unknown start's
+    by UNKNOWN_DB_STD_SCALE (both from the same floored per-AP std)."""
+    from deeplocnet.runtime.apmap import APMap
+
+    amap = APMap(bssids=["aa:00:00:00:00:01", "aa:00:00:00:00:02"], positions=[[5.0, 5.0], [15.0, 5.0]],
+                 ref_dbm=[-40.0, -42.0], exponent=[2.5, 3.0], residual_std_db=[2.0, 5.0], count=[50, 60],
+                 quality=["ok", "ok"], freq_mhz=[2437.0, 5180.0])
+    floored = np.array([tf.MIN_DB_STD, 5.0])
+    np.testing.assert_allclose(tf.filter_options(amap)["db_std"], floored * tf.DB_STD_SCALE)
+    bounds = np.array([[0.0, 0.0], [20.0, 10.0]])
+    for start_xy, scale in ((np.array([10.0, 5.0]), tf.DB_STD_SCALE), (None, tf.UNKNOWN_DB_STD_SCALE)):
+        for algo in tf.ALGOS:
+            flt = tf.make_filter(amap, algo=algo, floor_map=None, bounds=bounds, start_xy=start_xy,
+                                 n_particles=50, rng=np.random.default_rng(0))
+            assert flt.db is not None
+            np.testing.assert_allclose(np.sqrt(flt.db.var), floored * scale, rtol=1e-6)
+    assert tf.UNKNOWN_DB_STD_SCALE != tf.DB_STD_SCALE
