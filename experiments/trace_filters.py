@@ -31,7 +31,9 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   modes kept, instead of a Gaussian around one fix. The next ``FP_SCANS`` - 1
   placeable scans weigh by their density too, after their dB update, at power
   ``FP_LATER_POWER`` (consecutive scans' neighbours err alike). Every event is
-  used. Without fingerprints (or a floor map) the cloud starts uniform alone.
+  used. Without fingerprints (or a floor map) the cloud starts uniform alone. Its dB std is
+  inflated ``UNKNOWN_DB_STD_SCALE`` (4x) rather than ``DB_STD_SCALE`` (6x): a cloud spread over
+  far-apart places needs the scans to count more than one that sits near its start.
 * ``smooth=True``: also the smoothed track (the particles the final cloud
   descends from, traced back through ``ancestry``): it sees the whole trace.
 
@@ -86,6 +88,25 @@ is 66-78 m off (mean over its waypoints) in 3 runs, FastSLAM 67-71 m in 3 (means
 filters make the far lock-on, so it is the walk's, not FastSLAM's map fitting, and which
 filter makes it in the table is the draw. (All five F2 folds
 with the 5 m guard: FastSLAM 4.53 m, and PF 4.64 instead of 4.46, the draw again.)
+
+Issue 14, the unknown start again (F1 folds 0-1, PF, 1000 x 10 particles, now three generator
+seeds per walk, ``default_rng(1000 s + 50 fold + k)``, mean waypoint error; scratch runs of
+:func:`filter_track`; 4.83 m before, medians 3.63). Adopted: ``UNKNOWN_DB_STD_SCALE`` 4: 4.73 m
+(median 3.40; lower on each seed; 3x 4.74, 4.5x 4.72; FastSLAM 4.89 -> 4.74); the known start
+keeps 6x (PF known there 2.41). All folds (trace_table): unknown PF 4.59 -> 4.50 (F1), 4.46 ->
+4.36 (F2), FastSLAM 4.53 -> 4.47, 6.57 -> 4.79 (mostly 5dda5a8b's draw); known rows unchanged.
+Not adopted: a mixture proposal (sensor resetting: at each placeable scan, after a resampling,
+2 % of the particles re-drawn from that scan's density on free cells with prior pose states)
+4.86 from the second placeable scan, 4.81 from the eleventh, 4.71 with the 4x std (vs 4.73);
+a lock test re-drawing 10 % when the density at the cloud (log sum w p(x)) stays over 3 nats
+below the density at its best neighbour for 3 scans: 5.04 (5 nats: never fires); the density
+made neutral (1 / free area) over 5 m from every survey fingerprint: 4.80; later power 0.25 /
+0.6 with 4x: 4.81 / 4.73; ``MODE_RADIUS_M`` 3: 4.85; tempering 0 or 10 scans: identical (it
+never binds); 20x particles (one seed): 4.70 vs 4.86 at twice the cost. Two fold-0 walks
+(5dda021f, 5dda0220) stay about 19 m off in every variant: they walk a room 10-12 m from any
+survey fingerprint, WKNN is 18-28 m off on every scan, a known start tracks them within 0.3-2.3
+m; they cost about 0.6 m of the mean. By waypoint: the first after the start (2-10 s) 7.0 m
+(WKNN 6.4), the next five about 5 (WKNN 7-10), later 3.4.
 """
 
 from __future__ import annotations
