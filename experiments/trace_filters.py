@@ -102,8 +102,9 @@ a lock test re-drawing 10 % when the density at the cloud (log sum w p(x)) stays
 below the density at its best neighbour for 3 scans: 5.04 (5 nats: never fires); the density
 made neutral (1 / free area) over 5 m from every survey fingerprint: 4.80; later power 0.25 /
 0.6 with 4x: 4.81 / 4.73; ``MODE_RADIUS_M`` 3: 4.85; tempering 0 or 10 scans: identical (it
-never binds); 20x particles (one seed): 4.70 vs 4.86 at twice the cost. Two fold-0 walks
-(5dda021f, 5dda0220) stay about 19 m off in every variant: they walk a room 10-12 m from any
+never binds); 20x particles (one seed): 4.70 vs 4.86 at twice the cost. With 4x, flat (against
+4.73): 20 neighbours 4.84, outlier share 0.03 4.75, 20 fingerprint scans 4.70, 4 m kernel 4.71.
+Two fold-0 walks (5dda021f, 5dda0220) stay about 19 m off in every variant: they walk a room 10-12 m from any
 survey fingerprint, WKNN is 18-28 m off on every scan, a known start tracks them within 0.3-2.3
 m; they cost about 0.6 m of the mean. By waypoint: the first after the start (2-10 s) 7.0 m
 (WKNN 6.4), the next five about 5 (WKNN 7-10), later 3.4.
