@@ -76,23 +76,20 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 #   measured neutral (+-0.05 m) here, where a scan every 10 m pins the heading poorly.
 # * likelihood "db": the simulator's own path loss (P_tx and FSPL at each AP's frequency, n = 2,
 #   from the ranging model), LOS std 3.5 dB (the simulator's LOS residual: 2.6-3.6 dB by layout),
-#   NLOS -6 dB / 8 dB without the wall term below (the runtime's; 10 / 10 no better), no device
-#   offset (the simulator has none; "marginal" costs 0.1-0.8 m in HC). The range likelihood: SC 2-4x worse.
-# * the dB model's multi-wall term (runtime/wallcount.py): 3 dB per wall the floor map puts between
-#   the AP and the particle (0.5 m count raster, at most 5 walls), and with it NLOS 0 dB / 6 dB:
-#   the count carries the walls' loss, the NLOS branch only widens the pairs the classifier doubts.
-#   Over the four tuning layouts' PF/FS HC/SC cells (20 walks) the mean RMSE falls 2.62 -> 2.42 m
-#   (SC 2.45 -> 2.21, HC 2.78 -> 2.63; every layout and cell better or level); 2-3.5 dB with NLOS
-#   0-1.5 / 6 dB are within 0.03 m of it; 4-5 dB worse (Office SC +0.1-0.3 m), and 3 dB under
-#   the old NLOS -6 / 8 dB no gain in the Office (SC 1.86 / 1.90 against 1.85 / 1.86 without).
-#   The simulated RSSI at the true positions loses 2-17 dB per counted wall by building (Office
-#   3.3, TC1_METIS 1.7, homeK_vf 5.9, Luebbers 17): one value is a compromise, and Luebbers gains
-#   least (3.29-3.49 -> 3.17-3.46 m). Counts at 0.25 m or capped at 3 walls: the same within
-#   0.02 m. docs/results/realistic/wall_loss.md. Counted within 45 m of each AP (3 x the 15 m
-#   sensing range, beyond which the sensing-range evidence has spoken; farther cells count 5):
-#   the raster's build on TC2_METIS's 371 m x 534 m plan 7.6 -> 0.33 s a filter; the Office's
-#   counts are unchanged, Luebbers' in 1 % of its cells (its far corners; the sweep counted
-#   everywhere).
+#   NLOS -6 dB / 8 dB (the runtime's; 10 / 10 no better), no device offset (the simulator has
+#   none; "marginal" costs 0.1-0.8 m in HC). The range likelihood: SC 2-4x worse.
+# * no multi-wall term (runtime/wallcount.py; opt in with WALL_TERM below): it pays on the tuning
+#   layouts and not in the buildings it was not chosen on. 3 dB per wall the floor map puts between
+#   AP and particle (0.5 m raster, at most 5 walls, counted within 45 m = 3x the sensing range) with
+#   NLOS 0 dB / 6 dB was the best of 13 settings on the four tuning layouts (20 walks, PF/FS HC/SC
+#   mean 2.62 -> 2.42 m, every layout and cell better or level; Office 50 walks 1.99 / 1.94 /
+#   2.08 / 2.01 -> 1.95 / 1.66 / 2.04 / 1.76 m), but in the held-out table's six untouched layouts
+#   it is level on average (2.18 / 1.97 / 2.22 / 2.00 -> 2.21 / 1.98 / 2.24 / 2.04 m) and worse
+#   beyond the noise in two (edge SC +0.26 / +0.42 m, to 3.11 / 3.27; defsthdiff +0.17-0.21 m):
+#   their simulated walls lose 8-29 dB each (edge 29, defdiff 10-20, 11Dbibli 8.5; the tuning
+#   layouts 1.7-17), so one small per-wall loss with a narrow NLOS branch under-explains them.
+#   A per-building (surveyed) or online wall loss is the open direction.
+#   docs/results/realistic/wall_loss.md, docs/results/heldout_presets/wall_term/.
 # * no tempering: the runtime's default (5 scans with a map) costs 0.1-0.4 m; with the sensing-
 #   range evidence below the first scan is the best one there is.
 # * the sensing-range evidence (the runtime's unheard_penalty / heard_penalty): an AP not heard
@@ -108,8 +105,8 @@ REALISTIC_FILTER: dict[str, Any] = {
     "floor_map": True, "map_resolution_m": 0.1, "wall_penalty": 0.5,
     "pose": True, "heading_std": 0.025, "initial_heading_std": 0.05, "initial_drift_std": 0.005,
     "initial_scale_std": 0.05, "scale_std": 0.0,
-    "likelihood": "db", "db_std": 3.5, "db_dof": None, "nlos_loss_db": 0.0, "nlos_db_std": 6.0,
-    "wall_loss_db": 3.0, "wall_count_resolution_m": 0.5, "wall_count_max": 5, "wall_count_range_m": 45.0,
+    "likelihood": "db", "db_std": 3.5, "db_dof": None, "nlos_loss_db": 6.0, "nlos_db_std": 8.0,
+    "wall_loss_db": 0.0, "wall_count_resolution_m": 0.5, "wall_count_max": 5, "wall_count_range_m": 45.0,
     "device_offset": "none", "temper_scans": 0, "temper_ess": 0.5,
     "unheard_penalty": 8.0, "unheard_margin_m": 0.3, "heard_penalty": 8.0,
     "filter_motion_std_m": 0.3,
@@ -393,6 +390,11 @@ class TrialResult:
     ap_estimates: NDArray[np.float64] | None = None
     ap_prior: NDArray[np.float64] | None = None
     spread_m: NDArray[np.float64] | None = None   # (T,) sqrt(trace) of the filter's covariance
+
+
+# The multi-wall term of the realistic filter, measured and not adopted (see REALISTIC_FILTER's
+# comment): LocalizeConfig.from_preset("realistic", **WALL_TERM)
+WALL_TERM: dict[str, Any] = {"wall_loss_db": 3.0, "nlos_loss_db": 0.0, "nlos_db_std": 6.0}
 
 
 def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:

@@ -246,10 +246,12 @@ def test_wall_term_needs_a_map_and_the_db_likelihood() -> None:
         WallCounts(np.zeros((3, 3), dtype=bool), sc["aps"])   # type: ignore[arg-type]
 
 
-def test_realistic_preset_passes_the_wall_term(shared_data: Any) -> None:
-    from deeplocnet.experiments.localize import LocalizeConfig, filter_extras, make_world
+def test_realistic_preset_passes_the_wall_term_when_asked(shared_data: Any) -> None:
+    from deeplocnet.experiments.localize import WALL_TERM, LocalizeConfig, filter_extras, make_world
 
-    cfg = LocalizeConfig.from_preset("realistic", algo="pf", mode="hc", dim=2, n_particles=200)
+    assert LocalizeConfig.from_preset("realistic").wall_loss_db == 0.0      # measured, not adopted
+    cfg = LocalizeConfig.from_preset("realistic", algo="pf", mode="hc", dim=2, n_particles=200,
+                                     **WALL_TERM)
     lay = shared_data / "layouts"
     world = make_world(lay / "TA-Office.lay", lay / "TA-Office.ini", cfg)
     kw = filter_extras(world, cfg)
@@ -258,6 +260,6 @@ def test_realistic_preset_passes_the_wall_term(shared_data: Any) -> None:
     assert pf.db is not None and pf.db.walls is not None and pf.db.walls.n_aps == world.ap_true.shape[0]
     assert "wall_loss_db" not in filter_extras(world, cfg.with_(wall_loss_db=0.0))
     with pytest.raises(ValueError, match="wall_loss_db"):
-        LocalizeConfig.from_preset("realistic", floor_map=False)
+        LocalizeConfig.from_preset("realistic", floor_map=False, **WALL_TERM)
     with pytest.raises(ValueError, match="wall_count_max"):
         LocalizeConfig.from_preset("realistic", wall_count_max=0)

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from deeplocnet.experiments.localize import LocalizeConfig, make_world, run_trial
+from deeplocnet.experiments.localize import WALL_TERM, LocalizeConfig, make_world, run_trial
 from deeplocnet.experiments.localize_models import resolve_classifier
 
 L = "../shared/data/layouts/"
@@ -23,6 +23,7 @@ ROWS = [
     ("without the sensing-range evidence", {"unheard_penalty": 0.0, "heard_penalty": 0.0}),
     ("hard walls (`wall_penalty = inf`)", {"wall_penalty": math.inf}),
     ("the runtime's default tempering (5 scans)", {"temper_scans": None}),
+    ("with the multi-wall term (3 dB per wall, NLOS 0 / 6 dB; not adopted)", WALL_TERM),
 ]
 clf, _ = resolve_classifier("default", needed=True)
 print("| filter | PF-HC | PF-SC |\n|---|---:|---:|")

@@ -1,4 +1,4 @@
-"""The realistic preset's multi-wall term: what a counted wall costs, and the sweep that chose 3 dB.
+"""The realistic preset's multi-wall term: what a counted wall costs, and the sweep over its settings.
 
     python docs/results/realistic/wall_loss.py > docs/results/realistic/wall_loss.md
 
@@ -23,7 +23,7 @@ from deeplocnet.runtime.wallcount import WallCounts
 L = "../shared/data/layouts/"
 TUNING = ("TA-Office", "Luebbers", "homeK_vf", "TC1_METIS")
 CELLS = (("pf", "hc"), ("pf", "sc"), ("fastslam", "hc"), ("fastslam", "sc"))
-OFF = {"wall_loss_db": 0.0, "nlos_loss_db": 6.0, "nlos_db_std": 8.0}     # the preset before the term
+OFF = {"wall_loss_db": 0.0, "nlos_loss_db": 6.0, "nlos_db_std": 8.0}     # the preset (no term)
 SETTINGS = [
     OFF,
     {"wall_loss_db": 3.0, "nlos_loss_db": 6.0, "nlos_db_std": 8.0},
@@ -36,7 +36,7 @@ SETTINGS = [
     {"wall_loss_db": 2.5, "nlos_loss_db": 1.5, "nlos_db_std": 6.0},
     {"wall_loss_db": 3.0, "nlos_loss_db": 1.5, "nlos_db_std": 6.0},
     {"wall_loss_db": 3.5, "nlos_loss_db": 1.5, "nlos_db_std": 6.0},
-    {"wall_loss_db": 3.0, "nlos_loss_db": 0.0, "nlos_db_std": 6.0},     # the frozen set
+    {"wall_loss_db": 3.0, "nlos_loss_db": 0.0, "nlos_db_std": 6.0},     # the best: WALL_TERM, not adopted
     {"wall_loss_db": 3.0, "nlos_loss_db": 1.5, "nlos_db_std": 6.0, "wall_count_resolution_m": 0.25},
     {"wall_loss_db": 3.0, "nlos_loss_db": 1.5, "nlos_db_std": 6.0, "wall_count_max": 3},
 ]
