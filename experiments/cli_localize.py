@@ -1,8 +1,8 @@
 """``deeplocnet localize``: simulated localisation trials for one (algo, mode, dim).
 
     deeplocnet localize --layout TA-Office.lay --ini TA-Office.ini --algo pf --mode sc \\
-        --dim 2 --trials 10 --seed 1 [--preset paper|realistic|realistic-nomap] [--particles N] \\
-        [--json] [--plot out.png]
+        --dim 2 --trials 10 --seed 1 [--preset paper|realistic|realistic-nomap|realistic-walls] \\
+        [--particles N] [--json] [--plot out.png]
 
 ``--json`` prints one object: ``rmse_m`` {mean, median, std, per_trial},
 ``crlb_m`` (mean over waypoints and trials), ``rmse_over_crlb``, ``config``
@@ -30,13 +30,15 @@ def add_common(parser: argparse.ArgumentParser) -> None:
                         help="paper: Table III, known start (default); realistic: unknown start, "
                              "drifting odometry, a scan every 5 steps, and a filter with the layout's "
                              "walls, the pose state and the dB likelihood; realistic-nomap: the same "
-                             "walks with the former realistic filter (no map, no pose, range likelihood)")
+                             "walks with the former realistic filter (no map, no pose, range likelihood); "
+                             "realistic-walls: realistic plus the multi-wall dB term (3 dB per wall; "
+                             "measured, not adopted: docs/RESULTS.md)")
     parser.add_argument("--particles", type=int, default=None, help="particles (default 3000)")
     parser.add_argument("--model", default=None,
                         help="classifier: model.npz / lut.npz path, 'default' (the shipped model, "
                              "the default) or 'ratio-rule' (an analytic stand-in)")
     parser.add_argument("--scan-every", type=int, default=None,
-                        help="a scan at every k-th waypoint (paper 1, realistic and realistic-nomap 5)")
+                        help="a scan at every k-th waypoint (paper 1, the realistic presets 5)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the trials (default 1)")
     parser.add_argument("--odometry-noise", action="store_true",
                         help="paper preset: also add the motion noise to the step fed "

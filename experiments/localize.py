@@ -57,7 +57,7 @@ from deeplocnet.sites.floorplans import floor_map_from_layout
 
 __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", "PRESETS"]
 
-PRESETS = ("paper", "realistic", "realistic-nomap")
+PRESETS = ("paper", "realistic", "realistic-nomap", "realistic-walls")
 LIKELIHOODS = ("range", "db")
 PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 
@@ -223,7 +223,7 @@ class LocalizeConfig:
         """The fields a preset sets (the rest keep their defaults)."""
         if name == "paper":
             return {"preset": "paper"}
-        if name in ("realistic", "realistic-nomap"):
+        if name in ("realistic", "realistic-nomap", "realistic-walls"):
             # the world (the same walks, RSSI and odometry under both names)
             world = {
                 "preset": name, "known_start": False, "scan_every": 5, "odometry_noise": True,
@@ -233,7 +233,10 @@ class LocalizeConfig:
                 "ap_noise_ball_m": 0.8,
             }
             # realistic-nomap: the former realistic preset's filter, kept for the comparison
-            return world if name == "realistic-nomap" else {**world, **REALISTIC_FILTER}
+            # realistic-walls: the realistic filter with the multi-wall term (measured, not adopted)
+            if name == "realistic-nomap":
+                return world
+            return {**world, **REALISTIC_FILTER, **(WALL_TERM if name == "realistic-walls" else {})}
         raise ValueError(f"preset == {name!r}, must be one of {PRESETS}")
 
     @classmethod
@@ -393,7 +396,7 @@ class TrialResult:
 
 
 # The multi-wall term of the realistic filter, measured and not adopted (see REALISTIC_FILTER's
-# comment): LocalizeConfig.from_preset("realistic", **WALL_TERM)
+# comment): the preset "realistic-walls" (= LocalizeConfig.from_preset("realistic", **WALL_TERM))
 WALL_TERM: dict[str, Any] = {"wall_loss_db": 3.0, "nlos_loss_db": 0.0, "nlos_db_std": 6.0}
 
 

@@ -250,6 +250,8 @@ def test_realistic_preset_passes_the_wall_term_when_asked(shared_data: Any) -> N
     from deeplocnet.experiments.localize import WALL_TERM, LocalizeConfig, filter_extras, make_world
 
     assert LocalizeConfig.from_preset("realistic").wall_loss_db == 0.0      # measured, not adopted
+    walls = LocalizeConfig.from_preset("realistic-walls")                  # the opt-in preset
+    assert walls == LocalizeConfig.from_preset("realistic", **WALL_TERM).with_(preset="realistic-walls")
     cfg = LocalizeConfig.from_preset("realistic", algo="pf", mode="hc", dim=2, n_particles=200,
                                      **WALL_TERM)
     lay = shared_data / "layouts"

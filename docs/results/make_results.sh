@@ -20,6 +20,9 @@ deeplocnet experiments "${OFFICE[@]}" --preset realistic --dim 2 --trials 50 --s
 # the same walks under the former realistic filter (no map, no pose, range likelihood)
 deeplocnet experiments "${OFFICE[@]}" --preset realistic-nomap --dim 2 --trials 50 --seed 1 --model "$M" \
     --out "$OUT/realistic_nomap"
+# the same walks with the multi-wall dB term (3 dB per wall; measured, not adopted)
+deeplocnet experiments "${OFFICE[@]}" --preset realistic-walls --dim 2 --trials 50 --seed 1 --model "$M" \
+    --no-plots --out "$OUT/realistic/wall_term"
 # the realistic filter's parts removed one at a time (PF-HC / PF-SC, the same walks; shipped model)
 python docs/results/realistic_ablation.py > "$OUT/realistic/ablation.md"
 # why FastSLAM trails the PF there and Luebbers trails the Office (the prior map; the unknown start)
