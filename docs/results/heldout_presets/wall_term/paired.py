@@ -5,8 +5,9 @@ filter without it (docs/results/heldout_presets/heldout.json) against with it (w
 
 wall_term/heldout.json is ``python -m deeplocnet.experiments.heldout --fold-dir
 distance=/tmp/dlnetI/folds_tiny --layouts ../shared/data/layouts --folds 4 --trials 30 --preset
-realistic-nomap,realistic --jobs 1`` run at commit 6292527, when REALISTIC_FILTER held the term
-(``experiments.localize.WALL_TERM``: 3 dB per wall, NLOS 0 / 6 dB, counts within 45 m).
+realistic-walls --jobs 1 --out docs/results/heldout_presets/wall_term`` (the realistic set plus
+``experiments.localize.WALL_TERM``: 3 dB per wall, NLOS 0 / 6 dB, counts within 45 m; every
+per-walk figure equal to the run at 6292527, when REALISTIC_FILTER held the term).
 """
 
 import json
@@ -19,7 +20,7 @@ before = json.loads((HERE.parent / "heldout.json").read_text())["table"]
 after = json.loads((HERE / "heldout.json").read_text())["table"]
 UNTOUCHED = ("11Dbibli", "edge", "defdiff", "defsthdiff", "testair0", "defstr")
 CELLS = ("2D PF-HC", "2D PF-SC", "2D FS-HC", "2D FS-SC")
-KEY = "distance realistic"
+KEY, KEY_WALLS = "distance realistic", "distance"   # the walls run has one preset: no suffix
 rng = np.random.default_rng(0)
 print("| layout | cell | without the term | with it | with - without (95 % bootstrap CI) |")
 print("|---|---|---:|---:|---|")
@@ -30,7 +31,7 @@ for lay in before:
     rows = []
     for cell in CELLS:
         a = np.array(before[lay][KEY][cell]["rmse_m"]["per_trial"])
-        b = np.array(after[lay][KEY][cell]["rmse_m"]["per_trial"])
+        b = np.array(after[lay][KEY_WALLS][cell]["rmse_m"]["per_trial"])
         d = b - a
         boot = [rng.choice(d, d.size).mean() for _ in range(2000)]
         rows.append([a.mean(), b.mean()])
