@@ -108,6 +108,17 @@ Two fold-0 walks (5dda021f, 5dda0220) stay about 19 m off in every variant: they
 survey fingerprint, WKNN is 18-28 m off on every scan, a known start tracks them within 0.3-2.3
 m; they cost about 0.6 m of the mean. By waypoint: the first after the start (2-10 s) 7.0 m
 (WKNN 6.4), the next five about 5 (WKNN 7-10), later 3.4.
+
+Issue 14, the dB model's multi-wall term (runtime/wallcount.py, the filters' ``wall_loss_db``;
+here a wall is a shop's closed polygon crossed), measured and not adopted (F1 folds 0-1, PF,
+seeds 0-2 as above, today's calibration unchanged; a scratch driver passing the options to the
+ParticleFilter, the counts built once per fold). Unknown start 4.73 m without; 1.5 dB per wall
+(2 m cells, ``wall_count_range_m`` 45) 4.73, 3 dB 5.09, 3 dB without the range 4.81. Known
+start 2.41 without; 1.5 / 3 dB (45 m) 2.48 / 2.54. Cost: 1289-1307 usable APs, 89 x 120 cells
+at 2 m: 14 MB of counts, built in 13-14 s per fold with the 45 m range (mean count 4.5: most
+pairs are past it and capped at 5), 290-300 s without (mean 3.1); the process peaks at about
+1.2 GB during the build (150 MB without the term). Not tried: a calibration fitting ref and
+exponent with the count term (today's fit absorbs the average loss).
 """
 
 from __future__ import annotations
