@@ -33,7 +33,9 @@ walls (one loaded core: the Office's 9 APs at 0.1 m, 21,600 segments, 0.06 s, th
 as fixed half-cell steps on all ten simulated layouts with walls; TC2_METIS, 371 m x 534 m,
 4 APs, 3.2 million segments, 7.6 s, 0.33 s with ``max_distance_m=45``).
 ``max_distance_m`` (default None: everywhere) bounds it: cells farther
-from an AP than that get ``max_walls`` without a walk. Memory: ``M x rows x cols`` bytes, e.g.
+from an AP than that get ``max_walls`` without a walk; the APs are walked in chunks of about
+``BUILD_BLOCK_CELLS`` (AP, cell) pairs, so the build's temporaries (about 170 bytes per pair
+of a chunk, 44 MB) do not grow with the number of APs. Memory: ``M x rows x cols`` bytes, e.g.
 20 APs over a 240 m x 180 m floor at 0.5 m: 20 x 360 x 480 = 3.46 MB (3,456,000 bytes);
 at 1 m, 0.86 MB. ``reserve(n)`` adds 29 n bytes of per-particle scratch (the cell index, two float64
 rows, a count row and a float32 row); ``nbytes`` counts both.
@@ -151,24 +153,30 @@ class WallCounts:
         return uu.ravel(), vv.ravel()
 
     def _build(self) -> NDArray[np.uint8]:
-        """Every AP's counts over the grid, ``(M * rows * cols,)`` AP-major, capped: all (AP, cell)
-        pairs walked together, sorted by length (see the module docstring)."""
+        """Every AP's counts over the grid, ``(M * rows * cols,)`` AP-major, capped: the (AP, cell)
+        pairs of a chunk of APs walked together, sorted by length (see the module docstring).
+        A chunk holds about ``BUILD_BLOCK_CELLS`` pairs (at least one AP), which bounds the
+        temporaries whatever the number of APs (a phone floor has a thousand)."""
         cu, cv = self.centres()
         n_cells = cu.size
-        au = np.repeat(self.aps_local[:, 0], n_cells)
-        av = np.repeat(self.aps_local[:, 1], n_cells)
-        du, dv = np.tile(cu, self.n_aps) - au, np.tile(cv, self.n_aps) - av
-        dist = np.hypot(du, dv)
-        order = np.argsort(dist, kind="stable")
-        dist, au, av = dist[order], au[order], av[order]
-        safe = np.where(dist > 0.0, dist, 1.0)
-        ux, uy = du[order] / safe, dv[order] / safe
-        result = np.full(dist.size, self.max_walls, dtype=np.uint8)
-        walked = dist.size if self.max_distance_m is None else int(
-            np.searchsorted(dist, self.max_distance_m, side="right"))
-        for b0 in range(0, walked, BUILD_BLOCK_CELLS):
-            part = slice(b0, min(walked, b0 + BUILD_BLOCK_CELLS))
-            result[order[part]] = self._walk(au[part], av[part], dist[part], ux[part], uy[part])
+        result = np.full(self.n_aps * n_cells, self.max_walls, dtype=np.uint8)
+        per_chunk = max(1, BUILD_BLOCK_CELLS // max(n_cells, 1))
+        for j0 in range(0, self.n_aps, per_chunk):
+            aps = self.aps_local[j0 : j0 + per_chunk]
+            au = np.repeat(aps[:, 0], n_cells)
+            av = np.repeat(aps[:, 1], n_cells)
+            du, dv = np.tile(cu, aps.shape[0]) - au, np.tile(cv, aps.shape[0]) - av
+            dist = np.hypot(du, dv)
+            order = np.argsort(dist, kind="stable")
+            dist, au, av = dist[order], au[order], av[order]
+            safe = np.where(dist > 0.0, dist, 1.0)
+            ux, uy = du[order] / safe, dv[order] / safe
+            walked = dist.size if self.max_distance_m is None else int(
+                np.searchsorted(dist, self.max_distance_m, side="right"))
+            out = result[j0 * n_cells : (j0 + aps.shape[0]) * n_cells]
+            for b0 in range(0, walked, BUILD_BLOCK_CELLS):
+                part = slice(b0, min(walked, b0 + BUILD_BLOCK_CELLS))
+                out[order[part]] = self._walk(au[part], av[part], dist[part], ux[part], uy[part])
         return result
 
     def _walk(self, au: NDArray[np.float64], av: NDArray[np.float64], dist: NDArray[np.float64],

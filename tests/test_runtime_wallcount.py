@@ -265,3 +265,28 @@ def test_realistic_preset_passes_the_wall_term_when_asked(shared_data: Any) -> N
         LocalizeConfig.from_preset("realistic", floor_map=False, **WALL_TERM)
     with pytest.raises(ValueError, match="wall_count_max"):
         LocalizeConfig.from_preset("realistic", wall_count_max=0)
+
+
+def test_build_temporaries_do_not_grow_with_the_number_of_aps() -> None:
+    """A phone floor has a thousand APs: the build walks them in chunks of about
+    BUILD_BLOCK_CELLS pairs, so its peak is the raster plus a fixed working set. All pairs at
+    once (the first build): 2,000 APs x 4,489 cells here peaked at 649 MiB; chunked, the peak
+    is the 9 MB raster plus 44 MB (168 bytes per pair of one chunk; both measured 2026-12-16),
+    and the counts are the same as a one-AP build's."""
+    import tracemalloc
+
+    from deeplocnet.runtime import wallcount
+
+    occ = np.zeros((200, 200), dtype=bool)
+    occ[100, :150] = True                         # one long wall
+    fm = FloorMap(occ, resolution=0.1, origin=(0.0, 0.0))
+    aps = np.random.default_rng(3).uniform(0.0, 20.0, size=(2000, 2))
+    tracemalloc.start()
+    wc = WallCounts(fm, aps, resolution_m=0.3)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    n_cells = wc.rows * wc.cols
+    assert 2000 * n_cells > 8 * wallcount.BUILD_BLOCK_CELLS       # the case needs several chunks
+    assert peak < wc.counts.nbytes + 220 * wallcount.BUILD_BLOCK_CELLS, peak     # ~1.3x measured
+    one = np.stack([WallCounts(fm, aps[j : j + 1], resolution_m=0.3).counts[0] for j in (0, 777, 1999)])
+    assert np.array_equal(one, wc.counts[[0, 777, 1999]])
