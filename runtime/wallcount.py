@@ -57,7 +57,7 @@ __all__ = ["WallCounts", "DEFAULT_MAX_WALLS", "DEFAULT_RESOLUTION_M"]
 DEFAULT_RESOLUTION_M = 0.5      # the raster's cell: a particle cloud is wider, a wall count changes slowly
 DEFAULT_MAX_WALLS = 5           # the cap on the count (see the module docstring)
 MAX_WALLS_LIMIT = 255           # a byte
-# cells per pass of the construction: bounds its temporaries (~10 float64 arrays of this size)
+# (AP, cell) pairs per pass of the construction: bounds its temporaries (~20 float64 arrays of this size)
 BUILD_BLOCK_CELLS = 1 << 18
 
 
