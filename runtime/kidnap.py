@@ -57,6 +57,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.runtime.weights import normalise
+
 FAST, SLOW = 0.5, 0.05
 WARMUP, HOLD = 10, 3
 # the rise of the fast mean over the slow one that has the candidates weighed
@@ -151,16 +153,14 @@ class KidnapState:
     def offset(self) -> float:
         """The estimate's distance from the scan's fix (the candidates' mean weighted by
         ``exp(loglik)``) in units of the fix's spread (their weighted rms distance from it)."""
-        w, d2, t = self._t, self._d2, self._d2
-        np.subtract(self.loglik, self.loglik.max(), out=w)
-        np.exp(w, out=w)
-        w /= w.sum()
+        w, d = self._t, self._d2
+        normalise(self.loglik, w)                      # loglik shifted to max 0: gain() is done
         spread2 = off2 = 0.0
         for a in range(self.cand.shape[0]):
             mu = float(np.dot(self.cand[a], w))
-            np.subtract(self.cand[a], mu, out=d2)
-            np.square(d2, out=t)
-            spread2 += float(np.dot(t, w))
+            np.subtract(self.cand[a], mu, out=d)
+            np.square(d, out=d)
+            spread2 += float(np.dot(d, w))
             off2 += (float(self.at[a]) - mu) ** 2
         return math.sqrt(off2 / max(spread2, 1e-12))
 

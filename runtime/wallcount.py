@@ -98,8 +98,6 @@ class WallCounts:
         self.cols = max(1, int(math.ceil(w * res / self.resolution_m - 1e-9)))
         self.rows = max(1, int(math.ceil(h * res / self.resolution_m - 1e-9)))
         c, s = math.cos(floor_map.rotation), math.sin(floor_map.rotation)
-        if floor_map.rotation == 0.0:
-            c, s = 1.0, 0.0
         self._c, self._s = c, s
         self._ox, self._oy = float(floor_map.origin[0]), float(floor_map.origin[1])
         # the APs in the map's local frame (metres)
@@ -123,6 +121,8 @@ class WallCounts:
         self._rowf = np.empty(0, dtype=np.float32)
         self._xf = np.empty((2, 0), dtype=np.float64)
         self._n = 0
+        self._loss_db = 0.0                               # the loss per count of _table
+        self._table = np.zeros(self.max_walls + 1, dtype=np.float32)
 
     # ------------------------------------------------------------------ construction
 
@@ -221,12 +221,11 @@ class WallCounts:
     @property
     def nbytes(self) -> int:
         """Bytes held: the rasters and the reserved per-particle scratch."""
-        return int(self._counts.nbytes + self._cell.nbytes + self._row8.nbytes + self._rowf.nbytes
-                   + self._xf.nbytes)
+        return int(sum(a.nbytes for a in self.arrays))
 
     @property
     def arrays(self) -> list[NDArray[Any]]:
-        return [self._counts, self._cell, self._row8, self._rowf, self._xf]
+        return [self._counts, self._cell, self._row8, self._rowf, self._xf, self._table]
 
     def __repr__(self) -> str:
         return (f"WallCounts({self.n_aps} APs x {self.rows}x{self.cols} cells at "
@@ -281,10 +280,12 @@ class WallCounts:
         ``out`` ``(k, n)`` float32, ``idx`` ``(k,)`` AP indices."""
         n = self._n
         cell, row8, rowf = self._cell[:n], self._row8[:n], self._rowf[:n]
-        table = (np.arange(self.max_walls + 1, dtype=np.float64) * loss_db).astype(np.float32)
+        if loss_db != self._loss_db:                      # built once per loss, not per scan
+            self._table[...] = np.arange(self.max_walls + 1, dtype=np.float64) * loss_db
+            self._loss_db = loss_db
         for i, j in enumerate(idx):
             np.take(self._flat[int(j)], cell, out=row8)
-            np.take(table, row8, out=rowf)
+            np.take(self._table, row8, out=rowf)
             out[i] += rowf
 
     def count_at(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.uint8]:

@@ -209,7 +209,8 @@ def test_nbytes_counts_the_rasters() -> None:
     walls = pf.db.walls if pf.db is not None else None
     assert walls is not None
     assert walls.counts.nbytes == 4 * walls.rows * walls.cols == 4 * 16 * 24
-    assert walls.nbytes == walls.counts.nbytes + 300 * (8 + 1 + 4 + 16)      # cell, row, float row, 2 x f64
+    assert walls.nbytes == (walls.counts.nbytes + 300 * (8 + 1 + 4 + 16)    # cell, row, float row, 2 x f64
+                            + 4 * (walls.max_walls + 1))                     # the loss per count, float32
     assert pf.nbytes == base.nbytes + walls.nbytes
     # 20 APs over a 240 m x 180 m floor at 0.5 m: 20 x 480 x 360 bytes
     big = FloorMap(np.zeros((900, 1200), dtype=bool), resolution=0.2)
