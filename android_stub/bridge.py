@@ -79,6 +79,10 @@ DEFAULTS = {
     "path_loss_exponent": 2.0,  # free space
     "weinberg_k": WEINBERG_K,
     "map_x_bearing": math.pi / 2,  # the map's +x is east (the ILC floor frame)
+    # a phone is the device that gets carried off with the app paused: the runtime's kidnap test
+    # is on here (off in the runtime, whose paper tables keep their random streams); "false" in a
+    # config turns it off. Measured in docs/RESULTS.md "Kidnapped device".
+    "kidnap_detection": True,
 }
 # rotation samples fed to the PDR before the accelerometer samples up to their time: well under
 # its ring, so a step's heading window (1 s, 200 samples at 200 Hz) is never overwritten

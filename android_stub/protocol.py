@@ -14,8 +14,8 @@ Line types (units: metres, radians, dBm, MHz, seconds):
   (``pf``/``fastslam``), ``mode`` (``nc``/``hc``/``sc``/``mix``), ``n_particles``, ``seed``
   and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS` /
   :data:`CONFIG_CHOICES` (``nlos_model``: ``fixed``/``learned``, mix's NLOS density) /
-  :data:`CONFIG_FLAGS` (``kidnap_detection``: true/false, the runtime's). Unknown keys are
-  refused (a typo in a config should not pass silently). Numbers are held to physical ranges
+  :data:`CONFIG_FLAGS` (``kidnap_detection``: true/false, the runtime's; the bridge's default is true).
+  Unknown keys are refused (a typo in a config should not pass silently). Numbers are held to physical ranges
   (:data:`CONFIG_LIMITS`; coordinates within :data:`MAX_COORD_M` of the origin of a local
   frame; ``n_particles x len(aps)`` at most :data:`MAX_PAIRS`), so a config cannot ask for
   gigabytes or for a pose that overflows.
