@@ -11,12 +11,16 @@ prints the lines taking at least ``--min-share`` percent of their
 function. ``--real`` profiles bench.suite_real's filter instead (the row
 ``real.<kind>.sc.2d.n3000.m20`` with any ``--particles`` / ``--aps``): the
 pose walk, the wall check and the dB likelihood join the hot functions.
-``--parts`` (no line_profiler) times the step, predict, update and the
+``--parts`` (no line_profiler) times the step, predict, update, the
 pieces of predict the filter calls (the pose walk and rotation, the clip,
-``segment_blocked``, the renormalisation and resampling after a penalty) with
-the thread's CPU clock, each call wrapped on the instance, and prints per-step
-medians; "predict, rest" is what predict spends outside them (its noise draw,
-the copies, the penalty). The wrappers add about 1 us per call.
+``segment_blocked``, the renormalisation and resampling after a penalty) and
+the pieces of the update (rows ``u: ...``: distances, the dB residual, the
+classifier and the rest of ``_p_los``, the dB log-likelihood and its mixture,
+the weighting) with the thread's CPU clock, each call wrapped on the instance
+(the dB functions on their module), and prints per-step medians; "predict,
+rest" is what predict spends outside them (its noise draw, the copies, the
+penalty), "u: rest" what the update spends outside its parts (the checks, the
+AP gathers, the resampling). The wrappers add about 1 us per call.
 For a sampling view of the same loop use py-spy::
 
     py-spy record -r 500 -o step.svg -- python -m deeplocnet.bench.profile pf --no-lines
@@ -139,10 +143,12 @@ def parts_table(f: Any, sc: Any, steps: int, start: int = 20) -> str:
 
     import numpy as np
 
+    from deeplocnet.runtime import db_likelihood
+
     clock = time.thread_time_ns
     spent: dict[str, int] = {}
 
-    def wrap(obj: Any, name: str, label: str) -> None:
+    def wrap(obj: Any, name: str, label: str) -> Any:
         fn = getattr(obj, name)
 
         def timed(*a: Any, **k: Any) -> Any:
@@ -152,6 +158,7 @@ def parts_table(f: Any, sc: Any, steps: int, start: int = 20) -> str:
             finally:
                 spent[label] = spent.get(label, 0) + clock() - t0
         setattr(obj, name, timed)
+        return fn
 
     inner = [("_clip", "clip + float32 mirror"), ("_renormalise", "renormalise (after a penalty)"),
              ("_settle", "resample check (after a penalty)")]
@@ -160,28 +167,52 @@ def parts_table(f: Any, sc: Any, steps: int, start: int = 20) -> str:
         wrap(f._pose, "rotate_into", "pose rotation")
     if f.floor_map is not None:
         wrap(f.floor_map, "segment_blocked", "segment_blocked")
+    # the update's parts: wrapped for the whole run (predict calls none of them), the dB
+    # likelihood's module functions on the module (the filters call them through it)
+    upd = [(f, "_distances", "u: distances"), (f, "_weigh", "u: weigh + normalise")]
+    if f.db is not None:
+        upd += [(db_likelihood, "residual", "u: residual"), (db_likelihood, "loglik", "u: loglik (all)"),
+                (db_likelihood, "_mixture", "u: loglik: mixture"), (f, "_p_los", "u: p_los (all)")]
+    if f.classifier is not None and f.mode != "nc":
+        upd.append((f.classifier, "p_los", "u: p_los: classifier"))
+    restore = [(obj, name, wrap(obj, name, label)) for obj, name, label in upd]
+    upd_labels = {label for *_, label in upd}
     rows: dict[str, list[int]] = {}
-    for i in range(start, start + steps):
-        delta, rssi = sc.step(i)
-        spent.clear()
-        for name, label in inner:      # inside predict only: update calls them too
-            wrap(f, name, label)
-        t0 = clock()
-        f.predict(delta)
-        t1 = clock()
-        for name, _ in inner:
-            delattr(f, name)
-        f.update(rssi)
-        t2 = clock()
-        inside = sum(spent.values())
-        for label, ns in [("step", t2 - t0), ("predict", t1 - t0), ("update", t2 - t1),
-                          *spent.items(), ("predict, rest", t1 - t0 - inside)]:
-            rows.setdefault(label, []).append(ns)
+    try:
+        for i in range(start, start + steps):
+            delta, rssi = sc.step(i)
+            spent.clear()
+            for name, label in inner:      # inside predict only: update calls them too
+                wrap(f, name, label)
+            t0 = clock()
+            f.predict(delta)
+            t1 = clock()
+            for name, _ in inner:
+                delattr(f, name)
+            f.update(rssi)
+            t2 = clock()
+            in_predict = sum(ns for label, ns in spent.items() if label not in upd_labels)
+            top = [label for label in ("u: distances", "u: residual", "u: p_los (all)", "u: loglik (all)",
+                                       "u: weigh + normalise") if label in spent]
+            in_update = sum(spent[label] for label in top)
+            for label, ns in [("step", t2 - t0), ("predict", t1 - t0), ("update", t2 - t1),
+                              *spent.items(), ("predict, rest", t1 - t0 - in_predict),
+                              ("u: rest (checks, settle, ...)", t2 - t1 - in_update)]:
+                rows.setdefault(label, []).append(ns)
+    finally:
+        for obj, name, fn in restore:
+            if obj is f or obj is f.classifier:
+                delattr(obj, name)
+            else:
+                setattr(obj, name, fn)
+    order = sorted(rows, key=lambda label: label.startswith("u: "))   # predict's parts first
     lines = [f"{'part':34s} {'median ms':>10s} {'mean ms':>9s} {'calls':>6s}"]
-    for label, times in rows.items():       # ns per step
+    for label in order:       # ns per step
+        times = rows[label]
         ms = np.median(times) / 1e6, np.mean(times) / 1e6
         lines.append(f"{label:34s} {ms[0]:10.3f} {ms[1]:9.3f} {len(times):6d}")
-    lines.append(f"({steps} steps after {start}; medians and means over the steps that call the part)")
+    lines.append(f"({steps} steps after {start}; medians and means over the steps that call the part; "
+                 "'u:' rows split the update, '(all)' includes the rows below it)")
     return "\n".join(lines)
 
 
