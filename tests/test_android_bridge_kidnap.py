@@ -16,47 +16,16 @@ import math
 
 import numpy as np
 import pytest
+from test_runtime_kidnap import JUMP_AT, L, walk  # the same walks as the runtime's kidnap test
 
 from deeplocnet.android_stub import Bridge
-from deeplocnet.runtime import RangingModel
 
-L = 60.0
-JUMP_AT = 25
 SEEDS = range(6)
 BSSIDS = [f"02:00:00:00:00:{i:02x}" for i in range(20)]
 
 
-def walk(seed: int, jump: bool, n_scans: int = 40) -> tuple[np.ndarray, ...]:
-    rng = np.random.default_rng(seed)
-    aps = rng.uniform(0, L, (20, 2))
-    rm = RangingModel()
-    pos, h = np.array([L / 2, L / 2]), rng.uniform(0, 2 * np.pi)
-    truth, odo, scans = [], [], []
-    for t in range(n_scans):
-        h += rng.normal(0, 0.3)
-        step = 2.0 * np.array([np.cos(h), np.sin(h)])
-        if np.any(pos + step < 5) or np.any(pos + step > L - 5):
-            h += np.pi
-            step = -step
-        pos = pos + step
-        odo.append(step + rng.normal(0, 0.3, 2))
-        if jump and t == JUMP_AT:
-            for _ in range(100):
-                a = rng.uniform(0, 2 * np.pi)
-                cand = pos + 30.0 * np.array([np.cos(a), np.sin(a)])
-                if np.all(cand > 5) and np.all(cand < L - 5):
-                    break
-            pos = cand
-        r = np.asarray(rm.rssi(np.maximum(np.linalg.norm(aps - pos, axis=1), 0.5)))
-        r = r + rng.normal(0, 4.0, 20)
-        r[r < -95] = np.nan
-        truth.append(pos.copy())
-        scans.append(r)
-    return aps, np.array(truth), np.array(odo), np.array(scans)
-
-
 def run(seed: int, jump: bool, **cfg_extra: object) -> tuple[np.ndarray, int]:
-    aps, truth, odo, scans = walk(seed, jump)
+    aps, truth, odo, scans = walk(seed, 40, JUMP_AT if jump else None)
     cfg = {"type": "config", "seed": seed, "n_particles": 1000, "measurement_std": 3.0,
            "aps": [{"bssid": b, "x": float(x), "y": float(y)}
                    for b, (x, y) in zip(BSSIDS, aps, strict=True)],
