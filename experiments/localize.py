@@ -57,7 +57,7 @@ from deeplocnet.sites.floorplans import floor_map_from_layout
 
 __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", "PRESETS"]
 
-PRESETS = ("paper", "realistic", "realistic-nomap", "realistic-walls")
+PRESETS = ("paper", "realistic", "realistic-nomap", "realistic-walls", "realistic-walls-learned")
 LIKELIHOODS = ("range", "db")
 PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 
@@ -165,6 +165,10 @@ class LocalizeConfig:
     wall_count_resolution_m: float = 0.5      # ... its wall-count raster's cell
     wall_count_max: int = 5                   # ... the cap on a count
     wall_count_range_m: float | None = None   # ... counted this far from each AP (None: everywhere)
+    wall_loss_learn: bool = False             # db: the wall loss learned per particle (runtime WallLoss)
+    wall_loss_min_db: float = 0.0             # ... its prior, uniform over [min, max] dB per wall
+    wall_loss_max_db: float = 15.0
+    wall_loss_jitter_db: float = 0.1          # ... its random walk per scan, dB
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -189,6 +193,13 @@ class LocalizeConfig:
         if self.wall_loss_db > 0 and not (self.floor_map and self.likelihood == "db"):
             raise ValueError(f"wall_loss_db == {self.wall_loss_db!r} needs floor_map=True and "
                              "likelihood='db'")
+        if self.wall_loss_learn and not (self.floor_map and self.likelihood == "db"
+                                         and self.wall_loss_db == 0):
+            raise ValueError("wall_loss_learn == True needs floor_map=True, likelihood='db' and "
+                             f"wall_loss_db == 0 (it is {self.wall_loss_db!r})")
+        if not 0 <= self.wall_loss_min_db <= self.wall_loss_max_db < math.inf:
+            raise ValueError(f"wall_loss_min_db, wall_loss_max_db == {self.wall_loss_min_db!r}, "
+                             f"{self.wall_loss_max_db!r}: need 0 <= min <= max, finite")
         if not (isinstance(self.wall_count_max, int) and 1 <= self.wall_count_max <= 255):
             raise ValueError(f"wall_count_max == {self.wall_count_max!r}, must be an integer in [1, 255]")
         if self.dim not in (2, 3):
@@ -205,7 +216,8 @@ class LocalizeConfig:
         for name in ("min_walk_m", "ap_noise_max_m", "ap_noise_ball_m", "heading_drift_deg",
                      "heading_bias_deg", "scale_error", "heading_std", "initial_heading_std",
                      "initial_drift_std", "initial_scale_std", "scale_std", "nlos_loss_db",
-                     "unheard_penalty", "unheard_margin_m", "heard_penalty", "wall_loss_db"):
+                     "unheard_penalty", "unheard_margin_m", "heard_penalty", "wall_loss_db",
+                     "wall_loss_jitter_db"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} == {v!r}, must be finite and >= 0")
@@ -223,7 +235,7 @@ class LocalizeConfig:
         """The fields a preset sets (the rest keep their defaults)."""
         if name == "paper":
             return {"preset": "paper"}
-        if name in ("realistic", "realistic-nomap", "realistic-walls"):
+        if name in ("realistic", "realistic-nomap", "realistic-walls", "realistic-walls-learned"):
             # the world (the same walks, RSSI and odometry under both names)
             world = {
                 "preset": name, "known_start": False, "scan_every": 5, "odometry_noise": True,
@@ -236,7 +248,9 @@ class LocalizeConfig:
             # realistic-walls: the realistic filter with the multi-wall term (measured, not adopted)
             if name == "realistic-nomap":
                 return world
-            return {**world, **REALISTIC_FILTER, **(WALL_TERM if name == "realistic-walls" else {})}
+            # realistic-walls-learned: the realistic filter with the learned wall loss (WALL_LEARNED)
+            extra = {"realistic-walls": WALL_TERM, "realistic-walls-learned": WALL_LEARNED}.get(name, {})
+            return {**world, **REALISTIC_FILTER, **extra}
         raise ValueError(f"preset == {name!r}, must be one of {PRESETS}")
 
     @classmethod
@@ -398,6 +412,9 @@ class TrialResult:
 # The multi-wall term of the realistic filter, measured and not adopted (see REALISTIC_FILTER's
 # comment): the preset "realistic-walls" (= LocalizeConfig.from_preset("realistic", **WALL_TERM))
 WALL_TERM: dict[str, Any] = {"wall_loss_db": 3.0, "nlos_loss_db": 0.0, "nlos_db_std": 6.0}
+# The learned wall loss (runtime/wallcount.py WallLoss): the preset "realistic-walls-learned"
+WALL_LEARNED: dict[str, Any] = {"wall_loss_learn": True, "wall_loss_min_db": 0.0, "wall_loss_max_db": 15.0,
+                                "wall_loss_jitter_db": 0.1, "nlos_loss_db": 0.0, "nlos_db_std": 6.0}
 
 
 def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
@@ -425,6 +442,11 @@ def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
                   nlos_db_std=cfg.nlos_db_std, device_offset=cfg.device_offset)
         if cfg.wall_loss_db > 0:                       # the multi-wall term: the map's walls counted
             kw.update(wall_loss_db=cfg.wall_loss_db, wall_count_resolution_m=cfg.wall_count_resolution_m,
+                      wall_count_max=cfg.wall_count_max, wall_count_range_m=cfg.wall_count_range_m)
+        if cfg.wall_loss_learn:                        # the same counts, the loss learned per particle
+            kw.update(wall_loss_learn=True, wall_loss_min_db=cfg.wall_loss_min_db,
+                      wall_loss_max_db=cfg.wall_loss_max_db, wall_loss_jitter_db=cfg.wall_loss_jitter_db,
+                      wall_count_resolution_m=cfg.wall_count_resolution_m,
                       wall_count_max=cfg.wall_count_max, wall_count_range_m=cfg.wall_count_range_m)
     return kw
 

@@ -166,6 +166,11 @@ PARAMETERS_DOC = """
     wall_count_max : the cap on a wall count, an int in [1, 255] (default 5).
     wall_count_range_m : counts walked only this far from each AP, > 0; farther cells
         count ``wall_count_max`` (default None: the whole map).
+    wall_loss_learn : learn the multi-wall term's loss per particle instead of a fixed
+        ``wall_loss_db`` (default False; needs ``floor_map`` and ``likelihood="db"``, and
+        ``wall_loss_db`` 0): drawn uniformly from [``wall_loss_min_db``, ``wall_loss_max_db``]
+        (default 0-15 dB per wall), a random walk of ``wall_loss_jitter_db`` per scan (default
+        0.1 dB), resampled with the particle (runtime/wallcount.py ``WallLoss``).
     pose : per-particle heading offset, drift rate and scale (default False).
     heading_std : the offset's random walk, rad per sqrt(unit) (default 0.005).
     initial_heading_std : prior std of the offset, rad (default 0.05).
@@ -226,7 +231,8 @@ class FilterBase:
         db_dof: float | None = None, nlos_loss_db: float = 6.0, nlos_db_std: float = 8.0,
         device_offset: str = "marginal", offset_std_db: float = 6.0, db_min_distance_m: float = 1.0,
         wall_loss_db: float = 0.0, wall_count_resolution_m: float = 0.5, wall_count_max: int = 5,
-        wall_count_range_m: float | None = None,
+        wall_count_range_m: float | None = None, wall_loss_learn: bool = False,
+        wall_loss_min_db: float = 0.0, wall_loss_max_db: float = 15.0, wall_loss_jitter_db: float = 0.1,
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
         drift_std: float = 0.0, initial_drift_std: float = 0.02, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
@@ -266,8 +272,13 @@ class FilterBase:
         self.db = self._db_model(ref_dbm, path_loss_exponent, db_std, db_dof, nlos_loss_db,
                                  nlos_db_std, device_offset, offset_std_db, db_min_distance_m,
                                  bool(range_gate))
+        self._wall_loss = self._learned_loss(wall_loss_learn, wall_loss_db, wall_loss_min_db,
+                                             wall_loss_max_db, wall_loss_jitter_db, n)
         self.db = self._db_walls(self.db, floor_map, wall_loss_db, wall_count_resolution_m,
-                                 wall_count_max, wall_count_range_m, n)
+                                 wall_count_max, wall_count_range_m, n,
+                                 learned=self._wall_loss is not None)
+        if self._wall_loss is not None and self.db is not None and self.db.walls is not None:
+            self.db.walls.learned = self._wall_loss
         self.pose = _checks.boolean("pose", pose)
         pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
             ("heading_std", heading_std), ("initial_heading_std", initial_heading_std),
@@ -342,9 +353,26 @@ class FilterBase:
         (FastSLAM's range update works in chunks of AP rows, fewer)."""
         return m
 
+    @staticmethod
+    def _learned_loss(learn: bool, wall_loss_db: float, lo: float, hi: float, jitter: float,
+                      n: int) -> wallcount.WallLoss | None:
+        """The learned wall loss's state (its settings validated even if off)."""
+        on = _checks.boolean("wall_loss_learn", learn)
+        lo = _checks.non_negative_float("wall_loss_min_db", lo)
+        hi = _checks.non_negative_float("wall_loss_max_db", hi)
+        if hi < lo:
+            raise ValueError(f"wall_loss_max_db == {hi!r}, must be >= wall_loss_min_db ({lo!r})")
+        jitter = _checks.non_negative_float("wall_loss_jitter_db", jitter)
+        if not on:
+            return None
+        if wall_loss_db != 0.0:
+            raise ValueError(f"wall_loss_db == {wall_loss_db!r} with wall_loss_learn=True: the "
+                             "loss is learned, leave wall_loss_db at 0")
+        return wallcount.WallLoss(n, low_db=lo, high_db=hi, jitter_db=jitter)
+
     def _db_walls(self, db: DbModel | None, floor_map: FloorMap | None, wall_loss_db: float,
                   resolution_m: float, max_walls: int, range_m: float | None, n: int,
-                  ) -> DbModel | None:
+                  learned: bool = False) -> DbModel | None:
         """The dB model with its multi-wall term (runtime/wallcount.py; validated even if off):
         ``wall_loss_db > 0`` needs ``likelihood="db"`` and a ``floor_map``; the counts are built
         from ``aps`` (FastSLAM: the prior map, not rebuilt as its APs move)."""
@@ -354,13 +382,13 @@ class FilterBase:
         if cap > wallcount.MAX_WALLS_LIMIT:
             raise ValueError(f"wall_count_max == {max_walls!r}, must be <= {wallcount.MAX_WALLS_LIMIT}")
         reach = None if range_m is None else _checks.positive_float("wall_count_range_m", range_m)
-        if loss == 0.0:
+        if loss == 0.0 and not learned:
             return db
+        what = "wall_loss_learn == True" if learned else f"wall_loss_db == {wall_loss_db!r}"
         if db is None:
-            raise ValueError(f"wall_loss_db == {wall_loss_db!r} needs likelihood='db' (the range "
-                             "likelihood has no dB model)")
+            raise ValueError(f"{what} needs likelihood='db' (the range likelihood has no dB model)")
         if floor_map is None:
-            raise ValueError(f"wall_loss_db == {wall_loss_db!r} needs a floor_map (the walls to count)")
+            raise ValueError(f"{what} needs a floor_map (the walls to count)")
         walls = wallcount.WallCounts(floor_map, self.aps, resolution_m=res, max_walls=cap,
                                      max_distance_m=reach)
         walls.reserve(n)
@@ -418,6 +446,8 @@ class FilterBase:
     def _init_positions(self, initial_position: ArrayLike | None, initial_std: float) -> None:
         if self._pose is not None:
             self._pose.init(self.rng)
+        if self._wall_loss is not None:
+            self._wall_loss.init(self.rng)
         self.heading_reference = self.initial_heading
         self._temper_left = 0
         if initial_position is None:  # global localisation: uniform over the bounds
@@ -477,6 +507,8 @@ class FilterBase:
             extra += self._pose.arrays
         if self._kidnap is not None:
             extra += self._kidnap.arrays
+        if self._wall_loss is not None:
+            extra += self._wall_loss.arrays
         if self.db is not None:
             extra += [self.db.ref_dbm, self.db.c10n, self.db.cn, self.db.var]
             if self.db.walls is not None:
@@ -612,6 +644,13 @@ class FilterBase:
             return self.heading_reference, 0.0
         return self._pose.circular(self.w, self.heading_reference)
 
+    def estimate_wall_loss(self) -> tuple[float, float] | None:
+        """Weighted mean and std of the learned wall loss, dB per wall (None unless
+        ``wall_loss_learn``)."""
+        if self._wall_loss is None:
+            return None
+        return self._wall_loss.estimate(self.w)
+
     @property
     def heading_offsets(self) -> NDArray[np.float64] | None:
         """Per-particle heading offset (rad), drift rate (rad/m) and log-scale, ``(3, N)``:
@@ -645,6 +684,8 @@ class FilterBase:
         if self.db is not None:
             if self.db.walls is not None:              # each particle's cell for the wall counts
                 self.db.walls.locate(self._pos[0], self._pos[1])
+            if self._wall_loss is not None:            # the learned loss's random walk
+                self._wall_loss.walk(self.rng)
             self._measure_db(idx, r[idx])
         else:
             # range only usable readings (a placeholder elsewhere: no overflow from absurd values)
@@ -851,6 +892,8 @@ class FilterBase:
         self._sync32()
         if self._pose is not None:
             self._pose.gather(idx)
+        if self._wall_loss is not None:
+            self._wall_loss.gather(idx)
 
     def _kidnap_reset(self) -> None:
         if self._kidnap is not None:
@@ -929,6 +972,8 @@ class FilterBase:
         self._pos[:, chosen] = fresh
         if self._pose is not None:
             self._pose.reinit(self.rng, chosen)
+        if self._wall_loss is not None:
+            self._wall_loss.reinit(self.rng, chosen)
 
     def _distances(self, points: list[NDArray[np.float32]], k: int,
                    out: NDArray[np.float32], tmp: NDArray[np.float32]) -> NDArray[np.float32]:

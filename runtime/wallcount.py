@@ -5,6 +5,7 @@
     wc.count_at(x, y)                        # (M, n) walls between each AP and each point (tools)
     wc.reserve(3000); wc.locate(x, y)        # the filter: each particle's cell, before a scan
     wc.add_loss(idx, loss_db, out)           # out (k, N) float32 += loss_db * count per pair
+    wc.learned = WallLoss(n, low_db=0.0, high_db=15.0, jitter_db=0.1)   # or: a loss per point
 
 The dB likelihood's multi-wall term (Motley-Keenan: a fixed loss per wall crossed, the
 same for every wall: the runtime does not know materials) reads these counts:
@@ -39,6 +40,19 @@ of a chunk, 44 MB) do not grow with the number of APs. Memory: ``M x rows x cols
 20 APs over a 240 m x 180 m floor at 0.5 m: 20 x 360 x 480 = 3.46 MB (3,456,000 bytes);
 at 1 m, 0.86 MB. ``reserve(n)`` adds 29 n bytes of per-particle scratch (the cell index, two float64
 rows, a count row and a float32 row); ``nbytes`` counts both.
+
+A learned loss (:class:`WallLoss`, the filters' ``wall_loss_learn=True``): the simulated
+buildings lose 1.7 to 29 dB per counted wall, so no one figure fits them (the fixed 3 dB
+paid in the tuning layouts and not in the untouched ones). Each particle carries its own
+loss ``L_n``, a static parameter drawn uniformly from ``[low_db, high_db]`` at the start
+(and for every re-scattered particle), moved by a small Gaussian random walk
+(``jitter_db`` per scan, held inside the range by clipping) so resampling does not
+collapse it onto a few values, and resampled with the particle's position: the particles
+whose loss explains the scans' levels keep their weight, and the cloud's weighted mean
+of ``L_n`` is the filter's estimate of the building's loss. With it set on a
+``WallCounts`` (``learned``), :meth:`add_loss` adds ``L_n * count`` per point and ignores
+its scalar. 28 bytes per particle (the loss, its resampling target and the jitter's draws
+in float64, a float32 mirror for the pair arithmetic).
 """
 
 from __future__ import annotations
@@ -52,7 +66,7 @@ from numpy.typing import ArrayLike, NDArray
 from deeplocnet.runtime import _checks
 from deeplocnet.runtime.floormap import FloorMap
 
-__all__ = ["WallCounts", "DEFAULT_MAX_WALLS", "DEFAULT_RESOLUTION_M"]
+__all__ = ["WallCounts", "WallLoss", "DEFAULT_MAX_WALLS", "DEFAULT_RESOLUTION_M"]
 
 DEFAULT_RESOLUTION_M = 0.5      # the raster's cell: a particle cloud is wider, a wall count changes slowly
 DEFAULT_MAX_WALLS = 5           # the cap on the count (see the module docstring)
@@ -123,6 +137,7 @@ class WallCounts:
         self._n = 0
         self._loss_db = 0.0                               # the loss per count of _table
         self._table = np.zeros(self.max_walls + 1, dtype=np.float32)
+        self.learned: WallLoss | None = None              # a loss per point (see the docstring)
 
     # ------------------------------------------------------------------ construction
 
@@ -277,9 +292,19 @@ class WallCounts:
 
     def add_loss(self, idx: NDArray[np.intp], loss_db: float, out: NDArray[np.float32]) -> None:
         """``out[i] += loss_db * count(idx[i], cell)`` for the points of the last :meth:`locate`:
-        ``out`` ``(k, n)`` float32, ``idx`` ``(k,)`` AP indices."""
+        ``out`` ``(k, n)`` float32, ``idx`` ``(k,)`` AP indices. With ``learned`` set,
+        ``out[i] += learned.loss32 * count(idx[i], cell)`` instead (``loss_db`` unused)."""
         n = self._n
         cell, row8, rowf = self._cell[:n], self._row8[:n], self._rowf[:n]
+        if self.learned is not None:
+            per = self.learned.loss32
+            if per.shape[0] != n:
+                raise ValueError(f"learned has {per.shape[0]} losses, the last locate {n} points")
+            for i, j in enumerate(idx):
+                np.take(self._flat[int(j)], cell, out=row8)
+                np.multiply(row8, per, out=rowf)              # uint8 x float32: exact counts
+                out[i] += rowf
+            return
         if loss_db != self._loss_db:                      # built once per loss, not per scan
             self._table[...] = np.arange(self.max_walls + 1, dtype=np.float64) * loss_db
             self._loss_db = loss_db
@@ -295,3 +320,76 @@ class WallCounts:
         cell = np.empty(xa.size, dtype=np.intp)
         self._cells(xa, ya, cell, np.empty(xa.size), np.empty(xa.size))
         return self._flat[:, cell]
+
+
+class WallLoss:
+    """A per-particle wall loss learned by the filter (see the module docstring).
+
+    Parameters
+    ----------
+    n : particles, > 0.
+    low_db, high_db : the prior's range, dB per wall, ``0 <= low_db <= high_db``.
+    jitter_db : the random walk's std per scan, dB, >= 0 (0: a fixed draw per particle).
+    """
+
+    def __init__(self, n: int, *, low_db: float, high_db: float, jitter_db: float) -> None:
+        self.n = _checks.positive_int("n", n)
+        self.low_db = _checks.non_negative_float("low_db", low_db)
+        self.high_db = _checks.non_negative_float("high_db", high_db)
+        if self.high_db < self.low_db:
+            raise ValueError(f"high_db == {high_db!r}, must be >= low_db ({low_db!r})")
+        self.jitter_db = _checks.non_negative_float("jitter_db", jitter_db)
+        self.loss = np.zeros(self.n)                      # float64: a random walk of many steps
+        self._next = np.empty(self.n)                     # resampling target, swapped in
+        self._work = np.empty(self.n)                     # draws
+        self.loss32 = np.zeros(self.n, dtype=np.float32)  # the pair arithmetic's copy
+
+    @property
+    def arrays(self) -> list[NDArray[Any]]:
+        return [self.loss, self._next, self._work, self.loss32]
+
+    @property
+    def nbytes(self) -> int:
+        return int(sum(a.nbytes for a in self.arrays))
+
+    def _draw(self, rng: np.random.Generator, out: NDArray[np.float64]) -> None:
+        rng.random(out=out)
+        out *= self.high_db - self.low_db
+        out += self.low_db
+
+    def _sync(self) -> None:
+        self.loss32[...] = self.loss
+
+    def init(self, rng: np.random.Generator) -> None:
+        """Every particle's loss from the prior (uniform over the range)."""
+        self._draw(rng, self.loss)
+        self._sync()
+
+    def reinit(self, rng: np.random.Generator, chosen: NDArray[np.intp]) -> None:
+        """The ``chosen`` particles' losses from the prior (a recovery re-scatters them)."""
+        fresh = self._work[: chosen.size]
+        self._draw(rng, fresh)
+        self.loss[chosen] = fresh
+        self._sync()
+
+    def gather(self, idx: NDArray[np.intp]) -> None:
+        np.take(self.loss, idx, out=self._next, mode="clip")
+        self.loss, self._next = self._next, self.loss
+        self._sync()
+
+    def walk(self, rng: np.random.Generator) -> None:
+        """One scan's random walk, clipped into the prior's range (no draw with jitter 0)."""
+        if self.jitter_db == 0.0:
+            return
+        rng.standard_normal(out=self._work)
+        self._work *= self.jitter_db
+        self.loss += self._work
+        np.clip(self.loss, self.low_db, self.high_db, out=self.loss)
+        self._sync()
+
+    def estimate(self, w: NDArray[np.float64]) -> tuple[float, float]:
+        """Weighted mean and std of the loss (dB per wall) under weights ``w`` ``(n,)``."""
+        mean = float(np.dot(w, self.loss))
+        np.subtract(self.loss, mean, out=self._work)
+        np.square(self._work, out=self._work)
+        return mean, math.sqrt(max(float(np.dot(w, self._work)), 0.0))

@@ -3,7 +3,9 @@
 The raster is checked against a slow per-segment loop over the same sub-steps (Python
 floats, one point at a time) and against counts read off a hand-made map; the filter's
 likelihood with the wall term against a per-particle float64 loop; ``wall_loss_db=0``
-against a filter built without the option; memory and bad arguments.
+against a filter built without the option; memory and bad arguments. The learned loss
+(``wall_loss_learn``, ``WallLoss``): the same loop with each particle's own loss, the off
+switch, nbytes, bad arguments, and a planted loss recovered from simulated scans.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from numpy.typing import NDArray
 
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter
 from deeplocnet.runtime.floormap import FloorMap
-from deeplocnet.runtime.wallcount import WallCounts
+from deeplocnet.runtime.wallcount import WallCounts, WallLoss
 
 RES = 0.1            # the hand map's cell (m)
 
@@ -131,7 +133,7 @@ def scene() -> dict[str, Any]:
 
 
 def ll_loop(particles: NDArray[Any], w_prev: NDArray[Any], sc: dict[str, Any], wc: WallCounts,
-            mode: str, loss: float, l_nlos: float, std_nlos: float) -> NDArray[np.float64]:
+            mode: str, loss: Any, l_nlos: float, std_nlos: float) -> NDArray[np.float64]:
     """The PF's weights after one scan, float64, one particle and one AP at a time."""
     clear = np.asarray(hand_map().clearance)
     r = sc["rssi"]
@@ -146,7 +148,8 @@ def ll_loop(particles: NDArray[Any], w_prev: NDArray[Any], sc: dict[str, Any], w
             a = (sc["aps"][j, 0] - 1.0, sc["aps"][j, 1] + 2.0)
             n_walls = ref_count(clear, a, centre, wc.substep_m, wc.max_walls)
             de = math.dist(x, sc["aps"][j])
-            mu = sc["ref"][j] - 10 * sc["expo"][j] * math.log10(max(de, 1.0)) - loss * n_walls
+            li = float(loss[i]) if isinstance(loss, np.ndarray) else loss     # learned: per particle
+            mu = sc["ref"][j] - 10 * sc["expo"][j] * math.log10(max(de, 1.0)) - li * n_walls
             e, var = r[j] - mu, sc["std"][j] ** 2
             if mode == "nc":
                 logw[i] += -e * e / (2 * var)
@@ -291,3 +294,133 @@ def test_build_temporaries_do_not_grow_with_the_number_of_aps() -> None:
     assert peak < wc.counts.nbytes + 220 * wallcount.BUILD_BLOCK_CELLS, peak     # ~1.3x measured
     one = np.stack([WallCounts(fm, aps[j : j + 1], resolution_m=0.3).counts[0] for j in (0, 777, 1999)])
     assert np.array_equal(one, wc.counts[[0, 777, 1999]])
+
+
+# ---------------------------------------------------------------- the learned loss (WallLoss)
+
+LEARN = {"wall_loss_learn": True, "wall_loss_min_db": 1.0, "wall_loss_max_db": 12.0,
+         "wall_loss_jitter_db": 0.2, "wall_count_resolution_m": 0.4}
+
+
+@pytest.mark.parametrize("mode", ["nc", "mix"])
+def test_pf_learned_loss_matches_per_particle_loop(mode: str) -> None:
+    sc = scene()
+    pf = make_pf(sc, mode, **LEARN)
+    state = pf._wall_loss
+    assert state is not None and pf.db is not None and pf.db.walls is not None
+    assert pf.db.walls.learned is state
+    drawn = state.loss.copy()
+    assert drawn.min() >= 1.0 and drawn.max() <= 12.0 and drawn.std() > 2.0      # the prior's spread
+    pf.update(sc["rssi"] + 2.0)                       # non-uniform weights first
+    w_prev, particles = pf.w.copy(), pf.particles.copy()
+    assert pf.update(sc["rssi"]) == 3
+    used = state.loss.copy()                          # after this scan's walk (no resampling here)
+    assert 0.0 < np.abs(used - drawn).max() < 2.0 and used.min() >= 1.0 and used.max() <= 12.0
+    np.testing.assert_array_equal(state.loss32, used.astype(np.float32))
+    ref = ll_loop(particles, w_prev, sc, pf.db.walls, mode, used, 4.0, 7.0)
+    np.testing.assert_allclose(pf.w, ref, rtol=3e-4, atol=1e-7 * ref.max())
+    fixed = ll_loop(particles, w_prev, sc, pf.db.walls, mode, float(used.mean()), 4.0, 7.0)
+    assert np.max(np.abs(fixed - ref)) > 1e-2 * ref.max()        # the per-particle loss matters
+    mean, std = pf.estimate_wall_loss() or (math.nan, math.nan)
+    assert mean == pytest.approx(float(pf.w @ used)) and std > 0.0
+
+
+@pytest.mark.parametrize("cls", [ParticleFilter, FastSLAM])
+def test_learned_loss_off_is_bit_identical_and_follows_resampling(cls: type[ParticleFilter]) -> None:
+    sc = scene()
+    extra: dict[str, Any] = {"ap_std": 0.5} if cls is FastSLAM else {}
+    a = make_pf(sc, "mix", cls, **extra)
+    b = make_pf(sc, "mix", cls, wall_loss_learn=False, wall_loss_min_db=2.0, wall_loss_max_db=3.0,
+                wall_loss_jitter_db=0.5, **extra)
+    c = make_pf(sc, "mix", cls, **{**LEARN, **extra})
+    assert b._wall_loss is None and b.estimate_wall_loss() is None
+    c.resample_threshold = 0.9                         # resample often: the loss must follow
+    state = c._wall_loss
+    assert state is not None
+    for step in range(8):
+        for f in (a, b, c):
+            f.predict([0.3, 0.1 * (step % 3 - 1)])
+            f.update(sc["rssi"] + 0.5 * step)
+    np.testing.assert_array_equal(a.particles, b.particles)
+    np.testing.assert_array_equal(a.w, b.w)
+    assert a.nbytes == b.nbytes
+    assert c.n_resamples > 0
+    c.mark_ancestry()
+    before = state.loss.copy()
+    c._resample()
+    np.testing.assert_array_equal(state.loss, before[c.ancestry])       # gathered with the particles
+    c.reset()
+    assert np.all((state.loss >= 1.0) & (state.loss <= 12.0)) and state.loss.std() > 2.0   # drawn again
+
+
+def test_learned_loss_nbytes() -> None:
+    sc = scene()
+    fixed = make_pf(sc, "nc", wall_loss_db=3.0, wall_count_resolution_m=0.4)
+    learned = make_pf(sc, "nc", **LEARN)
+    assert learned._wall_loss is not None
+    assert learned._wall_loss.nbytes == 300 * (8 + 8 + 8 + 4) == 8400
+    assert learned.nbytes == fixed.nbytes + 8400
+    assert WallLoss(1000, low_db=0.0, high_db=5.0, jitter_db=0.0).nbytes == 28_000
+
+
+@pytest.mark.parametrize("kw, name", [
+    ({"wall_loss_learn": True, "wall_loss_min_db": -1.0}, "wall_loss_min_db"),
+    ({"wall_loss_learn": True, "wall_loss_max_db": math.nan}, "wall_loss_max_db"),
+    ({"wall_loss_learn": True, "wall_loss_min_db": 5.0, "wall_loss_max_db": 2.0}, "wall_loss_max_db"),
+    ({"wall_loss_learn": True, "wall_loss_jitter_db": -0.1}, "wall_loss_jitter_db"),
+    ({"wall_loss_learn": False, "wall_loss_jitter_db": math.inf}, "wall_loss_jitter_db"),
+    ({"wall_loss_learn": "yes"}, "wall_loss_learn"),
+    ({"wall_loss_learn": True, "wall_loss_db": 3.0}, "wall_loss_db"),
+])
+def test_learned_loss_bad_arguments_name_the_parameter(kw: dict[str, Any], name: str) -> None:
+    with pytest.raises(ValueError, match=name):
+        make_pf(scene(), "nc", **kw)
+
+
+def test_learned_loss_needs_a_map_and_the_db_likelihood() -> None:
+    sc = scene()
+    with pytest.raises(ValueError, match="wall_loss_learn.*floor_map"):
+        ParticleFilter(sc["aps"], n_particles=10, likelihood="db", wall_loss_learn=True)
+    with pytest.raises(ValueError, match="wall_loss_learn.*likelihood='db'"):
+        ParticleFilter(sc["aps"], n_particles=10, floor_map=hand_map(), wall_loss_learn=True)
+    for kw, name in (({"n": 0}, "n"), ({"low_db": -1.0}, "low_db"), ({"high_db": -1.0}, "high_db"),
+                     ({"low_db": 3.0, "high_db": 1.0}, "high_db"), ({"jitter_db": -1.0}, "jitter_db")):
+        args: dict[str, Any] = {"n": 5, "low_db": 0.0, "high_db": 10.0, "jitter_db": 0.1, **kw}
+        with pytest.raises(ValueError, match=name):
+            WallLoss(**args)
+    wc = WallCounts(hand_map(), sc["aps"])
+    wc.learned = WallLoss(5, low_db=0.0, high_db=1.0, jitter_db=0.0)
+    wc.locate(np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match="learned"):
+        wc.add_loss(np.array([0]), 0.0, np.zeros((1, 3), dtype=np.float32))
+
+
+@pytest.mark.parametrize("planted", [2.5, 8.0])
+def test_planted_loss_is_recovered(planted: float) -> None:
+    """Scans simulated with ``planted`` dB per counted wall (2 dB Gaussian noise, the filter's
+    own path-loss model, six APs around the hand map's walls) along a known back-and-forth
+    walk: from the 0-15 dB prior the learned loss ends within 1 dB of the planted one, its
+    spread below 1.5 dB (measured: 2.5 -> 2.22 +- 0.27, 8.0 -> 7.80 +- 0.26 dB; seeds 11-16 of
+    the scans with filter seeds 2-7 all within 0.35 dB, the end position within 0.25 m)."""
+    rng = np.random.default_rng(11)
+    aps = np.array([[1.5, -1.5], [6.5, 1.5], [4.6, -0.2], [2.0, 1.6], [6.8, -1.8], [1.3, 1.8]])
+    ref, expo = -40.0, 2.0
+    fm = hand_map()
+    truth = WallCounts(fm, aps, resolution_m=0.5)
+    xs = np.concatenate([np.linspace(1.3, 6.7, 28), np.linspace(6.7, 1.3, 28)])
+    ys = 0.6 * np.sin(np.linspace(0.0, 6.0, xs.size)) - 0.6
+    pf = ParticleFilter(aps, n_particles=2000, mode="nc", likelihood="db", ref_dbm=ref,
+                        path_loss_exponent=expo, db_std=2.0, device_offset="none", floor_map=fm,
+                        wall_penalty=1.0, bounds=[[1.0, -2.0], [7.0, 2.0]], temper_scans=0,
+                        initial_position=[xs[0], ys[0]], initial_std=0.2, motion_std=0.15,
+                        wall_loss_learn=True, wall_loss_max_db=15.0, wall_loss_jitter_db=0.1,
+                        wall_count_resolution_m=0.5, seed=2)
+    for t in range(xs.size):
+        if t:
+            pf.predict([xs[t] - xs[t - 1], ys[t] - ys[t - 1]])
+        d = np.maximum(np.hypot(aps[:, 0] - xs[t], aps[:, 1] - ys[t]), 1.0)
+        count = truth.count_at([xs[t]], [ys[t]])[:, 0].astype(float)
+        pf.update(ref - 10 * expo * np.log10(d) - planted * count + rng.normal(0.0, 2.0, len(aps)))
+    mean, std = pf.estimate_wall_loss() or (math.nan, math.nan)
+    assert abs(mean - planted) < 1.0 and std < 1.5, (mean, std)
+    assert np.linalg.norm(pf.estimate()[0] - [xs[-1], ys[-1]]) < 1.0
