@@ -133,7 +133,9 @@ def residual(model: DbModel, idx: NDArray[np.intp], r: NDArray[np.float64], de: 
              out: NDArray[np.float32]) -> NDArray[np.float32]:
     """``out = r - mu(de)`` per pair, ``de`` ``(k, N)`` metres, ``r`` ``(k,)`` dBm; with the
     multi-wall term, ``mu`` at the particles of the walls' last ``locate`` (the filter's)."""
-    np.maximum(de, F32(model.min_distance_m), out=out)
+    # clip with an upper bound of inf is maximum (NaN stays NaN): numpy 2.4's float32 maximum
+    # with a scalar runs ~4x slower than clip here (no SIMD loop for a scalar operand)
+    np.clip(de, F32(model.min_distance_m), F32(np.inf), out=out)
     np.log(out, out=out)                                    # float32 log10 costs 3.4x log here
     out *= model.cn[idx][:, None]
     out += (r - model.ref_dbm[idx]).astype(F32)[:, None]    # e = r - ref + 10 n log10 d
@@ -354,7 +356,8 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
         np.divide(inv_varn, inv_var, out=u)
         np.sqrt(u, out=u)
         t *= u
-    np.minimum(t, F32(MAX_NLOS_RATIO), out=t)          # an overflow (inf) becomes the cap
+    np.clip(t, F32(0.0), F32(MAX_NLOS_RATIO), out=t)   # an overflow (inf) becomes the cap; t >= 0,
+    #                                                    so clip is minimum (faster: see residual)
     np.subtract(F32(1.0), p, out=u)
     t *= u
     t += p
