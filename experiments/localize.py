@@ -169,6 +169,7 @@ class LocalizeConfig:
     wall_loss_min_db: float = 0.0             # ... its prior, uniform over [min, max] dB per wall
     wall_loss_max_db: float = 15.0
     wall_loss_jitter_db: float = 0.1          # ... its random walk per scan, dB
+    walls_explain_nlos: bool = False          # db: pairs with a wall counted taken as LOS (hc/sc)
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -443,6 +444,8 @@ def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
         if cfg.wall_loss_db > 0:                       # the multi-wall term: the map's walls counted
             kw.update(wall_loss_db=cfg.wall_loss_db, wall_count_resolution_m=cfg.wall_count_resolution_m,
                       wall_count_max=cfg.wall_count_max, wall_count_range_m=cfg.wall_count_range_m)
+        if cfg.walls_explain_nlos:
+            kw.update(walls_explain_nlos=True)
         if cfg.wall_loss_learn:                        # the same counts, the loss learned per particle
             kw.update(wall_loss_learn=True, wall_loss_min_db=cfg.wall_loss_min_db,
                       wall_loss_max_db=cfg.wall_loss_max_db, wall_loss_jitter_db=cfg.wall_loss_jitter_db,

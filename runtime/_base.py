@@ -171,6 +171,9 @@ PARAMETERS_DOC = """
         ``wall_loss_db`` 0): drawn uniformly from [``wall_loss_min_db``, ``wall_loss_max_db``]
         (default 0-15 dB per wall), a random walk of ``wall_loss_jitter_db`` per scan (default
         0.1 dB), resampled with the particle (runtime/wallcount.py ``WallLoss``).
+    walls_explain_nlos : with the multi-wall term, a pair with at least one wall counted
+        is taken as LOS by hc/sc/mix (p_LOS = 1: the term explains its loss), the classifier
+        deciding the pairs with none (default False).
     pose : per-particle heading offset, drift rate and scale (default False).
     heading_std : the offset's random walk, rad per sqrt(unit) (default 0.005).
     initial_heading_std : prior std of the offset, rad (default 0.05).
@@ -233,6 +236,7 @@ class FilterBase:
         wall_loss_db: float = 0.0, wall_count_resolution_m: float = 0.5, wall_count_max: int = 5,
         wall_count_range_m: float | None = None, wall_loss_learn: bool = False,
         wall_loss_min_db: float = 0.0, wall_loss_max_db: float = 15.0, wall_loss_jitter_db: float = 0.1,
+        walls_explain_nlos: bool = False,
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
         drift_std: float = 0.0, initial_drift_std: float = 0.02, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
@@ -279,6 +283,10 @@ class FilterBase:
                                  learned=self._wall_loss is not None)
         if self._wall_loss is not None and self.db is not None and self.db.walls is not None:
             self.db.walls.learned = self._wall_loss
+        self.walls_explain_nlos = _checks.boolean("walls_explain_nlos", walls_explain_nlos)
+        if self.walls_explain_nlos and (self.db is None or self.db.walls is None):
+            raise ValueError("walls_explain_nlos == True needs the multi-wall term (wall_loss_db > 0 "
+                             "or wall_loss_learn)")
         self.pose = _checks.boolean("pose", pose)
         pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
             ("heading_std", heading_std), ("initial_heading_std", initial_heading_std),
@@ -792,6 +800,8 @@ class FilterBase:
         res = self.classifier.p_los(de, dr, out=out)
         if res is not None and res is not out:      # a user classifier may return, not write
             np.copyto(out, res, casting="unsafe")
+        if self.walls_explain_nlos and self.db.walls is not None:   # counted pairs: LOS
+            np.maximum(out, self.db.walls.counted(idx, tmp), out=out)
 
     def _temper_start(self) -> int:
         """Scans to temper after a start without a position."""

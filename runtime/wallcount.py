@@ -313,6 +313,16 @@ class WallCounts:
             np.take(self._table, row8, out=rowf)
             out[i] += rowf
 
+    def counted(self, idx: NDArray[np.intp], out: NDArray[np.float32]) -> NDArray[np.float32]:
+        """``out[i] = 1`` where at least one wall lies between AP ``idx[i]`` and the point of the
+        last :meth:`locate`, else 0 (``out`` ``(k, n)`` float32): the pairs the count explains."""
+        n = self._n
+        cell, row8 = self._cell[:n], self._row8[:n]
+        for i, j in enumerate(idx):
+            np.take(self._flat[int(j)], cell, out=row8)
+            np.greater(row8, 0, out=out[i])
+        return out
+
     def count_at(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.uint8]:
         """``(M, n)`` counts at world points ``x``, ``y`` ``(n,)`` (allocates; for tools and tests)."""
         xa = np.atleast_1d(np.asarray(x, dtype=np.float64))

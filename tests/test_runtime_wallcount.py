@@ -424,3 +424,34 @@ def test_planted_loss_is_recovered(planted: float) -> None:
     mean, std = pf.estimate_wall_loss() or (math.nan, math.nan)
     assert abs(mean - planted) < 1.0 and std < 1.5, (mean, std)
     assert np.linalg.norm(pf.estimate()[0] - [xs[-1], ys[-1]]) < 1.0
+
+
+def test_walls_explain_nlos_takes_counted_pairs_as_los() -> None:
+    """``walls_explain_nlos``: p_LOS = 1 where a wall is counted, the classifier's elsewhere;
+    so in hc a counted pair is kept whatever the classifier says. Measured, not adopted
+    (docs/results/realistic/wall_learned.md)."""
+    sc = scene()
+    plain = make_pf(sc, "hc", wall_loss_db=3.0)
+    expl = make_pf(sc, "hc", wall_loss_db=3.0, walls_explain_nlos=True)
+    walls = expl.db.walls if expl.db is not None else None
+    assert walls is not None and expl.walls_explain_nlos and not plain.walls_explain_nlos
+    idx = np.array([0, 1, 2])
+    walls.locate(expl._pos[0], expl._pos[1])
+    mask = walls.counted(idx, np.empty((3, 300), dtype=np.float32))
+    cnt = walls.count_at(expl._pos[0], expl._pos[1])[idx]
+    np.testing.assert_array_equal(mask, (cnt > 0).astype(np.float32))
+    assert 0 < mask.mean() < 1
+    p = np.empty((3, 300), dtype=np.float32)
+    de = np.ones((3, 300), dtype=np.float32)
+    e = np.zeros((3, 300), dtype=np.float32)
+    tmp = np.empty((3, 300), dtype=np.float32)
+    inv_var = np.ones((3, 1), dtype=np.float32)
+    plain.db.walls.locate(plain._pos[0], plain._pos[1])   # type: ignore[union-attr]
+    plain._p_los(de, e, idx, sc["rssi"][idx], inv_var, p, tmp)
+    q = np.empty_like(p)
+    expl._p_los(de, e, idx, sc["rssi"][idx], inv_var, q, tmp)
+    np.testing.assert_array_equal(q, np.where(mask > 0, 1.0, p))
+    with pytest.raises(ValueError, match="walls_explain_nlos"):
+        make_pf(sc, "hc", walls_explain_nlos=True)                  # no wall term
+    with pytest.raises(ValueError, match="walls_explain_nlos"):
+        make_pf(sc, "hc", wall_loss_db=3.0, walls_explain_nlos=1)
