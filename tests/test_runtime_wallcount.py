@@ -455,3 +455,26 @@ def test_walls_explain_nlos_takes_counted_pairs_as_los() -> None:
         make_pf(sc, "hc", walls_explain_nlos=True)                  # no wall term
     with pytest.raises(ValueError, match="walls_explain_nlos"):
         make_pf(sc, "hc", wall_loss_db=3.0, walls_explain_nlos=1)
+
+
+def test_learned_preset_passes_the_learned_loss(shared_data: Any) -> None:
+    from deeplocnet.experiments.localize import WALL_LEARNED, LocalizeConfig, filter_extras, make_world
+
+    cfg = LocalizeConfig.from_preset("realistic-walls-learned", algo="fastslam", mode="sc", dim=2,
+                                     n_particles=200)
+    assert cfg == LocalizeConfig.from_preset("realistic", algo="fastslam", mode="sc", dim=2,
+                                             n_particles=200, **WALL_LEARNED).with_(
+                                                 preset="realistic-walls-learned")
+    assert cfg.wall_loss_learn and cfg.wall_loss_db == 0.0
+    lay = shared_data / "layouts"
+    world = make_world(lay / "TA-Office.lay", lay / "TA-Office.ini", cfg)
+    kw = filter_extras(world, cfg)
+    assert kw["wall_loss_learn"] is True and "wall_loss_db" not in kw
+    assert (kw["wall_loss_min_db"], kw["wall_loss_max_db"]) == (0.0, 15.0)
+    fs = FastSLAM(world.ap_true, n_particles=200, ranging=world.ranging, seed=1, **kw)
+    assert fs._wall_loss is not None and fs.estimate_wall_loss() is not None
+    assert "wall_loss_learn" not in filter_extras(world, cfg.with_(wall_loss_learn=False))
+    for bad in ({"wall_loss_db": 3.0}, {"floor_map": False},
+                {"wall_loss_min_db": 5.0, "wall_loss_max_db": 1.0}, {"wall_loss_jitter_db": -1.0}):
+        with pytest.raises(ValueError, match="wall_loss"):
+            LocalizeConfig.from_preset("realistic-walls-learned", **bad)
