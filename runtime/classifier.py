@@ -451,24 +451,32 @@ class LUTClassifier(Classifier):
                 self._slope, self._row_offset]
         return int(sum(b.nbytes for b in bufs) + sum(a.nbytes for a in self._ax))
 
-    def _position(self, d: NDArray[Any], axis: int, u: NDArray[np.float32]) -> None:
-        """``u`` <- the position on the axis's fine grid, clamped to [0, n_fine - 1]."""
+    def _position(self, d: NDArray[Any], axis: int, u: NDArray[np.float32],
+                  zeros: NDArray[np.float32] | None = None) -> None:
+        """``u`` <- the position on the axis's fine grid, clamped to [0, n_fine - 1]. ``zeros``:
+        scratch shaped like ``u`` that does not overlap ``d`` (filled with 0 here), or None."""
         ax = self._ax[axis]
-        np.fmax(d, F32(0.0), out=u)       # fmax, not maximum: NaN becomes 0 too
+        # fmax, not maximum: NaN becomes 0 too. Against an array of zeros: numpy 2.4's float32
+        # fmax (like maximum, minimum) has no SIMD loop for a scalar operand here, ~6x slower
+        if zeros is not None:
+            zeros.fill(0.0)
+        np.fmax(d, F32(0.0) if zeros is None else zeros, out=u)
         if self.transform == "log1p":
             # log(1 + d), not log1p: float32 log1p has no SIMD loop here (2.1x the whole call,
             # bench.candidates lut.log); 1 + d rounds d to 2**-24 relative, < 2e-6 in p_LOS
             u += F32(1.0)
             np.log(u, out=u)
-        u -= ax.t0
+        if ax.t0 != 0:                    # an axis starting at 0 m: t0 is 0
+            u -= ax.t0
         u *= ax.inv_h
         np.clip(u, F32(0.0), F32(ax.n_fine - 1), out=u)   # clamp outside the domain
 
     def _fine(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], lo: NDArray[np.float32]) -> None:
         """``lo`` <- the fine cell's lower node (a float), ``u`` <- position in that fine cell."""
-        self._position(d, axis, u)
+        self._position(d, axis, u, None if np.may_share_memory(lo, d) else lo)
         np.floor(u, out=lo)
-        np.minimum(lo, F32(self._ax[axis].n_fine - 2), out=lo)   # the last node: the last cell
+        # the last node: the last cell (clip, not minimum: the same, and faster, see _position)
+        np.clip(lo, F32(0.0), F32(self._ax[axis].n_fine - 2), out=lo)
         u -= lo
 
     def _cells(self, d: NDArray[Any], axis: int) -> tuple[NDArray[np.float32], NDArray[np.intp]]:
@@ -585,16 +593,24 @@ class LUTClassifier(Classifier):
         flat_col, flat_slope = col.reshape(-1), slope.reshape(-1)
         np.subtract(flat_col[1:], flat_col[:-1], out=flat_slope[:-1])
         slope[:, -1] = 0.0
-        # along de, per pair: flat index j * n_fine + i into col and slope
+        # along de, per pair: flat index j * n_fine + i into col and slope. The last fine node
+        # (u = n_fine - 1, de at or beyond the axis's end) is its own cell at position 0: col
+        # there is the line's last value and slope 0, so no clamp of i to n_fine - 2 is needed
         if out is None:
             out = np.empty(de.shape, dtype=F32)
         fu = self._fu[: de.size].reshape(de.shape)
         node = self._node[: de.size].reshape(de.shape)
-        self._fine(de, 0, fu, out)                         # out holds the lower node for now
+        self._position(de, 0, fu, None if np.may_share_memory(out, de) else out)
+        np.floor(fu, out=out)                              # out holds the lower node for now
+        fu -= out
         out += self._row_offset[:k]
         node[...] = out
-        np.take(slope.reshape(-1), node, out=out, mode="clip")
+        # mode="wrap" (cheaper than "clip"; "raise" buffers): in range by construction, u is
+        # finite and clipped to [0, n_fine - 1] (NaN is 0), so j n_fine + floor(u) < k n_fine.
+        # It must stay so: numpy wraps a far index by repeated addition (a NaN's index, -2**63,
+        # would take years); the hostile-distances test covers NaN, +-inf and the last node
+        np.take(slope.reshape(-1), node, out=out, mode="wrap")
         out *= fu
-        np.take(col.reshape(-1), node, out=fu, mode="clip")
+        np.take(col.reshape(-1), node, out=fu, mode="wrap")
         out += fu                                          # col + u * slope
         return out

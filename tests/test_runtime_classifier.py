@@ -354,6 +354,32 @@ def test_lut_per_row_path_matches_general_path(tmp_path: Path) -> None:
     np.testing.assert_allclose(fast[:, :50], ref, atol=1e-5)
 
 
+def test_lut_per_row_path_clamps_hostile_distances_like_the_general_path(tmp_path: Path) -> None:
+    """The rows path gathers with mode="wrap", which is only right if every index is in range:
+    NaN, +-inf, negatives, the axis's last node and beyond all clamp as the general path does."""
+    from deeplocnet.export import lut as L
+
+    def fn(de: np.ndarray, dr: np.ndarray) -> np.ndarray:
+        return 1.0 / (1.0 + np.exp((np.log1p(dr) - np.log1p(de)) * 4.0 - 0.5))
+
+    L.write_lut(fn, tmp_path / "u.npz", grid=65, axis_transform="log1p", de_max=60.0, dr_max=200.0,
+                source_meta={}, strict=False)
+    L.thin_file(tmp_path / "u.npz", tmp_path / "t.npz", fn, threshold=2e-3)
+    for path in (tmp_path / "u.npz", tmp_path / "t.npz", write_lut(tmp_path / "l.npz")):
+        clf = Classifier.load(path)
+        assert isinstance(clf, LUTClassifier)
+        end = float(clf.de_axis[-1])
+        row = [np.nan, np.inf, -np.inf, -5.0, -0.0, 0.0, end, np.nextafter(end, 0), 1e30, 3.0]
+        de = np.array([row, row[::-1], row], dtype=np.float32)
+        dr = np.array([[0.0], [7.0], [np.inf]], dtype=np.float32)
+        clf.reserve(de.size, rows=3)
+        rows = clf.p_los(de, dr, out=np.empty_like(de))
+        general = clf.predict_proba(de.ravel(), np.broadcast_to(dr, de.shape).ravel())[:, 0]
+        np.testing.assert_allclose(rows.ravel(), general, atol=1e-6, rtol=0)
+        nan_as_zero = clf.predict_proba(np.zeros(2), dr[[0, 2], 0])[:, 0]
+        np.testing.assert_allclose(rows[[0, 2], 0], nan_as_zero, atol=1e-6)   # NaN counts as 0 m
+
+
 @pytest.mark.parametrize("kind", ["mlp", "lut", "lut_uint16_deflate"])
 def test_damaged_bytes_always_raise_value_error(tmp_path: Path, kind: str) -> None:
     """Seeded corruption (flipped bytes, truncation, zeroed runs): ValueError naming the file, or a
