@@ -85,6 +85,10 @@ LN10 = math.log(10.0)
 # density's power (dof + 1) / 2 is then a whole or half power, a few multiplies and one sqrt
 ROOT_POWER_DOFS = (1.0, 2.0, 3.0, 4.0, 5.0)
 MAX_NLOS_RATIO = 1e30                      # the two-log form's cap on the NLOS-to-LOS density ratio
+# ... whose two logs are one, log(t / A^h), when every A = 1 + z^2 / (dof var) is at most this
+# (A^h <= 1e30 for h <= 3, so t / A^h >= 1e-36 stays a normal float32); a larger A is a
+# residual of over 10^5 Student-t scales, and the call takes the two logs
+MAX_ONE_LOG_A = 1e10
 
 
 @dataclass(frozen=True)
@@ -325,7 +329,9 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
 
     The NLOS-to-LOS ratio ``(std / std_n) (A / B)^h`` is capped at MAX_NLOS_RATIO (1e30, a
     float32 overflow becomes the cap; for ``std <= std_n`` only a residual of over 10^5 LOS
-    standard deviations gets there), and a vanishing one leaves ``log p``. Agrees
+    standard deviations gets there), and a vanishing one leaves ``log p``. When every ``A`` of
+    the call is at most MAX_ONE_LOG_A (any residual under 10^5 scales), ``-h log A + log t`` is
+    taken as ``log(t / A^h)``, ``A^h`` by the same root powers: one log per pair. Agrees
     with the four-log form to ~2e-6 per pair (tests/test_runtime_db_mixture.py).
     """
     e = int(dof) + 1                                   # the power is e / 2
@@ -360,11 +366,16 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
     #                                                    so clip is minimum (faster: see residual)
     np.subtract(F32(1.0), p, out=u)
     t *= u
-    t += p
-    np.log(t, out=t)                                   # >= log(1e-6): finite
-    np.log(out, out=out)
-    out *= F32(-0.5 * e)
-    out += t
+    t += p                                             # in [1e-6, 1e30]
+    if float(np.max(out)) <= MAX_ONE_LOG_A:            # -h log A + log t = log(t / A^h): one log
+        _root_power(out, e, u)                         # A^h <= 1e30: t / A^h >= 1e-36, normal
+        np.divide(t, out, out=out)
+        np.log(out, out=out)
+    else:                                              # a huge residual (or NaN): two logs
+        np.log(t, out=t)                               # >= log(1e-6): finite
+        np.log(out, out=out)
+        out *= F32(-0.5 * e)
+        out += t
     _add_half_log(out, inv_var, u)                     # -log std
 
 

@@ -95,3 +95,22 @@ def test_two_log_form_is_used_only_for_its_dofs() -> None:
         dbl._root_power(t, e, u)
         np.testing.assert_allclose(t, want, rtol=4e-6 * e)
         assert math.isfinite(float(t[-1]))
+
+
+@pytest.mark.parametrize("dof", dbl.ROOT_POWER_DOFS)
+def test_one_log_and_two_log_branches_agree(dof: float) -> None:
+    """The Student-t mixture takes log(t / A^h) when every A of the call is at most
+    MAX_ONE_LOG_A, else -h log A + log t: the same pairs through both branches (one huge
+    residual in the call sends all of it to the second) agree to float32 rounding."""
+    rng = np.random.default_rng(int(dof))
+    k, n = 5, 300
+    z = rng.normal(-3.0, 15.0, (k, n))
+    p = rng.random((k, n))
+    std = np.array([0.5, 2.0, 6.0, 7.0, 20.0])
+    huge = np.concatenate([z, np.full((k, 1), 1e9)], axis=1)
+    one, want = _run(dof, z, p, std, 8.0, per_pair=False)
+    two, _ = _run(dof, huge, np.concatenate([p, np.full((k, 1), 0.5)], axis=1), std, 8.0, per_pair=False)
+    a = 1 + z**2 / (dof * std[:, None] ** 2)
+    assert a.max() <= dbl.MAX_ONE_LOG_A < 1 + 1e18 / (dof * std.max() ** 2)
+    np.testing.assert_allclose(one, two[:, :n], rtol=2e-6, atol=2e-6)
+    np.testing.assert_allclose(one, want, rtol=2e-6, atol=2e-5)
