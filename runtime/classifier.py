@@ -415,12 +415,13 @@ class LUTClassifier(Classifier):
         self._node = np.empty(0, dtype=np.intp)
         # the per-AP path (see _p_los_rows): per-row buffers, sized by reserve(rows=...)
         self._rows = 0
-        self._line = np.empty((0, 0), dtype=F32)           # (rows, n_de): along de at the row's dr
-        self._dline = np.empty((0, 0), dtype=F32)          # its difference / dr step
+        # flat, viewed (k, n) or node-major (n, k) for a call on k rows (see _p_los_rows)
+        self._line = np.empty(0, dtype=F32)                # (k, n_de): along de at the row's dr
+        self._dline = np.empty(0, dtype=F32)               # its difference / dr step
         self._raw = [np.empty((0, 0), dtype=by_dr.dtype)] * 2   # uint16 tables: the gathered lines
-        self._col = np.empty((0, 0), dtype=F32)            # (rows, n_fine_de): on the fine de grid
-        self._slope = np.empty((0, 0), dtype=F32)
-        self._row_offset = np.empty((0, 1), dtype=F32)
+        self._col = np.empty(0, dtype=F32)                 # (n_fine_de, k): on the fine de grid
+        self._slope = np.empty(0, dtype=F32)
+        self._row_offset = np.empty((0, 1), dtype=F32)     # (k, 1): the row index
 
     @property
     def table(self) -> NDArray[np.float32]:
@@ -435,14 +436,14 @@ class LUTClassifier(Classifier):
             self._capacity = size
         de = self._ax[0]
         if rows > self._rows and rows * de.n_fine < 2**24:
-            self._line = np.empty((rows, de.n), dtype=F32)
-            self._dline = np.empty((rows, de.n), dtype=F32)
+            self._line = np.empty(rows * de.n, dtype=F32)
+            self._dline = np.empty(rows * de.n, dtype=F32)
             if self._by_dr.dtype != F32:
                 self._raw = [np.empty((rows, de.n), dtype=self._by_dr.dtype) for _ in range(2)]
             if not de.uniform:
-                self._col = np.empty((rows, de.n_fine), dtype=F32)
-                self._slope = np.empty((rows, de.n_fine), dtype=F32)
-            self._row_offset = (np.arange(rows) * de.n_fine).astype(F32)[:, None]   # exact: < 2**24
+                self._col = np.empty(rows * de.n_fine, dtype=F32)
+                self._slope = np.empty(rows * de.n_fine, dtype=F32)
+            self._row_offset = np.arange(rows).astype(F32)[:, None]
             self._rows = rows
 
     @property
@@ -559,11 +560,18 @@ class LUTClassifier(Classifier):
         ``col[i] + u * slope[i]``. Two gathers per pair, whatever the table,
         and no (k, N) work on dr; the same function as the general path to
         float32 rounding (the operations differ in order).
+
+        After the dr step the lines are copied node-major, ``(n, k)`` (node i of
+        row j at ``i k + j``), so the resampling gathers whole k-value rows, not
+        single values (20 rows x 2049 fine nodes: 2 x 9 us instead of 2 x 91 us,
+        for a 45 us transposing copy; the same values and operations).
         """
         k = de.shape[0]
         ax = self._ax[0]
+        n_de = ax.n
         v, iv = self._cells(dr.reshape(k), 1)              # k values: small temporaries
-        line, dline = self._line[:k], self._dline[:k]
+        line = self._line[: n_de * k].reshape(k, n_de)     # row-major first: the dr step is
+        dline = self._dline[: n_de * k].reshape(k, n_de)   # contiguous work
         if self._by_dr.dtype == F32:
             np.take(self._by_dr, iv, axis=0, out=line, mode="clip")        # T[:, iv_j], contiguous
             np.take(self._by_dr, iv + 1, axis=0, out=dline, mode="clip")   # T[:, iv_j + 1]
@@ -576,24 +584,30 @@ class LUTClassifier(Classifier):
         dline -= line
         dline *= v[:, None]
         line += dline                                      # the table along de at each row's dr
+        # node-major from here: one transposing copy, into dline's (dead) bytes
+        line_t = self._dline[: n_de * k].reshape(n_de, k)
+        np.copyto(line_t, line.T)
         if ax.uniform:
-            col, slope = line, dline
-        else:  # onto the fine de grid: col[:, i] = line[:, cell_i] + frac_i * (next - line[:, cell_i])
-            col, slope = self._col[:k], self._slope[:k]
-            flat_l, flat_d = self._line[:k].reshape(-1), self._dline[:k].reshape(-1)
-            np.subtract(flat_l[1:], flat_l[:-1], out=flat_d[:-1])   # along de (see below)
-            np.take(line, ax.cell, axis=1, out=col, mode="clip")
-            np.take(dline, ax.cell, axis=1, out=slope, mode="clip")
-            slope *= ax.frac
+            col, slope = line_t, self._line[: n_de * k].reshape(n_de, k)
+        else:  # onto the fine de grid: col[i] = line[cell_i] + frac_i * (line[cell_i + 1] - line[cell_i])
+            n_fine = ax.n_fine
+            diff_t = self._line[: n_de * k].reshape(n_de, k)     # into line's (dead) bytes
+            flat_l, flat_d = line_t.reshape(-1), diff_t.reshape(-1)
+            np.subtract(flat_l[k:], flat_l[:-k], out=flat_d[:-k])   # along de (last node: unused)
+            col = self._col[: n_fine * k].reshape(n_fine, k)
+            slope = self._slope[: n_fine * k].reshape(n_fine, k)
+            # cell_i <= n_de - 2 by construction: "wrap" is "clip" here, and cheaper
+            np.take(line_t, ax.cell, axis=0, out=col, mode="wrap")
+            np.take(diff_t, ax.cell, axis=0, out=slope, mode="wrap")
+            slope *= ax.frac[:, None]
             col += slope
         if self.scale != 1:
             col *= self.scale
-        # forward difference along de on the flat lines (a 2-D strided subtract would buffer
-        # ~100 KiB a call inside numpy); the one difference across two lines is then zeroed
+        # forward difference along de (contiguous: node i + 1 is k values on); the last node's is 0
         flat_col, flat_slope = col.reshape(-1), slope.reshape(-1)
-        np.subtract(flat_col[1:], flat_col[:-1], out=flat_slope[:-1])
-        slope[:, -1] = 0.0
-        # along de, per pair: flat index j * n_fine + i into col and slope. The last fine node
+        np.subtract(flat_col[k:], flat_col[:-k], out=flat_slope[:-k])
+        slope[-1] = 0.0
+        # along de, per pair: flat index i k + j into col and slope. The last fine node
         # (u = n_fine - 1, de at or beyond the axis's end) is its own cell at position 0: col
         # there is the line's last value and slope 0, so no clamp of i to n_fine - 2 is needed
         if out is None:
@@ -603,10 +617,11 @@ class LUTClassifier(Classifier):
         self._position(de, 0, fu, None if np.may_share_memory(out, de) else out)
         np.floor(fu, out=out)                              # out holds the lower node for now
         fu -= out
+        out *= F32(k)                                      # exact: k n_fine < 2**24 (reserve)
         out += self._row_offset[:k]
         node[...] = out
         # mode="wrap" (cheaper than "clip"; "raise" buffers): in range by construction, u is
-        # finite and clipped to [0, n_fine - 1] (NaN is 0), so j n_fine + floor(u) < k n_fine.
+        # finite and clipped to [0, n_fine - 1] (NaN is 0), so floor(u) k + j < n_fine k.
         # It must stay so: numpy wraps a far index by repeated addition (a NaN's index, -2**63,
         # would take years); the hostile-distances test covers NaN, +-inf and the last node
         np.take(slope.reshape(-1), node, out=out, mode="wrap")
