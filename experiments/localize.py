@@ -57,7 +57,8 @@ from deeplocnet.sites.floorplans import floor_map_from_layout
 
 __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", "PRESETS"]
 
-PRESETS = ("paper", "realistic", "realistic-nomap", "realistic-walls", "realistic-walls-learned")
+PRESETS = ("paper", "realistic", "realistic-nomap", "realistic-noterm", "realistic-walls",
+           "realistic-walls-learned")
 LIKELIHOODS = ("range", "db")
 PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 
@@ -76,9 +77,24 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 #   measured neutral (+-0.05 m) here, where a scan every 10 m pins the heading poorly.
 # * likelihood "db": the simulator's own path loss (P_tx and FSPL at each AP's frequency, n = 2,
 #   from the ranging model), LOS std 3.5 dB (the simulator's LOS residual: 2.6-3.6 dB by layout),
-#   NLOS -6 dB / 8 dB (the runtime's; 10 / 10 no better), no device offset (the simulator has
-#   none; "marginal" costs 0.1-0.8 m in HC). The range likelihood: SC 2-4x worse.
-# * no multi-wall term (runtime/wallcount.py; opt in with WALL_TERM below): it pays on the tuning
+#   NLOS 0 dB / 6 dB under the learned wall term below (without a term: -6 dB / 8 dB, the
+#   runtime's; 10 / 10 no better), no device offset (the simulator has none; "marginal" costs
+#   0.1-0.8 m in HC). The range likelihood: SC 2-4x worse.
+# * the multi-wall term with the loss per wall LEARNED by the filter (runtime/wallcount.py WallLoss:
+#   each particle's own loss, drawn from U(0, 15) dB per wall, a 0.1 dB random walk per scan,
+#   resampled with the particle; counts on a 0.5 m raster, at most 5 walls, within 45 m; NLOS
+#   0 / 6 dB). The simulated buildings lose 1.7-17 dB per counted wall in the tuning layouts, so a
+#   fixed figure fits some and not others (below). Chosen on the tuning layouts (20 walks, PF/FS
+#   HC/SC mean: no term 2.616, fixed 3 dB 2.421, learned 2.395 m; prior 0-10/20/30 dB, jitter
+#   0-0.3 dB, NLOS 1.5-6 dB / 5-8 dB all within 2.395-2.464: docs/results/realistic/wall_learned.md)
+#   and then run once in the held-out table's six untouched layouts, where it beats the former
+#   default (no term) beyond the noise: all cells 2.09 -> 2.04 m (paired over walks, 95 % CI of the
+#   change -0.10 to -0.01), SC 1.97 / 2.00 -> 1.83 / 1.88 m, HC level (2.18 / 2.22 -> 2.20 / 2.24),
+#   defsthdiff HC worse (+0.27 m, to 2.54), edge SC 2.90 / 2.98 (+0.05 / +0.13, within the noise);
+#   tuning layouts 2.54 -> 2.34 m (docs/results/heldout_presets/wall_learned/paired.md). The former
+#   set without a term is the preset "realistic-noterm" (NO_WALL_TERM below), the fixed 3 dB term
+#   "realistic-walls" (WALL_TERM).
+# * the fixed multi-wall term (WALL_TERM below, measured, not adopted): it pays on the tuning
 #   layouts and not in the buildings it was not chosen on. 3 dB per wall the floor map puts between
 #   AP and particle (0.5 m raster, at most 5 walls, counted within 45 m = 3x the sensing range) with
 #   NLOS 0 dB / 6 dB was the best of 13 settings on the four tuning layouts (20 walks, PF/FS HC/SC
@@ -88,8 +104,8 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 #   beyond the noise in two (edge SC +0.26 / +0.42 m, to 3.11 / 3.27; defsthdiff +0.17-0.21 m):
 #   their simulated walls lose 8-29 dB each (edge 29, defdiff 10-20, 11Dbibli 8.5; the tuning
 #   layouts 1.7-17), so one small per-wall loss with a narrow NLOS branch under-explains them.
-#   A per-building (surveyed) or online wall loss is the open direction.
-#   docs/results/realistic/wall_loss.md, docs/results/heldout_presets/wall_term/.
+#   Hence the learned loss above. docs/results/realistic/wall_loss.md,
+#   docs/results/heldout_presets/wall_term/.
 # * no tempering: the runtime's default (5 scans with a map) costs 0.1-0.4 m; with the sensing-
 #   range evidence below the first scan is the best one there is.
 # * the sensing-range evidence (the runtime's unheard_penalty / heard_penalty): an AP not heard
@@ -105,8 +121,9 @@ REALISTIC_FILTER: dict[str, Any] = {
     "floor_map": True, "map_resolution_m": 0.1, "wall_penalty": 0.5,
     "pose": True, "heading_std": 0.025, "initial_heading_std": 0.05, "initial_drift_std": 0.005,
     "initial_scale_std": 0.05, "scale_std": 0.0,
-    "likelihood": "db", "db_std": 3.5, "db_dof": None, "nlos_loss_db": 6.0, "nlos_db_std": 8.0,
+    "likelihood": "db", "db_std": 3.5, "db_dof": None, "nlos_loss_db": 0.0, "nlos_db_std": 6.0,
     "wall_loss_db": 0.0, "wall_count_resolution_m": 0.5, "wall_count_max": 5, "wall_count_range_m": 45.0,
+    "wall_loss_learn": True, "wall_loss_min_db": 0.0, "wall_loss_max_db": 15.0, "wall_loss_jitter_db": 0.1,
     "device_offset": "none", "temper_scans": 0, "temper_ess": 0.5,
     "unheard_penalty": 8.0, "unheard_margin_m": 0.3, "heard_penalty": 8.0,
     "filter_motion_std_m": 0.3,
@@ -236,7 +253,8 @@ class LocalizeConfig:
         """The fields a preset sets (the rest keep their defaults)."""
         if name == "paper":
             return {"preset": "paper"}
-        if name in ("realistic", "realistic-nomap", "realistic-walls", "realistic-walls-learned"):
+        if name in ("realistic", "realistic-nomap", "realistic-noterm", "realistic-walls",
+                    "realistic-walls-learned"):
             # the world (the same walks, RSSI and odometry under both names)
             world = {
                 "preset": name, "known_start": False, "scan_every": 5, "odometry_noise": True,
@@ -246,11 +264,14 @@ class LocalizeConfig:
                 "ap_noise_ball_m": 0.8,
             }
             # realistic-nomap: the former realistic preset's filter, kept for the comparison
-            # realistic-walls: the realistic filter with the multi-wall term (measured, not adopted)
+            # realistic-noterm: the realistic filter without the wall term (the default until the
+            # learned loss, NO_WALL_TERM); realistic-walls: with the fixed 3 dB term (WALL_TERM,
+            # measured, not adopted)
             if name == "realistic-nomap":
                 return world
-            # realistic-walls-learned: the realistic filter with the learned wall loss (WALL_LEARNED)
-            extra = {"realistic-walls": WALL_TERM, "realistic-walls-learned": WALL_LEARNED}.get(name, {})
+            # realistic-walls-learned: the realistic filter, whose learned loss it was measured as
+            extra = {"realistic-noterm": NO_WALL_TERM, "realistic-walls": {**NO_WALL_TERM, **WALL_TERM},
+                     "realistic-walls-learned": WALL_LEARNED}.get(name, {})
             return {**world, **REALISTIC_FILTER, **extra}
         raise ValueError(f"preset == {name!r}, must be one of {PRESETS}")
 
@@ -410,12 +431,19 @@ class TrialResult:
     spread_m: NDArray[np.float64] | None = None   # (T,) sqrt(trace) of the filter's covariance
 
 
-# The multi-wall term of the realistic filter, measured and not adopted (see REALISTIC_FILTER's
-# comment): the preset "realistic-walls" (= LocalizeConfig.from_preset("realistic", **WALL_TERM))
-WALL_TERM: dict[str, Any] = {"wall_loss_db": 3.0, "nlos_loss_db": 0.0, "nlos_db_std": 6.0}
-# The learned wall loss (runtime/wallcount.py WallLoss): the preset "realistic-walls-learned"
-WALL_LEARNED: dict[str, Any] = {"wall_loss_learn": True, "wall_loss_min_db": 0.0, "wall_loss_max_db": 15.0,
-                                "wall_loss_jitter_db": 0.1, "nlos_loss_db": 0.0, "nlos_db_std": 6.0}
+# The realistic filter without the wall term, its default until the learned loss (see
+# REALISTIC_FILTER's comment): the preset "realistic-noterm" (the Office table 1.99 / 1.94 / 2.08 /
+# 2.01 m, the held-out table docs/results/heldout_presets/heldout.md)
+NO_WALL_TERM: dict[str, Any] = {"wall_loss_learn": False, "nlos_loss_db": 6.0, "nlos_db_std": 8.0}
+# The fixed multi-wall term, measured and not adopted (see REALISTIC_FILTER's comment): the preset
+# "realistic-walls" (= LocalizeConfig.from_preset("realistic", **WALL_TERM))
+WALL_TERM: dict[str, Any] = {"wall_loss_learn": False, "wall_loss_db": 3.0, "nlos_loss_db": 0.0,
+                             "nlos_db_std": 6.0}
+# The learned wall loss (runtime/wallcount.py WallLoss), REALISTIC_FILTER's since it was measured
+# as the preset "realistic-walls-learned" (now the same as "realistic")
+WALL_LEARNED: dict[str, Any] = {k: REALISTIC_FILTER[k] for k in (
+    "wall_loss_learn", "wall_loss_min_db", "wall_loss_max_db", "wall_loss_jitter_db", "nlos_loss_db",
+    "nlos_db_std")}
 
 
 def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:

@@ -253,7 +253,7 @@ def test_wall_term_needs_a_map_and_the_db_likelihood() -> None:
 def test_realistic_preset_passes_the_wall_term_when_asked(shared_data: Any) -> None:
     from deeplocnet.experiments.localize import WALL_TERM, LocalizeConfig, filter_extras, make_world
 
-    assert LocalizeConfig.from_preset("realistic").wall_loss_db == 0.0      # measured, not adopted
+    assert LocalizeConfig.from_preset("realistic").wall_loss_db == 0.0      # fixed: measured, not adopted
     walls = LocalizeConfig.from_preset("realistic-walls")                  # the opt-in preset
     assert walls == LocalizeConfig.from_preset("realistic", **WALL_TERM).with_(preset="realistic-walls")
     cfg = LocalizeConfig.from_preset("realistic", algo="pf", mode="hc", dim=2, n_particles=200,
@@ -458,8 +458,24 @@ def test_walls_explain_nlos_takes_counted_pairs_as_los() -> None:
 
 
 def test_learned_preset_passes_the_learned_loss(shared_data: Any) -> None:
-    from deeplocnet.experiments.localize import WALL_LEARNED, LocalizeConfig, filter_extras, make_world
+    from deeplocnet.experiments.localize import (
+        NO_WALL_TERM,
+        REALISTIC_FILTER,
+        WALL_LEARNED,
+        LocalizeConfig,
+        filter_extras,
+        make_world,
+    )
 
+    # the learned loss is the realistic default; "realistic-walls-learned" (its measured name) the same,
+    # "realistic-noterm" the former default (no term, NLOS 6 / 8 dB)
+    assert all(REALISTIC_FILTER[k] == v for k, v in WALL_LEARNED.items())
+    assert LocalizeConfig.from_preset("realistic-walls-learned").with_(preset="realistic") == \
+        LocalizeConfig.from_preset("realistic")
+    old = LocalizeConfig.from_preset("realistic-noterm")
+    assert not old.wall_loss_learn and old.wall_loss_db == 0.0
+    assert (old.nlos_loss_db, old.nlos_db_std) == (6.0, 8.0)
+    assert old == LocalizeConfig.from_preset("realistic", **NO_WALL_TERM).with_(preset="realistic-noterm")
     cfg = LocalizeConfig.from_preset("realistic-walls-learned", algo="fastslam", mode="sc", dim=2,
                                      n_particles=200)
     assert cfg == LocalizeConfig.from_preset("realistic", algo="fastslam", mode="sc", dim=2,

@@ -8,7 +8,8 @@ four tuning layouts and what the filter learns there.
    PF-NC / FS-NC), 20 walks (trials 0-19, seed 1), the shipped classifier; mean RMSE in metres.
    ``realistic-walls-learned`` is the realistic filter with ``experiments.localize.WALL_LEARNED``
    (the loss learned per particle from U(0, 15) dB per wall, 0.1 dB random walk per scan, NLOS
-   0 / 6 dB); ``realistic-walls`` the fixed 3 dB term (WALL_TERM); ``realistic`` no term.
+   0 / 6 dB; since adopted, the same as ``realistic``); ``realistic-walls`` the fixed 3 dB term
+   (WALL_TERM); ``realistic-noterm`` no term (NLOS 6 / 8 dB, the former default).
 2. The loss learned: the PF-SC filter's weighted mean of the per-particle loss at each walk's
    end (``estimate_wall_loss``), median and quartiles over the 20 walks, beside the dB per wall
    fitted to the simulated RSSI at the true positions (docs/results/realistic/wall_loss.md).
@@ -28,7 +29,7 @@ CELLS = (("pf", "hc"), ("pf", "sc"), ("fastslam", "hc"), ("fastslam", "sc"))
 NC = (("pf", "nc"), ("fastslam", "nc"))
 LEARNED = "realistic-walls-learned"
 SETTINGS: list[tuple[str, dict[str, object], tuple[tuple[str, str], ...]]] = [
-    ("realistic", {}, CELLS),
+    ("realistic-noterm", {}, CELLS),
     ("realistic-walls", {}, CELLS),
     (LEARNED, {}, CELLS),                                          # the preset (WALL_LEARNED)
     (LEARNED, {"wall_loss_max_db": 10.0}, CELLS),

@@ -6,7 +6,8 @@
    true positions, less the free-space model the filter uses, by the number of walls the
    floor map puts between AP and walker (runtime/wallcount.py, 0.5 m raster, not capped here
    beyond 10): mean and std of the residual, and the share of pairs the simulator labels LOS.
-2. The sweep: ``LocalizeConfig.from_preset("realistic", ...)`` with the overrides shown, the
+2. The sweep: ``LocalizeConfig.from_preset("realistic-noterm", ...)`` (the realistic filter
+   before the learned loss: no term, NLOS 6 / 8 dB) with the overrides shown, the
    four tuning layouts (Office, Luebbers, homeK_vf, TC1_METIS), PF and FastSLAM, HC and SC,
    20 walks (trials 0-19, seed 1), the shipped classifier; mean RMSE in metres.
 """
@@ -84,7 +85,7 @@ def sweep(walks: int = 20) -> None:
         for i, lay in enumerate(TUNING):
             world = None
             for c, (algo, mode) in enumerate(CELLS):
-                cfg = LocalizeConfig.from_preset("realistic", algo=algo, mode=mode, dim=2, **over)
+                cfg = LocalizeConfig.from_preset("realistic-noterm", algo=algo, mode=mode, dim=2, **over)
                 world = world or make_world(L + lay + ".lay", L + lay + ".ini", cfg)
                 res[i, c] = np.mean([run_trial(world, cfg, trial=k, seed=1, classifier=clf).rmse_m
                                      for k in range(walks)])

@@ -1,0 +1,59 @@
+"""The learned wall loss in the held-out buildings, paired on the same 30 walks: the realistic
+filter (no term, docs/results/heldout_presets/heldout.json), the fixed 3 dB term
+(wall_term/heldout.json) and the learned loss (wall_learned/heldout.json).
+
+    cd docs/results/heldout_presets/wall_learned && python paired.py > paired.md
+
+wall_learned/heldout.json is ``python -m deeplocnet.experiments.heldout --fold-dir
+distance=/tmp/dlnetI/folds_tiny --layouts ../shared/data/layouts --folds 4 --trials 30 --preset
+realistic-walls-learned --jobs 1 --out docs/results/heldout_presets/wall_learned`` (the realistic
+set plus ``experiments.localize.WALL_LEARNED``: the loss per wall learned per particle from
+U(0, 15) dB, 0.1 dB random walk per scan, NLOS 0 / 6 dB, counts within 45 m).
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).parent
+runs = {
+    "none": (json.loads((HERE.parent / "heldout.json").read_text())["table"], "distance realistic"),
+    "fixed": (json.loads((HERE.parent / "wall_term" / "heldout.json").read_text())["table"], "distance"),
+    "learned": (json.loads((HERE / "heldout.json").read_text())["table"], "distance"),
+}
+UNTOUCHED = ("11Dbibli", "edge", "defdiff", "defsthdiff", "testair0", "defstr")
+CELLS = ("2D PF-HC", "2D PF-SC", "2D FS-HC", "2D FS-SC")
+rng = np.random.default_rng(0)
+
+
+def per_trial(run: str, lay: str, cell: str) -> np.ndarray:
+    table, key = runs[run]
+    return np.array(table[lay][key][cell]["rmse_m"]["per_trial"])
+
+
+def ci(d: np.ndarray) -> str:
+    boot = [rng.choice(d, d.size).mean() for _ in range(2000)]
+    return f"{d.mean():+.2f} ({np.percentile(boot, 2.5):+.2f}, {np.percentile(boot, 97.5):+.2f})"
+
+
+print("| layout | cell | no term | fixed 3 dB | learned | learned - no term (95 % bootstrap CI) "
+      "| learned - fixed (95 % CI) |")
+print("|---|---|---:|---:|---:|---|---|")
+means: dict[bool, list[list[list[float]]]] = {True: [], False: []}
+for lay in runs["none"][0]:
+    if lay == "TC2_METIS":          # no AP heard: dead reckoning either way
+        continue
+    rows = []
+    for cell in CELLS:
+        a, f, b = (per_trial(r, lay, cell) for r in ("none", "fixed", "learned"))
+        rows.append([a.mean(), f.mean(), b.mean()])
+        print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {cell} | {a.mean():.2f} | {f.mean():.2f} "
+              f"| {b.mean():.2f} | {ci(b - a)} | {ci(b - f)} |")
+    means[lay in UNTOUCHED].append(rows)
+for untouched, label in ((False, "tuning layouts (4)"), (True, "untouched layouts (6)")):
+    m = np.array(means[untouched]).mean(axis=0)
+    cols = [" / ".join(f"{x:.2f}" for x in m[:, i]) for i in range(3)]
+    print(f"\nMean over the {label}, PF-HC / PF-SC / FS-HC / FS-SC: no term {cols[0]}, fixed 3 dB "
+          f"{cols[1]}, learned {cols[2]} (all cells: {m[:, 0].mean():.2f}, {m[:, 1].mean():.2f}, "
+          f"{m[:, 2].mean():.2f})")
