@@ -89,11 +89,13 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 #   0-0.3 dB, NLOS 1.5-6 dB / 5-8 dB all within 2.395-2.464: docs/results/realistic/wall_learned.md)
 #   and then run once in the held-out table's six untouched layouts, where it beats the former
 #   default (no term) beyond the noise: all cells 2.09 -> 2.04 m (paired over walks, 95 % CI of the
-#   change -0.10 to -0.01), SC 1.97 / 2.00 -> 1.83 / 1.88 m, HC level (2.18 / 2.22 -> 2.20 / 2.24),
+#   change -0.11 to -0.01), SC 1.97 / 2.00 -> 1.83 / 1.88 m, HC level (2.18 / 2.22 -> 2.20 / 2.24),
 #   defsthdiff HC worse (+0.27 m, to 2.54), edge SC 2.90 / 2.98 (+0.05 / +0.13, within the noise);
-#   tuning layouts 2.54 -> 2.34 m (docs/results/heldout_presets/wall_learned/paired.md). The former
-#   set without a term is the preset "realistic-noterm" (NO_WALL_TERM below), the fixed 3 dB term
-#   "realistic-walls" (WALL_TERM).
+#   tuning layouts 2.54 -> 2.34 m (docs/results/heldout_presets/wall_learned/paired.md); Office 50
+#   walks 1.99 / 1.94 / 2.08 / 2.01 -> 1.95 / 1.76 / 2.03 / 1.86 m. Not adopted with it: taking a
+#   pair with a counted wall as LOS in HC/SC (walls_explain_nlos: 2.506 m on the tuning layouts).
+#   The former set without a term is the preset "realistic-noterm" (NO_WALL_TERM below), the fixed
+#   3 dB term "realistic-walls" (WALL_TERM).
 # * the fixed multi-wall term (WALL_TERM below, measured, not adopted): it pays on the tuning
 #   layouts and not in the buildings it was not chosen on. 3 dB per wall the floor map puts between
 #   AP and particle (0.5 m raster, at most 5 walls, counted within 45 m = 3x the sensing range) with
@@ -114,7 +116,7 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 #   simulated device's hard cut): the largest single gain (Office PF-HC 3.3 -> 2.0 m, SC 4.0 ->
 #   1.9 m with 3 / 1 m; 8 / 0.3 m a further 0.05-0.15 m in the Office, TC1_METIS, Luebbers).
 # * motion std 0.3 m per axis per step (the world's white odometry noise is at most 0.3).
-# * FastSLAM gets the same set: its 0.07-0.09 m behind the PF is its 0.54 m-off prior map, not
+# * FastSLAM gets the same set: its 0.08-0.10 m behind the PF is its 0.54 m-off prior map, not
 #   a setting (a PF on that prior scores the same; the evidence margin widened by twice the
 #   prior's std is no better: docs/results/realistic_diagnosis.py).
 REALISTIC_FILTER: dict[str, Any] = {

@@ -41,6 +41,7 @@ print("| layout | cell | no term | fixed 3 dB | learned | learned - no term (95 
       "| learned - fixed (95 % CI) |")
 print("|---|---|---:|---:|---:|---|---|")
 means: dict[bool, list[list[list[float]]]] = {True: [], False: []}
+compact: list[str] = []
 for lay in runs["none"][0]:
     if lay == "TC2_METIS":          # no AP heard: dead reckoning either way
         continue
@@ -51,9 +52,24 @@ for lay in runs["none"][0]:
         print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {cell} | {a.mean():.2f} | {f.mean():.2f} "
               f"| {b.mean():.2f} | {ci(b - a)} | {ci(b - f)} |")
     means[lay in UNTOUCHED].append(rows)
+    compact.append(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | "
+                   + " | ".join(" / ".join(f"{r[i]:.2f}" for r in rows) for i in range(3)) + " |")
+print("\nPer layout, PF-HC / PF-SC / FS-HC / FS-SC\n")
+print("| layout | no term | fixed 3 dB | learned |\n|---|---|---|---|")
+print("\n".join(compact))
 for untouched, label in ((False, "tuning layouts (4)"), (True, "untouched layouts (6)")):
     m = np.array(means[untouched]).mean(axis=0)
     cols = [" / ".join(f"{x:.2f}" for x in m[:, i]) for i in range(3)]
     print(f"\nMean over the {label}, PF-HC / PF-SC / FS-HC / FS-SC: no term {cols[0]}, fixed 3 dB "
           f"{cols[1]}, learned {cols[2]} (all cells: {m[:, 0].mean():.2f}, {m[:, 1].mean():.2f}, "
           f"{m[:, 2].mean():.2f})")
+# pooled over the untouched layouts' walks: learned - no term, the walks resampled within each layout
+print("\nPooled over the untouched layouts, learned - no term (95 % bootstrap CI, walks resampled "
+      "within each layout):")
+boot_rng = np.random.default_rng(1)
+for label, cells in (("HC", ("2D PF-HC", "2D FS-HC")), ("SC", ("2D PF-SC", "2D FS-SC")), ("all", CELLS)):
+    d = np.array([[per_trial("learned", lay, c) - per_trial("none", lay, c) for c in cells]
+                  for lay in UNTOUCHED])                                      # (layouts, cells, walks)
+    boots = [d[:, :, boot_rng.integers(0, d.shape[2], d.shape[2])].mean() for _ in range(2000)]
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    print(f"- {label}: {d.mean():+.3f} m ({lo:+.3f}, {hi:+.3f})")
