@@ -115,6 +115,9 @@ MIN_VALID_DBM = -150.0
 MIN_VARIANCE_M2 = 1e-6
 # ceiling on ranged distances (100 km): a tiny path-loss exponent must not turn -149 dBm into inf
 MAX_RANGE_M = 1e5
+# a soft wall penalty scales the normalised weights by exp(-penalty) if that is at least this
+# (a penalty under ~690); beyond, and for math.inf, the weights are renormalised from logw
+MIN_WALL_FACTOR = 1e-300
 # tempering: bisection steps for beta (2^-12 resolution) and the start's default length
 TEMPER_STEPS = 12
 DEFAULT_TEMPER_SCANS = 5
@@ -638,8 +641,28 @@ class FilterBase:
         if not blocked.any():
             return
         np.subtract(self.logw, self.wall_penalty, out=self.logw, where=blocked)
-        self._renormalise()
+        factor = math.exp(-self.wall_penalty)
+        if factor >= MIN_WALL_FACTOR:                # soft: on the weights, no exp per particle
+            self._penalise_weights(blocked, factor)
+        else:                                        # hard (or as good as): from logw
+            self._renormalise()
         self._settle(resample=math.isinf(self.wall_penalty))   # hard walls: the dead are replaced at once
+
+    def _penalise_weights(self, blocked: NDArray[np.bool_], factor: float) -> None:
+        """A soft wall penalty on the normalised weights: ``w *= factor`` where blocked, then
+        ``w /= s``, ``s = sum w`` (the step's evidence, ``log s``): what :meth:`_renormalise`
+        gives from ``logw`` (``w`` is always ``logw`` normalised, and max ``logw`` 0, when a
+        step starts; kept so), to rounding, without its exp over every particle.
+        ``s >= factor >= MIN_WALL_FACTOR`` (``w`` sums to 1), so it is never 0."""
+        w = self.w
+        np.multiply(w, factor, out=w, where=blocked)
+        s = float(w.sum())
+        w /= s
+        self.ess = float(1.0 / np.dot(w, w))
+        self.log_evidence += math.log(s)
+        top = float(self.logw.max())                 # keep normalise's max(logw) == 0
+        if top != 0.0:
+            self.logw -= top
 
     def estimate_heading(self) -> tuple[float, float]:
         """Weighted circular mean and std (radians) of each particle's heading.
