@@ -447,3 +447,32 @@ def test_calls_after_reserve_allocate_nothing_that_grows() -> None:
     # only transient; nothing of n's size (3000 x 8 bytes x rows) is made per call
     assert peak - before < 80 * 1024
     assert fm.nbytes == held
+
+
+# ----------------------------------------------------------------------------- the filters' penalty
+
+@pytest.mark.parametrize("penalty", [0.5, 3.0, 40.0])
+def test_soft_wall_penalty_weights_match_logw_and_the_evidence(penalty: float) -> None:
+    """A soft penalty scales the normalised weights (no exp per particle): the weights equal
+    logw's normalisation, max logw stays 0, ESS and the evidence are those of a float64
+    computation from the weights before the step."""
+    from deeplocnet.runtime import ParticleFilter
+
+    occ = np.zeros((50, 50), dtype=bool)
+    occ[:, 25] = True                                   # a wall at x = 5 m (0.2 m cells)
+    fm = FloorMap(occ, resolution=0.2)
+    aps = np.array([[1.0, 1.0], [9.0, 9.0], [1.0, 9.0]])
+    pf = ParticleFilter(aps, n_particles=2000, mode="nc", motion_std=1e-6, floor_map=fm,
+                        wall_penalty=penalty, initial_position=[4.0, 5.0], initial_std=0.6,
+                        resample_threshold=1e-9, seed=0)
+    pf.update(np.array([-55.0, -70.0, -66.0]))          # unequal weights before the step
+    w0, ev0, x0 = pf.w.copy(), pf.log_evidence, pf.particles[:, 0].copy()
+    pf.predict([1.5, 0.0])
+    crossed = (x0 < 5.2) & (x0 + 1.5 >= 5.0)
+    assert 0.05 < crossed.mean() < 0.95
+    scaled = w0 * np.where(crossed, math.exp(-penalty), 1.0)
+    np.testing.assert_allclose(pf.w, scaled / scaled.sum(), rtol=1e-12, atol=0)
+    assert pf.log_evidence - ev0 == pytest.approx(math.log(scaled.sum()), rel=1e-12, abs=1e-14)
+    assert pf.ess == pytest.approx(1.0 / np.sum((scaled / scaled.sum()) ** 2), rel=1e-12)
+    assert float(pf.logw.max()) == 0.0
+    np.testing.assert_allclose(pf.w, np.exp(pf.logw) / np.exp(pf.logw).sum(), rtol=1e-12)
