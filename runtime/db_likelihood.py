@@ -234,6 +234,7 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
             np.add.reduce(t, axis=0, out=num)
         np.divide(num, den, out=b)
         e -= b                                              # z = e - b
+    rest = 0.0
     if mode in ("nc", "hc"):
         kernel(e, inv_var, model.dof, out)
         if var_ref is not None:                             # -log(var / var_ref)/2 = log(inv_var var_ref)/2
@@ -245,9 +246,11 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
             out *= t
         else:
             t.fill(1.0)
-    else:
-        _mixture(model, e, p, inv_var, inv_varn, out, t, u)
+    else:   # the per-AP -log std of the Student-t mixture comes back as one number per scan
+        rest = _mixture(model, e, p, inv_var, inv_varn, out, t, u, fold=per_ap)
     np.add.reduce(out, axis=0, out=ll)
+    if rest:
+        ll += F32(rest)
     if tau2 is not None:                                    # -b^2/(2 tau^2) - log(tau^2 den)/2
         den *= F32(tau2)
         np.log(den, out=den)
@@ -290,11 +293,15 @@ def _add_half_log(x: NDArray[np.float32], inv_var: NDArray[Any], tmp: NDArray[np
 
 def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv_var: NDArray[Any],
              inv_varn: NDArray[Any], out: NDArray[np.float32], t: NDArray[np.float32],
-             u: NDArray[np.float32]) -> None:
-    """``out = log(p N(z; 0, var) + (1-p) N(z + L; 0, varn))`` per pair, exactly (``z``, ``p`` kept)."""
+             u: NDArray[np.float32], fold: bool = False) -> float:
+    """``out = log(p N(z; 0, var) + (1-p) N(z + L; 0, varn))`` per pair, exactly (``z``, ``p`` kept).
+
+    ``fold`` (per-AP ``(k, 1)`` precisions): the Student-t form may leave out its last term,
+    the per-AP ``-log std``, and return its sum over the APs (the same for every particle),
+    for the caller to add to the sum over the APs; otherwise, and what it returns, 0."""
     if model.dof is not None and model.dof in ROOT_POWER_DOFS:
-        _student_mixture(model.dof, model.nlos_loss_db, z, p, inv_var, inv_varn, out, t, u)
-        return
+        return _student_mixture(model.dof, model.nlos_loss_db, z, p, inv_var, inv_varn, out, t, u,
+                                fold)
     kernel(z, inv_var, model.dof, out)
     _add_half_log(out, inv_var, u)                          # a = LOS log-density (no 2 pi)
     np.add(z, F32(model.nlos_loss_db), out=t)
@@ -315,11 +322,12 @@ def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv
     t += F32(1.0)                                           # q (1 - x) + x = q + (1 - q) x
     np.log(t, out=t)                                        # >= log(1e-6): finite
     out += t
+    return 0.0
 
 
 def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p: NDArray[np.float32],
                      inv_var: NDArray[Any], inv_varn: NDArray[Any], out: NDArray[np.float32],
-                     t: NDArray[np.float32], u: NDArray[np.float32]) -> None:
+                     t: NDArray[np.float32], u: NDArray[np.float32], fold: bool = False) -> float:
     """The Student-t mixture with two logs instead of four (``dof`` in ROOT_POWER_DOFS).
 
     With ``A = 1 + z^2 / (dof var)``, ``B = 1 + (z + L)^2 / (dof varn)``, ``h = (dof + 1) / 2``:
@@ -376,7 +384,10 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
         np.log(out, out=out)
         out *= F32(-0.5 * e)
         out += t
+    if fold and inv_var.shape != out.shape:            # -log std: sum_j log(inv_var_j) / 2,
+        return float(0.5 * np.log(inv_var.astype(np.float64)).sum())   # added once per particle
     _add_half_log(out, inv_var, u)                     # -log std
+    return 0.0
 
 
 def _root_power(t: NDArray[np.float32], e: int, u: NDArray[np.float32]) -> None:
