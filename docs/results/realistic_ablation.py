@@ -10,20 +10,24 @@ import math
 
 import numpy as np
 
-from deeplocnet.experiments.localize import WALL_TERM, LocalizeConfig, make_world, run_trial
+from deeplocnet.experiments.localize import NO_WALL_TERM, WALL_TERM, LocalizeConfig, make_world, run_trial
 from deeplocnet.experiments.localize_models import resolve_classifier
 
 L = "../shared/data/layouts/"
+# the learned wall loss needs the map and the dB likelihood: the rows without either go without it
+NO_TERM = {"wall_loss_learn": False}
 ROWS = [
     ("the frozen set", {}),
-    ("without the floor map", {"floor_map": False}),
+    ("without the learned wall loss (NLOS 6 / 8 dB: the former set)", NO_WALL_TERM),
+    ("without the floor map (nor the wall term; NLOS 0 / 6 dB kept)", {"floor_map": False, **NO_TERM}),
     ("without the pose state", {"pose": False}),
-    ("without map and pose", {"floor_map": False, "pose": False}),
-    ("range likelihood (5 m std) instead of dB", {"likelihood": "range"}),
+    ("without map and pose (nor the wall term; NLOS 0 / 6 dB kept)",
+     {"floor_map": False, "pose": False, **NO_TERM}),
+    ("range likelihood (5 m std) instead of dB (nor the wall term)", {"likelihood": "range", **NO_TERM}),
     ("without the sensing-range evidence", {"unheard_penalty": 0.0, "heard_penalty": 0.0}),
     ("hard walls (`wall_penalty = inf`)", {"wall_penalty": math.inf}),
     ("the runtime's default tempering (5 scans)", {"temper_scans": None}),
-    ("with the multi-wall term (3 dB per wall, NLOS 0 / 6 dB; not adopted)", WALL_TERM),
+    ("a fixed wall loss instead (3 dB per wall, NLOS 0 / 6 dB; not adopted)", WALL_TERM),
 ]
 clf, _ = resolve_classifier("default", needed=True)
 print("| filter | PF-HC | PF-SC |\n|---|---:|---:|")
