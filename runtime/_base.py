@@ -1013,11 +1013,10 @@ class FilterBase:
         """``out[j, n] = |pos_n - points_j|``; ``points[a]`` is ``(k, 1)`` or ``(k, N)``."""
         o, t = out[:k], tmp[:k]
         for a in range(self.dim):
-            np.subtract(points[a], self._pos32[a], out=t)
-            np.square(t, out=t)
-            if a == 0:
-                o[...] = t
-            else:
+            d = o if a == 0 else t                   # the first axis straight into out: no copy
+            np.subtract(points[a], self._pos32[a], out=d)
+            np.square(d, out=d)
+            if a > 0:
                 o += t
         np.sqrt(o, out=o)
         return o
