@@ -119,6 +119,34 @@ at 2 m: 14 MB of counts, built in 13-14 s per fold with the 45 m range (mean cou
 pairs are past it and capped at 5), 290-300 s without (mean 3.1); the process peaks at about
 1.2 GB during the build (150 MB without the term). Not tried: a calibration fitting ref and
 exponent with the count term (today's fit absorbs the average loss).
+
+Issue 14, the evidence of the early scans, measured; nothing adopted (F1 folds 0-1; scratch
+scripts, not repo commands). Per scan, each source's log-likelihood on 20,000 points uniform
+over the free cells plus the true position (the waypoints interpolated at the scan), at the first
+10 placeable scans of each walk inside the waypoints' span (377 scans): the log density at the
+truth (nats per m^2; uniform over the free area -9.1) and the error of the ``mode_mean`` of that
+evidence alone. Fingerprint density -5.94 (8.5 m, median 6.2); dB model, std x 4 -6.62 (7.9),
+x 2 -5.97 (7.2), x 6 -7.26; their product as the start uses it (density + dB x 4) -5.69 (6.9 m,
+median 4.9), the best of eleven weightings -5.65 (the density at power 0.5). First 5 scans (211):
+all mapped readings or the strongest 15 instead of 30, std x 3-8, the product -5.46 to -5.55
+(-5.46 as used); a fingerprint density over -100 / -90 / -85 dBm fills, linear-power vectors,
+softmax weights over 10-60 neighbours, 5 / 20 neighbours, 2 / 4 m kernels: -5.87 to -6.10
+against -5.94 (linear power -6.25 or worse). So one scan places the phone about 6.5-7 m off
+(mean; median 5) whatever the weighting, as the filter's first waypoint after the start (6.6 m).
+In the filter (PF, seeds 0-2 as above, 4.73 m, known start 2.41): a detection term (per usable AP
+heard or not in the scan, P(heard | the map's level) binned on the survey's scans: 7 % at -90 to
+-80 dBm, 26 % at -80 to -70, 64 % at -70 to -60, 85-90 % above; summed over the map's APs, at a
+power) adds at most 0.06 nats on the first 5 scans (power 0.03) and makes seed 0 worse, 4.69 ->
+4.96; the dB std 4x, then 6x after 10 / 20 updates: 4.77 / 4.76; the cloud's weighted geometric
+median as the estimate 4.69 (known 2.42); softmax neighbour weights ``exp(-(d - d_min) / T)``
+(signal distance d, dB) in the density, 10 neighbours, T 3 / 5 / 8 dB: 4.79 / 4.66 / 4.71 (30
+neighbours, T 10: 4.73): lower on each seed at 5 (by 0.04-0.09) but not at 3 or 8, a narrow dip,
+not adopted. By waypoint after the start (n 43, 43, 38, 32, 31, 24,
+then 71 later): unknown 6.60, 5.09, 4.64, 4.62, 5.17, 5.04, 3.17 m; known 1.57, 2.06, 2.40, 2.51,
+2.76, 2.88, 2.80. The first is a median 3.7 s in with one placeable scan before it, the second
+12 s with five. Were every waypoint from the second on at the known start's error, the mean
+would be 3.18 m; from the third on, 3.64: the 3.5 m target needs the walk's first ~12 s of
+scans to place it about as well as a tapped start, which these scans' evidence does not.
 """
 
 from __future__ import annotations
