@@ -301,15 +301,15 @@ def test_no_trigger_on_table_ii_walks(shared_data: Path, monkeypatch: pytest.Mon
 
 
 def test_bridge_config_switch() -> None:
-    """The bridge's ``kidnap_detection`` config key reaches the filter; off unless asked;
-    a non-boolean is a one-line error."""
+    """The bridge's ``kidnap_detection`` config key reaches the filter; on unless a config
+    says false (the bridge's default; the runtime's is off); a non-boolean is a one-line error."""
     import json
 
     from deeplocnet.android_stub import Bridge
 
     aps = [{"bssid": f"aa:bb:cc:00:00:{i:02x}", "x": float(x), "y": float(y)}
            for i, (x, y) in enumerate([(0, 0), (10, 0), (0, 10), (10, 10)])]
-    for extra, expect in (({}, False), ({"kidnap_detection": True}, True),
+    for extra, expect in (({}, True), ({"kidnap_detection": True}, True),
                           ({"kidnap_detection": False}, False)):
         bridge = Bridge()
         answer = json.loads(bridge.handle(json.dumps({"type": "config", "aps": aps, **extra})) or "{}")
