@@ -131,7 +131,10 @@ def run(args: argparse.Namespace) -> int:
         lik = (f"likelihood std U[{lo:g}, {hi:g}] m" if cfg.likelihood == "range" else
                f"dB likelihood (LOS std {cfg.db_std:g} dB, "
                f"NLOS {-cfg.nlos_loss_db if cfg.nlos_loss_db else 0:g} / {cfg.nlos_db_std:g} dB)")
-        if cfg.likelihood == "db" and cfg.wall_loss_db > 0:
+        if cfg.likelihood == "db" and cfg.wall_loss_learn:
+            lik += (f", multi-wall term learned per particle (prior U[{cfg.wall_loss_min_db:g}, "
+                    f"{cfg.wall_loss_max_db:g}] dB per wall)")
+        elif cfg.likelihood == "db" and cfg.wall_loss_db > 0:
             lik += f", multi-wall term ({cfg.wall_loss_db:g} dB per wall)"
         if cfg.floor_map:
             lik += f", the layout's walls ({cfg.map_resolution_m:g} m cells, penalty {cfg.wall_penalty:g})"

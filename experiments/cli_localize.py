@@ -1,7 +1,7 @@
 """``deeplocnet localize``: simulated localisation trials for one (algo, mode, dim).
 
     deeplocnet localize --layout TA-Office.lay --ini TA-Office.ini --algo pf --mode sc \\
-        --dim 2 --trials 10 --seed 1 [--preset paper|realistic|realistic-nomap|realistic-walls] \\
+        --dim 2 --trials 10 --seed 1 [--preset paper|realistic|realistic-noterm|realistic-nomap|...] \\
         [--particles N] [--json] [--plot out.png]
 
 ``--json`` prints one object: ``rmse_m`` {mean, median, std, per_trial},
@@ -29,10 +29,12 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", choices=PRESETS, default="paper",
                         help="paper: Table III, known start (default); realistic: unknown start, "
                              "drifting odometry, a scan every 5 steps, and a filter with the layout's "
-                             "walls, the pose state and the dB likelihood; realistic-nomap: the same "
-                             "walks with the former realistic filter (no map, no pose, range likelihood); "
-                             "realistic-walls: realistic plus the multi-wall dB term (3 dB per wall; "
-                             "measured, not adopted: docs/RESULTS.md)")
+                             "walls, the pose state and the dB likelihood with a wall loss each particle "
+                             "learns; realistic-noterm: the same without the wall term; realistic-nomap: "
+                             "the first realistic filter (no map, no pose, range likelihood); "
+                             "realistic-walls: a fixed 3 dB per wall instead (measured, not adopted); "
+                             "realistic-walls-learned: the name realistic's wall term was measured under "
+                             "(the same filter). docs/RESULTS.md")
     parser.add_argument("--particles", type=int, default=None, help="particles (default 3000)")
     parser.add_argument("--model", default=None,
                         help="classifier: model.npz / lut.npz path, 'default' (the shipped model, "
