@@ -146,7 +146,13 @@ then 71 later): unknown 6.60, 5.09, 4.64, 4.62, 5.17, 5.04, 3.17 m; known 1.57, 
 2.76, 2.88, 2.80. The first is a median 3.7 s in with one placeable scan before it, the second
 12 s with five. Were every waypoint from the second on at the known start's error, the mean
 would be 3.18 m; from the third on, 3.64: the 3.5 m target needs the walk's first ~12 s of
-scans to place it about as well as a tapped start, which these scans' evidence does not.
+scans to place it about as well as a tapped start, which these scans' evidence does not. Fused
+with the true motion between them (an oracle PDR: each scan's evidence at the candidate moved
+by the walk's true displacement; no walls), the first k placeable scans weighed as the start
+does (the density at power 1, then 0.4; dB x 4) place the k-th scan 5.66 / 5.66 / 5.00 / 4.29 m
+off for k = 1 / 3 / 5 / 8 (medians 4.4 / 4.4 / 3.6 / 3.1); other weightings (later density power
+0.2 / 1, dB power 0.5 / 2) 4.86-5.43 at k = 5 and 4.29-5.53 at k = 8: the filter's 5.09 m at the
+second waypoint (five scans in) is what the scans allow even with perfect steps.
 """
 
 from __future__ import annotations
