@@ -23,7 +23,7 @@ bytes but cost a shift and a mask per lookup). The byte is the cell's
 raster: the bool raster it replaces took the same bytes). A step shorter than
 its two end cells' clearances less one, summed, cannot touch an occupied cell,
 so :meth:`segment_blocked` walks only the other steps. A 240 m x 180 m floor
-at 0.2 m is 1.03 MiB, 1.43 MiB (1,503,052 bytes) with the scratch for 3000
+at 0.2 m is 1.03 MiB, 1.44 MiB (1,505,108 bytes) with the scratch for 3000
 points, inside the 1.5 MiB budget. Coordinates are float64: the flat cell index is formed in
 floating point and is exact below 2**53 cells.
 
@@ -144,7 +144,7 @@ class FloorMap:
         self._bounds = self._free_bounds(free)
 
         self._capacity = 0
-        self._p: list[NDArray[np.float64]] = []              # per-point float64 buffers
+        self._p = np.empty((5, 0), dtype=np.float64)         # per-point float64 rows
         self._pb = np.empty(0, dtype=np.bool_)
         self._p8 = np.empty((2, 0), dtype=np.uint8)          # per-point clearance buffers
         self._chunk = 0
@@ -152,7 +152,8 @@ class FloorMap:
         self._cb = np.empty(0, dtype=np.float64)
         self._cu = np.empty(0, dtype=np.uint8)
         self._steps = np.arange(self.max_substeps + 1, dtype=np.float64)
-        self._t = np.empty(self.max_substeps + 1, dtype=np.float64)
+        # the sub-steps' (t_j, 1) rows: [t_j, 1] @ [[da], [a0]] is a0 + t_j da (see _walk)
+        self._t = np.ones((self.max_substeps + 1, 2), dtype=np.float64)
 
     # ------------------------------------------------------------------ description
 
@@ -216,7 +217,7 @@ class FloorMap:
         """Size the scratch for calls on up to ``n`` points (the filters call this once)."""
         n = _checks.positive_int("n", n)
         if n > self._capacity:
-            self._p = [np.empty(n, dtype=np.float64) for _ in range(5)]
+            self._p = np.empty((5, n), dtype=np.float64)
             self._pb = np.empty(n, dtype=np.bool_)
             self._p8 = np.empty((2, n), dtype=np.uint8)
             self._capacity = n
@@ -227,12 +228,14 @@ class FloorMap:
             self._cu = np.empty(chunk, dtype=np.uint8)
             self._chunk = chunk
 
-    def _point_buffers(self, n: int) -> tuple[list[NDArray[np.float64]], NDArray[np.bool_],
+    def _point_buffers(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.bool_],
                                               NDArray[np.uint8]]:
+        """``(5, n)`` float64 rows (rows of one array: neighbours form ``(2, m)`` matrices),
+        ``(n,)`` bool, ``(2, n)`` uint8."""
         if n > self._capacity:      # beyond the reservation: temporaries, not kept
-            return ([np.empty(n, dtype=np.float64) for _ in range(5)], np.empty(n, dtype=np.bool_),
+            return (np.empty((5, n), dtype=np.float64), np.empty(n, dtype=np.bool_),
                     np.empty((2, n), dtype=np.uint8))
-        return [b[:n] for b in self._p], self._pb[:n], self._p8[:, :n]
+        return self._p[:, :n], self._pb[:n], self._p8[:, :n]
 
     def _chunk_buffers(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint8]]:
         if max(CHUNK_ELEMENTS, n) > self._chunk:
@@ -313,7 +316,8 @@ class FloorMap:
         self._check(n, x0=x0, y0=y0, x1=x1, y1=y1, out=out)
         if n == 0:
             return out
-        (a0, b0, da, db, length), need, (acc, hit) = self._point_buffers(n)
+        pts, need, (acc, hit) = self._point_buffers(n)
+        da, a0, db, b0, length = pts                # rows: (da, a0) and (db, b0) are neighbours
         ca, cb, cu = self._chunk_buffers(n)
         self._cells(x0, y0, a0, b0, length)
         self._cells(x1, y1, da, db, length)
@@ -347,14 +351,14 @@ class FloorMap:
         m = int(np.count_nonzero(need))
         if m == 0:
             return out
-        if m < n:                           # pack the segments to walk (buffers rotate)
-            sel = np.flatnonzero(need)
-            packed = (length[:m], a0[:m], b0[:m], da[:m])
-            for src, dst in zip((a0, b0, da, db), packed, strict=True):
-                np.take(src, sel, out=dst, mode="clip")
-            a0, b0, da, db = packed
+        walk_a, walk_b = pts[0:2], pts[2:4]          # [[da], [a0]], [[db], [b0]]
+        if m < n:                           # pack the segments to walk, each row one down
+            sel = np.flatnonzero(need)      # (b0 into the free length row first: no row is
+            for r in (3, 2, 1, 0):          # written before it is read)
+                np.take(pts[r], sel, out=pts[r + 1, :m], mode="clip")
+            walk_a, walk_b = pts[1:3, :m], pts[3:5, :m]
         acc, hit = acc[:m], hit[:m]
-        self._walk(k, a0, b0, da, db, acc, hit, ca, cb, cu)
+        self._walk(k, walk_a, walk_b, acc, hit, ca, cb, cu)
         if m < n:
             np.equal(acc, 0, out=need[:m])
             out[sel] = need[:m]
@@ -362,15 +366,15 @@ class FloorMap:
             np.equal(acc, 0, out=out)
         return out
 
-    def _walk(self, k: int, a0: NDArray[np.float64], b0: NDArray[np.float64],
-              da: NDArray[np.float64], db: NDArray[np.float64], acc: NDArray[np.uint8],
-              hit: NDArray[np.uint8], ca: NDArray[np.float64], cb: NDArray[np.float64],
-              cu: NDArray[np.uint8]) -> None:
-        """``acc`` <- the least clearance over the ``k + 1`` points ``(a0, b0) + t (da, db)``."""
-        m = a0.shape[0]
-        t = self._t[: k + 1]
-        np.multiply(self._steps[: k + 1], 1.0 / k, out=t)
-        t[k] = 1.0
+    def _walk(self, k: int, walk_a: NDArray[np.float64], walk_b: NDArray[np.float64],
+              acc: NDArray[np.uint8], hit: NDArray[np.uint8], ca: NDArray[np.float64],
+              cb: NDArray[np.float64], cu: NDArray[np.uint8]) -> None:
+        """``acc`` <- the least clearance over the ``k + 1`` points ``(a0, b0) + t (da, db)``;
+        ``walk_a`` is ``[[da], [a0]]`` and ``walk_b`` ``[[db], [b0]]``, ``(2, m)`` each."""
+        m = walk_a.shape[1]
+        ts = self._t[: k + 1]                        # rows (t_j, 1)
+        np.multiply(self._steps[: k + 1], 1.0 / k, out=ts[:, 0])
+        ts[k, 0] = 1.0
         rows = max(1, ca.shape[0] // m)
         acc.fill(MAX_CLEARANCE)
         for j0 in range(0, k + 1, rows):
@@ -379,15 +383,12 @@ class FloorMap:
             a = ca[:size].reshape(j1 - j0, m)
             b = cb[:size].reshape(j1 - j0, m)
             u = cu[:size].reshape(j1 - j0, m)
-            tj = t[j0:j1, None]
-            # copy, scale, shift: one broadcast operand per call (numpy buffers each broadcast
-            # operand of a short-rowed call, 64 KiB apiece; the two-operand multiply took twice that)
-            np.copyto(a, da)
-            a *= tj
-            a += a0
-            np.copyto(b, db)
-            b *= tj
-            b += b0
+            # every sub-step's points at once: [t_j, 1] @ [[da], [a0]] = t_j da + a0, one BLAS
+            # call (4x faster than copy, scale, shift, whose broadcast operands numpy buffers).
+            # 1 * a0 is exact, so it is t_j da rounded, plus a0, rounded: the same points (a
+            # kernel fusing the two would differ by an ulp, ~1e-13 cells; no sum is split)
+            np.matmul(ts[j0:j1], walk_a, out=a)
+            np.matmul(ts[j0:j1], walk_b, out=b)
             self._lookup(a, b, u)
             np.minimum.reduce(u, axis=0, out=hit)      # np.min(axis=0) is slower here
             np.minimum(acc, hit, out=acc)
