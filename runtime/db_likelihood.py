@@ -339,7 +339,9 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
     float32 overflow becomes the cap; for ``std <= std_n`` only a residual of over 10^5 LOS
     standard deviations gets there), and a vanishing one leaves ``log p``. When every ``A`` of
     the call is at most MAX_ONE_LOG_A (any residual under 10^5 scales), ``-h log A + log t`` is
-    taken as ``log(t / A^h)``, ``A^h`` by the same root powers: one log per pair. Agrees
+    taken as ``log(t / A^h)``, ``A^h`` by the same root powers: one log per pair (with the
+    PF's per-AP precisions as ``log(p / A^h + (1 - p) / (kappa B)^h)``, the same sum with no
+    ratio to cap, ``kappa = c^(-2/e)``). Agrees
     with the four-log form to ~2e-6 per pair (tests/test_runtime_db_mixture.py).
     """
     e = int(dof) + 1                                   # the power is e / 2
@@ -364,6 +366,21 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
         t *= inv_varn
         t *= F32(1.0 / dof)
         t += F32(1.0)                                  # B
+    if per_ap and float(np.max(out)) <= MAX_ONE_LOG_A:
+        # the same sum as p / A^h + (1 - p) / (kappa B)^h ((kappa B)^h = B^h / c): one log, no
+        # ratio to cap; p / A^h >= 1e-6 / 1e30 is a normal float32, an overflowing (kappa B)^h
+        # leaves p / A^h (its term is then below 1e-38)
+        _root_power(out, e, u)                         # A^h
+        _root_power(t, e, u)                           # (kappa B)^h
+        np.divide(p, out, out=u)
+        np.subtract(F32(1.0), p, out=out)
+        out /= t
+        out += u
+        np.log(out, out=out)
+        if fold:                                       # -log std: sum_j log(inv_var_j) / 2,
+            return float(0.5 * np.log(inv_var.astype(np.float64)).sum())   # once per particle
+        _add_half_log(out, inv_var, u)
+        return 0.0
     np.divide(out, t, out=t)                           # R = A / B (per AP: A / (kappa B))
     _root_power(t, e, u)                               # R^(e/2)
     if not per_ap:                                     # c = std / std_n = sqrt(inv_varn / inv_var)
