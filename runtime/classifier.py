@@ -458,14 +458,23 @@ class LUTClassifier(Classifier):
         scratch shaped like ``u`` that does not overlap ``d`` (filled with 0 here), or None."""
         ax = self._ax[axis]
         # fmax, not maximum: NaN becomes 0 too. Against an array of zeros: numpy 2.4's float32
-        # fmax (like maximum, minimum) has no SIMD loop for a scalar operand here, ~6x slower
-        if zeros is not None:
-            zeros.fill(0.0)
-        np.fmax(d, F32(0.0) if zeros is None else zeros, out=u)
-        if self.transform == "log1p":
+        # fmax (like maximum, minimum) has no SIMD loop for a scalar operand here, ~6x slower.
+        # Distances known >= 0 (the min is NaN if any is: the comparison fails) need neither
+        log1p = self.transform == "log1p"
+        if zeros is not None and float(np.min(d)) >= 0.0:
+            if log1p:
+                np.add(d, F32(1.0), out=u, casting="same_kind")
+            else:
+                np.copyto(u, d, casting="same_kind")
+        else:
+            if zeros is not None:
+                zeros.fill(0.0)
+            np.fmax(d, F32(0.0) if zeros is None else zeros, out=u)
+            if log1p:
+                u += F32(1.0)
+        if log1p:
             # log(1 + d), not log1p: float32 log1p has no SIMD loop here (2.1x the whole call,
             # bench.candidates lut.log); 1 + d rounds d to 2**-24 relative, < 2e-6 in p_LOS
-            u += F32(1.0)
             np.log(u, out=u)
         if ax.t0 != 0:                    # an axis starting at 0 m: t0 is 0
             u -= ax.t0
