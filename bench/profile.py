@@ -13,7 +13,7 @@ function. ``--real`` profiles bench.suite_real's filter instead (the row
 pose walk, the wall check and the dB likelihood join the hot functions.
 ``--parts`` (no line_profiler) times the step, predict, update, the
 pieces of predict the filter calls (the pose walk and rotation, the clip,
-``segment_blocked``, the renormalisation and resampling after a penalty) and
+``segment_blocked``, the weighting and resampling after a penalty) and
 the pieces of the update (rows ``u: ...``: distances, the dB residual, the
 classifier and the rest of ``_p_los``, the dB log-likelihood and its mixture,
 the weighting) with the thread's CPU clock, each call wrapped on the instance
@@ -160,7 +160,8 @@ def parts_table(f: Any, sc: Any, steps: int, start: int = 20) -> str:
         setattr(obj, name, timed)
         return fn
 
-    inner = [("_clip", "clip + float32 mirror"), ("_renormalise", "renormalise (after a penalty)"),
+    inner = [("_clip", "clip + float32 mirror"), ("_penalise_weights", "soft penalty on the weights"),
+             ("_renormalise", "renormalise (after a hard penalty)"),
              ("_settle", "resample check (after a penalty)")]
     if f._pose is not None:
         wrap(f._pose, "walk", "pose walk (draws, trig)")
