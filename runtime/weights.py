@@ -66,7 +66,8 @@ def systematic_indices(
     cdf *= n
     cdf -= offset
     np.ceil(cdf, out=cdf)
-    np.clip(cdf, 0.0, n, out=cdf)
+    np.fmax(cdf, 0.0, out=cdf)     # clip to [0, n] (finite: w is normalised); fmax and fmin
+    np.fmin(cdf, n, out=cdf)       # with scalars run ~3x faster than float64 clip here
     cdf[-1] = n  # the total mass is 1: every pointer lies below it, whatever round-off says
     ws.cut[...] = cdf
     ws.count.fill(0)
