@@ -187,6 +187,20 @@ def test_pf_wall_term_matches_per_particle_loop(mode: str) -> None:
     assert np.max(np.abs(off - ref)) > 1e-2 * ref.max()          # the wall term matters here
 
 
+def walk_together(sc: dict[str, Any], steps: int, *filters: Any) -> None:
+    """The same moves and scans for every filter."""
+    for step in range(steps):
+        for f in filters:
+            f.predict([0.3, 0.1 * (step % 3 - 1)])
+            f.update(sc["rssi"] + 0.5 * step)
+
+
+def assert_same_state(a: Any, b: Any) -> None:
+    np.testing.assert_array_equal(a.particles, b.particles)
+    np.testing.assert_array_equal(a.w, b.w)
+    assert a.nbytes == b.nbytes
+
+
 @pytest.mark.parametrize("cls", [ParticleFilter, FastSLAM])
 def test_wall_loss_zero_is_bit_identical(cls: type[ParticleFilter]) -> None:
     sc = scene()
@@ -195,13 +209,8 @@ def test_wall_loss_zero_is_bit_identical(cls: type[ParticleFilter]) -> None:
     b = make_pf(sc, "mix", cls, wall_loss_db=0.0, wall_count_resolution_m=0.7, wall_count_max=3, **extra)
     c = make_pf(sc, "mix", cls, wall_loss_db=2.0, **extra)
     assert b.db is not None and b.db.walls is None
-    for step in range(6):
-        for f in (a, b, c):
-            f.predict([0.3, 0.1 * (step % 3 - 1)])
-            f.update(sc["rssi"] + 0.5 * step)
-    np.testing.assert_array_equal(a.particles, b.particles)
-    np.testing.assert_array_equal(a.w, b.w)
-    assert a.nbytes == b.nbytes
+    walk_together(sc, 6, a, b, c)
+    assert_same_state(a, b)
     assert not np.array_equal(a.w, c.w)
 
 
@@ -230,6 +239,13 @@ def test_nbytes_counts_the_rasters() -> None:
     ({"wall_count_max": 256}, "wall_count_max"),
     ({"wall_count_max": 2.5}, "wall_count_max"),
     ({"wall_count_range_m": 0.0}, "wall_count_range_m"),
+    ({"wall_loss_learn": True, "wall_loss_min_db": -1.0}, "wall_loss_min_db"),
+    ({"wall_loss_learn": True, "wall_loss_max_db": math.nan}, "wall_loss_max_db"),
+    ({"wall_loss_learn": True, "wall_loss_min_db": 5.0, "wall_loss_max_db": 2.0}, "wall_loss_max_db"),
+    ({"wall_loss_learn": True, "wall_loss_jitter_db": -0.1}, "wall_loss_jitter_db"),
+    ({"wall_loss_learn": False, "wall_loss_jitter_db": math.inf}, "wall_loss_jitter_db"),
+    ({"wall_loss_learn": "yes"}, "wall_loss_learn"),
+    ({"wall_loss_learn": True, "wall_loss_db": 3.0}, "wall_loss_db"),
 ])
 def test_bad_arguments_name_the_parameter(kw: dict[str, Any], name: str) -> None:
     with pytest.raises(ValueError, match=name):
@@ -337,13 +353,8 @@ def test_learned_loss_off_is_bit_identical_and_follows_resampling(cls: type[Part
     c.resample_threshold = 0.9                         # resample often: the loss must follow
     state = c._wall_loss
     assert state is not None
-    for step in range(8):
-        for f in (a, b, c):
-            f.predict([0.3, 0.1 * (step % 3 - 1)])
-            f.update(sc["rssi"] + 0.5 * step)
-    np.testing.assert_array_equal(a.particles, b.particles)
-    np.testing.assert_array_equal(a.w, b.w)
-    assert a.nbytes == b.nbytes
+    walk_together(sc, 8, a, b, c)
+    assert_same_state(a, b)
     assert c.n_resamples > 0
     c.mark_ancestry()
     before = state.loss.copy()
@@ -363,26 +374,14 @@ def test_learned_loss_nbytes() -> None:
     assert WallLoss(1000, low_db=0.0, high_db=5.0, jitter_db=0.0).nbytes == 28_000
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"wall_loss_learn": True, "wall_loss_min_db": -1.0}, "wall_loss_min_db"),
-    ({"wall_loss_learn": True, "wall_loss_max_db": math.nan}, "wall_loss_max_db"),
-    ({"wall_loss_learn": True, "wall_loss_min_db": 5.0, "wall_loss_max_db": 2.0}, "wall_loss_max_db"),
-    ({"wall_loss_learn": True, "wall_loss_jitter_db": -0.1}, "wall_loss_jitter_db"),
-    ({"wall_loss_learn": False, "wall_loss_jitter_db": math.inf}, "wall_loss_jitter_db"),
-    ({"wall_loss_learn": "yes"}, "wall_loss_learn"),
-    ({"wall_loss_learn": True, "wall_loss_db": 3.0}, "wall_loss_db"),
-])
-def test_learned_loss_bad_arguments_name_the_parameter(kw: dict[str, Any], name: str) -> None:
-    with pytest.raises(ValueError, match=name):
-        make_pf(scene(), "nc", **kw)
-
-
 def test_learned_loss_needs_a_map_and_the_db_likelihood() -> None:
     sc = scene()
-    with pytest.raises(ValueError, match="wall_loss_learn.*floor_map"):
-        ParticleFilter(sc["aps"], n_particles=10, likelihood="db", wall_loss_learn=True)
-    with pytest.raises(ValueError, match="wall_loss_learn.*likelihood='db'"):
-        ParticleFilter(sc["aps"], n_particles=10, floor_map=hand_map(), wall_loss_learn=True)
+    for on in ({"wall_loss_learn": True}, {"wall_loss_db": 3.0}):     # learned or fixed: the same rule
+        name = next(iter(on))
+        with pytest.raises(ValueError, match=f"{name}.*floor_map"):
+            ParticleFilter(sc["aps"], n_particles=10, likelihood="db", **on)
+        with pytest.raises(ValueError, match=f"{name}.*likelihood='db'"):
+            ParticleFilter(sc["aps"], n_particles=10, floor_map=hand_map(), **on)
     for kw, name in (({"n": 0}, "n"), ({"low_db": -1.0}, "low_db"), ({"high_db": -1.0}, "high_db"),
                      ({"low_db": 3.0, "high_db": 1.0}, "high_db"), ({"jitter_db": -1.0}, "jitter_db")):
         args: dict[str, Any] = {"n": 5, "low_db": 0.0, "high_db": 10.0, "jitter_db": 0.1, **kw}
