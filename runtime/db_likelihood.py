@@ -366,7 +366,8 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
         t *= inv_varn
         t *= F32(1.0 / dof)
         t += F32(1.0)                                  # B
-    if per_ap and float(np.max(out)) <= MAX_ONE_LOG_A:
+    one_log = float(np.max(out)) <= MAX_ONE_LOG_A      # every A (NaN: False): one log per pair
+    if per_ap and one_log:
         # the same sum as p / A^h + (1 - p) / (kappa B)^h ((kappa B)^h = B^h / c): one log, no
         # ratio to cap; p / A^h >= 1e-6 / 1e30 is a normal float32, an overflowing (kappa B)^h
         # leaves p / A^h (its term is then below 1e-38)
@@ -377,31 +378,28 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
         out /= t
         out += u
         np.log(out, out=out)
-        if fold:                                       # -log std: sum_j log(inv_var_j) / 2,
-            return float(0.5 * np.log(inv_var.astype(np.float64)).sum())   # once per particle
-        _add_half_log(out, inv_var, u)
-        return 0.0
-    np.divide(out, t, out=t)                           # R = A / B (per AP: A / (kappa B))
-    _root_power(t, e, u)                               # R^(e/2)
-    if not per_ap:                                     # c = std / std_n = sqrt(inv_varn / inv_var)
-        np.divide(inv_varn, inv_var, out=u)
-        np.sqrt(u, out=u)
+    else:
+        np.divide(out, t, out=t)                       # R = A / B (per AP: A / (kappa B))
+        _root_power(t, e, u)                           # R^(e/2)
+        if not per_ap:                                 # c = std / std_n = sqrt(inv_varn / inv_var)
+            np.divide(inv_varn, inv_var, out=u)
+            np.sqrt(u, out=u)
+            t *= u
+        # an overflow (inf) becomes the cap; t >= 0, so clip is minimum (faster: see residual)
+        np.clip(t, F32(0.0), F32(MAX_NLOS_RATIO), out=t)
+        np.subtract(F32(1.0), p, out=u)
         t *= u
-    np.clip(t, F32(0.0), F32(MAX_NLOS_RATIO), out=t)   # an overflow (inf) becomes the cap; t >= 0,
-    #                                                    so clip is minimum (faster: see residual)
-    np.subtract(F32(1.0), p, out=u)
-    t *= u
-    t += p                                             # in [1e-6, 1e30]
-    if float(np.max(out)) <= MAX_ONE_LOG_A:            # -h log A + log t = log(t / A^h): one log
-        _root_power(out, e, u)                         # A^h <= 1e30: t / A^h >= 1e-36, normal
-        np.divide(t, out, out=out)
-        np.log(out, out=out)
-    else:                                              # a huge residual (or NaN): two logs
-        np.log(t, out=t)                               # >= log(1e-6): finite
-        np.log(out, out=out)
-        out *= F32(-0.5 * e)
-        out += t
-    if fold and inv_var.shape != out.shape:            # -log std: sum_j log(inv_var_j) / 2,
+        t += p                                         # in [1e-6, 1e30]
+        if one_log:                                    # -h log A + log t = log(t / A^h)
+            _root_power(out, e, u)                     # A^h <= 1e30: t / A^h >= 1e-36, normal
+            np.divide(t, out, out=out)
+            np.log(out, out=out)
+        else:                                          # a huge residual (or NaN): two logs
+            np.log(t, out=t)                           # >= log(1e-6): finite
+            np.log(out, out=out)
+            out *= F32(-0.5 * e)
+            out += t
+    if fold and per_ap:                                # -log std: sum_j log(inv_var_j) / 2,
         return float(0.5 * np.log(inv_var.astype(np.float64)).sum())   # added once per particle
     _add_half_log(out, inv_var, u)                     # -log std
     return 0.0
