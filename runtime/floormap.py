@@ -275,8 +275,9 @@ class FloorMap:
         if idx is None:
             idx = a.view(np.int64)  # a's values are dead: its bytes hold the flat index
         np.copyto(idx, b, casting="unsafe")
-        # mode="clip": indices are in range by construction, and "raise" would buffer `out`
-        np.take(self._flat, idx, out=out, mode="clip")
+        # mode="wrap": cheaper than "clip" ("raise" would buffer `out`), and the same here: the
+        # coordinates are clipped into the padded raster (NaN to 0), so every index is in range
+        np.take(self._flat, idx, out=out, mode="wrap")
 
     @staticmethod
     def _check(n: int, **arrays: NDArray[Any]) -> None:
@@ -369,16 +370,17 @@ class FloorMap:
     def _walk(self, k: int, walk_a: NDArray[np.float64], walk_b: NDArray[np.float64],
               acc: NDArray[np.uint8], hit: NDArray[np.uint8], ca: NDArray[np.float64],
               cb: NDArray[np.float64], cu: NDArray[np.uint8]) -> None:
-        """``acc`` <- the least clearance over the ``k + 1`` points ``(a0, b0) + t (da, db)``;
-        ``walk_a`` is ``[[da], [a0]]`` and ``walk_b`` ``[[db], [b0]]``, ``(2, m)`` each."""
+        """``acc`` <- the least clearance over the points ``(a0, b0) + t_j (da, db)``, ``t_j = j / k``,
+        ``0 < j < k`` (MAX_CLEARANCE if ``k == 1``): the walk's inner points, its two ends being
+        free (segment_blocked looked them up). ``walk_a`` is ``[[da], [a0]]`` and ``walk_b``
+        ``[[db], [b0]]``, ``(2, m)`` each."""
         m = walk_a.shape[1]
         ts = self._t[: k + 1]                        # rows (t_j, 1)
         np.multiply(self._steps[: k + 1], 1.0 / k, out=ts[:, 0])
-        ts[k, 0] = 1.0
         rows = max(1, ca.shape[0] // m)
         acc.fill(MAX_CLEARANCE)
-        for j0 in range(0, k + 1, rows):
-            j1 = min(k + 1, j0 + rows)
+        for j0 in range(1, k, rows):
+            j1 = min(k, j0 + rows)
             size = (j1 - j0) * m
             a = ca[:size].reshape(j1 - j0, m)
             b = cb[:size].reshape(j1 - j0, m)
