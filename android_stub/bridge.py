@@ -65,9 +65,13 @@ from deeplocnet.android_stub.protocol import (
     Reset,
     Scan,
     Step,
+    check_pairs,
     parse_line,
 )
-from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, phone
+from deeplocnet.runtime._base import MIN_VALID_DBM
+from deeplocnet.runtime.apmap import APMap
+from deeplocnet.runtime.floormap_file import load_floor_map
 from deeplocnet.runtime.pdr import HEADING_RING, PDR, WEINBERG_K
 
 DEFAULT_FREQUENCY_MHZ = 2437.0  # 2.4 GHz channel 6
@@ -84,6 +88,16 @@ DEFAULTS = {
     # config turns it off. Measured in docs/RESULTS.md "Kidnapped device".
     "kidnap_detection": True,
 }
+# an apmap config (the real-phone filter, runtime/phone.py) starts from these instead; a
+# "motion_std" there is metres per step and axis, as the filter's predict_step reads it
+PHONE_DEFAULTS = {
+    **DEFAULTS,
+    "motion_std": phone.MOTION_STD_M,
+    # the measured filter (2.4 m on the ILC traces) runs without the kidnap test; not measured
+    # with the dB likelihood on real walks, so not on by default there
+    "kidnap_detection": False,
+    "pose": True,
+}
 # rotation samples fed to the PDR before the accelerometer samples up to their time: well under
 # its ring, so a step's heading window (1 s, 200 samples at 200 Hz) is never overwritten
 ROTATION_CHUNK = HEADING_RING // 8
@@ -97,6 +111,8 @@ class Bridge:
                                           else default_model_dir())
         self.config: Config | None = None
         self.filter: ParticleFilter | FastSLAM | None = None
+        # an apmap config's files, read once (reset rebuilds the filter from them)
+        self._phone: tuple[APMap, FloorMap | None, NDArray[np.intp]] | None = None
         self.lines = 0
         self.errors = 0
         self.scans = 0
@@ -123,7 +139,7 @@ class Bridge:
         if self.config is None or self.filter is None:
             raise ProtocolError("no config yet: send a config line first")
         if isinstance(msg, Reset):
-            self._configure(self.config)
+            self._configure(self.config, self._phone)
             return {"ok": "reset"}
         if isinstance(msg, Imu):
             self._check_sample_order(msg)  # before the line's time: a refused line changes nothing
@@ -148,7 +164,10 @@ class Bridge:
         self.pdr = PDR(k=self._opts["weinberg_k"] if self.config else WEINBERG_K)
         self._t_acc = self._t_rot = -math.inf  # the last imu samples' times
 
-    def _configure(self, cfg: Config) -> dict[str, Any]:
+    def _configure(self, cfg: Config, files: tuple[APMap, FloorMap | None, NDArray[np.intp]] | None = None
+                   ) -> dict[str, Any]:
+        if cfg.apmap is not None:
+            return self._configure_phone(cfg, files or self._phone_files(cfg))
         opts = {**DEFAULTS, **dict(cfg.options)}
         classifier = _classifier(cfg, self.model_dir) if cfg.mode != "nc" else None
         aps = np.array([a.position for a in cfg.aps], dtype=np.float64)
@@ -158,7 +177,7 @@ class Bridge:
             "seed": cfg.seed, "motion_std": opts["motion_floor_std"],
         }
         for key in ("sensing_range", "measurement_std", "bounds", "initial_position",
-                    "initial_std", "nlos_model", "kidnap_detection"):
+                    "initial_std", "nlos_model", "kidnap_detection", "pose"):
             if key in opts:
                 kwargs[key] = np.asarray(opts[key]) if key == "bounds" else opts[key]
         if cfg.algo == "fastslam" and "ap_std" in opts:
@@ -172,10 +191,65 @@ class Bridge:
             raise ProtocolError(f"config: {exc}") from None
         # only now, with everything valid, replace the session
         self.config, self.filter, self._opts, self._freq = cfg, flt, opts, freq
+        self._phone = None
         self._index = {a.bssid: i for i, a in enumerate(cfg.aps)}
         self._clear_stream()
         return {"ok": "config", "algo": cfg.algo, "mode": cfg.mode, "dim": cfg.dim,
                 "n_aps": len(cfg.aps), "n_particles": cfg.n_particles, "nbytes": flt.nbytes}
+
+    def _phone_files(self, cfg: Config) -> tuple[APMap, FloorMap | None, NDArray[np.intp]]:
+        """An apmap config's files from the bridge's folder: the map's usable APs, the floor map."""
+        assert cfg.apmap is not None
+        path = confined_file(cfg.apmap, self.model_dir, "apmap")
+        try:
+            full = APMap.load(path)
+        except (OSError, ValueError) as exc:
+            raise ProtocolError(f"config: apmap {cfg.apmap!r} is not a readable AP map ({exc})") from None
+        amap = full.select(full.usable)
+        if amap.n_aps == 0:
+            raise ProtocolError(f"config: apmap {cfg.apmap!r} has no usable AP (quality 'ok') of its "
+                                f"{full.n_aps}")
+        check_pairs(cfg.n_particles, amap.n_aps)
+        fm = None
+        if cfg.floor_map is not None:
+            fpath = confined_file(cfg.floor_map, self.model_dir, "floor_map")
+            try:
+                fm = load_floor_map(fpath)
+            except (OSError, ValueError) as exc:
+                raise ProtocolError(f"config: floor_map {cfg.floor_map!r} is not a readable floor-map "
+                                    f"file ({exc})") from None
+        return amap, fm, phone.radio_groups(amap.bssids, amap.freq_mhz)
+
+    def _configure_phone(self, cfg: Config, files: tuple[APMap, FloorMap | None, NDArray[np.intp]]
+                         ) -> dict[str, Any]:
+        """The real-phone filter (runtime/phone.py) over the AP map's usable APs."""
+        amap, fm, _ = files
+        opts = {**PHONE_DEFAULTS, **dict(cfg.options)}
+        start = opts.get("initial_position")
+        kw = phone.filter_kwargs(amap, floor_map=fm, bounds=opts.get("bounds"),
+                                 start_xy=None if start is None else np.asarray(start, dtype=np.float64),
+                                 n_particles=cfg.n_particles, seed=cfg.seed)
+        kw.update(motion_std=opts["motion_std"], pose=opts["pose"], kidnap_detection=opts["kidnap_detection"])
+        for key in ("initial_std", "sensing_range"):
+            if key in opts:
+                kw[key] = opts[key]
+        if kw.get("bounds") is None:
+            kw.pop("bounds", None)
+        try:
+            if cfg.algo == "fastslam":
+                flt: ParticleFilter | FastSLAM = FastSLAM(
+                    amap.positions, ap_std=opts.get("ap_std", phone.AP_STD_M), **kw)
+            else:
+                flt = ParticleFilter(amap.positions, **kw)
+        except ValueError as exc:
+            raise ProtocolError(f"config: {exc}") from None
+        self.config, self.filter, self._opts, self._phone = cfg, flt, opts, files
+        self._index = {b: i for i, b in enumerate(amap.bssids)}
+        self._freq = amap.freq_mhz.copy()
+        self._clear_stream()
+        return {"ok": "config", "algo": cfg.algo, "mode": cfg.mode, "dim": 2, "n_aps": amap.n_aps,
+                "n_particles": cfg.n_particles, "nbytes": flt.nbytes, "apmap": cfg.apmap,
+                "floor_map": cfg.floor_map, "pose": bool(opts["pose"])}
 
     @staticmethod
     def _ranging_for(freq: NDArray[np.float64], opts: dict[str, Any]) -> RangingModel:
@@ -197,7 +271,9 @@ class Bridge:
     def _step(self, length: float, heading: float) -> None:
         """A step line's move: noise motion_std * sqrt(length), as a motion line of that length."""
         assert self.filter is not None
-        if length > 0:
+        if self._phone is not None:   # the phone filter's own step noise, every step (trace_filters)
+            self.filter.predict_step(length, heading)
+        elif length > 0:
             std = self._opts["motion_std"] * math.sqrt(length)
             self.filter.predict_step(length, heading, motion_std=std)
 
@@ -237,6 +313,8 @@ class Bridge:
 
     def _scan(self, msg: Scan) -> dict[str, Any]:
         assert self.filter is not None and self.config is not None
+        if self._phone is not None:
+            return self._phone_scan(msg)
         flt, opts = self.filter, self._opts
         rssi = np.full(flt.n_aps, np.nan)
         freq = self._freq.copy()
@@ -267,6 +345,35 @@ class Bridge:
             "n_rejected": int(flt.rejected_readings - rejected),
         }
 
+    def _phone_scan(self, msg: Scan) -> dict[str, Any]:
+        """An apmap config's scan: the readings of the map's usable APs (a BSSID heard twice keeps
+        its strongest), invalid levels dropped and counted, one per radio, the strongest
+        ``phone.MAX_APS_PER_SCAN`` (``phone.scan_readings``), one update; the motion lines since
+        the last scan first (none with step lines: they were applied). Pose: ``phone.mode_mean``."""
+        assert self.filter is not None and self._phone is not None
+        flt, opts = self.filter, self._opts
+        rssi = np.full(flt.n_aps, np.nan)
+        n_unknown = n_rejected = 0
+        for r in msg.results:
+            i = self._index.get(r.bssid)
+            if i is None:
+                n_unknown += 1
+            elif not (MIN_VALID_DBM < r.level < 0.0):   # what the runtime skips: no slot among the 30
+                n_rejected += 1
+            elif not r.level <= rssi[i]:
+                rssi[i] = r.level
+        if self._path > 0.0:
+            std = math.hypot(opts["motion_floor_std"], opts["motion_std"] * math.sqrt(self._path))
+            flt.predict(self._pending, motion_std=std)
+            self._pending[:] = 0.0
+            self._path = 0.0
+        flt.update(phone.scan_readings(rssi, self._phone[2]))
+        self.scans += 1
+        xy = phone.mode_mean(flt.particles[:, :2], flt.w)
+        _, cov = flt.estimate()
+        return {"t": msg.t, "x": float(xy[0]), "y": float(xy[1]), "z": None, "cov": cov.tolist(),
+                "n_used": int(flt.n_used), "n_unknown": n_unknown, "n_rejected": n_rejected}
+
     def _error(self, message: str) -> dict[str, Any]:
         self.errors += 1
         return {"error": message, "line": self.lines}
@@ -280,18 +387,20 @@ def default_model_dir() -> str:
     return str(resources.files("deeplocnet.runtime").joinpath("models"))
 
 
-def confined_model(name: str, folder: str) -> str:
-    """``name`` resolved inside ``folder`` (a real path), or one error for every refusal."""
+def confined_file(name: str, folder: str, key: str) -> str:
+    """``name`` resolved inside ``folder`` (a real path), or one error for every refusal (the
+    config key ``key`` named): missing, outside, the folder itself, not a regular file."""
     path = os.path.realpath(os.path.join(folder, name))
     if os.path.commonpath([path, folder]) != folder or path == folder or not os.path.isfile(path):
-        raise ProtocolError(f"config: model {name!r} is not a model file in the bridge's models "
+        what = "a model file" if key == "model" else "a file"
+        raise ProtocolError(f"config: {key} {name!r} is not {what} in the bridge's models "
                             f"folder {folder} (give a file name there)")
     return path
 
 
 def _classifier(cfg: Config, folder: str) -> Classifier:
     """The model a classified mode needs: ``cfg.model`` (inside ``folder``) or the shipped default."""
-    path = confined_model(cfg.model, folder) if cfg.model else None
+    path = confined_file(cfg.model, folder, "model") if cfg.model else None
     try:
         return Classifier.load(path) if path else Classifier.load_default()
     except (OSError, ValueError) as exc:

@@ -10,7 +10,8 @@ declared once there), which the phone carries anyway (this runs under Chaquopy).
 
 Line types (units: metres, radians, dBm, MHz, seconds):
 
-- ``config``: ``aps`` (list of ``{"bssid", "x", "y"[, "z"]}``), optional ``algo``
+- ``config``: ``aps`` (list of ``{"bssid", "x", "y"[, "z"]}``) or ``apmap`` (the real-phone
+  filter, below), optional ``algo``
   (``pf``/``fastslam``), ``mode`` (``nc``/``hc``/``sc``/``mix``), ``n_particles``, ``seed``
   and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS` /
   :data:`CONFIG_CHOICES` (``nlos_model``: ``fixed``/``learned``, mix's NLOS density) /
@@ -19,6 +20,11 @@ Line types (units: metres, radians, dBm, MHz, seconds):
   (:data:`CONFIG_LIMITS`; coordinates within :data:`MAX_COORD_M` of the origin of a local
   frame; ``n_particles x len(aps)`` at most :data:`MAX_PAIRS`), so a config cannot ask for
   gigabytes or for a pose that overflows.
+  ``apmap``: a calibrated AP map file (``deeplocnet calibrate``'s ``apmap.json``) in the
+  bridge's files folder: the real-phone filter of ``runtime/phone.py`` (its usable APs, the dB
+  likelihood from its fit, ``pose`` true by default), with an optional ``floor_map`` (a
+  ``runtime/floormap_file.py`` file, same folder). The ranging keys of :data:`APMAP_EXCLUDES`
+  do not apply there and are refused; ``mode`` must be ``nc``; 2D only.
 - ``motion``: ``t``, ``dx``, ``dy``[, ``dz``]: a displacement in the map frame.
 - ``step``: ``t``, ``length``, ``heading``: one PDR step, heading in radians counter-clockwise
   from the map's +x axis (the runtime's ``predict_step``); ``heading_rad``, the older name, is
@@ -30,7 +36,8 @@ Line types (units: metres, radians, dBm, MHz, seconds):
   :data:`MAX_IMU_SAMPLES` per stream and line. The bridge runs them through the runtime's
   streaming PDR (``runtime/pdr.py``) and applies each step it finds as a step line.
 - ``scan``: ``t``, ``results``: list of ``{"bssid", "level", "frequency"}`` (Android
-  ``ScanResult`` fields; other fields are ignored, ``frequency`` is optional).
+  ``ScanResult`` fields; other fields are ignored, ``frequency`` is optional), or an object
+  ``{bssid: level}`` (dBm; no frequencies).
 - ``reset``: back to the state right after the last config.
 
 Other line types ignore extra keys, so an app may forward richer objects.
@@ -98,9 +105,17 @@ MAX_ROTATION_COMPONENT = 1.001
 CONFIG_VECTORS = ("initial_position", "bounds")
 # optional string choices in a config: mix's NLOS range density (runtime/measurement.py)
 CONFIG_CHOICES = {"nlos_model": NLOS_MODELS}
-# optional true/false switches in a config: the runtime's kidnap test (runtime/kidnap.py)
-CONFIG_FLAGS = ("kidnap_detection",)
-CONFIG_KEYS = {"type", "aps", "algo", "mode", "n_particles", "seed", "dim", "model",
+# optional true/false switches in a config: the runtime's kidnap test (runtime/kidnap.py) and
+# its pose states (heading offset, drift, step scale: runtime/pose.py)
+CONFIG_FLAGS = ("kidnap_detection", "pose")
+# file names in the bridge's files folder (``Bridge(model_dir=...)``): the classifier, the
+# calibrated AP map (runtime/apmap.py) and the floor-map file (runtime/floormap_file.py)
+CONFIG_FILES = ("model", "apmap", "floor_map")
+# keys an apmap config refuses: the map's fit gives each AP's level, exponent and dB std, and
+# the dB likelihood reads no ranging, no classifier and no frequency
+APMAP_EXCLUDES = ("tx_power_dbm", "path_loss_exponent", "measurement_std", "default_frequency_mhz",
+                  "nlos_model", "model")
+CONFIG_KEYS = {"type", "aps", "algo", "mode", "n_particles", "seed", "dim", *CONFIG_FILES,
                *CONFIG_NUMBERS, *CONFIG_SIGNED, *CONFIG_VECTORS, *CONFIG_CHOICES, *CONFIG_FLAGS}
 
 
@@ -124,6 +139,8 @@ class Config:
     seed: int | None = None
     model: str | None = None
     options: tuple[tuple[str, Any], ...] = ()
+    apmap: str | None = None       # the real-phone filter's AP map (then ``aps`` is empty)
+    floor_map: str | None = None   # its floor-map file (with ``apmap`` only)
 
     def option(self, key: str, default: Any = None) -> Any:
         return dict(self.options).get(key, default)
@@ -314,8 +331,11 @@ def _samples(rows: Any, key: str, widths: tuple[int, ...], max_abs: float) -> tu
 def _scan(obj: dict[str, Any]) -> Scan:
     t = _req(obj, "t")
     results = obj.get("results")
+    if isinstance(results, dict):   # {bssid: dBm}
+        return Scan(t, tuple(Reading(normalise_bssid(b, "results."), _req(results, b, "results."), None)
+                             for b in results))
     if not isinstance(results, list):
-        raise ProtocolError(f"results == {results!r:.60}, must be a list")
+        raise ProtocolError(f"results == {results!r:.60}, must be a list or a {{bssid: dBm}} object")
     out = []
     for i, r in enumerate(results):
         where = f"results[{i}]."
@@ -332,9 +352,20 @@ def _config(obj: dict[str, Any]) -> Config:
     unknown = sorted(set(obj) - CONFIG_KEYS)
     if unknown:
         raise ProtocolError(f"config: unknown key(s) {', '.join(unknown)}")
+    files = {}
+    for key in CONFIG_FILES:
+        v = obj.get(key)
+        if v is not None and (not isinstance(v, str) or not v):
+            raise ProtocolError(f"config: {key} == {_short(v)}, must be a file name (a non-empty string)")
+        files[key] = v
+    if files["apmap"] is not None:
+        return _apmap_config(obj, files)
+    if files["floor_map"] is not None:
+        raise ProtocolError("config: floor_map needs apmap (the real-phone filter); with aps there is none")
     aps = obj.get("aps")
     if not isinstance(aps, list) or not aps:
-        raise ProtocolError("config: aps must be a non-empty list of {bssid, x, y[, z]}")
+        raise ProtocolError("config: aps must be a non-empty list of {bssid, x, y[, z]} "
+                            "(or give apmap: a calibrated AP map file)")
     if not all(isinstance(a, dict) for a in aps):
         raise ProtocolError("config: every entry of aps must be an object")
     has_z = [a.get("z") is not None for a in aps]
@@ -356,6 +387,39 @@ def _config(obj: dict[str, Any]) -> Config:
             if abs(c) > MAX_COORD_M:
                 raise ProtocolError(f"config: {where}{k} == {c!r}, must be within +-{MAX_COORD_M:g} m")
         parsed.append(Ap(bssid, pos))
+    algo, mode, n, seed = _common(obj)
+    check_pairs(n, len(parsed))
+    return Config(tuple(parsed), dim, algo, mode, n, seed, files["model"], _options(obj, dim))
+
+
+def _apmap_config(obj: dict[str, Any], files: dict[str, str | None]) -> Config:
+    """A config with ``apmap``: the AP map (and floor map) are read by the bridge; 2D, mode nc."""
+    if obj.get("aps") is not None:
+        raise ProtocolError("config: give aps or apmap, not both")
+    refused = [k for k in APMAP_EXCLUDES if obj.get(k) is not None]
+    if refused:
+        raise ProtocolError(f"config: {', '.join(refused)} does not apply with apmap (the map's fit "
+                            "gives each AP's level, exponent and dB std: the dB likelihood ranges nothing)")
+    if obj.get("dim", 2) != 2 or isinstance(obj.get("dim"), bool):
+        raise ProtocolError(f"config: dim == {obj.get('dim')!r}, an apmap config is 2D (an AP map is planar)")
+    algo, mode, n, seed = _common(obj)
+    if mode != "nc":
+        raise ProtocolError(f"config: mode == {mode!r}, an apmap config takes mode 'nc' (the dB "
+                            "likelihood uses no LOS/NLOS classifier)")
+    if files["floor_map"] is not None and obj.get("bounds") is not None:
+        raise ProtocolError("config: bounds does not apply with floor_map (its free cells bound the cloud)")
+    return Config((), 2, algo, mode, n, seed, None, _options(obj, 2), files["apmap"], files["floor_map"])
+
+
+def check_pairs(n: int, n_aps: int) -> None:
+    """``n_particles x n_aps`` at most :data:`MAX_PAIRS` (an apmap config: checked on its usable APs)."""
+    if n * n_aps > MAX_PAIRS:
+        raise ProtocolError(f"config: n_particles == {n} x {n_aps} APs is {n * n_aps} "
+                            f"particle-AP pairs, at most {MAX_PAIRS} (memory)")
+
+
+def _common(obj: dict[str, Any]) -> tuple[str, str, int, int | None]:
+    """``algo``, ``mode``, ``n_particles`` and ``seed`` of a config, checked."""
     algo = obj.get("algo", "pf")
     if algo not in ALGOS:
         raise ProtocolError(f"config: algo == {algo!r}, must be one of {', '.join(ALGOS)}")
@@ -365,15 +429,14 @@ def _config(obj: dict[str, Any]) -> Config:
     n = obj.get("n_particles", 1000)
     if isinstance(n, bool) or not isinstance(n, int) or not 0 < n <= 1_000_000:
         raise ProtocolError(f"config: n_particles == {_short(n)}, must be an integer in 1..1000000")
-    if n * len(parsed) > MAX_PAIRS:
-        raise ProtocolError(f"config: n_particles == {n} x {len(parsed)} APs is {n * len(parsed)} "
-                            f"particle-AP pairs, at most {MAX_PAIRS} (memory)")
     seed = obj.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ProtocolError(f"config: seed == {seed!r}, must be a non-negative integer or null")
-    model = obj.get("model")
-    if model is not None and not isinstance(model, str):
-        raise ProtocolError(f"config: model == {model!r}, must be a path string")
+    return algo, mode, n, seed
+
+
+def _options(obj: dict[str, Any], dim: int) -> tuple[tuple[str, Any], ...]:
+    """The optional tuning keys of a config, checked, sorted by name."""
     options: dict[str, Any] = {}
     for key in (*CONFIG_NUMBERS, *CONFIG_SIGNED):
         if obj.get(key) is not None:
@@ -391,7 +454,7 @@ def _config(obj: dict[str, Any]) -> Config:
             if not isinstance(obj[key], bool):
                 raise ProtocolError(f"config: {key} == {_short(obj[key])}, must be true or false")
             options[key] = obj[key]
-    return Config(tuple(parsed), dim, algo, mode, n, seed, model, tuple(sorted(options.items())))
+    return tuple(sorted(options.items()))
 
 
 def _vector(value: Any, key: str, dim: int) -> tuple[Any, ...]:
