@@ -37,11 +37,27 @@ samples whatever the batch sizes, provided both streams are cut at the same time
 applied as a step line; its heading is the PDR's plus ``map_x_bearing - pi/2``.
 Each reading's ``frequency`` sets that AP's ranging frequency (FSPL depends on it).
 
+**The real-phone filter** (a config with ``"apmap"`` instead of ``"aps"``): the filter the trace
+experiments measure on real phones (``runtime/phone.py``, ``experiments/trace_filters.py``):
+the AP map's usable APs with the dB likelihood from its fit, the pose states (``"pose"``,
+default true), the walls of an optional ``"floor_map"`` file (``runtime/floormap_file.py``;
+write one with ``python -m deeplocnet.android_stub.floor_map``). A step line is the filter's
+``predict_step`` with its own noise (``motion_std``, here metres per step and axis, default
+``phone.MOTION_STD_M``); a scan's readings of the map's BSSIDs (levels no chip reports are
+dropped and counted first) go through ``phone.scan_readings`` (one per radio, the strongest
+30) into one update; motion lines, if any, are predicted first as above; the pose answered is
+``phone.mode_mean`` (``cov`` is the cloud's about its weighted mean). ``initial_position``
+starts the cloud there (``initial_std`` default ``phone.START_STD_M``); without it, uniform
+over the floor map's free cells. The same calls in the same order as ``filter_track`` with the
+same seed: the same track, bit for bit (``tests/test_android_bridge_phone.py``). ``reset``
+rebuilds the filter from the files read at config (not read again).
+
 The config's ``model`` is a file in the bridge's models folder (``Bridge(model_dir=...)``;
 default ``$DEEPLOCNET_BRIDGE_MODELS``, else the runtime's shipped ``runtime/models``): a
 name there, or a path that resolves inside it. Anything else - missing, outside the
 folder (``../``, an absolute path elsewhere, a symlink out), not a regular file - gets
-one and the same error, so the answer does not tell whether a file exists elsewhere.
+one and the same error, so the answer does not tell whether a file exists elsewhere. The
+same holds for ``apmap`` and ``floor_map``.
 """
 
 from __future__ import annotations
