@@ -11,7 +11,9 @@
     pf.reset(initial_position=None)                  # start again (the bridge's reset)
 
 ``FastSLAM(prior_aps, ap_std=..., <same arguments>)`` also refines the AP map
-(``ap_estimates()``). Shapes: ``aps`` is ``(M, dim)`` with dim 2 or 3; a reading vector is ``(M,)``
+(``ap_estimates()``). ``save_floor_map`` / ``load_floor_map``: a ``FloorMap`` in a small
+``.npz`` (runtime/floormap_file.py). The real-phone filter's settings: ``runtime/phone.py``.
+Shapes: ``aps`` is ``(M, dim)`` with dim 2 or 3; a reading vector is ``(M,)``
 in the same order. Units: metres, dBm, MHz. Probabilities are
 ``[p_LOS, p_NLOS]``.
 """
@@ -19,10 +21,11 @@ in the same order. Units: metres, dBm, MHz. Probabilities are
 from deeplocnet.runtime.classifier import Classifier, LUTClassifier, MLPClassifier
 from deeplocnet.runtime.fastslam import FastSLAM
 from deeplocnet.runtime.floormap import FloorMap
+from deeplocnet.runtime.floormap_file import load_floor_map, save_floor_map
 from deeplocnet.runtime.particle_filter import ParticleFilter
 from deeplocnet.runtime.ranging import RangingModel, free_space_loss_db
 
 __all__ = [
     "Classifier", "FastSLAM", "FloorMap", "LUTClassifier", "MLPClassifier", "ParticleFilter",
-    "RangingModel", "free_space_loss_db",
+    "RangingModel", "free_space_loss_db", "load_floor_map", "save_floor_map",
 ]
