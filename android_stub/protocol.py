@@ -15,7 +15,9 @@ Line types (units: metres, radians, dBm, MHz, seconds):
   (``pf``/``fastslam``), ``mode`` (``nc``/``hc``/``sc``/``mix``), ``n_particles``, ``seed``
   and the tuning keys in :data:`CONFIG_NUMBERS` / :data:`CONFIG_VECTORS` /
   :data:`CONFIG_CHOICES` (``nlos_model``: ``fixed``/``learned``, mix's NLOS density) /
-  :data:`CONFIG_FLAGS` (``kidnap_detection``: true/false, the runtime's; the bridge's default is true).
+  :data:`CONFIG_FLAGS` (``kidnap_detection``: true/false, the runtime's; the bridge's default is true
+  with ``aps``, false with ``apmap``; ``pose``: the runtime's pose states, default false with
+  ``aps``, true with ``apmap``).
   Unknown keys are refused (a typo in a config should not pass silently). Numbers are held to physical ranges
   (:data:`CONFIG_LIMITS`; coordinates within :data:`MAX_COORD_M` of the origin of a local
   frame; ``n_particles x len(aps)`` at most :data:`MAX_PAIRS`), so a config cannot ask for

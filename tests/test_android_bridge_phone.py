@@ -215,6 +215,16 @@ def test_config_errors(session: dict[str, Any], tmp_path: Path, change: dict[str
     assert run(b, session["lines"][:60]) == expected           # nothing lost: the old session goes on
 
 
+def test_pose_flag_with_aps() -> None:
+    """``pose`` also switches the runtime's pose states on for an aps config (off by default)."""
+    aps = [{"bssid": "a", "x": 0, "y": 0}, {"bssid": "b", "x": 8, "y": 0}]
+    for flag, expected in ((None, False), (True, True), (False, False)):
+        b = Bridge()
+        cfg = {"type": "config", "aps": aps, "n_particles": 50, "seed": 0, "pose": flag}
+        assert json.loads(b.handle(json.dumps({k: v for k, v in cfg.items() if v is not None})) or "")["ok"]
+        assert b.filter is not None and (b.filter.heading_offsets is not None) is expected
+
+
 def test_floor_map_needs_apmap(session: dict[str, Any]) -> None:
     b = Bridge(model_dir=session["folder"])
     err = json.loads(b.handle(json.dumps({"type": "config", "floor_map": "floor_map.npz",
