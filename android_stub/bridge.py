@@ -73,6 +73,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.android_stub.protocol import (
+    MAX_APMAP_PAIRS,
     Config,
     Imu,
     Message,
@@ -225,7 +226,7 @@ class Bridge:
         if amap.n_aps == 0:
             raise ProtocolError(f"config: apmap {cfg.apmap!r} has no usable AP (quality 'ok') of its "
                                 f"{full.n_aps}")
-        check_pairs(cfg.n_particles, amap.n_aps)
+        check_pairs(cfg.n_particles, amap.n_aps, MAX_APMAP_PAIRS)
         fm = None
         if cfg.floor_map is not None:
             fpath = confined_file(cfg.floor_map, self.model_dir, "floor_map")

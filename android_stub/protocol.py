@@ -20,7 +20,8 @@ Line types (units: metres, radians, dBm, MHz, seconds):
   ``aps``, true with ``apmap``).
   Unknown keys are refused (a typo in a config should not pass silently). Numbers are held to physical ranges
   (:data:`CONFIG_LIMITS`; coordinates within :data:`MAX_COORD_M` of the origin of a local
-  frame; ``n_particles x len(aps)`` at most :data:`MAX_PAIRS`), so a config cannot ask for
+  frame; ``n_particles x len(aps)`` at most :data:`MAX_PAIRS`, :data:`MAX_APMAP_PAIRS` with an
+  apmap), so a config cannot ask for
   gigabytes or for a pose that overflows.
   ``apmap``: a calibrated AP map file (``deeplocnet calibrate``'s ``apmap.json``) in the
   bridge's files folder: the real-phone filter of ``runtime/phone.py`` (its usable APs, the dB
@@ -66,6 +67,11 @@ MAX_COORD_M = 1e6
 # pair for a PF and 122 for a 3D FastSLAM (plus a LUT's scratch), so 1e6 pairs is some
 # 25-150 MB; the paper's 3000 particles x 45 APs are 135,000
 MAX_PAIRS = 1_000_000
+# the same for an apmap config (2D, the dB likelihood): nbytes with pose states and a floor map
+# (a scratch run), 21 bytes a pair for a PF and 85 for FastSLAM (1000 particles x 1000-2000 APs), so
+# 1.5e6 pairs is some 32 / 128 MB, inside the envelope above; it lets the trace experiments'
+# 1000 particles run over a whole floor's map (site1/F1: 1289-1307 usable APs per fold)
+MAX_APMAP_PAIRS = 1_500_000
 # optional positive numbers in a config, with their meaning
 CONFIG_NUMBERS = {
     "sensing_range": "metres, the paper's R",
@@ -413,11 +419,12 @@ def _apmap_config(obj: dict[str, Any], files: dict[str, str | None]) -> Config:
     return Config((), 2, algo, mode, n, seed, None, _options(obj, 2), files["apmap"], files["floor_map"])
 
 
-def check_pairs(n: int, n_aps: int) -> None:
-    """``n_particles x n_aps`` at most :data:`MAX_PAIRS` (an apmap config: checked on its usable APs)."""
-    if n * n_aps > MAX_PAIRS:
+def check_pairs(n: int, n_aps: int, limit: int = MAX_PAIRS) -> None:
+    """``n_particles x n_aps`` at most ``limit`` (:data:`MAX_PAIRS`; an apmap config:
+    :data:`MAX_APMAP_PAIRS`, checked on its usable APs once the map is read)."""
+    if n * n_aps > limit:
         raise ProtocolError(f"config: n_particles == {n} x {n_aps} APs is {n * n_aps} "
-                            f"particle-AP pairs, at most {MAX_PAIRS} (memory)")
+                            f"particle-AP pairs, at most {limit} (memory)")
 
 
 def _common(obj: dict[str, Any]) -> tuple[str, str, int, int | None]:
