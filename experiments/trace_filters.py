@@ -153,6 +153,33 @@ does (the density at power 1, then 0.4; dB x 4) place the k-th scan 5.66 / 5.66 
 off for k = 1 / 3 / 5 / 8 (medians 4.4 / 4.4 / 3.6 / 3.1); other weightings (later density power
 0.2 / 1, dB power 0.5 / 2) 4.86-5.43 at k = 5 and 4.29-5.53 at k = 8: the filter's 5.09 m at the
 second waypoint (five scans in) is what the scans allow even with perfect steps.
+
+Issue 14, BLE beacons (``TYPE_BEACON``) as more early evidence, measured; not adopted, and the
+reader still skips them (F1 folds 0-1; scratch scripts /tmp/s8/B/{bound,bound2,run_ble,prox}.py,
+not repo commands). The lines: 105 of F1's 106 traces (F2 98 of 102), a median 129 readings per
+trace (F2 64), about 5 a second (F2 3), the line's time and the beacon's time column equal (one
+clock). One physical beacon is one MAC, not one UUID:major:minor: F1 has 285 MACs but 19 such
+ids (9195B3AD-...:0:0 alone covers 235 MACs and 20,617 readings), each MAC under one id. From 2
+s before a walk's first waypoint to 12 s after it: a median 52 readings of 16.5 beacons. Per
+scan (the first 10 placeable scans of each walk, 377), beacon readings over the W s before the
+scan: WKNN (fingerprints at the survey's scan times, the strongest reading per beacon, -100 dBm
+fill) 12.5 m off at W = 2 (1 / 4 / 8 s: 18.7 / 11.3 / 9.8; fingerprints every 0.5 s: 10.2 at 2
+s) against WiFi WKNN's 7.06; WiFi and beacon distances summed (beacons' at weight 0.5-8): 6.96-7.22.
+Calibrated like APs (``fit_apmap`` on the survey's beacon readings at interpolated positions:
+132-136 of 278 beacons usable, residual std 5.2 dB, exponent 1.9-2.0) and scored as above (log
+density at the truth, nats per m^2; the window's mean per beacon, std x 2): the beacons alone
+-7.21 (17.2 m; W 1 / 4 s -7.55 / -6.92, std x 1 / 4 -7.00 / -8.00) against the fingerprint
+density's -5.95 and WiFi's dB model's -6.27; added to the start's product (density + WiFi dB,
+-5.64, 7.35 m) -5.60 to -5.91 (6.42-7.00 m) over W 1-4 s and std x 1-4. A held-out walk's
+readings of -60 dBm or more are a median 5.7 m (p90 11.9) from their beacon's fitted position,
+-70 to -65 dBm 7.5 m (p90 14.8): not local enough to pin a start. In the filter (PF, seeds 0-2
+as above; 4.73 m unknown, 2.41 known, reproduced), the beacons' window means as their own dB
+update per window of W s (their std scaled apart from WiFi's): unknown W 2 s, std x 2 / 4 / 6 /
+8: 4.73 / 4.65 / 4.72 / 4.73; W 1 / 4 s at x 4: 4.64 / 4.71; the window before each WiFi scan
+joined to that scan's update, W 2 / 4 s: 4.65 / 4.72; seeds 3-5, 4.68 without, 4.58 (W 1) and
+4.61 (W 2). The first waypoint after the start stays 6.5-6.7 m off. Known start, W 2 s, x 4 / 6
+/ 10: 2.39 / 2.37 / 2.40. So the beacons add about 0.1 m to an unknown start, short of the 0.3 m
+that would pay for a reader, a calibration and a second radio in the filter.
 """
 
 from __future__ import annotations
