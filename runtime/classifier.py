@@ -413,6 +413,7 @@ class LUTClassifier(Classifier):
         self._capacity = 0
         self._fu = np.empty(0, dtype=F32)
         self._node = np.empty(0, dtype=np.intp)
+        self._node32 = np.empty(0, dtype=np.int32)
         # the per-AP path (see _p_los_rows): per-row buffers, sized by reserve(rows=...)
         self._rows = 0
         # flat, viewed (k, n) or node-major (n, k) for a call on k rows (see _p_los_rows)
@@ -433,6 +434,7 @@ class LUTClassifier(Classifier):
         if size > self._capacity:
             self._fu = np.empty(size, dtype=F32)
             self._node = np.empty(size, dtype=np.intp)
+            self._node32 = np.empty(size, dtype=np.int32)
             self._capacity = size
         de = self._ax[0]
         if rows > self._rows and rows * de.n_fine < 2**24:
@@ -448,8 +450,8 @@ class LUTClassifier(Classifier):
 
     @property
     def nbytes(self) -> int:
-        bufs = [self._by_dr, self._fu, self._node, self._line, self._dline, *self._raw, self._col,
-                self._slope, self._row_offset]
+        bufs = [self._by_dr, self._fu, self._node, self._node32, self._line, self._dline, *self._raw,
+                self._col, self._slope, self._row_offset]
         return int(sum(b.nbytes for b in bufs) + sum(a.nbytes for a in self._ax))
 
     def _position(self, d: NDArray[Any], axis: int, u: NDArray[np.float32],
@@ -623,12 +625,16 @@ class LUTClassifier(Classifier):
             out = np.empty(de.shape, dtype=F32)
         fu = self._fu[: de.size].reshape(de.shape)
         node = self._node[: de.size].reshape(de.shape)
+        node32 = self._node32[: de.size].reshape(de.shape)
         self._position(de, 0, fu, None if np.may_share_memory(out, de) else out)
         np.floor(fu, out=out)                              # out holds the lower node for now
         fu -= out
         out *= F32(k)                                      # exact: k n_fine < 2**24 (reserve)
         out += self._row_offset[:k]
-        node[...] = out
+        # to intp through int32 (exact below 2**24): numpy 2.4 casts float32 -> int32 with SIMD
+        # and int32 -> int64 too, float32 -> int64 one value at a time (2x the two here)
+        np.copyto(node32, out, casting="unsafe")
+        node[...] = node32
         # mode="wrap" (cheaper than "clip"; "raise" buffers): in range by construction, u is
         # finite and clipped to [0, n_fine - 1] (NaN is 0), so floor(u) k + j < n_fine k.
         # It must stay so: numpy wraps a far index by repeated addition (a NaN's index, -2**63,

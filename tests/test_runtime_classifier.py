@@ -200,7 +200,7 @@ def test_lut_scratch_does_not_grow_beyond_reservation(tmp_path: Path) -> None:
     clf.predict_proba(np.ones(100_000), np.ones(100_000))
     assert clf.nbytes == held
     clf.reserve(1000)
-    assert clf.nbytes == held + 1000 * (4 + np.dtype(np.intp).itemsize)   # the rows path's u and node
+    assert clf.nbytes == held + 1000 * (4 + np.dtype(np.intp).itemsize + 4)   # rows path: u, node, node32
 
 
 # -- refusals -------------------------------------------------------------------
