@@ -463,11 +463,16 @@ class LUTClassifier(Classifier):
         # fmax (like maximum, minimum) has no SIMD loop for a scalar operand here, ~6x slower.
         # Distances known >= 0 (the min is NaN if any is: the comparison fails) need neither
         log1p = self.transform == "log1p"
-        if zeros is not None and float(np.min(d)) >= 0.0:
+        nonneg = d.size > 0 and float(np.min(d)) >= 0.0
+        if zeros is not None and nonneg:
             if log1p:
                 np.add(d, F32(1.0), out=u, casting="same_kind")
             else:
                 np.copyto(u, d, casting="same_kind")
+        elif nonneg:                      # what fmax(d, 0) into u, then + 1 in float32, gives
+            np.copyto(u, d, casting="same_kind")
+            if log1p:
+                u += F32(1.0)
         else:
             if zeros is not None:
                 zeros.fill(0.0)
@@ -499,13 +504,15 @@ class LUTClassifier(Classifier):
         if ax.uniform:
             lo = np.empty(d.shape, dtype=F32)
             self._fine(d, axis, u, lo)
-            return u, lo.astype(np.intp)
+            return u, lo.astype(np.int32).astype(np.intp)   # through int32: see _p_los_rows
         self._position(d, axis, u)
-        fi = u.astype(np.intp)                            # floor: u >= 0
-        np.minimum(fi, ax.n_fine - 2, out=fi)
-        u -= np.take(ax.start, fi, mode="clip")           # the table cell's lower node, fine units
-        u *= np.take(ax.inv_w, fi, mode="clip")
-        return u, np.take(ax.cell, fi, mode="clip")
+        fi = u.astype(np.int32).astype(np.intp)           # floor: u >= 0
+        # fi is in [0, n_fine - 1] ("wrap" is "clip" here, and cheaper); the last fine node
+        # (u = n_fine - 1) names the last table cell as fine cell n_fine - 2 does, with the
+        # same start and width: position 1 in it, no clamp needed
+        u -= np.take(ax.start, fi, mode="wrap")           # the table cell's lower node, fine units
+        u *= np.take(ax.inv_w, fi, mode="wrap")
+        return u, np.take(ax.cell, fi, mode="wrap")
 
     def p_los(
         self, de: NDArray[np.floating[Any]], dr: NDArray[np.floating[Any]],
@@ -539,16 +546,17 @@ class LUTClassifier(Classifier):
         n_de = self._ax[0].n
         node = j * n_de + i                               # flat index of the lower-left node
         flat = self._flat                                 # dr-major: +1 along de, +n_de along dr
-        a = np.take(flat, node, mode="clip").astype(F32)  # p00
+        # cells are <= n - 2 on both axes, so every node below is in range: "wrap" is "clip" here
+        a = np.take(flat, node, mode="wrap").astype(F32)  # p00
         node += n_de
-        b = np.take(flat, node, mode="clip").astype(F32)  # p01
+        b = np.take(flat, node, mode="wrap").astype(F32)  # p01
         b -= a
         b *= fv
         a += b                                            # row lo interpolated along dr
         node += 1
-        b = np.take(flat, node, mode="clip").astype(F32)  # p11
+        b = np.take(flat, node, mode="wrap").astype(F32)  # p11
         node -= n_de
-        np.copyto(out, np.take(flat, node, mode="clip"), casting="unsafe")  # p10
+        np.copyto(out, np.take(flat, node, mode="wrap"), casting="unsafe")  # p10
         b -= out
         b *= fv
         out += b                                          # row hi interpolated along dr
