@@ -22,6 +22,7 @@ import java.util.concurrent.Executors
  *
  *     val bridge = DeepLocNetBridge(context, onPose = { p -> ... }, onError = { e -> Log.w(TAG, e) })
  *     bridge.configure(apsJson = context.assets.open("aps.json").reader().readText(), mode = "nc")
+ *     // or, with a calibrated AP map and floor map in the assets: bridge.configurePhone(start = tap)
  *     bridge.send(motionLine)      // from StepDetector
  *     bridge.send(scanLine)        // from WifiScanner
  */
@@ -57,6 +58,25 @@ class DeepLocNetBridge(
             .put("algo", algo).put("mode", mode).put("n_particles", nParticles)
         if (seed != null) cfg.put("seed", seed)
         if (mode != "nc" && modelAsset != null) cfg.put("model", assetToFile(modelAsset).path)
+        send(cfg.toString())
+    }
+
+    /**
+     * Sends the real-phone config (android_stub/README.md, "The real-phone filter"): a calibrated
+     * AP map (`deeplocnet calibrate`'s apmap.json) and, optionally, a floor-map file
+     * (`python -m deeplocnet.android_stub.floor_map`), both copied out of the APK's assets into
+     * the bridge's folder. [start] is the user's tap in map metres (x, y), or null: the cloud then
+     * starts over the floor's free cells. Feed it step lines (StepDetector) and scan lines.
+     */
+    fun configurePhone(apmapAsset: String = "apmap.json", floorMapAsset: String? = "floor_map.npz",
+                       start: DoubleArray? = null, algo: String = "pf", nParticles: Int = 1000,
+                       seed: Int? = null) {
+        val cfg = JSONObject()
+            .put("type", "config").put("apmap", assetToFile(apmapAsset).name)
+            .put("algo", algo).put("n_particles", nParticles)
+        if (floorMapAsset != null) cfg.put("floor_map", assetToFile(floorMapAsset).name)
+        if (start != null) cfg.put("initial_position", JSONArray(start.toList()))
+        if (seed != null) cfg.put("seed", seed)
         send(cfg.toString())
     }
 
