@@ -223,6 +223,10 @@ FP_STD_M = 3.0          # m: each neighbour's kernel
 FP_OUTLIER = 0.1        # share of the density spread over the free area (no neighbour is near)
 FP_SCANS = 10           # placeable scans weighed by it after an unknown start
 FP_LATER_POWER = 0.4    # the density's power after the first: consecutive scans' neighbours err alike
+# the unknown start's magnetic evidence (runtime/magmap.py; the docstring says how they were chosen)
+MAG_WINDOW_S = 1.0      # s: one magnitude reading (the window's mean) a second
+MAG_STD_UT = 5.0        # uT: a window's misfit to the map where the survey passed
+MAG_OFFSET_STD_UT = 10.0  # uT: the phone's calibration offset to the survey's, marginalised
 
 
 class FingerprintDensity:
@@ -291,10 +295,14 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
         has |= fpd.placeable
     scans = np.flatnonzero(has & ((t_scan >= t0) if known else True))
     st = steps[steps[:, 0] > t0] if known else steps
-    # merge: (time, kind, index); a scan at the same time as a step comes after it
-    ev_t = np.concatenate([st[:, 0], t_scan[scans]])
-    ev_kind = np.concatenate([np.zeros(st.shape[0], np.intp), np.ones(scans.size, np.intp)])
-    ev_idx = np.concatenate([np.arange(st.shape[0]), scans])
+    # the unknown start's magnetometer windows (kind 2; none without the survey's magnetic map)
+    mag = None if known else _mag_events(trace, survey, flt.n_particles)
+    mt = mag[0] if mag is not None else np.zeros(0)
+    # merge: (time, kind, index); a scan at the same time as a step comes after it, a window last
+    ev_t = np.concatenate([st[:, 0], t_scan[scans], mt])
+    ev_kind = np.concatenate([np.zeros(st.shape[0], np.intp), np.ones(scans.size, np.intp),
+                              np.full(mt.size, 2, np.intp)])
+    ev_idx = np.concatenate([np.arange(st.shape[0]), scans, np.arange(mt.size)])
     order = np.lexsort((ev_kind, ev_t))
     out_t = np.empty(order.size + 1)
     out_xy = np.empty((order.size + 1, 2))
@@ -311,11 +319,15 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
             e, j = order[i - 1], ev_idx[order[i - 1]]
             if ev_kind[e] == 0:
                 flt.predict_step(float(st[j, 1]), float(st[j, 2]))
-            else:
+            elif ev_kind[e] == 1:
                 if np.isfinite(z[j]).any():
                     flt.update(z[j])
                 if fpd is not None and j in later_fp:
                     flt.weigh(FP_LATER_POWER * fpd.log_density(j, flt.particles[:, :2]))
+            elif mag is not None:
+                flt.weigh(mag[2].log_likelihood(flt.particles[:, :2], float(mag[1][j])))
+            if mag is not None:
+                mag[2].follow(flt.ancestry)   # the offset state follows any resampling
             out_t[i] = ev_t[e]
         out_xy[i] = mode_mean(flt.particles[:, :2], flt.w)
         if smooth:
@@ -324,6 +336,22 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     if not smooth:
         return Track(out_t, out_xy), None
     return Track(out_t, out_xy), Track(out_t.copy(), trace_back(hist, parent, flt.w, mode_mean))
+
+
+def _mag_events(trace: Any, survey: Any, n_particles: int) -> tuple[Any, Any, Any] | None:
+    """The trace's magnetometer windows (end times, mean magnitudes) and a ``MagEvidence`` on the
+    survey's magnetic map, or None without a map or samples."""
+    from deeplocnet.runtime.magmap import MagEvidence, window_magnitude
+
+    mm = getattr(survey, "magmap", None)
+    m = np.asarray(getattr(trace, "magnet", np.zeros((0, 5))), dtype=np.float64)
+    if mm is None or m.ndim != 2 or m.shape[0] == 0 or m.shape[1] < 4:
+        return None
+    t_end, y = window_magnitude(m[:, 0], m[:, 1:4], window_s=MAG_WINDOW_S)
+    if t_end.size == 0:
+        return None
+    return t_end, y, MagEvidence(mm, n_particles=n_particles, std_ut=MAG_STD_UT,
+                                 offset_std_ut=MAG_OFFSET_STD_UT)
 
 
 def _free_area(survey: Any) -> float:

@@ -62,6 +62,7 @@ from deeplocnet.sites.apmap_calibration import (
     survey_readings,
     trace_paths,
 )
+from deeplocnet.sites.magmap import fit_magmap
 
 METHODS = ("pdr", "wknn", "apmodel", "pf", "fastslam", "pf_smoothed", "fastslam_smoothed")
 STARTS = ("known", "unknown")
@@ -226,6 +227,7 @@ class Survey:
     floor_map: Any | None
     survey_ids: list[str]
     calibration_s: float
+    magmap: Any | None = None   # runtime.magmap.MagMap from the survey walks (the unknown start's)
 
     def locator(self, grid_m: float = 2.0) -> APModelLocator | None:
         """The apmodel locator on the usable APs (built on first use), None if none is usable."""
@@ -251,7 +253,9 @@ def build_survey(traces: Sequence[Any], ids: Sequence[str], cfg: TraceEvalConfig
     usable = amap.select(amap.usable)
     apm = (APModelLocator(usable, bounds, grid_m=cfg.apmodel_grid_m)
            if "apmodel" in cfg.methods and usable.n_aps > 0 else None)
-    return Survey(amap, wk, apm, bounds, floor_map, list(ids), cal_s)
+    # the magnetic map: evidence for the unknown start (experiments/trace_filters.py)
+    mm = fit_magmap(traces) if cfg.start == "unknown" and len(traces) else None
+    return Survey(amap, wk, apm, bounds, floor_map, list(ids), cal_s, mm)
 
 
 def track_methods(trace: Any, survey: Survey, cfg: TraceEvalConfig, rng: np.random.Generator,
