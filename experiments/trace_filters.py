@@ -33,7 +33,13 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   ``FP_LATER_POWER`` (consecutive scans' neighbours err alike). Every event is
   used. Without fingerprints (or a floor map) the cloud starts uniform alone. Its dB std is
   inflated ``UNKNOWN_DB_STD_SCALE`` (4x) rather than ``DB_STD_SCALE`` (6x): a cloud spread over
-  far-apart places needs the scans to count more than one that sits near its start.
+  far-apart places needs the scans to count more than one that sits near its start. If the
+  survey carries a magnetic map (``survey.magmap``, runtime/magmap.py, built by sites/magmap.py
+  from the survey walks; ``build_survey(..., magnetic=True)``: measured, not adopted, so
+  evaluate-traces builds none), every ``MAG_WINDOW_S`` of the trace's calibrated magnetometer
+  is one more event: the window's mean magnitude weighs the particles (``MagEvidence``:
+  ``MAG_STD_UT`` misfit, the phone's offset marginalised per particle with
+  ``MAG_OFFSET_STD_UT``), for the whole walk. A known start never uses it.
 * ``smooth=True``: also the smoothed track (the particles the final cloud
   descends from, traced back through ``ancestry``): it sees the whole trace.
 
@@ -180,6 +186,49 @@ joined to that scan's update, W 2 / 4 s: 4.65 / 4.72; seeds 3-5, 4.68 without, 4
 4.61 (W 2). The first waypoint after the start stays 6.5-6.7 m off. Known start, W 2 s, x 4 / 6
 / 10: 2.39 / 2.37 / 2.40. So the beacons add about 0.1 m to an unknown start, short of the 0.3 m
 that would pay for a reader, a calibration and a second radio in the filter.
+
+Issue 14, the magnetic field (``TYPE_MAGNETIC_FIELD``, calibrated, 50 Hz) as evidence for the
+unknown start: it paid on F1 folds 0-1 and failed the full table, so it is **not adopted**
+(the code stays, off: ``build_survey(..., magnetic=True)`` turns it on). F1 folds 0-1 (PF,
+1000 x 10 particles, seeds 0-2 as above: 4.73 m,
+known 2.41; scratch scripts /tmp/s8/M/{mapq,mapq2,mapq3,rep,rep2,self,bound,bound_local,
+run_mag,run_repo}.py, not repo commands). Every F1 trace is one phone model (OPPO PBCM10), yet
+the walks' median magnitudes span 33-62 uT (mean 44, std 5.4) and the hard-iron estimates
+(the uncalibrated lines' bias columns) differ between walks by 5-25 uT per axis: the
+calibration differs walk to walk. The map (kernel regression of the survey folds' samples at
+positions interpolated between waypoints) predicts a held-out walk's magnitude hardly better
+than a constant: residual std 6.2-6.6 uT against the field's 7.2 (1-2 m kernels); with each
+walk's median removed 5.8-6.3 against 5.6; also a per-walk cos / sin heading term removed
+4.1-5.0 against 4.2-4.4; the 33 walks whose heading term is under 3 uT alone 3.4-4.1 against
+3.2-4.2. Samples of two walks under 0.3 m apart differ by 6.8-7.1 uT (std; random pairs 8.0-
+10.3), a walk's own revisits (over 10 s apart, same direction) by a MAD of 3.5 (random 4.8).
+The evidence of a walk's first 12 s (oracle motion, 0.5-2 s windows) scores at best -8.6 nats
+per m^2 at the truth over the floor (uniform -9.06, the WiFi start's -5.64; overconfident
+settings far worse) and -4.87 within 10 m of it (uniform there -5.02). Yet in the filter it
+pays: each 1 s window's mean magnitude weighed (``FilterBase.weigh``) by the map at the
+particle, Gaussian (5 uT), the offset marginalised per particle (10 uT prior; the state
+follows resampling through ``ancestry``), the survey's field variance added where no survey
+passed (a scratch copy of the loop): unknown start 4.73 -> 4.33 m (median 3.40 -> 2.88); std 4
+/ 7 uT (7 with a 5 uT prior) 4.39 / 4.36; prior 30 / 100 uT 4.32 / 4.31; kernel 1 / 3 m 4.46 /
+4.32; power 0.3 / 1.5 4.39 / 4.39; 2 s windows (std 4) 4.38; 0.5 s (1 m kernel, power 0.5)
+4.43; only the walk's first 20 / 40 / 80 s 4.42 / 4.28 / 4.33 (the whole walk kept: simpler).
+The magnitudes do it, not the coverage term: the same windows shuffled within the walk,
+reversed, or all set to the survey's mean give 5.14 / 5.97 / 5.26 m. A known start gets worse
+with it, 2.41 -> 2.54-2.87 (std 5-7, power 0.5-1), so it weighs none. In this module (the
+windows of runtime/magmap.py, the map from 10 Hz samples): unknown 4.73 -> 4.38 m (median
+3.00; seeds 3-5 4.68 -> 4.30), FastSLAM 4.74 -> 4.36, known unchanged (2.41). By waypoint
+after the start: 6.58, 4.63, 4.30, 4.12, 4.54, 3.86, later 3.17 m (without: 6.60, 5.09, 4.64,
+4.62, 5.17, 5.04, 3.17): the first, one scan in, stays where the scans put it; from the second
+on the walk is placed better; 24 of the 43 walks gain (up to 3.5 m), 19 lose (up to 1.4 m).
+All folds (trace_table with the map on, one seed; docs/results/phones is the table without):
+F1 PF 4.50 -> 4.51 m (median 3.45 -> 3.17), FastSLAM 4.47 -> 4.51; F2, the clean test, PF 4.36
+-> 4.72, FastSLAM 4.79 -> 7.14 (medians 2.56 -> 2.55, 2.58 -> 2.80); known rows unchanged. F2
+again, all folds, PF, seeds 0 / 1 as above (scratch /tmp/s8/M/allfolds.py): 4.33 -> 7.41 and
+4.22 -> 4.75 m (medians 2.61 -> 2.84, 2.33 -> 2.46): three walks that the scans alone keep
+within 7-40 m lock 70-86 m off (5dda4035, 5dda4036, 5dda5a8b), while the far walks it rescues
+gain less (5dda5265 20.1 -> 6.4). The magnitude's evidence is weak and overconfident where a
+walk's calibration is off: it helps the typical walk (the F1 medians) and makes more far
+locks, which the means (and the targets) count.
 """
 
 from __future__ import annotations
@@ -223,7 +272,7 @@ FP_STD_M = 3.0          # m: each neighbour's kernel
 FP_OUTLIER = 0.1        # share of the density spread over the free area (no neighbour is near)
 FP_SCANS = 10           # placeable scans weighed by it after an unknown start
 FP_LATER_POWER = 0.4    # the density's power after the first: consecutive scans' neighbours err alike
-# the unknown start's magnetic evidence (runtime/magmap.py; the docstring says how they were chosen)
+# the unknown start's magnetic evidence (runtime/magmap.py; chosen on F1 folds 0-1, see the docstring)
 MAG_WINDOW_S = 1.0      # s: one magnitude reading (the window's mean) a second
 MAG_STD_UT = 5.0        # uT: a window's misfit to the map where the survey passed
 MAG_OFFSET_STD_UT = 10.0  # uT: the phone's calibration offset to the survey's, marginalised

@@ -34,7 +34,9 @@ Protocol (issue 14, items 4-5):
   ``unknown`` PDR starts at the first scan's fix (:func:`first_fix`: one scan
   and the survey, what an app without a start has); the filters start over the
   whole walkable floor and weigh their first scans by the survey's fingerprints
-  as well (``trace_filters``: a multi-hypothesis start, not one fix).
+  as well (``trace_filters``: a multi-hypothesis start, not one fix). A magnetic
+  map of the survey walks as more evidence (``build_survey(..., magnetic=True)``)
+  was measured and is not adopted: evaluate-traces builds none.
 """
 
 from __future__ import annotations
@@ -240,8 +242,11 @@ class Survey:
 
 
 def build_survey(traces: Sequence[Any], ids: Sequence[str], cfg: TraceEvalConfig, bounds: NDArray[np.float64],
-                 floor_map: Any | None, floor: str = "", amap: APMap | None = None) -> Survey:
-    """Calibrate on ``traces`` (unless ``amap`` is given) and set up the survey-based methods."""
+                 floor_map: Any | None, floor: str = "", amap: APMap | None = None, *,
+                 magnetic: bool = False) -> Survey:
+    """Calibrate on ``traces`` (unless ``amap`` is given) and set up the survey-based methods.
+    ``magnetic``: also the survey walks' magnetic map for the unknown start (measured, not
+    adopted: experiments/trace_filters.py's docstring; off in evaluate-traces and the table)."""
     t0 = time.perf_counter()
     if amap is None:
         amap = fit_apmap(survey_readings(traces, fresh_only=cfg.calibration.fresh_only, trace_ids=list(ids)),
@@ -253,8 +258,8 @@ def build_survey(traces: Sequence[Any], ids: Sequence[str], cfg: TraceEvalConfig
     usable = amap.select(amap.usable)
     apm = (APModelLocator(usable, bounds, grid_m=cfg.apmodel_grid_m)
            if "apmodel" in cfg.methods and usable.n_aps > 0 else None)
-    # the magnetic map: evidence for the unknown start (experiments/trace_filters.py)
-    mm = fit_magmap(traces) if cfg.start == "unknown" and len(traces) else None
+    # the magnetic map: evidence for the unknown start (experiments/trace_filters.py), off by default
+    mm = fit_magmap(traces) if magnetic and cfg.start == "unknown" and len(traces) else None
     return Survey(amap, wk, apm, bounds, floor_map, list(ids), cal_s, mm)
 
 

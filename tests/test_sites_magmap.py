@@ -106,3 +106,23 @@ def test_unknown_start_weighs_the_magnetometer_and_the_known_start_does_not(monk
                                n_particles=20, rng=np.random.default_rng(0))
     assert not calls
     np.testing.assert_array_equal(known.xy, again.xy)
+
+
+def test_build_survey_makes_a_magnetic_map_only_when_asked() -> None:
+    """Not adopted (experiments/trace_filters.py): evaluate-traces' surveys carry none."""
+    from pathlib import Path
+
+    from deeplocnet.experiments.traces import TraceEvalConfig, build_survey, floor_bounds
+    from deeplocnet.runtime.magmap import MagMap
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+    from deeplocnet.sites.phone_trace import load_trace
+
+    f1 = Path(__file__).resolve().parents[2] / "shared" / "data" / "ilc2020" / "site1" / "F1"
+    if not f1.is_dir():
+        f1 = Path("/work/shared/data/ilc2020/site1/F1")
+    paths = trace_paths(f1)[:3]
+    traces, ids = [load_trace(p) for p in paths], [_trace_id(p) for p in paths]
+    cfg = TraceEvalConfig(folds=2, seed=0, start="unknown", methods=("pf",)).check()
+    bounds = floor_bounds(f1)
+    assert build_survey(traces, ids, cfg, bounds, None).magmap is None
+    assert isinstance(build_survey(traces, ids, cfg, bounds, None, magnetic=True).magmap, MagMap)
