@@ -228,7 +228,14 @@ again, all folds, PF, seeds 0 / 1 as above (scratch /tmp/s8/M/allfolds.py): 4.33
 within 7-40 m lock 70-86 m off (5dda4035, 5dda4036, 5dda5a8b), while the far walks it rescues
 gain less (5dda5265 20.1 -> 6.4). The magnitude's evidence is weak and overconfident where a
 walk's calibration is off: it helps the typical walk (the F1 medians) and makes more far
-locks, which the means (and the targets) count.
+locks, which the means (and the targets) count. A second variant, chosen on F1 folds 0-1 by
+asking also that the same evidence not hurt a known start there (scratch copy of the loop,
+seeds 0-2; known / unknown): std 5 uT 2.73 / 4.33, Student-t (4 or 2 dof) 2.79 / 4.34, power
+0.3 (t, 4) 2.43 / 4.41, std 10 2.44 / 4.39, std 10 with a 5 uT prior 2.43 / 4.38, std 15 2.34 /
+4.48 (short of 0.3 m), 2 s windows at std 10 2.39 / 4.50. Std 10 with the 5 uT prior, the full
+table's unknown rows (map on, scratch output; F2 run a second time for this direction, so no
+longer untouched by it): F1 PF 4.50 -> 4.42, FastSLAM 4.47 -> 4.35; F2 PF 4.36 -> 6.48,
+FastSLAM 4.79 -> 5.14. Not adopted either.
 """
 
 from __future__ import annotations
