@@ -86,7 +86,6 @@ from deeplocnet.android_stub.protocol import (
     parse_line,
 )
 from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, phone
-from deeplocnet.runtime._base import MIN_VALID_DBM
 from deeplocnet.runtime.apmap import APMap
 from deeplocnet.runtime.floormap_file import load_floor_map
 from deeplocnet.runtime.pdr import HEADING_RING, PDR, WEINBERG_K
@@ -375,7 +374,7 @@ class Bridge:
             i = self._index.get(r.bssid)
             if i is None:
                 n_unknown += 1
-            elif not (MIN_VALID_DBM < r.level < 0.0):   # what the runtime skips: no slot among the 30
+            elif not (phone.MIN_VALID_DBM < r.level < 0.0):   # what the runtime skips: no slot among the 30
                 n_rejected += 1
             elif not r.level <= rssi[i]:
                 rssi[i] = r.level

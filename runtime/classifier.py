@@ -15,7 +15,6 @@ inconsistent file raises ``ValueError`` naming the file and the problem.
 
 from __future__ import annotations
 
-import json
 import os
 import zipfile
 from importlib import resources
@@ -24,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from deeplocnet.runtime._npz import read_archive, read_meta
 from deeplocnet.runtime.nlos_range import NLOSRange, from_classifier_meta
 
 F32 = np.float32
@@ -103,61 +103,12 @@ class Classifier:
 def _read_npz(path: str) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     if not os.path.isfile(path):
         raise ValueError(f"{path}: no such file")
-    if not zipfile.is_zipfile(path):
-        # np.load would happily return a bare .npy array or refuse a pickle with
-        # a message that does not name the file; say what is wrong instead
-        with open(path, "rb") as fh:
-            head = fh.read(6)
-        what = "a bare .npy array" if head == b"\x93NUMPY" else "truncated or not an .npz archive"
-        raise ValueError(f"{path}: not a readable .npz file ({what})")
-    _check_sizes(path)
-    arrays: dict[str, NDArray[Any]] = {}
-    k = "?"
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            for k in z.files:
-                held = _read_transposed(z.zip, k + ".npy") if k == "p_los" else None
-                arrays[k] = z[k] if held is None else held
-    except ValueError as exc:
-        if "pickle" in str(exc):  # object arrays need pickle: refuse them
-            raise ValueError(f"{path}: refused, entry {k!r} holds pickled objects") from None
-        raise ValueError(f"{path}: entry {k!r} is damaged ({exc})") from None
-    except Exception as exc:  # zipfile and zlib fail in many ways on damaged bytes; all mean the same
-        raise ValueError(
-            f"{path}: not a readable .npz file (truncated or damaged: {type(exc).__name__}: {exc})"
-        ) from None
-    for name, value in arrays.items():
-        if not isinstance(value, np.ndarray):  # a member whose name lost its .npy: raw bytes
-            raise ValueError(f"{path}: entry {name!r} is not an array (damaged archive?)")
-    if "meta" not in arrays:
-        raise ValueError(f"{path}: no 'meta' entry, not a deeplocnet model file")
-    meta_arr = arrays.pop("meta")
-    if meta_arr.shape != () or meta_arr.dtype.kind != "U":
-        raise ValueError(f"{path}: meta must be a 0-d unicode string, got {meta_arr.dtype} {meta_arr.shape}")
-    try:
-        meta = json.loads(str(meta_arr))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: meta is not valid JSON ({exc})") from None
-    except RecursionError:
-        raise ValueError(f"{path}: meta JSON nests too deep to read (a damaged or hostile file)") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"{path}: meta is not a JSON object")
+    arrays = read_archive(path, MAX_UNCOMPRESSED_BYTES, "a model file",
+                          lambda zf, member: _read_transposed(zf, member) if member == "p_los.npy" else None)
+    meta = read_meta(path, arrays.pop("meta", None), "deeplocnet model file")
     if meta.get("schema") != SCHEMA:
         raise ValueError(f"{path}: meta schema == {meta.get('schema')!r}, this runtime reads {SCHEMA}")
     return arrays, meta
-
-
-def _check_sizes(path: str) -> None:
-    """Refuse an archive whose entries declare more than MAX_UNCOMPRESSED_BYTES in all (the
-    central directory's sizes; zipfile reads an entry no further than its declared size)."""
-    try:
-        with zipfile.ZipFile(path) as zf:
-            total = sum(int(info.file_size) for info in zf.infolist())
-    except Exception as exc:  # noqa: BLE001 - a damaged directory: the reader below says so
-        raise ValueError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
-    if total > MAX_UNCOMPRESSED_BYTES:
-        raise ValueError(f"{path}: refused, its entries declare {total:_} bytes uncompressed, more "
-                         f"than the {MAX_UNCOMPRESSED_BYTES:_} a model file may hold")
 
 
 def _read_transposed(zf: zipfile.ZipFile, member: str) -> NDArray[Any] | None:

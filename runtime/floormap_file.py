@@ -30,12 +30,10 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from deeplocnet.runtime._npz import read_archive, read_meta
 from deeplocnet.runtime.floormap import FloorMap
 
 __all__ = ["KIND", "MAX_CELLS", "SCHEMA", "load_floor_map", "save_floor_map"]
@@ -75,8 +73,8 @@ def load_floor_map(path: str | os.PathLike[str]) -> FloorMap:
     if not os.path.exists(p):
         raise FileNotFoundError(f"{p}: no such file (a floor-map file, written by "
                                 "'python -m deeplocnet.android_stub.floor_map')")
-    arrays = _read(p)
-    meta = _meta(p, arrays.pop("meta", None))
+    arrays = read_archive(p, _MAX_BYTES, f"a floor-map file of {MAX_CELLS:_} cells")
+    meta = read_meta(p, arrays.pop("meta", None), "deeplocnet floor-map file")
     if meta.get("schema") != SCHEMA or meta.get("kind") != KIND:
         raise ValueError(f"{p}: field meta: schema == {meta.get('schema')!r}, kind == "
                          f"{meta.get('kind')!r}, must be {SCHEMA} and {KIND!r}")
@@ -107,47 +105,3 @@ def load_floor_map(path: str | os.PathLike[str]) -> FloorMap:
                         rotation=float(scalars["rotation"]))
     except ValueError as exc:
         raise ValueError(f"{p}: field {exc}") from None
-
-
-def _read(p: str) -> dict[str, NDArray[Any]]:
-    """Every entry of the archive, after checking it is one and its declared sizes."""
-    if not zipfile.is_zipfile(p):
-        raise ValueError(f"{p}: not a readable .npz file (truncated, or not a zip archive)")
-    try:
-        with zipfile.ZipFile(p) as zf:
-            total = sum(int(info.file_size) for info in zf.infolist())
-    except Exception as exc:  # noqa: BLE001 - a damaged directory, in one of many ways
-        raise ValueError(f"{p}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
-    if total > _MAX_BYTES:
-        raise ValueError(f"{p}: refused, its entries declare {total:_} bytes uncompressed, more than "
-                         f"the {_MAX_BYTES:_} a floor-map file of {MAX_CELLS:_} cells needs")
-    out: dict[str, NDArray[Any]] = {}
-    k = "?"
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            for k in z.files:
-                out[k] = z[k]
-    except ValueError as exc:
-        if "pickle" in str(exc):
-            raise ValueError(f"{p}: refused, entry {k!r} holds pickled objects") from None
-        raise ValueError(f"{p}: entry {k!r} is damaged ({exc})") from None
-    except Exception as exc:  # noqa: BLE001 - zipfile and zlib fail in many ways on damaged bytes
-        raise ValueError(f"{p}: not a readable .npz file (damaged: {type(exc).__name__}: {exc})") from None
-    for name, value in out.items():
-        if not isinstance(value, np.ndarray):
-            raise ValueError(f"{p}: entry {name!r} is not an array (damaged archive?)")
-    return out
-
-
-def _meta(p: str, value: NDArray[Any] | None) -> dict[str, Any]:
-    if value is None:
-        raise ValueError(f"{p}: field 'meta' is missing (not a deeplocnet floor-map file)")
-    if value.shape != () or value.dtype.kind != "U":
-        raise ValueError(f"{p}: field 'meta' has {value.dtype} {value.shape}, must be a 0-d unicode string")
-    try:
-        meta = json.loads(str(value))
-    except (ValueError, RecursionError):
-        raise ValueError(f"{p}: field 'meta' is not valid JSON") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"{p}: field 'meta' is not a JSON object")
-    return meta

@@ -40,12 +40,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import zipfile
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from deeplocnet.runtime._npz import read_archive, read_meta
 
 __all__ = ["KIND", "MAX_CELLS", "SCHEMA", "MagEvidence", "MagMap", "load_magmap", "save_magmap",
            "window_magnitude"]
@@ -294,35 +295,17 @@ def load_magmap(path: str | os.PathLike[str]) -> MagMap:
     name = os.fspath(path)
     if not os.path.exists(name):
         raise FileNotFoundError(f"{name}: no such file")
-    try:
-        with zipfile.ZipFile(name) as zf:
-            declared = sum(i.file_size for i in zf.infolist())
-    except zipfile.BadZipFile as exc:
-        raise ValueError(f"{name}: not an .npz file ({exc})") from None
-    if declared > _MAX_BYTES:
-        raise ValueError(f"{name}: entries declare {declared} bytes, must be at most {_MAX_BYTES}")
-    arrays: dict[str, NDArray[Any]] = {}
-    try:
-        with np.load(name, allow_pickle=False) as z:
-            for key, (kind, shape) in _FIELDS.items():
-                if key not in z.files:
-                    raise ValueError(f"{name}: field {key!r} missing")
-                a = z[key]
-                if a.dtype.kind != kind or (shape is not None and a.shape != shape):
-                    want = f"kind {kind!r}" + (f" and shape {shape}" if shape is not None else "")
-                    raise ValueError(f"{name}: field {key!r} has dtype {a.dtype} and shape {a.shape}, "
-                                     f"must be {want}")
-                arrays[key] = a
-    except ValueError as exc:
-        msg = str(exc)
-        raise ValueError(msg if msg.startswith(name) else f"{name}: {msg}") from None
-    except (OSError, zipfile.BadZipFile, EOFError) as exc:
-        raise ValueError(f"{name}: damaged entry ({exc})") from None
-    try:
-        meta = json.loads(str(arrays["meta"][()]))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{name}: field 'meta' is not JSON ({exc})") from None
-    if not isinstance(meta, dict) or meta.get("kind") != KIND or meta.get("schema") != SCHEMA:
+    arrays = read_archive(name, _MAX_BYTES, "a magnetic map file")
+    for key, (kind, shape) in _FIELDS.items():
+        if key not in arrays:
+            raise ValueError(f"{name}: field {key!r} missing")
+        a = arrays[key]
+        if a.dtype.kind != kind or (shape is not None and a.shape != shape):
+            want = f"kind {kind!r}" + (f" and shape {shape}" if shape is not None else "")
+            raise ValueError(f"{name}: field {key!r} has dtype {a.dtype} and shape {a.shape}, "
+                             f"must be {want}")
+    meta = read_meta(name, arrays["meta"], "deeplocnet magnetic map file")
+    if meta.get("kind") != KIND or meta.get("schema") != SCHEMA:
         raise ValueError(f"{name}: field 'meta' must say kind {KIND!r} and schema {SCHEMA}")
     try:
         return MagMap(mean=arrays["mean"], weight=arrays["weight"], origin=arrays["origin"],

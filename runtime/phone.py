@@ -26,12 +26,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from deeplocnet.runtime._base import MIN_VALID_DBM  # a scan's levels: outside (it, 0) dBm no reading
 from deeplocnet.runtime.apmap import APMap
 from deeplocnet.runtime.floormap import FloorMap
 
 __all__ = [
     "AP_STD_M", "DB_DOF", "DB_STD_SCALE", "HEADING_STD", "INITIAL_HEADING_STD", "INITIAL_SCALE_STD",
-    "MAX_APS_PER_SCAN", "MIN_DB_STD", "MODE_CELL_M", "MODE_RADIUS_M", "MOTION_STD_M", "START_STD_M",
+    "MAX_APS_PER_SCAN", "MIN_DB_STD", "MIN_VALID_DBM", "MODE_CELL_M", "MODE_RADIUS_M", "MOTION_STD_M",
+    "START_STD_M",
     "UNKNOWN_DB_STD_SCALE", "WALL_PENALTY", "filter_kwargs", "filter_options", "mode_mean",
     "one_per_radio", "radio_groups", "scan_readings", "strongest",
 ]
