@@ -12,7 +12,6 @@ with a bad value, raises ``ValueError`` naming the file and the field.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
@@ -27,7 +26,8 @@ from numpy.typing import NDArray
 
 from deeplocnet import __version__
 from deeplocnet.export._io import jsonable
-from deeplocnet.runtime.classifier import SCHEMA, TRANSFORMS  # what the runtime reads, defined once
+from deeplocnet.runtime._npz import read_archive, read_meta
+from deeplocnet.runtime.classifier import MAX_UNCOMPRESSED_BYTES, SCHEMA, TRANSFORMS  # defined once
 from deeplocnet.runtime.nlos_range import META_KEY as NLOS_RANGE_KEY
 from deeplocnet.runtime.nlos_range import NLOSRange
 from deeplocnet.train.checkpoint import FORMAT as CHECKPOINT_FORMAT
@@ -173,23 +173,11 @@ def from_npz(path: str) -> ExportModel:
     """Read a ``model.npz`` (schema 1) back; its weights are already folded."""
     if not zipfile.is_zipfile(path):
         raise ValueError(f"{path}: not an .npz archive ({_foreign(path) or 'not a zip'})")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except ValueError as exc:
-        raise ValueError(f"{path}: refused, holds pickled objects ({exc})") from None
-    except (zipfile.BadZipFile, EOFError, OSError) as exc:
-        raise ValueError(f"{path}: not a readable .npz (truncated or foreign: {exc})") from None
-    if "meta" not in arrays:
-        raise ValueError(f"{path}: no 'meta' entry, not a deeplocnet model.npz")
-    try:
-        meta = json.loads(str(arrays["meta"]))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: meta is not valid JSON ({exc})") from None
-    except RecursionError:
-        raise ValueError(f"{path}: meta JSON nests too deep to read (a damaged or hostile file)") from None
-    if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
-        raise ValueError(f"{path}: meta schema == {_get(meta, 'schema')!r}, expected {SCHEMA}")
+    # the runtime's reader: the same size, pickle and damage checks as Classifier.load
+    arrays = read_archive(path, MAX_UNCOMPRESSED_BYTES, "a model file")
+    meta = read_meta(path, arrays.pop("meta", None), "deeplocnet model.npz")
+    if meta.get("schema") != SCHEMA:
+        raise ValueError(f"{path}: meta schema == {meta.get('schema')!r}, expected {SCHEMA}")
     if meta.get("kind", "mlp") != "mlp":
         raise ValueError(f"{path}: meta kind == {meta.get('kind')!r}, expected 'mlp' (a LUT?)")
     n = sum(1 for k in arrays if re.fullmatch(r"W\d+", k))
@@ -219,10 +207,6 @@ def from_npz(path: str) -> ExportModel:
             f"{path}: meta parameters == {meta.get('parameters')!r}, arrays hold {model.parameters}"
         )
     return model
-
-
-def _get(obj: Any, key: str) -> Any:
-    return obj.get(key) if isinstance(obj, dict) else None
 
 
 def _layers(value: Any, origin: str) -> list[int]:

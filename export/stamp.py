@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from deeplocnet.export._io import atomic_path, jsonable
-from deeplocnet.runtime.classifier import SCHEMA, Classifier
+from deeplocnet.runtime._npz import read_archive, read_meta
+from deeplocnet.runtime.classifier import MAX_UNCOMPRESSED_BYTES, SCHEMA, Classifier
 
 
 def stamp_meta(path: str | os.PathLike[str], key: str, value: Any) -> dict[str, Any]:
@@ -39,14 +40,11 @@ def stamp_meta(path: str | os.PathLike[str], key: str, value: Any) -> dict[str, 
         raise ValueError(f"{path}: not an .npz file")
     with zipfile.ZipFile(path) as z:
         compressed = any(i.compress_type != zipfile.ZIP_STORED for i in z.infolist())
-    with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    if "meta" not in arrays:
-        raise ValueError(f"{path}: no 'meta' entry, not a deeplocnet model file")
-    meta = json.loads(str(arrays["meta"]))
-    if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
-        schema = meta.get("schema") if isinstance(meta, dict) else None
-        raise ValueError(f"{path}: meta schema == {schema!r}, expected {SCHEMA}")
+    # the runtime's reader: the same size, pickle and damage checks as Classifier.load
+    arrays = read_archive(path, MAX_UNCOMPRESSED_BYTES, "a model file")
+    meta = read_meta(path, arrays.get("meta"), "deeplocnet model file")
+    if meta.get("schema") != SCHEMA:
+        raise ValueError(f"{path}: meta schema == {meta.get('schema')!r}, expected {SCHEMA}")
     kind = meta.get("kind", "mlp" if "W0" in arrays else "lut")
     if kind == "mlp":
         meta[key] = jsonable(value)

@@ -6,7 +6,8 @@ now checked before anything is decompressed); finite weights that overflow float
 and gave NaN everywhere (an MLP is now probed on a small (de, dr) grid at load).
 export-model (export/source.py): a bare .npy and a 0-d W0 exited 3; text, gzip and JSON
 files were called "pickled"; complex and int weights were accepted (the runtime then
-refused the file): each is now one line, exit 2.
+refused the file): each is now one line, exit 2. It reads a model.npz with the runtime's
+reader (runtime/_npz.py), so a compression bomb is refused there before decompressing too.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from deeplocnet.export import cli, write_model_npz
+from deeplocnet.export import cli, source, write_model_npz
 from deeplocnet.export.testing import random_checkpoint
 from deeplocnet.runtime import classifier as rc
 from deeplocnet.runtime.classifier import Classifier
@@ -49,26 +50,43 @@ def test_deeply_nested_meta_is_a_value_error(tmp_path: Path) -> None:
         Classifier.load(path)
 
 
-def test_compression_bomb_refused_before_decompressing(tmp_path: Path,
-                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    """The limit lowered to 8 MiB so the bomb is quick to build; the check is the same."""
-    monkeypatch.setattr(rc, "MAX_UNCOMPRESSED_BYTES", 8 << 20)
-    path = tmp_path / "bomb.npz"
-    n = rc.MAX_UNCOMPRESSED_BYTES // 2 + 4096        # two entries, over the limit together
+def write_bomb(path: Path, limit: int, names: tuple[str, str]) -> Path:
+    """Two zero-filled entries declaring more than ``limit`` bytes together; small on disk."""
+    n = limit // 2 + 4096
     header = io.BytesIO()
     np.lib.format.write_array_header_1_0(header, {"descr": "|u1", "fortran_order": False, "shape": (n,)})
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name in ("p_los.npy", "de_axis.npy"):
+        for name in names:
             with zf.open(name, "w", force_zip64=True) as fh:
                 fh.write(header.getvalue())
                 chunk = bytes(1 << 20)
                 for _ in range(n // len(chunk) + 1):
                     fh.write(chunk)
-    assert path.stat().st_size < 1 << 20                    # small on disk
+    assert path.stat().st_size < 1 << 20
+    return path
+
+
+def test_compression_bomb_refused_before_decompressing(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """The limit lowered to 8 MiB so the bomb is quick to build; the check is the same."""
+    monkeypatch.setattr(rc, "MAX_UNCOMPRESSED_BYTES", 8 << 20)
+    path = write_bomb(tmp_path / "bomb.npz", rc.MAX_UNCOMPRESSED_BYTES, ("p_los.npy", "de_axis.npy"))
     t0 = time.perf_counter()
     with pytest.raises(ValueError, match="declare .* bytes uncompressed"):
         Classifier.load(path)
     assert time.perf_counter() - t0 < 0.5                  # nothing decompressed
+
+
+def test_export_model_refuses_a_compression_bomb(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """export-model reads a model.npz with the runtime's reader: the same size check first."""
+    monkeypatch.setattr(source, "MAX_UNCOMPRESSED_BYTES", 8 << 20)
+    path = write_bomb(tmp_path / "bomb.npz", 8 << 20, ("W0.npy", "meta.npy"))
+    out = tmp_path / "out"
+    code, err = export(capsys, path, out)
+    assert code == 2 and len(err.splitlines()) == 1, (code, err)
+    assert "bomb.npz" in err and "bytes uncompressed" in err, err
+    assert not out.exists() or list(out.iterdir()) == []
 
 
 def test_overflowing_weights_refused_at_load(tmp_path: Path) -> None:
