@@ -48,6 +48,7 @@ from deeplocnet.experiments.crlb import posterior_crlb, rss_crlb
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
 from deeplocnet.runtime._checks import MODES  # the lists are the runtime's, declared once
 from deeplocnet.runtime.algorithms import ALGOS
+from deeplocnet.runtime.fastslam import HC_NLOS
 from deeplocnet.runtime.floormap import FloorMap
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.sim.layout import Layout, load_layout
@@ -189,6 +190,7 @@ class LocalizeConfig:
     wall_loss_max_db: float = 15.0
     wall_loss_jitter_db: float = 0.1          # ... its random walk per scan, dB
     walls_explain_nlos: bool = False          # db: pairs with a wall counted taken as LOS (hc/sc)
+    hc_nlos: str = "drop"                     # db, FastSLAM's hc: an NLOS call dropped or its "branch"
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -201,6 +203,10 @@ class LocalizeConfig:
             raise ValueError(f"nlos_model == {self.nlos_model!r}, must be one of {NLOS_MODELS}")
         if self.likelihood not in LIKELIHOODS:
             raise ValueError(f"likelihood == {self.likelihood!r}, must be one of {LIKELIHOODS}")
+        if self.hc_nlos not in HC_NLOS:
+            raise ValueError(f"hc_nlos == {self.hc_nlos!r}, must be one of {HC_NLOS}")
+        if self.hc_nlos != "drop" and self.likelihood != "db":
+            raise ValueError(f"hc_nlos == {self.hc_nlos!r} needs likelihood='db'")
         if self.device_offset not in ("none", "marginal"):
             raise ValueError(f"device_offset == {self.device_offset!r}, must be 'none' or 'marginal'")
         if not (self.wall_penalty > 0 and not math.isnan(self.wall_penalty)):
@@ -516,6 +522,8 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
         kw.update(unheard_penalty=cfg.unheard_penalty, unheard_margin_m=cfg.unheard_margin_m,
                   heard_penalty=cfg.heard_penalty)
     if cfg.algo == "fastslam":
+        if cfg.hc_nlos != "drop":                      # FastSLAM's hc (the PF's drops)
+            kw.update(hc_nlos=cfg.hc_nlos)
         filt = FastSLAM(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
     else:
         filt = ParticleFilter(world.ap_true if pf_map == "true" else tw.ap_prior, **kw)

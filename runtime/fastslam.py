@@ -26,6 +26,14 @@ pairs hc had dropped, and a second time in mix, whose LOS density already
 carries it; tests/test_runtime_measurement.py now checks weights and maps
 against a per-particle loop.)
 
+``hc_nlos="branch"`` (dB likelihood, mode hc; default ``"drop"``, the paper's hc): a pair the
+classifier calls NLOS is weighed by the model's NLOS branch, ``log N(z + L; 0, HPH^T +
+nlos_var)``, instead of giving 0 (sc's mixture with p_LOS replaced by the hard call), and
+still does not update the map. Why: a dropped pair's 0 is more than a kept pair's log-density
+at any residual, so "drop" favours particles from which many pairs look NLOS (on the realistic
+preset's tuning layouts FS-HC 2.63 -> 2.23 m with the branch; docs/RESULTS.md, "Realistic
+preset").
+
 The per-AP EKF state is float32: means and covariances stored packed (the
 dim (dim+1)/2 distinct entries; tests/test_runtime_fastslam_state.py checks
 an update against a float64 loop). The range update works through the
@@ -59,6 +67,11 @@ MIN_P_LOS = 0.05
 # work buffers a chunk; a step costs about what it did in one piece (bench.candidates fs.chunk
 # rows: 1.04x at 3000 x 20 2D, two chunks; 0.99x at 3000 x 45 3D, three; one loaded run)
 CHUNK_PAIRS = 49_152
+# what mode hc does with a pair its classifier calls NLOS (the dB likelihood): "drop" (the
+# paper's hc, the default: the pair gives 0, no map update) or "branch" (the pair is weighed by
+# the model's NLOS branch, the classifier's hard call plugged into sc's mixture; still no map
+# update). Declared once: the constructor's check and experiments.localize read it.
+HC_NLOS = ("drop", "branch")
 
 
 def packed_index(dim: int) -> list[list[int]]:
@@ -77,6 +90,8 @@ class FastSLAM(FilterBase):
         "FastSLAM 1.0 over a prior AP map: ``predict``, ``update``, ``estimate``, "
         "``ap_estimates() -> (means, covs)``.\n" + PARAMETERS_DOC +
         "    ap_std : prior std of each AP's position in metres, a scalar or ``(M,)``.\n"
+        "    hc_nlos : ``\"drop\"`` (default) or ``\"branch\"`` (dB likelihood): what mode hc does\n"
+        "        with a pair it calls NLOS (module docstring).\n"
         "Attribute ``refine_map`` (bool, default True): when False, ``update`` weighs each\n"
         "particle on its map's means taken as exact (S = sigma^2: a ParticleFilter's weights\n"
         "on that map) and leaves the maps unchanged; set it True again to refine them.\n"
@@ -84,10 +99,17 @@ class FastSLAM(FilterBase):
     refine_map: bool
     _n_pair_buffers = 6
 
-    def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, **options: Any) -> None:
+    def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, hc_nlos: str = "drop",
+                 **options: Any) -> None:
         """``options``: every keyword of :class:`ParticleFilter` (PARAMETERS_DOC), keyword-only."""
         _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0],
                          _checks.MAX_STD_M)                              # before any allocation
+        if hc_nlos not in HC_NLOS:
+            raise ValueError(f"hc_nlos == {hc_nlos!r}, must be one of {HC_NLOS}")
+        if hc_nlos != "drop" and options.get("likelihood", "range") != "db":
+            raise ValueError(f"hc_nlos == {hc_nlos!r} needs likelihood='db' "
+                             f"(it is {options.get('likelihood', 'range')!r})")
+        self.hc_nlos = hc_nlos
         super().__init__(aps, **options)
         d, m, n = self.dim, self.n_aps, self.n_particles
         self._pk = packed_index(d)
@@ -318,10 +340,15 @@ class FastSLAM(FilterBase):
         np.reciprocal(inv_sn, out=inv_sn)
         if self.mode != "nc":
             self._p_los(h, e, idx, r, inv_s, p_buf, u)
-        db_likelihood.loglik(db, self.mode, e, p_buf, inv_s, inv_sn, var, out, t, u,
-                             self._nwork, self._ll32)
+        branch = self.mode == "hc" and self.hc_nlos == "branch"
+        if branch:               # the hard call (NaN: NLOS, as "drop" drops it) into sc's mixture
+            np.greater_equal(p_buf, F32(0.5), out=p_buf)
+        db_likelihood.loglik(db, "mix" if branch else self.mode, e, p_buf, inv_s, inv_sn, var, out,
+                             t, u, self._nwork, self._ll32)
         if not self.refine_map:
             return
+        if branch:                                          # hc's kept-pair mask: the LOS calls
+            np.greater_equal(p_buf, F32(0.5), out=t)        # (p was clipped to 1e-6, 1 - 1e-6)
         nu, p, mask = e, p_buf, t                           # e is now z, the corrected residual
         if self.mode in ("nc", "hc"):
             gain = u

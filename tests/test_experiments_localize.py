@@ -79,6 +79,10 @@ def test_config_validation() -> None:
         LocalizeConfig.from_preset("fast")
     with pytest.raises(ValueError, match="measurement_std_range_m"):
         LocalizeConfig(measurement_std_range_m=(5.0, 1.0))
+    with pytest.raises(ValueError, match="hc_nlos == 'keep'"):
+        LocalizeConfig(hc_nlos="keep")
+    with pytest.raises(ValueError, match="hc_nlos == 'branch' needs likelihood='db'"):
+        LocalizeConfig(hc_nlos="branch")
 
 
 def test_grid_runner_two_processes_matches_one(office: tuple[str, str]) -> None:
