@@ -59,7 +59,7 @@ from deeplocnet.sites.floorplans import floor_map_from_layout
 __all__ = ["LocalizeConfig", "TrialResult", "World", "make_world", "run_trial", "PRESETS"]
 
 PRESETS = ("paper", "realistic", "realistic-nomap", "realistic-noterm", "realistic-walls",
-           "realistic-walls-learned")
+           "realistic-walls-learned", "realistic-hcdrop")
 LIKELIHOODS = ("range", "db")
 PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 
@@ -120,6 +120,15 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 # * FastSLAM gets the same set: its 0.08-0.10 m behind the PF is its 0.54 m-off prior map, not
 #   a setting (a PF on that prior scores the same; the evidence margin widened by twice the
 #   prior's std is no better: docs/results/realistic_diagnosis.py).
+# * FastSLAM's hc weighs a pair it calls NLOS by the NLOS branch (hc_nlos="branch",
+#   runtime/fastslam.py) instead of dropping it: a dropped pair's 0 beats a kept pair's
+#   log-density at any residual, so "drop" favours particles from which many pairs look NLOS
+#   (HC was worse than NC and SC in every tuning layout). Tuning layouts, 20 walks: FS-HC 2.627 ->
+#   2.231 m, every layout better (Office 1.93 -> 1.87, Luebbers 3.33 -> 3.10, homeK_vf 2.80 ->
+#   1.88, TC1_METIS 2.46 -> 2.08); refining the map from the NLOS calls too (r = the NLOS
+#   variance) 2.232, so hc still refines from its LOS calls only. The PF's hc still drops (its dB
+#   likelihood lives in runtime/particle_filter.py; the same change there, a scratch run: PF-HC
+#   2.592 -> 2.181 m). The former set is the preset "realistic-hcdrop".
 REALISTIC_FILTER: dict[str, Any] = {
     "floor_map": True, "map_resolution_m": 0.1, "wall_penalty": 0.5,
     "pose": True, "heading_std": 0.025, "initial_heading_std": 0.05, "initial_drift_std": 0.005,
@@ -129,7 +138,7 @@ REALISTIC_FILTER: dict[str, Any] = {
     "wall_loss_learn": True, "wall_loss_min_db": 0.0, "wall_loss_max_db": 15.0, "wall_loss_jitter_db": 0.1,
     "device_offset": "none", "temper_scans": 0, "temper_ess": 0.5,
     "unheard_penalty": 8.0, "unheard_margin_m": 0.3, "heard_penalty": 8.0,
-    "filter_motion_std_m": 0.3,
+    "filter_motion_std_m": 0.3, "hc_nlos": "branch",
 }
 
 
@@ -190,7 +199,7 @@ class LocalizeConfig:
     wall_loss_max_db: float = 15.0
     wall_loss_jitter_db: float = 0.1          # ... its random walk per scan, dB
     walls_explain_nlos: bool = False          # db: pairs with a wall counted taken as LOS (hc/sc)
-    hc_nlos: str = "drop"                     # db, FastSLAM's hc: an NLOS call dropped or its "branch"
+    hc_nlos: str = "drop"                     # FastSLAM's hc in db: an NLOS call dropped or its "branch"
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -205,8 +214,6 @@ class LocalizeConfig:
             raise ValueError(f"likelihood == {self.likelihood!r}, must be one of {LIKELIHOODS}")
         if self.hc_nlos not in HC_NLOS:
             raise ValueError(f"hc_nlos == {self.hc_nlos!r}, must be one of {HC_NLOS}")
-        if self.hc_nlos != "drop" and self.likelihood != "db":
-            raise ValueError(f"hc_nlos == {self.hc_nlos!r} needs likelihood='db'")
         if self.device_offset not in ("none", "marginal"):
             raise ValueError(f"device_offset == {self.device_offset!r}, must be 'none' or 'marginal'")
         if not (self.wall_penalty > 0 and not math.isnan(self.wall_penalty)):
@@ -262,7 +269,7 @@ class LocalizeConfig:
         if name == "paper":
             return {"preset": "paper"}
         if name in ("realistic", "realistic-nomap", "realistic-noterm", "realistic-walls",
-                    "realistic-walls-learned"):
+                    "realistic-walls-learned", "realistic-hcdrop"):
             # the world (the same walks, RSSI and odometry under both names)
             world = {
                 "preset": name, "known_start": False, "scan_every": 5, "odometry_noise": True,
@@ -278,8 +285,9 @@ class LocalizeConfig:
             if name == "realistic-nomap":
                 return world
             # realistic-walls-learned: the realistic filter, whose learned loss it was measured as
+            # realistic-hcdrop: the realistic filter with FastSLAM's hc dropping its NLOS calls
             extra = {"realistic-noterm": NO_WALL_TERM, "realistic-walls": {**NO_WALL_TERM, **WALL_TERM},
-                     "realistic-walls-learned": WALL_LEARNED}.get(name, {})
+                     "realistic-walls-learned": WALL_LEARNED, "realistic-hcdrop": HC_DROP}.get(name, {})
             return {**world, **REALISTIC_FILTER, **extra}
         raise ValueError(f"preset == {name!r}, must be one of {PRESETS}")
 
@@ -442,16 +450,22 @@ class TrialResult:
 # The realistic filter without the wall term, its default until the learned loss (see
 # REALISTIC_FILTER's comment): the preset "realistic-noterm" (the Office table 1.99 / 1.94 / 2.08 /
 # 2.01 m, the held-out table docs/results/heldout_presets/heldout.md)
-NO_WALL_TERM: dict[str, Any] = {"wall_loss_learn": False, "nlos_loss_db": 6.0, "nlos_db_std": 8.0}
+NO_WALL_TERM: dict[str, Any] = {"wall_loss_learn": False, "nlos_loss_db": 6.0, "nlos_db_std": 8.0,
+                                "hc_nlos": "drop"}
 # The fixed multi-wall term, measured and not adopted (see REALISTIC_FILTER's comment): the preset
 # "realistic-walls" (= LocalizeConfig.from_preset("realistic", **WALL_TERM))
 WALL_TERM: dict[str, Any] = {"wall_loss_learn": False, "wall_loss_db": 3.0, "nlos_loss_db": 0.0,
-                             "nlos_db_std": 6.0}
+                             "nlos_db_std": 6.0, "hc_nlos": "drop"}
 # The learned wall loss (runtime/wallcount.py WallLoss), REALISTIC_FILTER's since it was measured
 # as the preset "realistic-walls-learned" (now the same as "realistic")
 WALL_LEARNED: dict[str, Any] = {k: REALISTIC_FILTER[k] for k in (
     "wall_loss_learn", "wall_loss_min_db", "wall_loss_max_db", "wall_loss_jitter_db", "nlos_loss_db",
     "nlos_db_std")}
+# The realistic filter before FastSLAM's hc weighed its NLOS calls by the NLOS branch (see
+# REALISTIC_FILTER's comment): the preset "realistic-hcdrop" (the Office table 1.95 / 1.76 / 2.03 /
+# 1.86 m, the held-out table docs/results/heldout_presets/wall_learned/). The two sets above were
+# measured with it too ("drop").
+HC_DROP: dict[str, Any] = {"hc_nlos": "drop"}
 
 
 def filter_extras(world: World, cfg: LocalizeConfig) -> dict[str, Any]:
@@ -522,8 +536,8 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
         kw.update(unheard_penalty=cfg.unheard_penalty, unheard_margin_m=cfg.unheard_margin_m,
                   heard_penalty=cfg.heard_penalty)
     if cfg.algo == "fastslam":
-        if cfg.hc_nlos != "drop":                      # FastSLAM's hc (the PF's drops)
-            kw.update(hc_nlos=cfg.hc_nlos)
+        if cfg.hc_nlos != "drop" and cfg.likelihood == "db":   # FastSLAM's hc (the PF's drops;
+            kw.update(hc_nlos=cfg.hc_nlos)                     # the range likelihood has no branch)
         filt = FastSLAM(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
     else:
         filt = ParticleFilter(world.ap_true if pf_map == "true" else tw.ap_prior, **kw)

@@ -81,8 +81,6 @@ def test_config_validation() -> None:
         LocalizeConfig(measurement_std_range_m=(5.0, 1.0))
     with pytest.raises(ValueError, match="hc_nlos == 'keep'"):
         LocalizeConfig(hc_nlos="keep")
-    with pytest.raises(ValueError, match="hc_nlos == 'branch' needs likelihood='db'"):
-        LocalizeConfig(hc_nlos="branch")
 
 
 def test_grid_runner_two_processes_matches_one(office: tuple[str, str]) -> None:
@@ -215,3 +213,24 @@ def test_pf_on_the_prior_map_and_the_spread(office: tuple[str, str]) -> None:
     assert a.spread_m is not None and a.spread_m[0] < 1e-6 and c.spread_m[0] > 1.0
     with pytest.raises(ValueError, match="pf_map"):
         run_trial(world, off, trial=1, seed=4, classifier=clf, pf_map="truth")
+
+
+def test_realistic_fastslam_hc_weighs_its_nlos_calls_by_the_branch(office: tuple[str, str]) -> None:
+    cfg = LocalizeConfig.from_preset("realistic", algo="fastslam", mode="hc", dim=2, n_particles=300)
+    assert cfg.hc_nlos == "branch"
+    old = LocalizeConfig.from_preset("realistic-hcdrop", algo="fastslam", mode="hc", dim=2, n_particles=300)
+    assert old == cfg.with_(preset="realistic-hcdrop", hc_nlos="drop")    # the former set, all else equal
+    for name in ("realistic-noterm", "realistic-walls"):                   # measured with "drop"
+        assert LocalizeConfig.from_preset(name).hc_nlos == "drop"
+    world = make_world(*office, cfg)
+    clf = ratio_rule_classifier()
+    a, b = (run_trial(world, c, trial=0, seed=2, classifier=clf) for c in (cfg, old))
+    assert a.rmse_m != b.rmse_m and np.isfinite(a.rmse_m)
+    # the PF's hc and every other mode are the same filter under both names
+    for algo, mode in (("pf", "hc"), ("fastslam", "sc")):
+        x, y = (run_trial(world, c.with_(algo=algo, mode=mode), trial=0, seed=2, classifier=clf).rmse_m
+                for c in (cfg, old))
+        assert x == y
+    # the range likelihood has no NLOS branch: the option is not passed
+    rng_cfg = cfg.with_(likelihood="range", wall_loss_learn=False)
+    assert np.isfinite(run_trial(world, rng_cfg, trial=0, seed=2, classifier=clf).rmse_m)
