@@ -373,6 +373,10 @@ class LUTClassifier(Classifier):
         self._raw = [np.empty((0, 0), dtype=by_dr.dtype)] * 2   # uint16 tables: the gathered lines
         self._col = np.empty(0, dtype=F32)                 # (n_fine_de, k): on the fine de grid
         self._slope = np.empty(0, dtype=F32)
+        # (n_fine_de, k): frac of each fine node repeated along the k rows, for the k of the last
+        # call (_frac_k): a same-shape multiply is ~5x faster here than the (n_fine, 1) broadcast
+        self._frac_rows = np.empty(0, dtype=F32)
+        self._frac_k = 0
         self._row_offset = np.empty((0, 1), dtype=F32)     # (k, 1): the row index
 
     @property
@@ -396,13 +400,15 @@ class LUTClassifier(Classifier):
             if not de.uniform:
                 self._col = np.empty(rows * de.n_fine, dtype=F32)
                 self._slope = np.empty(rows * de.n_fine, dtype=F32)
+                self._frac_rows = np.empty(rows * de.n_fine, dtype=F32)
+                self._frac_k = 0
             self._row_offset = np.arange(rows).astype(F32)[:, None]
             self._rows = rows
 
     @property
     def nbytes(self) -> int:
         bufs = [self._by_dr, self._fu, self._node, self._node32, self._line, self._dline, *self._raw,
-                self._col, self._slope, self._row_offset]
+                self._col, self._slope, self._frac_rows, self._row_offset]
         return int(sum(b.nbytes for b in bufs) + sum(a.nbytes for a in self._ax))
 
     def _position(self, d: NDArray[Any], axis: int, u: NDArray[np.float32],
@@ -414,7 +420,7 @@ class LUTClassifier(Classifier):
         # fmax (like maximum, minimum) has no SIMD loop for a scalar operand here, ~6x slower.
         # Distances known >= 0 (the min is NaN if any is: the comparison fails) need neither
         log1p = self.transform == "log1p"
-        nonneg = d.size > 0 and float(np.min(d)) >= 0.0
+        nonneg = d.size > 0 and float(np.minimum.reduce(d, axis=None)) >= 0.0   # np.min: +2 us
         if zeros is not None and nonneg:
             if log1p:
                 np.add(d, F32(1.0), out=u, casting="same_kind")
@@ -569,7 +575,11 @@ class LUTClassifier(Classifier):
             # cell_i <= n_de - 2 by construction: "wrap" is "clip" here, and cheaper
             np.take(line_t, ax.cell, axis=0, out=col, mode="wrap")
             np.take(diff_t, ax.cell, axis=0, out=slope, mode="wrap")
-            slope *= ax.frac[:, None]
+            frac = self._frac_rows[: n_fine * k].reshape(n_fine, k)
+            if self._frac_k != k:                              # the same values for every row
+                np.copyto(frac, ax.frac[:, None])
+                self._frac_k = k
+            slope *= frac
             col += slope
         if self.scale != 1:
             col *= self.scale
