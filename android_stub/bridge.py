@@ -48,7 +48,11 @@ dropped and counted first) go through ``phone.scan_readings`` (one per radio, th
 30) into one update; motion lines, if any, are predicted first as above; the pose answered is
 ``phone.mode_mean`` (``cov`` is the cloud's about its weighted mean). ``initial_position``
 starts the cloud there (``initial_std`` default ``phone.START_STD_M``); without it, uniform
-over the floor map's free cells. The same calls in the same order as ``filter_track`` with the
+over the floor map's free cells, and with a ``"fingerprints"`` file (``deeplocnet calibrate
+--fingerprints``; runtime/fingerprints.py) the first scan hearing three of its BSSIDs weighs
+that cloud by its nearest fingerprints' density before its update, the next
+``FP_SCANS - 1`` such scans after theirs at power ``FP_LATER_POWER``: the unknown start of
+``filter_track`` (give it 10x the particles, as evaluate-traces does). The same calls in the same order as ``filter_track`` with the
 same seed: the same track, bit for bit (``tests/test_android_bridge_phone.py``). ``reset``
 rebuilds the filter from the files read at config (not read again).
 
@@ -57,7 +61,7 @@ default ``$DEEPLOCNET_BRIDGE_MODELS``, else the runtime's shipped ``runtime/mode
 name there, or a path that resolves inside it. Anything else - missing, outside the
 folder (``../``, an absolute path elsewhere, a symlink out), not a regular file - gets
 one and the same error, so the answer does not tell whether a file exists elsewhere. The
-same holds for ``apmap`` and ``floor_map``.
+same holds for ``apmap``, ``floor_map`` and ``fingerprints``.
 """
 
 from __future__ import annotations
@@ -87,6 +91,7 @@ from deeplocnet.android_stub.protocol import (
 )
 from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, phone
 from deeplocnet.runtime.apmap import APMap
+from deeplocnet.runtime.fingerprints import FP_LATER_POWER, FP_SCANS, Fingerprints, StartDensity
 from deeplocnet.runtime.floormap_file import load_floor_map
 from deeplocnet.runtime.pdr import HEADING_RING, PDR, WEINBERG_K
 
@@ -114,6 +119,9 @@ PHONE_DEFAULTS = {
     "kidnap_detection": False,
     "pose": True,
 }
+# a fingerprint file's dense matrix, fingerprints x BSSIDs (8 bytes each): 64 MiB at most
+MAX_FINGERPRINT_CELLS = 8 * 2**20
+PhoneFiles = tuple[APMap, "FloorMap | None", "NDArray[np.intp]", "Fingerprints | None"]
 # rotation samples fed to the PDR before the accelerometer samples up to their time: well under
 # its ring, so a step's heading window (1 s, 200 samples at 200 Hz) is never overwritten
 ROTATION_CHUNK = HEADING_RING // 8
@@ -128,7 +136,7 @@ class Bridge:
         self.config: Config | None = None
         self.filter: ParticleFilter | FastSLAM | None = None
         # an apmap config's files, read once (reset rebuilds the filter from them)
-        self._phone: tuple[APMap, FloorMap | None, NDArray[np.intp]] | None = None
+        self._phone: PhoneFiles | None = None
         self.lines = 0
         self.errors = 0
         self.scans = 0
@@ -180,8 +188,7 @@ class Bridge:
         self.pdr = PDR(k=self._opts["weinberg_k"] if self.config else WEINBERG_K)
         self._t_acc = self._t_rot = -math.inf  # the last imu samples' times
 
-    def _configure(self, cfg: Config, files: tuple[APMap, FloorMap | None, NDArray[np.intp]] | None = None
-                   ) -> dict[str, Any]:
+    def _configure(self, cfg: Config, files: PhoneFiles | None = None) -> dict[str, Any]:
         if cfg.apmap is not None:
             return self._configure_phone(cfg, files or self._phone_files(cfg))
         opts = {**DEFAULTS, **dict(cfg.options)}
@@ -213,8 +220,9 @@ class Bridge:
         return {"ok": "config", "algo": cfg.algo, "mode": cfg.mode, "dim": cfg.dim,
                 "n_aps": len(cfg.aps), "n_particles": cfg.n_particles, "nbytes": flt.nbytes}
 
-    def _phone_files(self, cfg: Config) -> tuple[APMap, FloorMap | None, NDArray[np.intp]]:
-        """An apmap config's files from the bridge's folder: the map's usable APs, the floor map."""
+    def _phone_files(self, cfg: Config) -> PhoneFiles:
+        """An apmap config's files from the bridge's folder: the map's usable APs, the floor map,
+        the radio groups, the fingerprints."""
         assert cfg.apmap is not None
         path = confined_file(cfg.apmap, self.model_dir, "apmap")
         try:
@@ -234,12 +242,23 @@ class Bridge:
             except (OSError, ValueError) as exc:
                 raise ProtocolError(f"config: floor_map {cfg.floor_map!r} is not a readable floor-map "
                                     f"file ({exc})") from None
-        return amap, fm, phone.radio_groups(amap.bssids, amap.freq_mhz)
+        fps = None
+        if cfg.fingerprints is not None:
+            ppath = confined_file(cfg.fingerprints, self.model_dir, "fingerprints")
+            try:
+                fps = Fingerprints.load(ppath)
+            except (OSError, ValueError) as exc:
+                raise ProtocolError(f"config: fingerprints {cfg.fingerprints!r} is not a readable "
+                                    f"fingerprint file ({exc})") from None
+            cells = fps.fingerprints.size
+            if cells > MAX_FINGERPRINT_CELLS:
+                raise ProtocolError(f"config: fingerprints {cfg.fingerprints!r} holds {cells} readings "
+                                    f"(fingerprints x BSSIDs), at most {MAX_FINGERPRINT_CELLS} (memory)")
+        return amap, fm, phone.radio_groups(amap.bssids, amap.freq_mhz), fps
 
-    def _configure_phone(self, cfg: Config, files: tuple[APMap, FloorMap | None, NDArray[np.intp]]
-                         ) -> dict[str, Any]:
+    def _configure_phone(self, cfg: Config, files: PhoneFiles) -> dict[str, Any]:
         """The real-phone filter (runtime/phone.py) over the AP map's usable APs."""
-        amap, fm, _ = files
+        amap, fm, _, fps = files
         opts = {**PHONE_DEFAULTS, **dict(cfg.options)}
         start = opts.get("initial_position")
         kw = phone.filter_kwargs(amap, floor_map=fm, bounds=opts.get("bounds"),
@@ -263,9 +282,14 @@ class Bridge:
         self._index = {b: i for i, b in enumerate(amap.bssids)}
         self._freq = amap.freq_mhz.copy()
         self._clear_stream()
+        # the unknown start's fingerprint scans still to weigh (trace_filters.filter_track's rule)
+        self._fp_left = FP_SCANS if start is None and fps is not None else 0
+        self._fp_area = (float(fm.n_free) * float(fm.resolution) ** 2 if fm is not None
+                         else float(np.prod(flt.bounds[1] - flt.bounds[0])))
         return {"ok": "config", "algo": cfg.algo, "mode": cfg.mode, "dim": 2, "n_aps": amap.n_aps,
-                "n_particles": cfg.n_particles, "nbytes": flt.nbytes, "apmap": cfg.apmap,
-                "floor_map": cfg.floor_map, "pose": bool(opts["pose"])}
+                "n_particles": cfg.n_particles, "nbytes": flt.nbytes + (fps.nbytes if fps else 0),
+                "apmap": cfg.apmap, "floor_map": cfg.floor_map, "fingerprints": cfg.fingerprints,
+                "pose": bool(opts["pose"])}
 
     @staticmethod
     def _ranging_for(freq: NDArray[np.float64], opts: dict[str, Any]) -> RangingModel:
@@ -383,12 +407,33 @@ class Bridge:
             flt.predict(self._pending, motion_std=std)
             self._pending[:] = 0.0
             self._path = 0.0
-        flt.update(phone.scan_readings(rssi, self._phone[2]))
+        density = self._start_density(msg) if self._fp_left > 0 else None
+        first = density is not None and self._fp_left == FP_SCANS
+        if density is not None and first:   # the cloud over the floor, weighed on the first fix
+            flt.weigh(density.log_density(0, flt.particles[:, :2]))
+        if np.isfinite(rssi).any():
+            flt.update(phone.scan_readings(rssi, self._phone[2]))
+        if density is not None:
+            if not first:
+                flt.weigh(FP_LATER_POWER * density.log_density(0, flt.particles[:, :2]))
+            self._fp_left -= 1
         self.scans += 1
         xy = phone.mode_mean(flt.particles[:, :2], flt.w)
         _, cov = flt.estimate()
         return {"t": msg.t, "x": float(xy[0]), "y": float(xy[1]), "z": None, "cov": cov.tolist(),
                 "n_used": int(flt.n_used), "n_unknown": n_unknown, "n_rejected": n_rejected}
+
+    def _start_density(self, msg: Scan) -> StartDensity | None:
+        """The scan's fingerprint density for an unknown start (None if it hears fewer than three
+        of the fingerprints' BSSIDs): its valid levels, the strongest per BSSID."""
+        assert self._phone is not None and self._phone[3] is not None
+        fps = self._phone[3]
+        levels: dict[str, float] = {}
+        for r in msg.results:
+            if phone.MIN_VALID_DBM < r.level < 0.0 and not r.level <= levels.get(r.bssid, -math.inf):
+                levels[r.bssid] = r.level
+        density = StartDensity(fps, fps.query(levels), self._fp_area)
+        return density if bool(density.placeable[0]) else None
 
     def _error(self, message: str) -> dict[str, Any]:
         self.errors += 1

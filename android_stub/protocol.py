@@ -26,7 +26,9 @@ Line types (units: metres, radians, dBm, MHz, seconds):
   ``apmap``: a calibrated AP map file (``deeplocnet calibrate``'s ``apmap.json``) in the
   bridge's files folder: the real-phone filter of ``runtime/phone.py`` (its usable APs, the dB
   likelihood from its fit, ``pose`` true by default), with an optional ``floor_map`` (a
-  ``runtime/floormap_file.py`` file, same folder). The ranging keys of :data:`APMAP_EXCLUDES`
+  ``runtime/floormap_file.py`` file, same folder) and ``fingerprints`` (``deeplocnet calibrate
+  --fingerprints``' file, same folder: without ``initial_position``, the first scans' nearest
+  fingerprints weigh the cloud spread over the floor). The ranging keys of :data:`APMAP_EXCLUDES`
   do not apply there and are refused; ``mode`` must be ``nc``; 2D only.
 - ``motion``: ``t``, ``dx``, ``dy``[, ``dz``]: a displacement in the map frame.
 - ``step``: ``t``, ``length``, ``heading``: one PDR step, heading in radians counter-clockwise
@@ -117,8 +119,9 @@ CONFIG_CHOICES = {"nlos_model": NLOS_MODELS}
 # its pose states (heading offset, drift, step scale: runtime/pose.py)
 CONFIG_FLAGS = ("kidnap_detection", "pose")
 # file names in the bridge's files folder (``Bridge(model_dir=...)``): the classifier, the
-# calibrated AP map (runtime/apmap.py) and the floor-map file (runtime/floormap_file.py)
-CONFIG_FILES = ("model", "apmap", "floor_map")
+# calibrated AP map (runtime/apmap.py), the floor-map file (runtime/floormap_file.py) and the
+# survey's fingerprints (runtime/fingerprints.py)
+CONFIG_FILES = ("model", "apmap", "floor_map", "fingerprints")
 # keys an apmap config refuses: the map's fit gives each AP's level, exponent and dB std, and
 # the dB likelihood reads no ranging, no classifier and no frequency
 APMAP_EXCLUDES = ("tx_power_dbm", "path_loss_exponent", "measurement_std", "default_frequency_mhz",
@@ -149,6 +152,7 @@ class Config:
     options: tuple[tuple[str, Any], ...] = ()
     apmap: str | None = None       # the real-phone filter's AP map (then ``aps`` is empty)
     floor_map: str | None = None   # its floor-map file (with ``apmap`` only)
+    fingerprints: str | None = None  # its fingerprint file: an unknown start's first scans
 
     def option(self, key: str, default: Any = None) -> Any:
         return dict(self.options).get(key, default)
@@ -368,8 +372,9 @@ def _config(obj: dict[str, Any]) -> Config:
         files[key] = v
     if files["apmap"] is not None:
         return _apmap_config(obj, files)
-    if files["floor_map"] is not None:
-        raise ProtocolError("config: floor_map needs apmap (the real-phone filter); with aps there is none")
+    for key in ("floor_map", "fingerprints"):
+        if files[key] is not None:
+            raise ProtocolError(f"config: {key} needs apmap (the real-phone filter); with aps there is none")
     aps = obj.get("aps")
     if not isinstance(aps, list) or not aps:
         raise ProtocolError("config: aps must be a non-empty list of {bssid, x, y[, z]} "
@@ -416,7 +421,8 @@ def _apmap_config(obj: dict[str, Any], files: dict[str, str | None]) -> Config:
                             "likelihood uses no LOS/NLOS classifier)")
     if files["floor_map"] is not None and obj.get("bounds") is not None:
         raise ProtocolError("config: bounds does not apply with floor_map (its free cells bound the cloud)")
-    return Config((), 2, algo, mode, n, seed, None, _options(obj, 2), files["apmap"], files["floor_map"])
+    return Config((), 2, algo, mode, n, seed, None, _options(obj, 2), files["apmap"], files["floor_map"],
+                  files["fingerprints"])
 
 
 def check_pairs(n: int, n_aps: int, limit: int = MAX_PAIRS) -> None:

@@ -8,7 +8,11 @@
 The trace's own stream drives it: PDR steps and fresh scans in time order, the
 floor's map (``geojson_map.json``) for the filters, the AP map's usable APs
 (``experiments/trace_filters.py``). ``wknn`` fingerprints on the floor's other
-traces (the AP map is not used). ``--out NAME.csv`` writes the CSV
+traces (the AP map is not used), and so does the filters' unknown start, as
+``evaluate-traces`` does (the density of each of its first scans' nearest
+fingerprints weighs the cloud); ``--fingerprints FILE`` (``deeplocnet calibrate
+--fingerprints``) takes them from a file instead. A floor without other traces
+and no file: the unknown start is uniform over the floor (said on stderr). ``--out NAME.csv`` writes the CSV
 (``t_s,x_m,y_m,heading_rad``, the heading left empty) and ``NAME.tum`` (TUM,
 for evo) beside it (``experiments/trajectory_io.py``, as ``replay --out``).
 With waypoints in the trace, the JSON carries the
@@ -42,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="step headings: gyro (aligned to the compass at the start) or compass")
     parser.add_argument("--particles", type=int, default=d.n_particles,
                         help="per filter; 10x with --start unknown (the cloud covers the floor)")
+    parser.add_argument("--fingerprints", default=None,
+                        help="fingerprint file (deeplocnet calibrate --fingerprints) for wknn and the "
+                             "unknown start; default: the floor's other traces")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True,
                         help="trajectory NAME.csv (t_s,x_m,y_m,heading_rad) and NAME.tum (TUM) beside it")
@@ -61,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from deeplocnet.experiments.trajectory_io import write_trajectory
     from deeplocnet.runtime.apmap import APMap
-    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+    from deeplocnet.sites.apmap_calibration import _trace_id
     from deeplocnet.sites.phone_trace import load_trace
 
     floor = Path(args.floor)
@@ -83,12 +90,14 @@ def run(args: argparse.Namespace) -> int:
                           n_particles=args.particles)
     floor_map = load_floor_map(floor) if args.algo in ("pf", "fastslam") else None
     survey = build_survey([], [], cfg, bounds, floor_map, floor=amap.floor, amap=amap)
-    if args.algo == "wknn":
-        from deeplocnet.experiments.wknn import WKNN
-
-        me = _trace_id(Path(args.trace))
-        others = [load_trace(p) for p in trace_paths(floor) if _trace_id(p) != me]
-        survey.wknn = WKNN.from_traces(others, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
+    fp_source = None
+    if args.algo == "wknn" or (args.start == "unknown" and args.algo in ("pf", "fastslam")):
+        survey.wknn, fp_source = _fingerprints(args, floor, cfg)
+        if survey.wknn is None:
+            if args.algo == "wknn":
+                raise ValueError(f"--floor {args.floor}: no other trace to fingerprint (give --fingerprints)")
+            print(f"{PROG}: --floor {args.floor} has no other trace and no --fingerprints: the unknown "
+                  "start is uniform over the floor", file=sys.stderr)
     if trace.waypoints.shape[0] == 0:   # unknown start without waypoints: time from the first scan
         t0 = float(trace.wifi.t[0]) if trace.wifi.n_scans else 0.0
         trace.waypoints = np.array([[t0, *bounds.mean(axis=0)]])
@@ -97,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--algo {args.algo}: {why[args.algo]}")
     track = tracks[args.algo]
     res = {"algo": args.algo, "trace": _trace_id(Path(args.trace)), "start": args.start, "seed": args.seed,
-           "estimates": int(np.all(np.isfinite(track.xy), axis=1).sum())}
+           "fingerprints": fp_source, "estimates": int(np.all(np.isfinite(track.xy), axis=1).sum())}
     ok = np.all(np.isfinite(track.xy), axis=1)
     res["out"], res["tum"] = write_trajectory(out_path, track.t[ok], track.xy[ok])
     if trace.waypoints.shape[0] >= 2:
@@ -115,6 +124,25 @@ def run(args: argparse.Namespace) -> int:
         print(f"{res['out']} and {res['tum']}: {res['estimates']} estimates ({args.algo}, {args.start} start)"
               f"{extra}")
     return 0
+
+
+def _fingerprints(args: argparse.Namespace, floor: Path, cfg: TraceEvalConfig
+                  ) -> tuple[object | None, str | None]:
+    """The fingerprints (a ``WKNN``) and where they came from: ``--fingerprints``, else the
+    floor's traces other than the tracked one; (None, None) when there are none."""
+    from deeplocnet.experiments.wknn import WKNN
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+    from deeplocnet.sites.phone_trace import load_trace
+
+    if args.fingerprints is not None:
+        return WKNN.load(args.fingerprints, k=cfg.wknn_k), str(args.fingerprints)
+    me = _trace_id(Path(args.trace))
+    others = [load_trace(p) for p in trace_paths(floor) if _trace_id(p) != me]
+    try:
+        wk = WKNN.from_traces(others, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
+    except ValueError:   # no fresh scan between two waypoints in any of them
+        return None, None
+    return wk, f"{len(others)} other traces of the floor"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -33,7 +33,7 @@ the data came from, MIT) is a floor folder as ``sites/`` reads one, plus:
   BSSID-major), ``rssi_dbm`` int8 (the readings are whole dBm, so exact), the
   positions float32 (within 1e-5 m), and ``rest_sq_db2``: per fingerprint, what
   the other BSSIDs add to the squared distance from a query that hears none of
-  them. :func:`load_fingerprints` gives the ``WKNN`` back; its distances from
+  them (runtime/fingerprints.py's format, docs/FORMATS.md). ``WKNN.load`` gives it back; its distances from
   the demo trace's scans are those over the full vocabulary (the same WKNN track, to the bit).
 
 :func:`run_phone_demo` tracks the trace with PDR alone, WKNN and the particle
@@ -47,12 +47,10 @@ from __future__ import annotations
 import argparse
 import gzip
 import hashlib
-import io
 import json
 import shutil
 import sys
 import time
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -71,8 +69,6 @@ KEPT_TYPES = ("TYPE_WAYPOINT", "TYPE_ACCELEROMETER", "TYPE_GYROSCOPE", "TYPE_ROT
 MIN_S, MAX_S = 60.0, 120.0   # the demo trace's length range (first to last waypoint)
 METHODS = ("pdr", "wknn", "pf")
 N_PARTICLES = 1000           # as evaluate-traces
-_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
-REST_COLUMN = "(other bssids)"  # load_fingerprints' column for the BSSIDs a file left out
 # rotation-vector lines kept: the gyro heading reads the compass over its first ALIGN_S s only
 # (experiments.gyro_heading), plus a margin holding the next sample for its interpolation
 ROTATION_MARGIN_S = 1.0
@@ -131,71 +127,6 @@ def trim_trace(src: str | Path, dst: str | Path, *, bssids: set[str] | None = No
     return {"lines_kept": len(kept), "lines_dropped": dropped}
 
 
-def save_fingerprints(wk: Any, path: str | Path, survey_ids: list[str], keep: set[str] | None = None) -> None:
-    """``wk`` (a WKNN) as the sparse npz of the module docstring, byte-identical across builds.
-
-    With ``keep``, only those BSSIDs' columns, and per fingerprint ``rest_sq_db2``: the sum of
-    ``(reading - missing_dbm)^2`` over the other columns (whole dBm: an exact integer), which is
-    what they add to the WKNN distance from any query that hears none of them."""
-    cut = np.array([keep is not None and b not in keep for b in wk.vocab], dtype=bool)
-    fp = wk.fingerprints[:, ~cut]
-    vocab = [b for b, c in zip(wk.vocab, cut.tolist(), strict=True) if not c]
-    heard = (fp != wk.missing_dbm).T   # BSSID-major: each BSSID's fingerprints in a run
-    vals = wk.fingerprints[wk.fingerprints != wk.missing_dbm]
-    if np.any(vals != np.round(vals)) or vals.min(initial=0) < -128 or vals.max(initial=-128) > 127:
-        raise ValueError("fingerprint readings are not whole dBm in [-128, 127]: int8 would change them")
-    rest = {}
-    if keep is not None:
-        sq = ((wk.fingerprints[:, cut] - wk.missing_dbm) ** 2).sum(axis=1)
-        if sq.max(initial=0) > np.iinfo(np.uint32).max:
-            raise ValueError("rest_sq_db2 does not fit uint32")
-        rest["rest_sq_db2"] = sq.astype(np.uint32)
-    arrays = {
-        "vocab": np.array([b.encode("ascii") for b in vocab], dtype=bytes),
-        "positions": wk.positions.astype(np.float32),
-        "heard_bits": np.packbits(heard),
-        "rssi_dbm": fp.T[heard].astype(np.int8),
-        "k": np.array(wk.k, dtype=np.int32),
-        "missing_dbm": np.array(wk.missing_dbm, dtype=np.float64),
-        "survey_traces": np.array([i.encode("ascii") for i in survey_ids], dtype=bytes),
-        **rest,
-    }
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
-        for name, a in arrays.items():
-            buf = io.BytesIO()
-            np.lib.format.write_array(buf, a, allow_pickle=False)
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            zf.writestr(info, buf.getvalue(), compresslevel=9)
-
-
-def load_fingerprints(path: str | Path, k: int | None = None) -> Any:
-    """The ``WKNN`` of a fingerprint file written by :func:`save_fingerprints`. A file with
-    ``rest_sq_db2`` gets one more column, :data:`REST_COLUMN`, at ``missing_dbm + sqrt(rest)``:
-    a query never hears it, so it adds ``rest`` to the squared distance, as the columns it
-    stands for would for a query hearing none of them."""
-    from deeplocnet.experiments.wknn import WKNN
-
-    with np.load(path, allow_pickle=False) as z:
-        vocab = [b.decode("ascii") for b in z["vocab"].tolist()]
-        bits, val = z["heard_bits"], z["rssi_dbm"]
-        pos = z["positions"].astype(np.float64)
-        kk = int(z["k"]) if k is None else k
-        missing = float(z["missing_dbm"])
-        rest = z["rest_sq_db2"].astype(np.float64) if "rest_sq_db2" in z.files else None
-    n = len(vocab) * pos.shape[0]
-    heard = np.unpackbits(bits, count=n).astype(bool) if bits.size == (n + 7) // 8 else None
-    if heard is None or int(heard.sum()) != val.size or (rest is not None and rest.shape != (pos.shape[0],)):
-        raise ValueError(f"{path}: heard_bits/rssi_dbm/positions/vocab/rest_sq_db2 disagree in length")
-    fp_t = np.full((len(vocab), pos.shape[0]), np.nan)
-    fp_t[heard.reshape(fp_t.shape)] = val
-    fp = fp_t.T
-    if rest is not None:
-        fp = np.column_stack([fp, missing + np.sqrt(rest)])
-        vocab.append(REST_COLUMN)
-    return WKNN(fp, pos, vocab, k=kk, missing_dbm=missing)
-
-
 def build(floor_dir: str | Path, out: str | Path, *, trace_id: str | None = None) -> dict[str, Any]:
     """Write every file of ``FILES`` into ``out`` from a floor folder; returns what was done."""
     from deeplocnet.experiments.traces import TraceEvalConfig
@@ -235,7 +166,7 @@ def build(floor_dir: str | Path, out: str | Path, *, trace_id: str | None = None
                                           f"{int(amap.usable.sum())} usable, {amap.n_aps} fitted; "
                                           f"positions to 1 mm")
     ok.save(dst / APMAP)
-    save_fingerprints(wk, dst / FINGERPRINTS, others, keep=heard)
+    wk.save(dst / FINGERPRINTS, others, keep=heard)
     read = heard & (set(wk.vocab) | set(ok.bssids))
     lines = trim_trace(path_of[demo], dst / TRACE, bssids=read,
                        rotation_until_s=float(tr.gyro[0, 0]) + ALIGN_S + ROTATION_MARGIN_S)
@@ -378,7 +309,7 @@ copied from `../shared/data/ilc2020/LICENSE`), floor {info['floor']} of a shoppi
   `heard_bits` (one bit per BSSID and fingerprint), `rssi_dbm` int8 (not heard = -100 dBm, not
   stored), `positions` float32 m, `rest_sq_db2` (per fingerprint, the squared distance the
   other BSSIDs add for a query that hears none of them);
-  `experiments/phone_demo.py` `load_fingerprints` reads it.
+  `deeplocnet.runtime.fingerprints.Fingerprints.load` reads it.
 """
 
 
@@ -395,6 +326,7 @@ def run_phone_demo(data_dir: str | Path = DATA_DIR, *, seed: int = 1, n_particle
         track_methods,
         waypoint_errors,
     )
+    from deeplocnet.experiments.wknn import WKNN
     from deeplocnet.runtime.apmap import APMap
     from deeplocnet.sites.floorplans import floor_map_from_geojson
     from deeplocnet.sites.phone_trace import load_trace
@@ -406,7 +338,7 @@ def run_phone_demo(data_dir: str | Path = DATA_DIR, *, seed: int = 1, n_particle
     bounds = floor_bounds(d)
     cfg = TraceEvalConfig(methods=METHODS, start="known", n_particles=n_particles)
     survey = build_survey([], [], cfg, bounds, floor_map_from_geojson(d), floor=amap.floor, amap=amap)
-    survey.wknn = load_fingerprints(d / FINGERPRINTS, k=cfg.wknn_k)
+    survey.wknn = WKNN.load(d / FINGERPRINTS, k=cfg.wknn_k)
     tracks, why = track_methods(tr, survey, cfg, np.random.default_rng(seed))
     if why:
         what = ", ".join(f"{m} ({w})" for m, w in why.items())

@@ -24,14 +24,20 @@ Per trace, with the fold's calibrated map restricted to its usable APs:
   spread) and events before its time are skipped.
 * Unknown start, a multi-hypothesis one: ``UNKNOWN_PARTICLE_FACTOR`` x the
   particles, stratified over the walkable cells (the runtime's start without a
-  position, its first scans tempered), then weighed (``FilterBase.weigh``) by
-  the first placeable scan's :class:`FingerprintDensity` (its ``FP_NEIGHBOURS``
-  nearest survey fingerprints, a ``FP_STD_M`` kernel on each, ``FP_OUTLIER`` of
-  the mass over the free area): importance sampling of the floor, several
+  position, its first scans tempered), then, when the first placeable scan
+  arrives and before its dB update, weighed (``FilterBase.weigh``) by its
+  ``StartDensity`` (runtime/fingerprints.py: its ``FP_NEIGHBOURS`` nearest
+  survey fingerprints, a ``FP_STD_M`` kernel on each, ``FP_OUTLIER`` of the
+  mass over the free area): importance sampling of the floor, several
   modes kept, instead of a Gaussian around one fix. The next ``FP_SCANS`` - 1
   placeable scans weigh by their density too, after their dB update, at power
   ``FP_LATER_POWER`` (consecutive scans' neighbours err alike). Every event is
-  used. Without fingerprints (or a floor map) the cloud starts uniform alone. Its dB std is
+  used. Before that first scan the filter has no estimate (NaN rows: the scoring holds
+  its first estimate back to the walk's start, as it does WKNN's first fix). Until
+  session 9 the first scan's density weighed the cloud at the walk's start, before the
+  steps leading to the scan, so the estimates in between saw a scan up to 2.3 s ahead:
+  not online (measured in docs/RESULTS.md "Phones"). Without fingerprints (or a floor
+  map) the cloud starts uniform alone. Its dB std is
   inflated ``UNKNOWN_DB_STD_SCALE`` (4x) rather than ``DB_STD_SCALE`` (6x): a cloud spread over
   far-apart places needs the scans to count more than one that sits near its start. If the
   survey carries a magnetic map (``survey.magmap``, runtime/magmap.py, built by sites/magmap.py
@@ -246,8 +252,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from deeplocnet.experiments.smoothing import trace_back
-from deeplocnet.experiments.wknn import WKNN
 from deeplocnet.runtime.apmap import APMap
+from deeplocnet.runtime.fingerprints import (  # noqa: F401 - the unknown start's density, declared there
+    FP_LATER_POWER,
+    FP_NEIGHBOURS,
+    FP_OUTLIER,
+    FP_SCANS,
+    FP_STD_M,
+    Fingerprints,
+    StartDensity,
+)
 from deeplocnet.runtime.phone import (  # noqa: F401 - the phone filter's settings, declared once there
     AP_STD_M,
     DB_DOF,
@@ -274,37 +288,16 @@ from deeplocnet.runtime.phone import (  # noqa: F401 - the phone filter's settin
 ALGOS = ("pf", "fastslam")
 # the unknown start (see the docstring): particles, and the fingerprint density of its first scans
 UNKNOWN_PARTICLE_FACTOR = 10   # x n_particles: the cloud starts over the whole walkable floor
-FP_NEIGHBOURS = 10      # nearest survey fingerprints per scan
-FP_STD_M = 3.0          # m: each neighbour's kernel
-FP_OUTLIER = 0.1        # share of the density spread over the free area (no neighbour is near)
-FP_SCANS = 10           # placeable scans weighed by it after an unknown start
-FP_LATER_POWER = 0.4    # the density's power after the first: consecutive scans' neighbours err alike
 # the unknown start's magnetic evidence (runtime/magmap.py; chosen on F1 folds 0-1, see the docstring)
 MAG_WINDOW_S = 1.0      # s: one magnitude reading (the window's mean) a second
 MAG_STD_UT = 5.0        # uT: a window's misfit to the map where the survey passed
 MAG_OFFSET_STD_UT = 10.0  # uT: the phone's calibration offset to the survey's, marginalised
 
 
-class FingerprintDensity:
-    """Per scan, a position density from the survey's fingerprints: the ``FP_NEIGHBOURS``
-    nearest (WKNN's distance and inverse-distance weights), a Gaussian of ``FP_STD_M`` around
-    each, and ``FP_OUTLIER`` of the mass uniform over ``area_m2``."""
-
-    def __init__(self, wknn: WKNN, trace: Any, area_m2: float) -> None:
-        q = trace.wifi.matrix(wknn.vocab, fresh_only=True) if trace.wifi.n_scans else np.zeros((0, 0))
-        self.placeable = (np.isfinite(q).sum(axis=1) >= 3) if q.size else np.zeros(0, dtype=bool)
-        self.pos: NDArray[np.float64] = np.zeros((0, 1, 2))
-        self.w: NDArray[np.float64] = np.zeros((0, 1))
-        if self.placeable.any():
-            self.pos, self.w, _ = wknn.neighbours(q, FP_NEIGHBOURS)
-        self.floor = FP_OUTLIER / area_m2
-
-    def log_density(self, scan: int, xy: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``(N,)`` log density at ``xy`` ``(N, 2)`` given scan ``scan`` (a placeable one)."""
-        d2 = ((xy[:, None, :] - self.pos[scan][None, :, :]) ** 2).sum(axis=2)
-        kern = np.exp(-0.5 * d2 / FP_STD_M**2) @ self.w[scan] / (2.0 * np.pi * FP_STD_M**2)
-        out: NDArray[np.float64] = np.log((1.0 - FP_OUTLIER) * kern + self.floor)
-        return out
+def start_density(fps: Fingerprints, trace: Any, area_m2: float) -> StartDensity:
+    """The unknown start's :class:`StartDensity` for each scan of ``trace`` (its fresh readings)."""
+    q = trace.wifi.matrix(fps.vocab, fresh_only=True) if trace.wifi.n_scans else np.zeros((0, 0))
+    return StartDensity(fps, q, area_m2)
 
 
 def make_filter(amap: APMap, *, algo: str, floor_map: Any | None, bounds: NDArray[np.float64],
@@ -339,7 +332,7 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     amap = survey.amap.select(survey.amap.usable)
     known = start == "known"
     t0 = float(trace.waypoints[0, 0])
-    fpd = None if known or survey.wknn is None else FingerprintDensity(survey.wknn, trace, _free_area(survey))
+    fpd = None if known or survey.wknn is None else start_density(survey.wknn, trace, _free_area(survey))
     flt = make_filter(amap, algo=algo, floor_map=survey.floor_map, bounds=survey.bounds,
                       start_xy=start_xy if known else None, rng=rng,
                       n_particles=n_particles if known else n_particles * UNKNOWN_PARTICLE_FACTOR)
@@ -365,10 +358,10 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     hist = np.empty((order.size + 1 if smooth else 0, flt.n_particles, 2))
     parent = np.empty((hist.shape[0], flt.n_particles), dtype=np.intp)
     fp_scans = [] if fpd is None else np.flatnonzero(fpd.placeable)[:FP_SCANS].tolist()
+    first_fp = fp_scans[0] if fp_scans else -1
     later_fp = set(fp_scans[1:])
-    if fpd is not None and fp_scans:    # the cloud over the floor, weighed by the first scan's density
-        flt.weigh(fpd.log_density(fp_scans[0], flt.particles[:, :2]))
     out_t[0] = t0 if known else (float(ev_t[order[0]]) if order.size else t0)
+    fixed = known           # an unknown start has no estimate before its first scan (NaN rows)
     for i in range(order.size + 1):
         if i > 0:
             flt.mark_ancestry()
@@ -376,8 +369,12 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
             if ev_kind[e] == 0:
                 flt.predict_step(float(st[j, 1]), float(st[j, 2]))
             elif ev_kind[e] == 1:
+                if fpd is not None and j == first_fp:   # the cloud over the floor, weighed on arrival
+                    flt.weigh(fpd.log_density(j, flt.particles[:, :2]))
+                    fixed = True
                 if np.isfinite(z[j]).any():
                     flt.update(z[j])
+                    fixed = True
                 if fpd is not None and j in later_fp:
                     flt.weigh(FP_LATER_POWER * fpd.log_density(j, flt.particles[:, :2]))
             elif mag is not None:
@@ -385,7 +382,7 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
             if mag is not None:
                 mag[2].follow(flt.ancestry)   # the offset state follows any resampling
             out_t[i] = ev_t[e]
-        out_xy[i] = mode_mean(flt.particles[:, :2], flt.w)
+        out_xy[i] = mode_mean(flt.particles[:, :2], flt.w) if fixed else np.nan
         if smooth:
             hist[i] = flt.particles[:, :2]
             parent[i] = flt.ancestry

@@ -65,6 +65,7 @@ from numpy.typing import NDArray
 from deeplocnet.cli_support import guarded
 from deeplocnet.progress import bar as progress_bar
 from deeplocnet.runtime.apmap import APMap, normalise_bssid
+from deeplocnet.runtime.fingerprints import Fingerprints
 
 LOSSES = ("huber", "cauchy", "ls")
 LN10 = math.log(10.0)
@@ -481,6 +482,13 @@ def floor_id(floor_dir: str | Path) -> str:
 def calibrate_floor(floor_dir: str | Path, trace_ids: Iterable[str] | None = None,
                     config: CalibrationConfig | None = None, *, progress: bool = False) -> APMap:
     """Read the floor's traces (all, or ``trace_ids``) and fit the AP map."""
+    paths, traces = read_floor_traces(floor_dir, trace_ids, progress=progress)
+    return calibrate_traces(floor_dir, paths, traces, config)
+
+
+def read_floor_traces(floor_dir: str | Path, trace_ids: Iterable[str] | None = None, *,
+                      progress: bool = False) -> tuple[list[Path], list[Any]]:
+    """The floor's trace files (all, or ``trace_ids``) and the traces read from them."""
     from deeplocnet.sites.phone_trace import load_trace
 
     paths = trace_paths(floor_dir, trace_ids)
@@ -494,6 +502,32 @@ def calibrate_floor(floor_dir: str | Path, trace_ids: Iterable[str] | None = Non
             pb.update()
     if pb is not None:
         pb.close()
+    return paths, traces
+
+
+def survey_fingerprints(traces: Sequence[Any], *, k: int = 5, missing_dbm: float = -100.0,
+                        cls: type[Fingerprints] = Fingerprints) -> Fingerprints:
+    """The survey traces' WKNN fingerprints (``PhoneTrace``-like: ``.waypoints``, ``.wifi``): each
+    scan's fresh readings over the traces' whole BSSID vocabulary, at the position the
+    waypoints give at its time (scans outside their span, or with cached lines only, dropped)."""
+    vocab = sorted({b.lower() for tr in traces for b in tr.wifi.bssids})
+    rows, pos = [], []
+    for tr in traces:
+        if len(tr.wifi.t) == 0 or len(tr.waypoints) == 0:
+            continue
+        xy, ok = interpolate_positions(tr.waypoints, np.asarray(tr.wifi.t, dtype=np.float64))
+        mat = tr.wifi.matrix(vocab, fresh_only=True)
+        ok &= np.isfinite(mat).any(axis=1)  # a scan with only cached lines is no fingerprint
+        rows.append(mat[ok])
+        pos.append(xy[ok])
+    if not rows:
+        raise ValueError("no fingerprints: the survey has no fresh scan between two waypoints")
+    return cls(np.concatenate(rows), np.concatenate(pos), vocab, k=k, missing_dbm=missing_dbm)
+
+
+def calibrate_traces(floor_dir: str | Path, paths: list[Path], traces: list[Any],
+                     config: CalibrationConfig | None = None) -> APMap:
+    """The AP map fitted on ``traces`` (read from ``paths``) of the floor at ``floor_dir``."""
     cfg = config or CalibrationConfig()
     rd = survey_readings(traces, fresh_only=cfg.fresh_only, trace_ids=[_trace_id(p) for p in paths])
     return fit_apmap(rd, cfg, floor=floor_id(floor_dir))

@@ -19,6 +19,8 @@ import numpy as np
 import pytest
 
 from deeplocnet.experiments import phone_demo as pd
+from deeplocnet.experiments.wknn import WKNN
+from deeplocnet.runtime.fingerprints import REST_COLUMN
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,9 +47,9 @@ def test_shipped_files_load():
     assert set(amap.bssids) <= heard                            # only APs the trace hears
     assert amap.meta["left_out"] == "5dd9e7b29191710006b5705b"
     assert amap.meta["left_out"] not in amap.meta["trace_ids"]  # leave-one-out
-    wk = pd.load_fingerprints(d / pd.FINGERPRINTS)
+    wk = WKNN.load(d / pd.FINGERPRINTS)
     assert wk.fingerprints.shape == (1600, len(wk.vocab)) and len(wk.vocab) > 400
-    assert wk.vocab[-1] == pd.REST_COLUMN and set(wk.vocab[:-1]) <= heard
+    assert wk.vocab[-1] == REST_COLUMN and set(wk.vocab[:-1]) <= heard
     with np.load(d / pd.FINGERPRINTS) as z:
         assert z["rssi_dbm"].dtype == np.int8 and z["heard_bits"].dtype == np.uint8
         assert z["rest_sq_db2"].shape == (1600,) and int(z["rest_sq_db2"].max()) > 0
@@ -63,26 +65,25 @@ def test_shipped_files_load():
 
 
 def test_fingerprint_file_round_trip(tmp_path):
-    from deeplocnet.experiments.wknn import WKNN
 
     rng = np.random.default_rng(0)
     fp = rng.integers(-95, -30, (20, 7)).astype(float)
     fp[rng.random(fp.shape) < 0.5] = np.nan
     fp[:, 0] = -40.0                                         # every row hears something
     wk = WKNN(fp, rng.uniform(0, 50, (20, 2)), [f"aa:bb:cc:dd:ee:{i:02x}" for i in range(7)], k=3)
-    pd.save_fingerprints(wk, tmp_path / "a.npz", ["x", "y"])
-    pd.save_fingerprints(wk, tmp_path / "b.npz", ["x", "y"])
+    wk.save(tmp_path / "a.npz", ["x", "y"])
+    wk.save(tmp_path / "b.npz", ["x", "y"])
     assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()   # deterministic
-    back = pd.load_fingerprints(tmp_path / "a.npz")
+    back = WKNN.load(tmp_path / "a.npz")
     assert back.vocab == wk.vocab and back.k == 3
     np.testing.assert_array_equal(back.fingerprints, wk.fingerprints)
     np.testing.assert_allclose(back.positions, wk.positions, atol=1e-5)
     q = rng.integers(-90, -30, (5, 7)).astype(float)
     np.testing.assert_allclose(back.locate(q), wk.locate(q), atol=1e-4)
     # kept columns only: for queries that hear no other BSSID, the same neighbours and positions
-    pd.save_fingerprints(wk, tmp_path / "c.npz", ["x", "y"], keep=set(wk.vocab[:4]))
-    part = pd.load_fingerprints(tmp_path / "c.npz")
-    assert part.vocab == [*wk.vocab[:4], pd.REST_COLUMN]
+    wk.save(tmp_path / "c.npz", ["x", "y"], keep=set(wk.vocab[:4]))
+    part = WKNN.load(tmp_path / "c.npz")
+    assert part.vocab == [*wk.vocab[:4], REST_COLUMN]
     q[:, 4:] = np.nan
     q_part = np.column_stack([q[:, :4], np.full(5, np.nan)])
     np.testing.assert_allclose(part.locate(q_part), back.locate(q), atol=1e-9)
@@ -173,7 +174,7 @@ def test_trimmed_trace_is_the_shipped_one_and_reads_the_same(shared_data, tmp_pa
         pytest.skip(f"{src} not found")
     d = pd.DATA_DIR
     full = load_trace(src)
-    read = set(APMap.load(d / pd.APMAP).bssids) | set(pd.load_fingerprints(d / pd.FINGERPRINTS).vocab[:-1])
+    read = set(APMap.load(d / pd.APMAP).bssids) | set(WKNN.load(d / pd.FINGERPRINTS).vocab[:-1])
     until = float(full.gyro[0, 0]) + pd.ALIGN_S + pd.ROTATION_MARGIN_S
     out = tmp_path / "t.txt.gz"
     pd.trim_trace(src, out, bssids=read, rotation_until_s=until)

@@ -40,7 +40,7 @@ def test_fingerprint_density_peaks_at_the_neighbours_and_integrates_to_one() -> 
     scans = np.array([[-50.0, -90.0, -60.0], [-50.0, np.nan, np.nan]])   # scan 1: 1 AP, not placeable
     trace = SimpleNamespace(wifi=SimpleNamespace(n_scans=2, matrix=lambda vocab, fresh_only: scans))
     area = 100.0 * 60.0
-    fd = tf.FingerprintDensity(wk, trace, area)
+    fd = tf.start_density(wk, trace, area)
     assert fd.placeable.tolist() == [True, False]
     g = np.stack(np.meshgrid(np.arange(0.25, 100, 0.5), np.arange(0.25, 60, 0.5)), axis=-1).reshape(-1, 2)
     dens = np.exp(fd.log_density(0, g))
@@ -51,8 +51,9 @@ def test_fingerprint_density_peaks_at_the_neighbours_and_integrates_to_one() -> 
 
 
 def test_unknown_start_begins_over_the_floor_and_settles_on_the_first_scans_neighbours() -> None:
-    """A real F1 trace, surveyed on the others: before any event the estimate is already at the
-    first scan's fingerprint neighbours (not the floor's middle), with 10x the particles."""
+    """A real F1 trace, surveyed on the others: no estimate before the first placeable scan
+    (NaN rows: the filter knows nothing yet), and at that scan the estimate is at its
+    fingerprint neighbours (not the floor's middle), with 10x the particles."""
     from deeplocnet.experiments.traces import TraceEvalConfig, build_survey, floor_bounds, load_floor_map
     from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
     from deeplocnet.sites.phone_trace import load_trace
@@ -63,7 +64,7 @@ def test_unknown_start_begins_over_the_floor_and_settles_on_the_first_scans_neig
     survey = build_survey(traces[1:], [_trace_id(p) for p in paths[1:]], cfg, floor_bounds(F1),
                           load_floor_map(F1))
     tr = traces[0]
-    fd = tf.FingerprintDensity(survey.wknn, tr, 1.0)
+    fd = tf.start_density(survey.wknn, tr, 1.0)
     s0 = int(np.flatnonzero(fd.placeable)[0])
     hood = fd.w[s0] @ fd.pos[s0]
     steps = np.zeros((0, 3))                                  # no motion: the start alone
@@ -71,14 +72,16 @@ def test_unknown_start_begins_over_the_floor_and_settles_on_the_first_scans_neig
                                 n_particles=200, rng=np.random.default_rng(0))
     assert none is None
     spread = np.hypot(*(fd.pos[s0] - hood).T).max()
-    assert np.hypot(*(got.xy[0] - hood)) < spread + 2 * tf.FP_STD_M
+    at = int(np.flatnonzero(got.t == tr.wifi.t[s0])[-1])
+    assert np.isnan(got.xy[:at]).all() and np.isfinite(got.xy[at:]).all()
+    assert np.hypot(*(got.xy[at] - hood)) < spread + 2 * tf.FP_STD_M
     # smoothing leaves the online run alone, and its track differs (it sees the later scans)
     again, smoothed = tf.filter_track(tr, steps, survey, algo="pf", start="unknown", start_xy=None,
                                       n_particles=200, rng=np.random.default_rng(0), smooth=True)
     assert smoothed is not None
     np.testing.assert_array_equal(again.xy, got.xy)
     np.testing.assert_array_equal(smoothed.t, got.t)
-    assert np.abs(smoothed.xy[0] - got.xy[0]).max() > 1e-6
+    assert np.abs(smoothed.xy[at] - got.xy[at]).max() > 1e-6
     np.testing.assert_allclose(smoothed.xy[-1], got.xy[-1])   # at the end both are the final cloud
 
 

@@ -225,6 +225,45 @@ def test_cli_track_real_trace(tmp_path, capsys):
         assert len(tum[0].split()) == 8
 
 
+@pytest.mark.skipif(not F1.is_dir(), reason="site1/F1 data not present")
+def test_calibrate_fingerprints_and_track_an_unknown_start(tmp_path, capsys):
+    """``calibrate --fingerprints`` writes the survey's fingerprints; ``track --start unknown``
+    weighs its first scans by them (from the file, or by default from the floor's other traces),
+    with no estimate before the first scan."""
+    from deeplocnet.experiments import cli_track
+    from deeplocnet.sites import cli_calibrate
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+    from deeplocnet.sites.phone_trace import load_trace
+
+    paths = trace_paths(F1)[:5]
+    amap, fps = tmp_path / "apmap.json", tmp_path / "fp.npz"
+    assert cli_calibrate.main(["--floor", str(F1), "--traces", *[_trace_id(p) for p in paths[1:]],
+                               "--out", str(amap), "--fingerprints", str(fps), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    fp = WKNN.load(fps)
+    assert res["fingerprints"]["fingerprints"] == fp.positions.shape[0] > 20
+    assert res["fingerprints"]["bssids"] == len(fp.vocab)
+    assert fps.stat().st_size == res["fingerprints"]["bytes"]
+    base = ["--floor", str(F1), "--apmap", str(amap), "--trace", str(paths[0]), "--start", "unknown",
+            "--particles", "100", "--json"]
+    rc = cli_track.main([*base, "--fingerprints", str(fps), "--out", str(tmp_path / "u.csv")])
+    assert rc == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["fingerprints"] == str(fps) and res["estimates"] > 10
+    assert math.isfinite(res["waypoint_errors"]["mean_m"])
+    t = [float(r.split(",")[0]) for r in (tmp_path / "u.csv").read_text().splitlines()[1:]]
+    tr = load_trace(paths[0])
+    assert t[0] >= float(tr.wifi.t[0])          # no estimate before the first scan
+    assert cli_track.main([*base, "--out", str(tmp_path / "o.csv")]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["fingerprints"] == f"{len(trace_paths(F1)) - 1} other traces of the floor"
+    assert cli_calibrate.main(["--floor", str(F1), "--traces", _trace_id(paths[1]), "--out",
+                               str(tmp_path / "m2.json"), "--fingerprints", str(tmp_path / "fp.txt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "fp.txt: must end in .npz" in err and "\n" not in err
+    assert not (tmp_path / "m2.json").exists()
+
+
 def test_one_per_radio_matches_a_loop():
     from deeplocnet.experiments.trace_filters import one_per_radio, radio_groups
 
