@@ -106,19 +106,26 @@ class DbModel:
     min_distance_m: float
     walls: WallCounts | None = None        # the multi-wall term's counts (None: off)
     wall_loss_db: float = 0.0              # dB per wall counted
+    # every AP's var (cn) the same float32 value (a scalar db_std, path_loss_exponent): the
+    # per-AP columns are then multiplied as one scalar, the same products, without numpy's
+    # buffered (k, 1) broadcast (about 2x a scalar operand at 3000 particles)
+    var_uniform: bool = False
+    cn_uniform: bool = False
 
     @classmethod
     def build(cls, *, ref_dbm: NDArray[np.float64], path_loss_exponent: NDArray[np.float64],
               db_std: NDArray[np.float64], db_dof: float | None, nlos_loss_db: float,
               nlos_db_std: float, device_offset: str, offset_std_db: float,
               min_distance_m: float) -> DbModel:
+        cn = (10.0 / LN10 * path_loss_exponent).astype(F32)
+        var = np.maximum(db_std**2, MIN_DB_VARIANCE).astype(F32)
         return cls(
             ref_dbm=ref_dbm.astype(F32), c10n=(10.0 * path_loss_exponent).astype(F32),
-            cn=(10.0 / LN10 * path_loss_exponent).astype(F32),
-            var=np.maximum(db_std**2, MIN_DB_VARIANCE).astype(F32), dof=db_dof,
+            cn=cn, var=var, dof=db_dof,
             nlos_loss_db=float(nlos_loss_db), nlos_var=max(float(nlos_db_std) ** 2, MIN_DB_VARIANCE),
             offset_var=(float(offset_std_db) ** 2 if device_offset == "marginal" else None),
             min_distance_m=float(min_distance_m),
+            var_uniform=bool(np.all(var == var[0])), cn_uniform=bool(np.all(cn == cn[0])),
         )
 
     @property
@@ -141,7 +148,7 @@ def residual(model: DbModel, idx: NDArray[np.intp], r: NDArray[np.float64], de: 
     # with a scalar runs ~4x slower than clip here (no SIMD loop for a scalar operand)
     np.clip(de, F32(model.min_distance_m), F32(np.inf), out=out)
     np.log(out, out=out)                                    # float32 log10 costs 3.4x log here
-    out *= model.cn[idx][:, None]
+    out *= model.cn[0] if model.cn_uniform else model.cn[idx][:, None]
     out += (r - model.ref_dbm[idx]).astype(F32)[:, None]    # e = r - ref + 10 n log10 d
     if model.walls is not None:
         model.walls.add_loss(idx, model.wall_loss_db, out)  # + wall_loss_db * count
@@ -181,7 +188,7 @@ def los_offset(e: NDArray[np.float32], inv_var: NDArray[Any], tau2: float,
 def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.float32],
            inv_var: NDArray[Any], inv_varn: NDArray[Any], var_ref: NDArray[Any] | None,
            out: NDArray[np.float32], t: NDArray[np.float32], u: NDArray[np.float32],
-           nwork: NDArray[np.float32], ll: NDArray[np.float32]) -> None:
+           nwork: NDArray[np.float32], ll: NDArray[np.float32], uniform: bool = False) -> None:
     """The scan's log-likelihood per particle into ``ll`` ``(N,)`` (float32).
 
     ``e`` ``(k, N)``: residuals, turned into the offset-corrected residuals ``z`` (the
@@ -190,7 +197,9 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
     nc/hc (the EKF update's). ``inv_var`` and ``inv_varn`` (LOS and NLOS precisions)
     broadcast against ``e``: ``(k, 1)`` in the PF, ``(k, N)`` in FastSLAM, which passes
     ``var_ref`` ``(k, 1)`` (nc/hc then add ``-log(var / var_ref) / 2``). ``nwork``:
-    ``(3, N)`` float32 scratch.
+    ``(3, N)`` float32 scratch. ``uniform``: the caller's ``(k, 1)`` ``inv_var`` holds one value
+    in every row, and so does ``inv_varn`` (the PF with ``model.var_uniform``): the same numbers,
+    computed with scalar operands.
     """
     tau2 = model.offset_var
     num, den, b = nwork[0], nwork[1], nwork[2]
@@ -247,7 +256,8 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
         else:
             t.fill(1.0)
     else:   # the per-AP -log std of the Student-t mixture comes back as one number per scan
-        rest = _mixture(model, e, p, inv_var, inv_varn, out, t, u, fold=per_ap)
+        rest = _mixture(model, e, p, inv_var, inv_varn, out, t, u, fold=per_ap,
+                        uniform=uniform and per_ap)
     np.add.reduce(out, axis=0, out=ll)
     if rest:
         ll += F32(rest)
@@ -293,15 +303,16 @@ def _add_half_log(x: NDArray[np.float32], inv_var: NDArray[Any], tmp: NDArray[np
 
 def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv_var: NDArray[Any],
              inv_varn: NDArray[Any], out: NDArray[np.float32], t: NDArray[np.float32],
-             u: NDArray[np.float32], fold: bool = False) -> float:
+             u: NDArray[np.float32], fold: bool = False, uniform: bool = False) -> float:
     """``out = log(p N(z; 0, var) + (1-p) N(z + L; 0, varn))`` per pair, exactly (``z``, ``p`` kept).
 
     ``fold`` (per-AP ``(k, 1)`` precisions): the Student-t form may leave out its last term,
     the per-AP ``-log std``, and return its sum over the APs (the same for every particle),
-    for the caller to add to the sum over the APs; otherwise, and what it returns, 0."""
+    for the caller to add to the sum over the APs; otherwise, and what it returns, 0.
+    ``uniform``: per-AP precisions with one value each (see :func:`loglik`)."""
     if model.dof is not None and model.dof in ROOT_POWER_DOFS:
         return _student_mixture(model.dof, model.nlos_loss_db, z, p, inv_var, inv_varn, out, t, u,
-                                fold)
+                                fold, uniform)
     kernel(z, inv_var, model.dof, out)
     _add_half_log(out, inv_var, u)                          # a = LOS log-density (no 2 pi)
     np.add(z, F32(model.nlos_loss_db), out=t)
@@ -327,7 +338,8 @@ def _mixture(model: DbModel, z: NDArray[np.float32], p: NDArray[np.float32], inv
 
 def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p: NDArray[np.float32],
                      inv_var: NDArray[Any], inv_varn: NDArray[Any], out: NDArray[np.float32],
-                     t: NDArray[np.float32], u: NDArray[np.float32], fold: bool = False) -> float:
+                     t: NDArray[np.float32], u: NDArray[np.float32], fold: bool = False,
+                     uniform: bool = False) -> float:
     """The Student-t mixture with two logs instead of four (``dof`` in ROOT_POWER_DOFS).
 
     With ``A = 1 + z^2 / (dof var)``, ``B = 1 + (z + L)^2 / (dof varn)``, ``h = (dof + 1) / 2``:
@@ -346,10 +358,15 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
     """
     e = int(dof) + 1                                   # the power is e / 2
     per_ap = inv_var.shape != z.shape                  # (k, 1) precisions: fold the constants
+    kappa: Any
+    ka: Any
+    kb: Any
     if per_ap:   # c R^h = (A / (kappa B))^h with kappa = c^(-2/e): kappa goes into B's terms
         kappa = np.power(inv_varn / inv_var, -1.0 / e).astype(F32)
         ka = (inv_var * F32(1.0 / dof)).astype(F32)
         kb = (inv_varn * kappa * F32(1.0 / dof)).astype(F32)
+        if uniform:                 # one value down each column: the same products, scalar operands
+            kappa, ka, kb = kappa[0, 0], ka[0, 0], kb[0, 0]
     np.square(z, out=out)
     if per_ap:
         out *= ka
@@ -366,7 +383,7 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
         t *= inv_varn
         t *= F32(1.0 / dof)
         t += F32(1.0)                                  # B
-    one_log = float(np.max(out)) <= MAX_ONE_LOG_A      # every A (NaN: False): one log per pair
+    one_log = float(np.maximum.reduce(out, axis=None)) <= MAX_ONE_LOG_A   # every A (NaN: False)
     if per_ap and one_log:
         # the same sum as p / A^h + (1 - p) / (kappa B)^h ((kappa B)^h = B^h / c): one log, no
         # ratio to cap; p / A^h >= 1e-6 / 1e30 is a normal float32, an overflowing (kappa B)^h

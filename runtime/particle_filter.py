@@ -62,4 +62,4 @@ class ParticleFilter(FilterBase):
             self._p_los(de, e, idx, r, inv_var, p_buf, u_buf)
         # de's buffer is free from here: the per-pair log-likelihoods go there
         db_likelihood.loglik(db, self.mode, e, p_buf, inv_var, inv_varn, None, de_buf, t_buf, u_buf,
-                             self._nwork, self._ll32)
+                             self._nwork, self._ll32, uniform=db.var_uniform)
