@@ -6,8 +6,8 @@ the shipped AP map, a floor-map file and the shipped fingerprints, no ``initial_
 ``experiments.trace_filters.filter_track`` with an unknown start on the same files (the
 survey the phone demo builds) makes the same calls with the same generator, so the bridge's
 scan answers are its estimates at the scans (to float rounding: the density's distances
-are summed in another order). On site1/F1 folds 0-1 that start is 4.72 m
-against 6.95 m without fingerprints (docs/RESULTS.md "Phones"); here, that the bridge runs it.
+are summed in another order). On site1/F1 folds 0-1 (PF, seed 0) that start is 4.83 m
+against 6.06 m without fingerprints (android_stub/README.md); here, that the bridge runs it.
 """
 
 from __future__ import annotations
