@@ -66,15 +66,20 @@ class DeepLocNetBridge(
      * AP map (`deeplocnet calibrate`'s apmap.json) and, optionally, a floor-map file
      * (`python -m deeplocnet.android_stub.floor_map`), both copied out of the APK's assets into
      * the bridge's folder. [start] is the user's tap in map metres (x, y), or null: the cloud then
-     * starts over the floor's free cells. Feed it step lines (StepDetector) and scan lines.
+     * starts over the floor's free cells, weighed by the first scans' nearest survey fingerprints
+     * ([fingerprintsAsset]: `deeplocnet calibrate --fingerprints`; null for none). Feed it step
+     * lines (StepDetector) and scan lines.
      */
     fun configurePhone(apmapAsset: String = "apmap.json", floorMapAsset: String? = "floor_map.npz",
                        start: DoubleArray? = null, algo: String = "pf", nParticles: Int = 1000,
-                       seed: Int? = null) {
+                       seed: Int? = null, fingerprintsAsset: String? = "fingerprints.npz") {
         val cfg = JSONObject()
             .put("type", "config").put("apmap", assetToFile(apmapAsset).name)
             .put("algo", algo).put("n_particles", nParticles)
         if (floorMapAsset != null) cfg.put("floor_map", assetToFile(floorMapAsset).name)
+        // without a tap the first scans' nearest survey fingerprints weigh the cloud (measured
+        // with 10x the particles of a known start: pass nParticles accordingly)
+        if (start == null && fingerprintsAsset != null) cfg.put("fingerprints", assetToFile(fingerprintsAsset).name)
         if (start != null) cfg.put("initial_position", JSONArray(start.toList()))
         if (seed != null) cfg.put("seed", seed)
         send(cfg.toString())
