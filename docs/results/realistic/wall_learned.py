@@ -10,6 +10,8 @@ four tuning layouts and what the filter learns there.
    (the loss learned per particle from U(0, 15) dB per wall, 0.1 dB random walk per scan, NLOS
    0 / 6 dB; since adopted, the same as ``realistic``); ``realistic-walls`` the fixed 3 dB term
    (WALL_TERM); ``realistic-noterm`` no term (NLOS 6 / 8 dB, the former default).
+   Every row runs with FastSLAM's hc dropping its NLOS calls (``hc_nlos="drop"``), as when the
+   sweep was made: the preset's "branch" came after it (docs/RESULTS.md, "Realistic preset").
 2. The loss learned: the PF-SC filter's weighted mean of the per-particle loss at each walk's
    end (``estimate_wall_loss``), median and quartiles over the 20 walks, beside the dB per wall
    fitted to the simulated RSSI at the true positions (docs/results/realistic/wall_loss.md).
@@ -60,7 +62,8 @@ def sweep(clf: object, walks: int = 20) -> None:
         for i, lay in enumerate(TUNING):
             world = None
             for c, (algo, mode) in enumerate(cells):
-                cfg = LocalizeConfig.from_preset(preset, algo=algo, mode=mode, dim=2, **over)
+                cfg = LocalizeConfig.from_preset(preset, algo=algo, mode=mode, dim=2,
+                                                 **{"hc_nlos": "drop", **over})
                 world = world or make_world(L + lay + ".lay", L + lay + ".ini", cfg)
                 res[i, c] = np.mean([run_trial(world, cfg, trial=k, seed=1, classifier=clf).rmse_m
                                      for k in range(walks)])
