@@ -1,0 +1,94 @@
+"""FastSLAM's hc on the NLOS branch (``hc_nlos="branch"``, the realistic preset's): the tuning
+layouts' figures behind the choice.
+
+    python docs/results/realistic/hc_branch.py > docs/results/realistic/hc_branch.md
+
+The tuning layouts (Office, Luebbers, homeK_vf, TC1_METIS), 20 walks (trials 0-19, seed 1), the
+shipped classifier, ``LocalizeConfig.from_preset("realistic", ...)``; mean RMSE in metres.
+
+1. Why: HC against SC and NC with hc dropping its NLOS calls (the PF's hc and FastSLAM's
+   former one).
+2. FastSLAM's hc, drop against branch, over whole walks and split at the second scan (RMSE over
+   the waypoints before it: the global start; and from it on).
+3. The PF's hc with the same change, made here by wrapping ``db_likelihood.loglik`` for this
+   script only (the runtime's PF still drops: its dB likelihood is runtime/particle_filter.py's).
+"""
+
+from typing import Any
+
+import numpy as np
+
+from deeplocnet.experiments.localize import LocalizeConfig, World, draw_trial, make_world, run_trial
+from deeplocnet.experiments.localize_models import resolve_classifier
+from deeplocnet.runtime import db_likelihood
+
+L = "../shared/data/layouts/"
+TUNING = ("TA-Office", "Luebbers", "homeK_vf", "TC1_METIS")
+WALKS = 20
+clf, _ = resolve_classifier("default", needed=True)
+worlds: dict[str, World] = {}
+
+
+def runs(lay: str, **over: Any) -> tuple[float, float, float]:
+    """(mean RMSE, RMSE before the second scan, RMSE from it on) over the walks."""
+    cfg = LocalizeConfig.from_preset("realistic", dim=2, **over)
+    if lay not in worlds:
+        worlds[lay] = make_world(L + lay + ".lay", L + lay + ".ini", cfg)
+    w = worlds[lay]
+    rm, pre, post = [], [], []
+    for k in range(WALKS):
+        r = run_trial(w, cfg, trial=k, seed=1, classifier=clf)
+        rows = np.flatnonzero(draw_trial(w, cfg, trial=k, seed=1).scan_rows)
+        cut = rows[1] if rows.size > 1 else r.errors_m.size
+        rm.append(r.rmse_m)
+        pre += list(r.errors_m[:cut] ** 2)
+        post += list(r.errors_m[cut:] ** 2)
+    return float(np.mean(rm)), float(np.sqrt(np.mean(pre))), float(np.sqrt(np.mean(post)))
+
+
+def branch_loglik(model: Any, mode: str, e: Any, p: Any, *rest: Any, **kw: Any) -> None:
+    """hc with the NLOS branch for the PF: the hard call into sc's mixture (as runtime/fastslam.py)."""
+    if mode != "hc":
+        return PLAIN(model, mode, e, p, *rest, **kw)
+    np.greater_equal(p, np.float32(0.5), out=p)
+    PLAIN(model, "mix", e, p, *rest, **kw)
+    np.greater_equal(p, np.float32(0.5), out=rest[4])      # t: the kept-pair mask, as hc leaves it
+    return None
+
+
+PLAIN = db_likelihood.loglik
+
+print(f"1. HC, SC and NC, hc dropping its NLOS calls ({WALKS} walks, mean RMSE m)\n")
+print("| layout | PF-HC | PF-SC | PF-NC | FS-HC (drop) | FS-SC | FS-NC |")
+print("|---|---:|---:|---:|---:|---:|---:|")
+for lay in TUNING:
+    cells = [runs(lay, algo=a, mode=m, hc_nlos="drop")[0]
+             for a in ("pf", "fastslam") for m in ("hc", "sc", "nc")]
+    print(f"| {lay} | " + " | ".join(f"{x:.2f}" for x in cells) + " |", flush=True)
+
+print(f"\n2. FastSLAM's hc, drop against branch ({WALKS} walks): mean RMSE; RMSE before the second "
+      "scan / from it on\n")
+print("| layout | drop | branch | drop: before / from | branch: before / from |\n|---|---:|---:|---|---|")
+means = {"drop": [], "branch": []}
+for lay in TUNING:
+    d, b = (runs(lay, algo="fastslam", mode="hc", hc_nlos=h) for h in ("drop", "branch"))
+    means["drop"].append(d[0])
+    means["branch"].append(b[0])
+    print(f"| {lay} | {d[0]:.2f} | {b[0]:.2f} | {d[1]:.2f} / {d[2]:.2f} | {b[1]:.2f} / {b[2]:.2f} |",
+          flush=True)
+print(f"| mean | {np.mean(means['drop']):.3f} | {np.mean(means['branch']):.3f} | | |")
+
+print(f"\n3. The PF's hc with the same change (patched in this script only; {WALKS} walks)\n")
+print("| layout | PF-HC drop (the runtime's) | PF-HC branch (patched) |\n|---|---:|---:|")
+pf = {"drop": [], "branch": []}
+for lay in TUNING:
+    d = runs(lay, algo="pf", mode="hc")[0]
+    db_likelihood.loglik = branch_loglik   # type: ignore[assignment]
+    try:
+        b = runs(lay, algo="pf", mode="hc")[0]
+    finally:
+        db_likelihood.loglik = PLAIN
+    pf["drop"].append(d)
+    pf["branch"].append(b)
+    print(f"| {lay} | {d:.2f} | {b:.2f} |", flush=True)
+print(f"| mean | {np.mean(pf['drop']):.3f} | {np.mean(pf['branch']):.3f} |")
