@@ -121,6 +121,12 @@ MIN_WALL_FACTOR = 1e-300
 # tempering: bisection steps for beta (2^-12 resolution) and the start's default length
 TEMPER_STEPS = 12
 DEFAULT_TEMPER_SCANS = 5
+# what mode hc does with a pair its classifier calls NLOS (the dB likelihood; both filters):
+# "drop" (the paper's hc, the default: the pair gives 0, and FastSLAM does not refine its AP)
+# or "branch" (the pair is weighed by the model's NLOS branch, the classifier's hard call
+# plugged into sc's mixture; FastSLAM still does not refine the AP from it). Declared once:
+# the constructor's check and experiments.localize read it.
+HC_NLOS = ("drop", "branch")
 
 PARAMETERS_DOC = """
     Parameters
@@ -159,6 +165,12 @@ PARAMETERS_DOC = """
     db_dof : Student-t degrees of freedom (> 0) or None (default: Gaussian).
     nlos_loss_db, nlos_db_std : NLOS: the extra loss (default 6 dB, >= 0) and
         the NLOS branch's std (default 8 dB).
+    hc_nlos : what mode hc does with a pair it calls NLOS (needs ``likelihood="db"``
+        unless "drop"): "drop" (default, the paper's: the pair gives 0) or "branch"
+        (weighed by the NLOS branch, ``log N(z + L; 0, nlos_var)``: sc's mixture with
+        p_LOS replaced by the hard call). Why: a dropped pair's 0 beats a kept pair's
+        log-density at any residual, so "drop" favours particles from which many pairs
+        look NLOS (docs/RESULTS.md, "Realistic preset").
     device_offset : "marginal" (default: a per-scan offset b ~ N(0,
         offset_std_db^2) marginalised per particle) or "none".
     offset_std_db : prior std of the device offset (default 6 dB).
@@ -239,7 +251,7 @@ class FilterBase:
         wall_loss_db: float = 0.0, wall_count_resolution_m: float = 0.5, wall_count_max: int = 5,
         wall_count_range_m: float | None = None, wall_loss_learn: bool = False,
         wall_loss_min_db: float = 0.0, wall_loss_max_db: float = 15.0, wall_loss_jitter_db: float = 0.1,
-        walls_explain_nlos: bool = False,
+        walls_explain_nlos: bool = False, hc_nlos: str = "drop",
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
         drift_std: float = 0.0, initial_drift_std: float = 0.02, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
@@ -290,6 +302,9 @@ class FilterBase:
         if self.walls_explain_nlos and (self.db is None or self.db.walls is None):
             raise ValueError("walls_explain_nlos == True needs the multi-wall term (wall_loss_db > 0 "
                              "or wall_loss_learn)")
+        self.hc_nlos = _checks.choice("hc_nlos", hc_nlos, HC_NLOS)
+        if self.hc_nlos != "drop" and self.likelihood != "db":
+            raise ValueError(f"hc_nlos == {hc_nlos!r} needs likelihood='db' (it is {likelihood!r})")
         self.pose = _checks.boolean("pose", pose)
         pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
             ("heading_std", heading_std), ("initial_heading_std", initial_heading_std),
@@ -640,7 +655,12 @@ class FilterBase:
                                                  out=self._blocked)
         if not blocked.any():
             return
-        np.subtract(self.logw, self.wall_penalty, out=self.logw, where=blocked)
+        if math.isinf(self.wall_penalty):
+            np.subtract(self.logw, self.wall_penalty, out=self.logw, where=blocked)
+        else:                                        # logw - 0 is logw: cheaper than where= here
+            step = self._noise[0]                    # scratch: the motion noise is applied
+            np.multiply(blocked, self.wall_penalty, out=step)
+            self.logw -= step
         factor = math.exp(-self.wall_penalty)
         if factor >= MIN_WALL_FACTOR:                # soft: on the weights, no exp per particle
             self._penalise_weights(blocked, factor)
@@ -701,7 +721,7 @@ class FilterBase:
         """
         r = _checks.reading_vector("rssi_dbm", rssi_dbm, self.n_aps)
         heard = ~np.isnan(r)
-        valid = heard & np.isfinite(r) & (r < 0.0) & (r > MIN_VALID_DBM)
+        valid = (r < 0.0) & (r > MIN_VALID_DBM)           # False for NaN and +-inf too
         self.rejected_readings += int(np.count_nonzero(heard & ~valid))
         idx = np.flatnonzero(valid)
         self.n_used = int(idx.size)
@@ -884,7 +904,7 @@ class FilterBase:
         evidence (``w`` still holds the former weights, whose log-sum-exp is ``-log(max w)``)."""
         before = -math.log(float(self.w.max()))          # log sum exp(logw): its max is 0
         top = float(self.logw.max())
-        self.ess = normalise(self.logw, self.w)
+        self.ess = normalise(self.logw, self.w, top)
         self._add_evidence(before, top)
 
     def _settle(self, resample: bool = False) -> None:

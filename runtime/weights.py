@@ -7,20 +7,24 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 
-def normalise(logw: NDArray[np.float64], w: NDArray[np.float64]) -> float:
+def normalise(logw: NDArray[np.float64], w: NDArray[np.float64], top: float | None = None) -> float:
     """Shift ``logw`` so its max is 0, write normalised weights into ``w``.
 
     NaN and +inf log-weights become -inf (a particle whose likelihood could
     not be computed is not evidence). Returns the effective sample size
     ``1 / sum(w^2)``, or 0.0 when every weight is -inf (the caller must
-    recover; ``w`` is then left as it was).
+    recover; ``w`` is then left as it was). ``top``: ``float(logw.max())`` if the
+    caller has it (saves the pass).
     """
-    top = float(logw.max())   # NaN if any is NaN, +inf if any is +inf: finite means nothing to clean
-    if not np.isfinite(top):
+    if top is None:
+        top = float(logw.max())   # NaN if any is NaN, +inf if any is +inf: finite: nothing to clean
+    if not math.isfinite(top):
         np.nan_to_num(logw, copy=False, nan=-np.inf, posinf=-np.inf, neginf=-np.inf)
         top = float(logw.max())
     if top == -np.inf:
