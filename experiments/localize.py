@@ -46,9 +46,9 @@ from numpy.typing import NDArray
 
 from deeplocnet.experiments.crlb import posterior_crlb, rss_crlb
 from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime._base import HC_NLOS
 from deeplocnet.runtime._checks import MODES  # the lists are the runtime's, declared once
 from deeplocnet.runtime.algorithms import ALGOS
-from deeplocnet.runtime.fastslam import HC_NLOS
 from deeplocnet.runtime.floormap import FloorMap
 from deeplocnet.runtime.measurement import NLOS_MODELS
 from deeplocnet.sim.layout import Layout, load_layout

@@ -26,7 +26,7 @@ pairs hc had dropped, and a second time in mix, whose LOS density already
 carries it; tests/test_runtime_measurement.py now checks weights and maps
 against a per-particle loop.)
 
-``hc_nlos="branch"`` (dB likelihood, mode hc; default ``"drop"``, the paper's hc): a pair the
+``hc_nlos="branch"`` (PARAMETERS_DOC; dB likelihood, mode hc; default ``"drop"``): a pair the
 classifier calls NLOS is weighed by the model's NLOS branch, ``log N(z + L; 0, HPH^T +
 nlos_var)``, instead of giving 0 (sc's mixture with p_LOS replaced by the hard call), and
 still does not update the map. Why: a dropped pair's 0 is more than a kept pair's log-density
@@ -67,11 +67,6 @@ MIN_P_LOS = 0.05
 # work buffers a chunk; a step costs about what it did in one piece (bench.candidates fs.chunk
 # rows: 1.04x at 3000 x 20 2D, two chunks; 0.99x at 3000 x 45 3D, three; one loaded run)
 CHUNK_PAIRS = 49_152
-# what mode hc does with a pair its classifier calls NLOS (the dB likelihood): "drop" (the
-# paper's hc, the default: the pair gives 0, no map update) or "branch" (the pair is weighed by
-# the model's NLOS branch, the classifier's hard call plugged into sc's mixture; still no map
-# update). Declared once: the constructor's check and experiments.localize read it.
-HC_NLOS = ("drop", "branch")
 
 
 def packed_index(dim: int) -> list[list[int]]:
@@ -90,8 +85,6 @@ class FastSLAM(FilterBase):
         "FastSLAM 1.0 over a prior AP map: ``predict``, ``update``, ``estimate``, "
         "``ap_estimates() -> (means, covs)``.\n" + PARAMETERS_DOC +
         "    ap_std : prior std of each AP's position in metres, a scalar or ``(M,)``.\n"
-        "    hc_nlos : ``\"drop\"`` (default) or ``\"branch\"`` (dB likelihood): what mode hc does\n"
-        "        with a pair it calls NLOS (module docstring).\n"
         "Attribute ``refine_map`` (bool, default True): when False, ``update`` weighs each\n"
         "particle on its map's means taken as exact (S = sigma^2: a ParticleFilter's weights\n"
         "on that map) and leaves the maps unchanged; set it True again to refine them.\n"
@@ -99,17 +92,10 @@ class FastSLAM(FilterBase):
     refine_map: bool
     _n_pair_buffers = 6
 
-    def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, hc_nlos: str = "drop",
-                 **options: Any) -> None:
+    def __init__(self, aps: ArrayLike, *, ap_std: ArrayLike = 1.0, **options: Any) -> None:
         """``options``: every keyword of :class:`ParticleFilter` (PARAMETERS_DOC), keyword-only."""
         _checks.per_item("ap_std", ap_std, _checks.points("aps", aps).shape[0],
                          _checks.MAX_STD_M)                              # before any allocation
-        if hc_nlos not in HC_NLOS:
-            raise ValueError(f"hc_nlos == {hc_nlos!r}, must be one of {HC_NLOS}")
-        if hc_nlos != "drop" and options.get("likelihood", "range") != "db":
-            raise ValueError(f"hc_nlos == {hc_nlos!r} needs likelihood='db' "
-                             f"(it is {options.get('likelihood', 'range')!r})")
-        self.hc_nlos = hc_nlos
         super().__init__(aps, **options)
         d, m, n = self.dim, self.n_aps, self.n_particles
         self._pk = packed_index(d)

@@ -10,7 +10,8 @@
 not heard. Modes: nc, hc, sc (the paper) and mix (see measurement.py).
 Real buildings (issue 13): ``pose=True`` (runtime/pose.py; ``predict_odometry``,
 ``predict_step``, ``estimate_heading``), ``floor_map=FloorMap(...)`` with
-``wall_penalty``, ``likelihood="db"`` (runtime/db_likelihood.py)::
+``wall_penalty``, ``likelihood="db"`` (runtime/db_likelihood.py; with it ``hc_nlos="branch"``
+weighs hc's NLOS calls by the NLOS branch instead of dropping them, as FastSLAM does)::
 
     pf = ParticleFilter(apmap.positions, mode="mix", classifier=clf, likelihood="db",
                         ref_dbm=apmap.ref_dbm, path_loss_exponent=apmap.exponent,
@@ -60,6 +61,10 @@ class ParticleFilter(FilterBase):
         inv_varn = np.full((k, 1), 1.0 / db.nlos_var, dtype=F32)
         if self.mode != "nc":
             self._p_los(de, e, idx, r, inv_var, p_buf, u_buf)
+        mode = self.mode
+        if mode == "hc" and self.hc_nlos == "branch":   # the hard call (NaN: NLOS, as "drop"
+            np.greater_equal(p_buf, F32(0.5), out=p_buf)   # drops it) into sc's mixture
+            mode = "mix"
         # de's buffer is free from here: the per-pair log-likelihoods go there
-        db_likelihood.loglik(db, self.mode, e, p_buf, inv_var, inv_varn, None, de_buf, t_buf, u_buf,
+        db_likelihood.loglik(db, mode, e, p_buf, inv_var, inv_varn, None, de_buf, t_buf, u_buf,
                              self._nwork, self._ll32, uniform=db.var_uniform)

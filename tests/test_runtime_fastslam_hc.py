@@ -1,6 +1,7 @@
-"""FastSLAM's ``hc_nlos="branch"`` (dB likelihood): a pair hc calls NLOS weighed by the NLOS
-branch instead of dropped, against a per-particle float64 loop; the map still refined from the
-LOS calls only; ``"drop"`` (the default) is the paper's hc."""
+"""``hc_nlos="branch"`` (dB likelihood): a pair hc calls NLOS weighed by the NLOS branch instead
+of dropped, against a per-particle float64 loop, in FastSLAM (the map still refined from the LOS
+calls only) and in the ParticleFilter (the same loop on an exact map: P = 0); ``"drop"`` (the
+default) is the paper's hc."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from deeplocnet.runtime import Classifier, FastSLAM
+from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter
 
 LN10 = math.log(10.0)
 L_NLOS, STD_NLOS = 4.0, 7.0
@@ -167,3 +168,61 @@ def test_bad_hc_nlos() -> None:
         make(sc, hc_nlos="soft")
     with pytest.raises(ValueError, match="hc_nlos == 'branch' needs likelihood='db'"):
         FastSLAM(sc["aps"], hc_nlos="branch", mode="hc", classifier=Analytic())
+
+
+def make_pf(sc: dict[str, Any], mode: str = "hc", dof: float | None = None, offset: str = "none",
+            hard: bool = False, **kw: Any) -> ParticleFilter:
+    return ParticleFilter(sc["aps"], n_particles=40, mode=mode, likelihood="db",
+                          classifier=Analytic(hard), ref_dbm=sc["ref"], path_loss_exponent=sc["expo"],
+                          db_std=sc["std"], db_dof=dof, nlos_loss_db=L_NLOS, nlos_db_std=STD_NLOS,
+                          device_offset=offset, offset_std_db=5.0, resample_threshold=1e-9, seed=2,
+                          **kw)
+
+
+@pytest.mark.parametrize("dof, offset, uniform", [(None, "none", False), (None, "marginal", False),
+                                                  (4.0, "none", False), (3.0, "marginal", False),
+                                                  (None, "marginal", True), (4.0, "none", True)])
+def test_pf_branch_matches_per_particle_loop(dof: float | None, offset: str, uniform: bool) -> None:
+    sc = scenario()
+    if uniform:                                           # one db_std: the PF's scalar path
+        sc["std"] = np.full(len(sc["aps"]), 4.0)
+    pf = make_pf(sc, dof=dof, offset=offset, hc_nlos="branch", initial_position=[15.0, 15.0],
+                 initial_std=8.0)
+    pf.update(sc["rssi"] + 2.0)                           # non-uniform weights first
+    w_prev, particles = pf.w.copy(), pf.particles.copy()
+    n, m = particles.shape[0], len(sc["aps"])
+    exact = np.broadcast_to(sc["aps"], (n, m, 2)).copy()  # the PF's map: FastSLAM's with P = 0
+    pf.update(sc["rssi"])
+    w_ref, _, _ = loop(particles, w_prev, exact, np.zeros((n, m, 2, 2)), sc, dof,
+                       25.0 if offset == "marginal" else None)
+    np.testing.assert_allclose(pf.w, w_ref, rtol=5e-4, atol=1e-6 * w_ref.max())
+    assert np.max(np.abs(w_ref - w_prev)) > 1e-3 * w_ref.max()
+
+
+def test_pf_branch_is_mix_with_the_hard_call_and_drop_is_the_default() -> None:
+    sc = scenario(seed=5)
+    kw: dict[str, Any] = {"initial_position": [12.0, 14.0], "initial_std": 8.0}
+    branch, drop, default = (make_pf(sc, hc_nlos="branch", **kw), make_pf(sc, hc_nlos="drop", **kw),
+                             make_pf(sc, **kw))
+    mix_hard = make_pf(sc, mode="mix", hard=True, **kw)
+    for f in (branch, drop, default, mix_hard):
+        f.update(sc["rssi"])
+    np.testing.assert_allclose(branch.w, mix_hard.w, rtol=1e-5, atol=1e-9)
+    np.testing.assert_array_equal(drop.w, default.w)
+    assert default.hc_nlos == "drop"
+    assert np.abs(branch.w - drop.w).max() > 1e-3 * branch.w.max()
+    for mode in ("nc", "sc", "mix"):                      # only hc has a branch to take
+        a, b = make_pf(sc, mode=mode, hc_nlos="branch", **kw), make_pf(sc, mode=mode, **kw)
+        a.update(sc["rssi"])
+        b.update(sc["rssi"])
+        np.testing.assert_array_equal(a.w, b.w)
+
+
+def test_pf_bad_hc_nlos() -> None:
+    sc = scenario()
+    with pytest.raises(ValueError, match="hc_nlos == 'soft'"):
+        make_pf(sc, hc_nlos="soft")
+    with pytest.raises(ValueError, match="hc_nlos == 'branch' needs likelihood='db'"):
+        ParticleFilter(sc["aps"], hc_nlos="branch", mode="hc", classifier=Analytic())
+    with pytest.raises(ValueError, match="hc_nlos == 1"):
+        make_pf(sc, hc_nlos=1)
