@@ -120,15 +120,16 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 # * FastSLAM gets the same set: its 0.08-0.10 m behind the PF is its 0.54 m-off prior map, not
 #   a setting (a PF on that prior scores the same; the evidence margin widened by twice the
 #   prior's std is no better: docs/results/realistic_diagnosis.py).
-# * FastSLAM's hc weighs a pair it calls NLOS by the NLOS branch (hc_nlos="branch",
-#   runtime/fastslam.py) instead of dropping it: a dropped pair's 0 beats a kept pair's
+# * hc weighs a pair it calls NLOS by the NLOS branch (hc_nlos="branch", runtime/_base.py; the
+#   PF and FastSLAM) instead of dropping it: a dropped pair's 0 beats a kept pair's
 #   log-density at any residual, so "drop" favours particles from which many pairs look NLOS
-#   (HC was worse than NC and SC in every tuning layout). Tuning layouts, 20 walks: FS-HC 2.627 ->
-#   2.231 m, every layout better (Office 1.93 -> 1.87, Luebbers 3.33 -> 3.10, homeK_vf 2.80 ->
-#   1.88, TC1_METIS 2.46 -> 2.08); refining the map from the NLOS calls too (r = the NLOS
-#   variance) 2.232, so hc still refines from its LOS calls only. The PF's hc still drops (its dB
-#   likelihood lives in runtime/particle_filter.py; the same change there, a scratch run: PF-HC
-#   2.592 -> 2.181 m). The former set is the preset "realistic-hcdrop".
+#   (HC was worse than NC and SC in every tuning layout). Tuning layouts, 20 walks
+#   (docs/results/realistic/hc_branch.py): FS-HC 2.627 -> 2.231 m, every layout better (Office
+#   1.93 -> 1.87, Luebbers 3.33 -> 3.10, homeK_vf 2.80 -> 1.88, TC1_METIS 2.46 -> 2.07);
+#   refining the map from the NLOS calls too (r = the NLOS variance) 2.232, so FastSLAM's hc
+#   still refines from its LOS calls only. PF-HC 2.592 -> 2.181 m (Office 1.86 -> 1.86,
+#   Luebbers 3.37 -> 3.07, homeK_vf 2.80 -> 1.74, TC1_METIS 2.34 -> 2.05). The former set
+#   (both filters' hc dropping) is the preset "realistic-hcdrop".
 REALISTIC_FILTER: dict[str, Any] = {
     "floor_map": True, "map_resolution_m": 0.1, "wall_penalty": 0.5,
     "pose": True, "heading_std": 0.025, "initial_heading_std": 0.05, "initial_drift_std": 0.005,
@@ -199,7 +200,7 @@ class LocalizeConfig:
     wall_loss_max_db: float = 15.0
     wall_loss_jitter_db: float = 0.1          # ... its random walk per scan, dB
     walls_explain_nlos: bool = False          # db: pairs with a wall counted taken as LOS (hc/sc)
-    hc_nlos: str = "drop"                     # FastSLAM's hc in db: an NLOS call dropped or its "branch"
+    hc_nlos: str = "drop"                     # hc in db (PF, FastSLAM): an NLOS call dropped or its "branch"
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -285,7 +286,7 @@ class LocalizeConfig:
             if name == "realistic-nomap":
                 return world
             # realistic-walls-learned: the realistic filter, whose learned loss it was measured as
-            # realistic-hcdrop: the realistic filter with FastSLAM's hc dropping its NLOS calls
+            # realistic-hcdrop: the realistic filter with hc (PF and FastSLAM) dropping its NLOS calls
             extra = {"realistic-noterm": NO_WALL_TERM, "realistic-walls": {**NO_WALL_TERM, **WALL_TERM},
                      "realistic-walls-learned": WALL_LEARNED, "realistic-hcdrop": HC_DROP}.get(name, {})
             return {**world, **REALISTIC_FILTER, **extra}
@@ -461,10 +462,10 @@ WALL_TERM: dict[str, Any] = {"wall_loss_learn": False, "wall_loss_db": 3.0, "nlo
 WALL_LEARNED: dict[str, Any] = {k: REALISTIC_FILTER[k] for k in (
     "wall_loss_learn", "wall_loss_min_db", "wall_loss_max_db", "wall_loss_jitter_db", "nlos_loss_db",
     "nlos_db_std")}
-# The realistic filter before FastSLAM's hc weighed its NLOS calls by the NLOS branch (see
-# REALISTIC_FILTER's comment): the preset "realistic-hcdrop" (the Office table 1.95 / 1.76 / 2.03 /
-# 1.86 m, the held-out table docs/results/heldout_presets/wall_learned/). The two sets above were
-# measured with it too ("drop").
+# The realistic filter before hc (PF's and FastSLAM's) weighed its NLOS calls by the NLOS branch
+# (see REALISTIC_FILTER's comment): the preset "realistic-hcdrop", which pins hc_nlos="drop" for
+# both filters (the Office table 1.95 / 1.76 / 2.03 / 1.86 m, the held-out table
+# docs/results/heldout_presets/wall_learned/). The two sets above were measured with it too.
 HC_DROP: dict[str, Any] = {"hc_nlos": "drop"}
 
 
@@ -535,9 +536,9 @@ def run_trial(world: World, cfg: LocalizeConfig, *, trial: int, seed: int,
     if cfg.unheard_penalty > 0 or cfg.heard_penalty > 0:   # the runtime's sensing-range evidence
         kw.update(unheard_penalty=cfg.unheard_penalty, unheard_margin_m=cfg.unheard_margin_m,
                   heard_penalty=cfg.heard_penalty)
+    if cfg.hc_nlos != "drop" and cfg.likelihood == "db":       # both filters' hc (the range
+        kw.update(hc_nlos=cfg.hc_nlos)                         # likelihood has no branch)
     if cfg.algo == "fastslam":
-        if cfg.hc_nlos != "drop" and cfg.likelihood == "db":   # FastSLAM's hc (the PF's drops;
-            kw.update(hc_nlos=cfg.hc_nlos)                     # the range likelihood has no branch)
         filt = FastSLAM(tw.ap_prior, ap_std=tw.ap_prior_std, **kw)
     else:
         filt = ParticleFilter(world.ap_true if pf_map == "true" else tw.ap_prior, **kw)

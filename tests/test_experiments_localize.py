@@ -215,7 +215,7 @@ def test_pf_on_the_prior_map_and_the_spread(office: tuple[str, str]) -> None:
         run_trial(world, off, trial=1, seed=4, classifier=clf, pf_map="truth")
 
 
-def test_realistic_fastslam_hc_weighs_its_nlos_calls_by_the_branch(office: tuple[str, str]) -> None:
+def test_realistic_hc_weighs_its_nlos_calls_by_the_branch(office: tuple[str, str]) -> None:
     cfg = LocalizeConfig.from_preset("realistic", algo="fastslam", mode="hc", dim=2, n_particles=300)
     assert cfg.hc_nlos == "branch"
     old = LocalizeConfig.from_preset("realistic-hcdrop", algo="fastslam", mode="hc", dim=2, n_particles=300)
@@ -224,10 +224,11 @@ def test_realistic_fastslam_hc_weighs_its_nlos_calls_by_the_branch(office: tuple
         assert LocalizeConfig.from_preset(name).hc_nlos == "drop"
     world = make_world(*office, cfg)
     clf = ratio_rule_classifier()
-    a, b = (run_trial(world, c, trial=0, seed=2, classifier=clf) for c in (cfg, old))
-    assert a.rmse_m != b.rmse_m and np.isfinite(a.rmse_m)
-    # the PF's hc and every other mode are the same filter under both names
-    for algo, mode in (("pf", "hc"), ("fastslam", "sc")):
+    for algo in ("fastslam", "pf"):                                        # both filters' hc
+        a, b = (run_trial(world, c.with_(algo=algo), trial=0, seed=2, classifier=clf) for c in (cfg, old))
+        assert a.rmse_m != b.rmse_m and np.isfinite(a.rmse_m)
+    # every other mode is the same filter under both names
+    for algo, mode in (("pf", "sc"), ("fastslam", "sc"), ("pf", "nc")):
         x, y = (run_trial(world, c.with_(algo=algo, mode=mode), trial=0, seed=2, classifier=clf).rmse_m
                 for c in (cfg, old))
         assert x == y

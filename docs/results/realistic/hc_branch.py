@@ -1,5 +1,5 @@
-"""FastSLAM's hc on the NLOS branch (``hc_nlos="branch"``, the realistic preset's): the tuning
-layouts' figures behind the choice.
+"""hc on the NLOS branch (``hc_nlos="branch"``, the realistic preset's, FastSLAM's and the PF's):
+the tuning layouts' figures behind the choice.
 
     python docs/results/realistic/hc_branch.py > docs/results/realistic/hc_branch.md
 
@@ -10,8 +10,8 @@ shipped classifier, ``LocalizeConfig.from_preset("realistic", ...)``; mean RMSE 
    former one).
 2. FastSLAM's hc, drop against branch, over whole walks and split at the second scan (RMSE over
    the waypoints before it: the global start; and from it on).
-3. The PF's hc with the same change, made here by wrapping ``db_likelihood.loglik`` for this
-   script only (the runtime's PF still drops: its dB likelihood is runtime/particle_filter.py's).
+3. The PF's hc, drop against branch (the runtime's option since 570468b; before it, this
+   section wrapped ``db_likelihood.loglik`` the same way and printed the same figures).
 """
 
 from typing import Any
@@ -20,7 +20,6 @@ import numpy as np
 
 from deeplocnet.experiments.localize import LocalizeConfig, World, draw_trial, make_world, run_trial
 from deeplocnet.experiments.localize_models import resolve_classifier
-from deeplocnet.runtime import db_likelihood
 
 L = "../shared/data/layouts/"
 TUNING = ("TA-Office", "Luebbers", "homeK_vf", "TC1_METIS")
@@ -46,18 +45,6 @@ def runs(lay: str, **over: Any) -> tuple[float, float, float]:
     return float(np.mean(rm)), float(np.sqrt(np.mean(pre))), float(np.sqrt(np.mean(post)))
 
 
-def branch_loglik(model: Any, mode: str, e: Any, p: Any, *rest: Any, **kw: Any) -> None:
-    """hc with the NLOS branch for the PF: the hard call into sc's mixture (as runtime/fastslam.py)."""
-    if mode != "hc":
-        return PLAIN(model, mode, e, p, *rest, **kw)
-    np.greater_equal(p, np.float32(0.5), out=p)
-    PLAIN(model, "mix", e, p, *rest, **kw)
-    np.greater_equal(p, np.float32(0.5), out=rest[4])      # t: the kept-pair mask, as hc leaves it
-    return None
-
-
-PLAIN = db_likelihood.loglik
-
 print(f"1. HC, SC and NC, hc dropping its NLOS calls ({WALKS} walks, mean RMSE m)\n")
 print("| layout | PF-HC | PF-SC | PF-NC | FS-HC (drop) | FS-SC | FS-NC |")
 print("|---|---:|---:|---:|---:|---:|---:|")
@@ -78,17 +65,14 @@ for lay in TUNING:
           flush=True)
 print(f"| mean | {np.mean(means['drop']):.3f} | {np.mean(means['branch']):.3f} | | |")
 
-print(f"\n3. The PF's hc with the same change (patched in this script only; {WALKS} walks)\n")
-print("| layout | PF-HC drop (the runtime's) | PF-HC branch (patched) |\n|---|---:|---:|")
+print(f"\n3. The PF's hc, drop against branch ({WALKS} walks): mean RMSE; RMSE before the second "
+      "scan / from it on\n")
+print("| layout | drop | branch | drop: before / from | branch: before / from |\n|---|---:|---:|---|---|")
 pf = {"drop": [], "branch": []}
 for lay in TUNING:
-    d = runs(lay, algo="pf", mode="hc")[0]
-    db_likelihood.loglik = branch_loglik   # type: ignore[assignment]
-    try:
-        b = runs(lay, algo="pf", mode="hc")[0]
-    finally:
-        db_likelihood.loglik = PLAIN
-    pf["drop"].append(d)
-    pf["branch"].append(b)
-    print(f"| {lay} | {d:.2f} | {b:.2f} |", flush=True)
-print(f"| mean | {np.mean(pf['drop']):.3f} | {np.mean(pf['branch']):.3f} |")
+    d, b = (runs(lay, algo="pf", mode="hc", hc_nlos=h) for h in ("drop", "branch"))
+    pf["drop"].append(d[0])
+    pf["branch"].append(b[0])
+    print(f"| {lay} | {d[0]:.2f} | {b[0]:.2f} | {d[1]:.2f} / {d[2]:.2f} | {b[1]:.2f} / {b[2]:.2f} |",
+          flush=True)
+print(f"| mean | {np.mean(pf['drop']):.3f} | {np.mean(pf['branch']):.3f} | | |")
