@@ -136,6 +136,9 @@ def run(args: argparse.Namespace) -> int:
                     f"{cfg.wall_loss_max_db:g}] dB per wall)")
         elif cfg.likelihood == "db" and cfg.wall_loss_db > 0:
             lik += f", multi-wall term ({cfg.wall_loss_db:g} dB per wall)"
+        if cfg.likelihood == "db" and "hc" in modes:
+            lik += (", hc's NLOS calls on the NLOS branch (hc_nlos branch)" if cfg.hc_nlos == "branch"
+                    else ", hc's NLOS calls dropped (hc_nlos drop)")
         if cfg.floor_map:
             lik += f", the layout's walls ({cfg.map_resolution_m:g} m cells, penalty {cfg.wall_penalty:g})"
         if cfg.pose:

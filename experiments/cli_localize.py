@@ -1,7 +1,8 @@
 """``deeplocnet localize``: simulated localisation trials for one (algo, mode, dim).
 
     deeplocnet localize --layout TA-Office.lay --ini TA-Office.ini --algo pf --mode sc \\
-        --dim 2 --trials 10 --seed 1 [--preset paper|realistic|realistic-noterm|realistic-nomap|...] \\
+        --dim 2 --trials 10 --seed 1 \\
+        [--preset paper|realistic|realistic-hcdrop|realistic-noterm|realistic-nomap|...] \\
         [--particles N] [--json] [--plot out.png]
 
 ``--json`` prints one object: ``rmse_m`` {mean, median, std, per_trial},
@@ -30,7 +31,10 @@ def add_common(parser: argparse.ArgumentParser) -> None:
                         help="paper: Table III, known start (default); realistic: unknown start, "
                              "drifting odometry, a scan every 5 steps, and a filter with the layout's "
                              "walls, the pose state and the dB likelihood with a wall loss each particle "
-                             "learns; realistic-noterm: the same without the wall term; realistic-nomap: "
+                             "learns, hc weighing its NLOS calls by the NLOS branch (PF and FastSLAM); "
+                             "realistic-hcdrop: the same with hc dropping them (hc_nlos drop, the set "
+                             "before); realistic-noterm: without the wall term (and hc dropping); "
+                             "realistic-nomap: "
                              "the first realistic filter (no map, no pose, range likelihood); "
                              "realistic-walls: a fixed 3 dB per wall instead (measured, not adopted); "
                              "realistic-walls-learned: the name realistic's wall term was measured under "

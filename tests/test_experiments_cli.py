@@ -134,3 +134,15 @@ def test_demo_without_a_classifier_runs_nc_and_fails_one_line(tmp_path: Path,
     assert "| PF-NC |" in out and "| FS-NC |" in out and "| PF-SC |" not in out
     lines = [ln for ln in err.strip().splitlines() if "error" in ln]
     assert len(lines) == 1 and "hc/sc not run" in lines[0]
+
+
+def test_experiments_caption_names_hc_nlos(office: list[str], tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    for preset, said in (("realistic", "hc's NLOS calls on the NLOS branch (hc_nlos branch)"),
+                         ("realistic-hcdrop", "hc's NLOS calls dropped (hc_nlos drop)")):
+        out = tmp_path / preset
+        assert main(["experiments", *office, "--trials", "1", "--particles", "60", "--dim", "2",
+                     "--modes", "hc", "--preset", preset, "--jobs", "1", "--no-plots",
+                     "--out", str(out)]) == 0
+        assert said in (out / "table2.md").read_text()
+    capsys.readouterr()
