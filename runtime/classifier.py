@@ -443,14 +443,16 @@ class LUTClassifier(Classifier):
         if ax.t0 != 0:                    # an axis starting at 0 m: t0 is 0
             u -= ax.t0
         u *= ax.inv_h
-        np.clip(u, F32(0.0), F32(ax.n_fine - 1), out=u)   # clamp outside the domain
+        # (ndarray methods here and below, not np.clip / np.take: the same call without numpy's
+        # Python wrapper, which costs 1.4 us (take) to 3.6 us (clip) a call here)
+        u.clip(F32(0.0), F32(ax.n_fine - 1), out=u)       # clamp outside the domain
 
     def _fine(self, d: NDArray[Any], axis: int, u: NDArray[np.float32], lo: NDArray[np.float32]) -> None:
         """``lo`` <- the fine cell's lower node (a float), ``u`` <- position in that fine cell."""
         self._position(d, axis, u, None if np.may_share_memory(lo, d) else lo)
         np.floor(u, out=lo)
         # the last node: the last cell (clip, not minimum: the same, and faster, see _position)
-        np.clip(lo, F32(0.0), F32(self._ax[axis].n_fine - 2), out=lo)
+        lo.clip(F32(0.0), F32(self._ax[axis].n_fine - 2), out=lo)
         u -= lo
 
     def _cells(self, d: NDArray[Any], axis: int) -> tuple[NDArray[np.float32], NDArray[np.intp]]:
@@ -467,9 +469,9 @@ class LUTClassifier(Classifier):
         # fi is in [0, n_fine - 1] ("wrap" is "clip" here, and cheaper); the last fine node
         # (u = n_fine - 1) names the last table cell as fine cell n_fine - 2 does, with the
         # same start and width: position 1 in it, no clamp needed
-        u -= np.take(ax.start, fi, mode="wrap")           # the table cell's lower node, fine units
-        u *= np.take(ax.inv_w, fi, mode="wrap")
-        return u, np.take(ax.cell, fi, mode="wrap")
+        u -= ax.start.take(fi, mode="wrap")               # the table cell's lower node, fine units
+        u *= ax.inv_w.take(fi, mode="wrap")
+        return u, ax.cell.take(fi, mode="wrap")
 
     def p_los(
         self, de: NDArray[np.floating[Any]], dr: NDArray[np.floating[Any]],
@@ -549,12 +551,12 @@ class LUTClassifier(Classifier):
         line = self._line[: n_de * k].reshape(k, n_de)     # row-major first: the dr step is
         dline = self._dline[: n_de * k].reshape(k, n_de)   # contiguous work
         if self._by_dr.dtype == F32:
-            np.take(self._by_dr, iv, axis=0, out=line, mode="clip")        # T[:, iv_j], contiguous
-            np.take(self._by_dr, iv + 1, axis=0, out=dline, mode="clip")   # T[:, iv_j + 1]
+            self._by_dr.take(iv, axis=0, out=line, mode="clip")            # T[:, iv_j], contiguous
+            self._by_dr.take(iv + 1, axis=0, out=dline, mode="clip")       # T[:, iv_j + 1]
         else:  # uint16: gathered as stored, then cast (numpy's take does not cast)
             r0, r1 = self._raw[0][:k], self._raw[1][:k]
-            np.take(self._by_dr, iv, axis=0, out=r0, mode="clip")
-            np.take(self._by_dr, iv + 1, axis=0, out=r1, mode="clip")
+            self._by_dr.take(iv, axis=0, out=r0, mode="clip")
+            self._by_dr.take(iv + 1, axis=0, out=r1, mode="clip")
             np.copyto(line, r0)
             np.copyto(dline, r1)
         dline -= line
@@ -573,8 +575,8 @@ class LUTClassifier(Classifier):
             col = self._col[: n_fine * k].reshape(n_fine, k)
             slope = self._slope[: n_fine * k].reshape(n_fine, k)
             # cell_i <= n_de - 2 by construction: "wrap" is "clip" here, and cheaper
-            np.take(line_t, ax.cell, axis=0, out=col, mode="wrap")
-            np.take(diff_t, ax.cell, axis=0, out=slope, mode="wrap")
+            line_t.take(ax.cell, axis=0, out=col, mode="wrap")
+            diff_t.take(ax.cell, axis=0, out=slope, mode="wrap")
             frac = self._frac_rows[: n_fine * k].reshape(n_fine, k)
             if self._frac_k != k:                              # the same values for every row
                 np.copyto(frac, ax.frac[:, None])
@@ -608,8 +610,8 @@ class LUTClassifier(Classifier):
         # finite and clipped to [0, n_fine - 1] (NaN is 0), so floor(u) k + j < n_fine k.
         # It must stay so: numpy wraps a far index by repeated addition (a NaN's index, -2**63,
         # would take years); the hostile-distances test covers NaN, +-inf and the last node
-        np.take(slope.reshape(-1), node, out=out, mode="wrap")
+        slope.reshape(-1).take(node, out=out, mode="wrap")
         out *= fu
-        np.take(col.reshape(-1), node, out=fu, mode="wrap")
+        col.reshape(-1).take(node, out=fu, mode="wrap")
         out += fu                                          # col + u * slope
         return out

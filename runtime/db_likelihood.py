@@ -146,7 +146,7 @@ def residual(model: DbModel, idx: NDArray[np.intp], r: NDArray[np.float64], de: 
     multi-wall term, ``mu`` at the particles of the walls' last ``locate`` (the filter's)."""
     # clip with an upper bound of inf is maximum (NaN stays NaN): numpy 2.4's float32 maximum
     # with a scalar runs ~4x slower than clip here (no SIMD loop for a scalar operand)
-    np.clip(de, F32(model.min_distance_m), F32(np.inf), out=out)
+    de.clip(F32(model.min_distance_m), F32(np.inf), out=out)   # the method: np.clip adds 3.6 us
     np.log(out, out=out)                                    # float32 log10 costs 3.4x log here
     out *= model.cn[0] if model.cn_uniform else model.cn[idx][:, None]
     out += (r - model.ref_dbm[idx]).astype(F32)[:, None]    # e = r - ref + 10 n log10 d
@@ -211,7 +211,7 @@ def loglik(model: DbModel, mode: str, e: NDArray[np.float32], p: NDArray[np.floa
     if mode == "hc":
         np.greater_equal(p, F32(0.5), out=t)                # 1 where LOS, 0 dropped
     elif mode != "nc":
-        np.clip(p, F32(P_FLOOR), F32(1.0 - P_FLOOR), out=p)
+        p.clip(F32(P_FLOOR), F32(1.0 - P_FLOOR), out=p)
     if tau2 is not None:
         if mode == "nc":
             los_offset(e, inv_var, tau2, num, den, u)
@@ -403,7 +403,7 @@ def _student_mixture(dof: float, nlos_loss_db: float, z: NDArray[np.float32], p:
             np.sqrt(u, out=u)
             t *= u
         # an overflow (inf) becomes the cap; t >= 0, so clip is minimum (faster: see residual)
-        np.clip(t, F32(0.0), F32(MAX_NLOS_RATIO), out=t)
+        t.clip(F32(0.0), F32(MAX_NLOS_RATIO), out=t)
         np.subtract(F32(1.0), p, out=u)
         t *= u
         t += p                                         # in [1e-6, 1e30]

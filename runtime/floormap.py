@@ -277,7 +277,7 @@ class FloorMap:
         np.copyto(idx, b, casting="unsafe")
         # mode="wrap": cheaper than "clip" ("raise" would buffer `out`), and the same here: the
         # coordinates are clipped into the padded raster (NaN to 0), so every index is in range
-        np.take(self._flat, idx, out=out, mode="wrap")
+        self._flat.take(idx, out=out, mode="wrap")   # the method: np.take's wrapper costs 1.4 us
 
     @staticmethod
     def _check(n: int, **arrays: NDArray[Any]) -> None:
@@ -333,7 +333,7 @@ class FloorMap:
         np.multiply(da, da, out=length)             # squared lengths: np.hypot costs 5x here
         np.multiply(db, db, out=cb[:n])
         length += cb[:n]
-        i = int(np.argmax(length))
+        i = int(length.argmax())
         longest = float(np.hypot(da[i], db[i]))     # finite: the clipped coordinates are
         k = min(self.max_substeps, max(1, math.ceil(longest / SUBSTEP_CELLS)))
         # a point closer to an end than that end's clearance less one is in a free cell, so a
@@ -354,9 +354,9 @@ class FloorMap:
             return out
         walk_a, walk_b = pts[0:2], pts[2:4]          # [[da], [a0]], [[db], [b0]]
         if m < n:                           # pack the segments to walk, each row one down
-            sel = np.flatnonzero(need)      # (b0 into the free length row first: no row is
+            sel = need.nonzero()[0]         # (b0 into the free length row first: no row is
             for r in (3, 2, 1, 0):          # written before it is read)
-                np.take(pts[r], sel, out=pts[r + 1, :m], mode="clip")
+                pts[r].take(sel, out=pts[r + 1, :m], mode="clip")
             walk_a, walk_b = pts[1:3, :m], pts[3:5, :m]
         acc, hit = acc[:m], hit[:m]
         self._walk(k, walk_a, walk_b, acc, hit, ca, cb, cu)

@@ -90,7 +90,7 @@ class PoseState:
         self.state[:, chosen] = fresh
 
     def gather(self, idx: NDArray[np.intp]) -> None:
-        np.take(self.state, idx, axis=1, out=self._next, mode="clip")
+        self.state.take(idx, axis=1, out=self._next, mode="clip")
         self.state, self._next = self._next, self.state
 
     @property
