@@ -265,6 +265,17 @@ class FloorMap:
         np.fmax(b, 0.0, out=b)
         np.fmin(b, self._bmax, out=b)
 
+    def _cells_axis(self, v1: NDArray[np.float64], v0: NDArray[np.float64], out: NDArray[np.float64],
+                    shift: float, top: float) -> None:
+        """An axis-aligned map's padded cell coordinate along one axis of two point sets, into
+        the two rows of ``out``: what :meth:`_cells` computes for each (the same operations),
+        in three calls on the pair instead of six."""
+        np.multiply(v1, self._ka, out=out[0])
+        np.multiply(v0, self._ka, out=out[1])
+        out += shift
+        np.fmax(out, 0.0, out=out)
+        np.fmin(out, top, out=out)
+
     def _lookup(self, a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.uint8],
                 idx: NDArray[np.int64] | None = None) -> None:
         """``out`` <- clearance at clipped padded coordinates; overwrites ``b``, and ``a`` unless
@@ -320,8 +331,12 @@ class FloorMap:
         pts, need, (acc, hit) = self._point_buffers(n)
         da, a0, db, b0, length = pts                # rows: (da, a0) and (db, b0) are neighbours
         ca, cb, cu = self._chunk_buffers(n)
-        self._cells(x0, y0, a0, b0, length)
-        self._cells(x1, y1, da, db, length)
+        if self._s == 0.0:                          # both ends at once: rows (da, a0), (db, b0)
+            self._cells_axis(x1, x0, pts[0:2], self._a0, self._amax)
+            self._cells_axis(y1, y0, pts[2:4], self._b0, self._bmax)
+        else:
+            self._cells(x0, y0, a0, b0, length)
+            self._cells(x1, y1, da, db, length)
         da -= a0
         db -= b0
         idx = ca[:n].view(np.int64)
