@@ -52,9 +52,10 @@ over the floor map's free cells, and with a ``"fingerprints"`` file (``deeplocne
 --fingerprints``; runtime/fingerprints.py) the first scan hearing three of its BSSIDs weighs
 that cloud by its nearest fingerprints' density before its update, the next
 ``FP_SCANS - 1`` such scans after theirs at power ``FP_LATER_POWER``: the unknown start of
-``filter_track`` (give it 10x the particles, as evaluate-traces does). The same calls in the same order as ``filter_track`` with the
-same seed: the same track, bit for bit (``tests/test_android_bridge_phone.py``). ``reset``
-rebuilds the filter from the files read at config (not read again).
+``filter_track`` (give it 10x the particles, as evaluate-traces does). The same calls in the
+same order as ``filter_track`` with the same seed: the same track, bit for bit
+(``tests/test_android_bridge_phone.py``). ``reset`` rebuilds the filter from the files read at
+config (not read again).
 
 The config's ``model`` is a file in the bridge's models folder (``Bridge(model_dir=...)``;
 default ``$DEEPLOCNET_BRIDGE_MODELS``, else the runtime's shipped ``runtime/models``): a
@@ -86,7 +87,6 @@ from deeplocnet.android_stub.protocol import (
     Reset,
     Scan,
     Step,
-    check_pairs,
     parse_line,
 )
 from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, phone
@@ -233,7 +233,14 @@ class Bridge:
         if amap.n_aps == 0:
             raise ProtocolError(f"config: apmap {cfg.apmap!r} has no usable AP (quality 'ok') of its "
                                 f"{full.n_aps}")
-        check_pairs(cfg.n_particles, amap.n_aps, MAX_APMAP_PAIRS)
+        # the PF's work arrays hold the readings an update uses (phone.filter_kwargs' max_readings);
+        # FastSLAM keeps a map of every AP per particle
+        rows = amap.n_aps if cfg.algo == "fastslam" else min(amap.n_aps, phone.MAX_APS_PER_SCAN)
+        if cfg.n_particles * rows > MAX_APMAP_PAIRS:
+            what = "APs (FastSLAM: a map per particle)" if cfg.algo == "fastslam" else "readings per scan"
+            raise ProtocolError(f"config: n_particles == {cfg.n_particles} x {rows} {what} is "
+                                f"{cfg.n_particles * rows} particle-AP pairs, at most {MAX_APMAP_PAIRS} "
+                                "(memory)")
         fm = None
         if cfg.floor_map is not None:
             fpath = confined_file(cfg.floor_map, self.model_dir, "floor_map")

@@ -69,10 +69,11 @@ MAX_COORD_M = 1e6
 # pair for a PF and 122 for a 3D FastSLAM (plus a LUT's scratch), so 1e6 pairs is some
 # 25-150 MB; the paper's 3000 particles x 45 APs are 135,000
 MAX_PAIRS = 1_000_000
-# the same for an apmap config (2D, the dB likelihood): nbytes with pose states and a floor map
-# (a scratch run), 21 bytes a pair for a PF and 85 for FastSLAM (1000 particles x 1000-2000 APs), so
-# 1.5e6 pairs is some 32 / 128 MB, inside the envelope above; it lets the trace experiments'
-# 1000 particles run over a whole floor's map (site1/F1: 1289-1307 usable APs per fold)
+# the same for an apmap config (2D, the dB likelihood), counted as particles x 30 (the readings an
+# update uses: the PF's work arrays hold no more, runtime max_readings) for a PF and particles x
+# usable APs for FastSLAM (its maps): FastSLAM's nbytes with pose states and a floor map is 26-34
+# bytes a pair (1000-10000 particles x 347-1300 APs, a scratch run), so some 50 MB at the limit; a
+# PF of 10000 particles is 10 MB whatever the map (the unknown start's 10x the known start's 1000)
 MAX_APMAP_PAIRS = 1_500_000
 # optional positive numbers in a config, with their meaning
 CONFIG_NUMBERS = {
@@ -427,7 +428,7 @@ def _apmap_config(obj: dict[str, Any], files: dict[str, str | None]) -> Config:
 
 def check_pairs(n: int, n_aps: int, limit: int = MAX_PAIRS) -> None:
     """``n_particles x n_aps`` at most ``limit`` (:data:`MAX_PAIRS`; an apmap config:
-    :data:`MAX_APMAP_PAIRS`, checked on its usable APs once the map is read)."""
+    :data:`MAX_APMAP_PAIRS` is checked by the bridge once the map is read)."""
     if n * n_aps > limit:
         raise ProtocolError(f"config: n_particles == {n} x {n_aps} APs is {n * n_aps} "
                             f"particle-AP pairs, at most {limit} (memory)")

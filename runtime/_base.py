@@ -186,6 +186,10 @@ PARAMETERS_DOC = """
         ``wall_loss_db`` 0): drawn uniformly from [``wall_loss_min_db``, ``wall_loss_max_db``]
         (default 0-15 dB per wall), a random walk of ``wall_loss_jitter_db`` per scan (default
         0.1 dB), resampled with the particle (runtime/wallcount.py ``WallLoss``).
+    max_readings : None (default: all M) or the most readings an update uses (needs
+        ``likelihood="db"``): the (rows, N) work arrays hold that many rows instead of M, so
+        a large AP map costs per-AP, not per-pair, memory; a scan with more valid readings
+        is updated with its strongest ``max_readings`` (``n_used`` counts them).
     walls_explain_nlos : with the multi-wall term, a pair with at least one wall counted
         is taken as LOS by hc/sc/mix (p_LOS = 1: the term explains its loss), the classifier
         deciding the pairs with none (default False).
@@ -251,7 +255,7 @@ class FilterBase:
         wall_loss_db: float = 0.0, wall_count_resolution_m: float = 0.5, wall_count_max: int = 5,
         wall_count_range_m: float | None = None, wall_loss_learn: bool = False,
         wall_loss_min_db: float = 0.0, wall_loss_max_db: float = 15.0, wall_loss_jitter_db: float = 0.1,
-        walls_explain_nlos: bool = False, hc_nlos: str = "drop",
+        walls_explain_nlos: bool = False, hc_nlos: str = "drop", max_readings: int | None = None,
         pose: bool = False, heading_std: float = 0.005, initial_heading_std: float = 0.05,
         drift_std: float = 0.0, initial_drift_std: float = 0.02, scale_std: float = 0.001,
         initial_scale_std: float = 0.02, pose_noise: str = "per_metre", initial_heading: float = 0.0,
@@ -305,6 +309,7 @@ class FilterBase:
         self.hc_nlos = _checks.choice("hc_nlos", hc_nlos, HC_NLOS)
         if self.hc_nlos != "drop" and self.likelihood != "db":
             raise ValueError(f"hc_nlos == {hc_nlos!r} needs likelihood='db' (it is {likelihood!r})")
+        self.max_readings = self._max_readings(max_readings)
         self.pose = _checks.boolean("pose", pose)
         pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
             ("heading_std", heading_std), ("initial_heading_std", initial_heading_std),
@@ -375,9 +380,19 @@ class FilterBase:
         self._init_positions(initial_position, self.initial_std)
 
     def _pair_rows(self, m: int, n: int) -> int:
-        """Rows of the (rows, N) pair buffers and of the classifier's reservation: all M APs
-        (FastSLAM's range update works in chunks of AP rows, fewer)."""
-        return m
+        """Rows of the (rows, N) pair buffers and of the classifier's reservation: all M APs,
+        or ``max_readings`` (FastSLAM's range update works in chunks of AP rows, fewer)."""
+        return m if self.max_readings is None else min(m, self.max_readings)
+
+    def _max_readings(self, value: int | None) -> int | None:
+        """``max_readings`` checked: None, or an int >= 1 with the dB likelihood."""
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"max_readings == {value!r}, must be an integer >= 1 or None")
+        if self.likelihood != "db":
+            raise ValueError(f"max_readings == {value!r} needs likelihood='db' (it is {self.likelihood!r})")
+        return int(value)
 
     @staticmethod
     def _learned_loss(learn: bool, wall_loss_db: float, lo: float, hi: float, jitter: float,
@@ -724,6 +739,8 @@ class FilterBase:
         valid = (r < 0.0) & (r > MIN_VALID_DBM)           # False for NaN and +-inf too
         self.rejected_readings += int(np.count_nonzero(heard & ~valid))
         idx = np.flatnonzero(valid)
+        if self.max_readings is not None and idx.size > self.max_readings:   # the strongest, in AP order
+            idx = np.sort(idx[np.argsort(-r[idx], kind="stable")[: self.max_readings]])
         self.n_used = int(idx.size)
         penalised = self._sensing_range_evidence(heard, valid)
         if idx.size == 0:

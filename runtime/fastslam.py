@@ -129,7 +129,7 @@ class FastSLAM(FilterBase):
 
     def _pair_rows(self, m: int, n: int) -> int:
         if self.db is not None:       # the dB update couples a scan's APs (its offset): one piece
-            return m
+            return super()._pair_rows(m, n)
         return max(1, min(m, CHUNK_PAIRS // n))
 
     def ap_estimates(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -81,6 +81,8 @@ def filter_kwargs(amap: APMap, *, floor_map: FloorMap | None, bounds: Any,
         "pose": True, "heading_std": HEADING_STD, "initial_heading_std": INITIAL_HEADING_STD,
         "initial_scale_std": INITIAL_SCALE_STD, "seed": seed,
         "initial_position": start_xy, "initial_std": START_STD_M if known else 0.0,
+        # scan_readings passes at most this many: work arrays of 30 rows, not the map's M
+        "max_readings": MAX_APS_PER_SCAN,
     }
     if floor_map is not None:
         kw.update(floor_map=floor_map, wall_penalty=WALL_PENALTY)

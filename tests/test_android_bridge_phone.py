@@ -195,7 +195,11 @@ def config_with(session: dict[str, Any], **change: Any) -> str:
     ({"mode": "sc"}, "mode == 'sc', an apmap config takes mode 'nc'"),
     ({"dim": 3}, "dim == 3, an apmap config is 2D"),
     ({"bounds": [[0, 0], [10, 10]]}, "bounds does not apply with floor_map"),
-    ({"n_particles": 5000}, "n_particles == 5000 x 347 APs is 1735000 particle-AP pairs, at most 1500000"),
+    ({"n_particles": 60000}, "n_particles == 60000 x 30 readings per scan is 1800000 particle-AP pairs, "
+                             "at most 1500000"),
+    ({"n_particles": 5000, "algo": "fastslam"},
+     "n_particles == 5000 x 347 APs (FastSLAM: a map per particle) is 1735000 particle-AP pairs, "
+     "at most 1500000"),
     ({"pose": "yes"}, "pose == 'yes', must be true or false"),
     ({"initial_position": [1.0]}, "initial_position"),
 ])
