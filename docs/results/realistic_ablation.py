@@ -16,9 +16,14 @@ from deeplocnet.experiments.localize_models import resolve_classifier
 L = "../shared/data/layouts/"
 # the learned wall loss needs the map and the dB likelihood: the rows without either go without it
 NO_TERM = {"wall_loss_learn": False}
+# NO_WALL_TERM and WALL_TERM pin hc_nlos="drop" (their presets were measured so): here each row
+# removes one part, so they keep the frozen set's hc (its own row below)
+NO_WALL = {k: v for k, v in NO_WALL_TERM.items() if k != "hc_nlos"}
+FIXED_WALL = {k: v for k, v in WALL_TERM.items() if k != "hc_nlos"}
 ROWS = [
     ("the frozen set", {}),
-    ("without the learned wall loss (NLOS 6 / 8 dB: the former set)", NO_WALL_TERM),
+    ("hc dropping its NLOS calls (`realistic-hcdrop`)", {"hc_nlos": "drop"}),
+    ("without the learned wall loss (NLOS 6 / 8 dB)", NO_WALL),
     ("without the floor map (nor the wall term; NLOS 0 / 6 dB kept)", {"floor_map": False, **NO_TERM}),
     ("without the pose state", {"pose": False}),
     ("without map and pose (nor the wall term; NLOS 0 / 6 dB kept)",
@@ -27,7 +32,7 @@ ROWS = [
     ("without the sensing-range evidence", {"unheard_penalty": 0.0, "heard_penalty": 0.0}),
     ("hard walls (`wall_penalty = inf`)", {"wall_penalty": math.inf}),
     ("the runtime's default tempering (5 scans)", {"temper_scans": None}),
-    ("a fixed wall loss instead (3 dB per wall, NLOS 0 / 6 dB; not adopted)", WALL_TERM),
+    ("a fixed wall loss instead (3 dB per wall, NLOS 0 / 6 dB; not adopted)", FIXED_WALL),
 ]
 clf, _ = resolve_classifier("default", needed=True)
 print("| filter | PF-HC | PF-SC |\n|---|---:|---:|")
