@@ -378,6 +378,9 @@ class LUTClassifier(Classifier):
         self._frac_rows = np.empty(0, dtype=F32)
         self._frac_k = 0
         self._row_offset = np.empty((0, 1), dtype=F32)     # (k, 1): the row index
+        # the rows path's views of these buffers for a (k, N) call, made once per shape (making
+        # them, some 30 slices and reshapes, costs ~13 us a call); cleared when buffers change
+        self._views: dict[tuple[int, ...], tuple[Any, ...]] = {}
 
     @property
     def table(self) -> NDArray[np.float32]:
@@ -386,6 +389,7 @@ class LUTClassifier(Classifier):
         return (self.stored * self.scale).astype(F32)
 
     def reserve(self, size: int, rows: int = 0) -> None:
+        self._views.clear()
         if size > self._capacity:
             self._fu = np.empty(size, dtype=F32)
             self._node = np.empty(size, dtype=np.intp)
@@ -525,6 +529,33 @@ class LUTClassifier(Classifier):
         if self.scale != 1:
             out *= self.scale
 
+    def _row_views(self, shape: tuple[int, ...]) -> tuple[Any, ...]:
+        """The views :meth:`_p_los_rows` works in for a ``(k, N)`` call, made and kept."""
+        k, size = shape[0], shape[0] * shape[1]
+        ax = self._ax[0]
+        n_de = ax.n
+        line = self._line[: n_de * k].reshape(k, n_de)     # row-major first: the dr step is
+        dline = self._dline[: n_de * k].reshape(k, n_de)   # contiguous work
+        line_t = self._dline[: n_de * k].reshape(n_de, k)  # then node-major, in dline's bytes
+        diff_t = self._line[: n_de * k].reshape(n_de, k)   # and line's
+        if ax.uniform:
+            col, slope, frac = line_t, diff_t, None
+        else:
+            n_fine = ax.n_fine
+            col = self._col[: n_fine * k].reshape(n_fine, k)
+            slope = self._slope[: n_fine * k].reshape(n_fine, k)
+            frac = self._frac_rows[: n_fine * k].reshape(n_fine, k)
+        flat_l, flat_d = line_t.reshape(-1), diff_t.reshape(-1)
+        flat_col, flat_slope = col.reshape(-1), slope.reshape(-1)
+        views = (line, dline, self._raw[0][:k], self._raw[1][:k], line_t, diff_t, col, slope, frac,
+                 flat_l[k:], flat_l[:-k], flat_d[:-k], flat_col[k:], flat_col[:-k], flat_slope[:-k],
+                 flat_col, flat_slope, self._fu[:size].reshape(shape), self._node[:size].reshape(shape),
+                 self._node32[:size].reshape(shape), self._row_offset[:k])
+        if len(self._views) >= 64:                         # a few row counts at most, in practice
+            self._views.clear()
+        self._views[shape] = views
+        return views
+
     def _p_los_rows(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None,
                     ) -> NDArray[np.float32]:
         """The filters' case: ``de`` (k, N) against one ``dr`` per row, (k, 1).
@@ -546,15 +577,14 @@ class LUTClassifier(Classifier):
         """
         k = de.shape[0]
         ax = self._ax[0]
-        n_de = ax.n
+        views = self._views.get(de.shape) or self._row_views(de.shape)
+        (line, dline, r0, r1, line_t, diff_t, col, slope, frac, lead_l, lag_l, lag_d, lead_c, lag_c,
+         lag_s, flat_col, flat_slope, fu, node, node32, row_offset) = views
         v, iv = self._cells(dr.reshape(k), 1)              # k values: small temporaries
-        line = self._line[: n_de * k].reshape(k, n_de)     # row-major first: the dr step is
-        dline = self._dline[: n_de * k].reshape(k, n_de)   # contiguous work
         if self._by_dr.dtype == F32:
             self._by_dr.take(iv, axis=0, out=line, mode="clip")            # T[:, iv_j], contiguous
             self._by_dr.take(iv + 1, axis=0, out=dline, mode="clip")       # T[:, iv_j + 1]
         else:  # uint16: gathered as stored, then cast (numpy's take does not cast)
-            r0, r1 = self._raw[0][:k], self._raw[1][:k]
             self._by_dr.take(iv, axis=0, out=r0, mode="clip")
             self._by_dr.take(iv + 1, axis=0, out=r1, mode="clip")
             np.copyto(line, r0)
@@ -563,21 +593,14 @@ class LUTClassifier(Classifier):
         dline *= v[:, None]
         line += dline                                      # the table along de at each row's dr
         # node-major from here: one transposing copy, into dline's (dead) bytes
-        line_t = self._dline[: n_de * k].reshape(n_de, k)
         np.copyto(line_t, line.T)
-        if ax.uniform:
-            col, slope = line_t, self._line[: n_de * k].reshape(n_de, k)
-        else:  # onto the fine de grid: col[i] = line[cell_i] + frac_i * (line[cell_i + 1] - line[cell_i])
-            n_fine = ax.n_fine
-            diff_t = self._line[: n_de * k].reshape(n_de, k)     # into line's (dead) bytes
-            flat_l, flat_d = line_t.reshape(-1), diff_t.reshape(-1)
-            np.subtract(flat_l[k:], flat_l[:-k], out=flat_d[:-k])   # along de (last node: unused)
-            col = self._col[: n_fine * k].reshape(n_fine, k)
-            slope = self._slope[: n_fine * k].reshape(n_fine, k)
+        if not ax.uniform:
+            # onto the fine de grid: col[i] = line[cell_i] + frac_i * (line[cell_i + 1] - line[cell_i]);
+            # the difference along de into line's (dead) bytes (diff_t; last node: unused)
+            np.subtract(lead_l, lag_l, out=lag_d)
             # cell_i <= n_de - 2 by construction: "wrap" is "clip" here, and cheaper
             line_t.take(ax.cell, axis=0, out=col, mode="wrap")
             diff_t.take(ax.cell, axis=0, out=slope, mode="wrap")
-            frac = self._frac_rows[: n_fine * k].reshape(n_fine, k)
             if self._frac_k != k:                              # the same values for every row
                 np.copyto(frac, ax.frac[:, None])
                 self._frac_k = k
@@ -586,22 +609,18 @@ class LUTClassifier(Classifier):
         if self.scale != 1:
             col *= self.scale
         # forward difference along de (contiguous: node i + 1 is k values on); the last node's is 0
-        flat_col, flat_slope = col.reshape(-1), slope.reshape(-1)
-        np.subtract(flat_col[k:], flat_col[:-k], out=flat_slope[:-k])
+        np.subtract(lead_c, lag_c, out=lag_s)
         slope[-1] = 0.0
         # along de, per pair: flat index i k + j into col and slope. The last fine node
         # (u = n_fine - 1, de at or beyond the axis's end) is its own cell at position 0: col
         # there is the line's last value and slope 0, so no clamp of i to n_fine - 2 is needed
         if out is None:
             out = np.empty(de.shape, dtype=F32)
-        fu = self._fu[: de.size].reshape(de.shape)
-        node = self._node[: de.size].reshape(de.shape)
-        node32 = self._node32[: de.size].reshape(de.shape)
         self._position(de, 0, fu, None if np.may_share_memory(out, de) else out)
         np.floor(fu, out=out)                              # out holds the lower node for now
         fu -= out
         out *= F32(k)                                      # exact: k n_fine < 2**24 (reserve)
-        out += self._row_offset[:k]
+        out += row_offset
         # to intp through int32 (exact below 2**24): numpy 2.4 casts float32 -> int32 with SIMD
         # and int32 -> int64 too, float32 -> int64 one value at a time (2x the two here)
         np.copyto(node32, out, casting="unsafe")
@@ -610,8 +629,8 @@ class LUTClassifier(Classifier):
         # finite and clipped to [0, n_fine - 1] (NaN is 0), so floor(u) k + j < n_fine k.
         # It must stay so: numpy wraps a far index by repeated addition (a NaN's index, -2**63,
         # would take years); the hostile-distances test covers NaN, +-inf and the last node
-        slope.reshape(-1).take(node, out=out, mode="wrap")
+        flat_slope.take(node, out=out, mode="wrap")
         out *= fu
-        col.reshape(-1).take(node, out=fu, mode="wrap")
+        flat_col.take(node, out=fu, mode="wrap")
         out += fu                                          # col + u * slope
         return out
