@@ -9,31 +9,26 @@ distance=/tmp/dlnetI/folds_tiny --layouts ../shared/data/layouts --folds 4 --tri
 realistic --jobs 1 --out DIR`` (the fold LUTs it writes into DIR are not kept here).
 """
 
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).parent
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
+from paired_common import CELLS, UNTOUCHED, ci, per_trial, table  # noqa: E402
+
 runs = {
-    "drop": json.loads((HERE.parent / "wall_learned" / "heldout.json").read_text())["table"],
-    "branch": json.loads((HERE / "heldout.json").read_text())["table"],
+    "drop": table("wall_learned"),
+    "branch": table("hc_branch"),
 }
-UNTOUCHED = ("11Dbibli", "edge", "defdiff", "defsthdiff", "testair0", "defstr")
-CELLS = ("2D PF-HC", "2D PF-SC", "2D FS-HC", "2D FS-SC")
 rng = np.random.default_rng(0)
 
 
-def per_trial(run: str, lay: str, cell: str) -> np.ndarray:
-    return np.array(runs[run][lay]["distance"][cell]["rmse_m"]["per_trial"])
+def per_run(run: str, lay: str, cell: str) -> np.ndarray:
+    return per_trial(runs[run], lay, cell)
 
 
-def ci(d: np.ndarray) -> str:
-    boot = [rng.choice(d, d.size).mean() for _ in range(2000)]
-    return f"{d.mean():+.2f} ({np.percentile(boot, 2.5):+.2f}, {np.percentile(boot, 97.5):+.2f})"
-
-
-same = all(np.array_equal(per_trial("drop", lay, c), per_trial("branch", lay, c))
+same = all(np.array_equal(per_run("drop", lay, c), per_run("branch", lay, c))
            for lay in runs["drop"] for c in ("2D PF-HC", "2D PF-SC", "2D FS-SC"))
 print(f"PF-HC, PF-SC and FS-SC identical walk for walk in both runs: {same}\n")
 print("FS-HC, mean RMSE (m) over 30 walks\n")
@@ -43,10 +38,10 @@ diffs: dict[bool, list[np.ndarray]] = {True: [], False: []}
 for lay in runs["drop"]:
     if lay == "TC2_METIS":          # no AP heard: dead reckoning either way
         continue
-    a, b = per_trial("drop", lay, "2D FS-HC"), per_trial("branch", lay, "2D FS-HC")
+    a, b = per_run("drop", lay, "2D FS-HC"), per_run("branch", lay, "2D FS-HC")
     diffs[lay in UNTOUCHED].append(b - a)
     print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {a.mean():.2f} | {b.mean():.2f} | "
-          f"{ci(b - a)} | {int((b < a).sum())} / {int((b > a).sum())} |")
+          f"{ci(b - a, rng)} | {int((b < a).sum())} / {int((b > a).sum())} |")
 boot_rng = np.random.default_rng(1)
 for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layouts (4)")):
     d = np.array(diffs[untouched])                                   # (layouts, walks)
@@ -54,9 +49,9 @@ for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layout
              for _ in range(2000)]                           # each layout's walks on their own
     lo, hi = np.percentile(boots, [2.5, 97.5])
     lays = [lay for lay in runs["drop"] if lay != "TC2_METIS" and (lay in UNTOUCHED) == untouched]
-    allc = {r: np.mean([per_trial(r, lay, c).mean() for lay in lays for c in CELLS]) for r in runs}
-    fs = {r: np.mean([per_trial(r, lay, "2D FS-HC").mean() for lay in lays]) for r in runs}
+    allc = {r: np.mean([per_run(r, lay, c).mean() for lay in lays for c in CELLS]) for r in runs}
+    fs = {r: np.mean([per_run(r, lay, "2D FS-HC").mean() for lay in lays]) for r in runs}
     print(f"\nThe {label}: FS-HC {fs['drop']:.2f} -> {fs['branch']:.2f} m, pooled over their walks "
           f"{d.mean():+.3f} m (95 % CI {lo:+.3f} to {hi:+.3f}, walks resampled within each layout); "
           f"all four cells {allc['drop']:.2f} -> {allc['branch']:.2f} m; the largest cell "
-          f"{max(per_trial('branch', lay, c).mean() for lay in lays for c in CELLS):.2f} m")
+          f"{max(per_run('branch', lay, c).mean() for lay in lays for c in CELLS):.2f} m")

@@ -10,32 +10,27 @@ distance=/tmp/dlnetI/folds_tiny --layouts ../shared/data/layouts --folds 4 --tri
 realistic --jobs 1 --out DIR`` (the fold LUTs it writes into DIR are not kept here).
 """
 
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).parent
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
+from paired_common import CELLS, UNTOUCHED, ci, per_trial, table  # noqa: E402
+
 runs = {
-    "hcdrop": json.loads((HERE.parent / "wall_learned" / "heldout.json").read_text())["table"],
-    "drop": json.loads((HERE.parent / "hc_branch" / "heldout.json").read_text())["table"],
-    "branch": json.loads((HERE / "heldout.json").read_text())["table"],
+    "hcdrop": table("wall_learned"),
+    "drop": table("hc_branch"),
+    "branch": table("pf_branch"),
 }
-UNTOUCHED = ("11Dbibli", "edge", "defdiff", "defsthdiff", "testair0", "defstr")
-CELLS = ("2D PF-HC", "2D PF-SC", "2D FS-HC", "2D FS-SC")
 rng = np.random.default_rng(0)
 
 
-def per_trial(run: str, lay: str, cell: str) -> np.ndarray:
-    return np.array(runs[run][lay]["distance"][cell]["rmse_m"]["per_trial"])
+def per_run(run: str, lay: str, cell: str) -> np.ndarray:
+    return per_trial(runs[run], lay, cell)
 
 
-def ci(d: np.ndarray) -> str:
-    boot = [rng.choice(d, d.size).mean() for _ in range(2000)]
-    return f"{d.mean():+.2f} ({np.percentile(boot, 2.5):+.2f}, {np.percentile(boot, 97.5):+.2f})"
-
-
-same = all(np.array_equal(per_trial("drop", lay, c), per_trial("branch", lay, c))
+same = all(np.array_equal(per_run("drop", lay, c), per_run("branch", lay, c))
            for lay in runs["drop"] for c in ("2D PF-SC", "2D FS-HC", "2D FS-SC"))
 print(f"PF-SC, FS-HC and FS-SC identical walk for walk in both runs: {same}\n")
 print("PF-HC, mean RMSE (m) over 30 walks; PF-SC beside it\n")
@@ -44,11 +39,11 @@ print("|---|---:|---:|---|---|---:|")
 lays = [lay for lay in runs["drop"] if lay != "TC2_METIS"]     # no AP heard: dead reckoning
 diffs: dict[bool, list[np.ndarray]] = {True: [], False: []}
 for lay in lays:
-    a, b = per_trial("drop", lay, "2D PF-HC"), per_trial("branch", lay, "2D PF-HC")
+    a, b = per_run("drop", lay, "2D PF-HC"), per_run("branch", lay, "2D PF-HC")
     diffs[lay in UNTOUCHED].append(b - a)
     print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {a.mean():.2f} | {b.mean():.2f} | "
-          f"{ci(b - a)} | {int((b < a).sum())} / {int((b > a).sum())} | "
-          f"{per_trial('branch', lay, '2D PF-SC').mean():.2f} |")
+          f"{ci(b - a, rng)} | {int((b < a).sum())} / {int((b > a).sum())} | "
+          f"{per_run('branch', lay, '2D PF-SC').mean():.2f} |")
 boot_rng = np.random.default_rng(1)
 for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layouts (4)")):
     d = np.array(diffs[untouched])                                   # (layouts, walks)
@@ -56,16 +51,16 @@ for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layout
              for _ in range(2000)]                           # each layout's walks on their own
     lo, hi = np.percentile(boots, [2.5, 97.5])
     group = [lay for lay in lays if (lay in UNTOUCHED) == untouched]
-    allc = {r: np.mean([per_trial(r, lay, c).mean() for lay in group for c in CELLS]) for r in runs}
-    pf = {r: np.mean([per_trial(r, lay, "2D PF-HC").mean() for lay in group]) for r in runs}
+    allc = {r: np.mean([per_run(r, lay, c).mean() for lay in group for c in CELLS]) for r in runs}
+    pf = {r: np.mean([per_run(r, lay, "2D PF-HC").mean() for lay in group]) for r in runs}
     print(f"\nThe {label}: PF-HC {pf['drop']:.2f} -> {pf['branch']:.2f} m, pooled over their walks "
           f"{d.mean():+.3f} m (95 % CI {lo:+.3f} to {hi:+.3f}, walks resampled within each layout); "
           f"all four cells {allc['drop']:.2f} -> {allc['branch']:.2f} m (realistic-hcdrop "
           f"{allc['hcdrop']:.2f}); the largest cell "
-          f"{max(per_trial('branch', lay, c).mean() for lay in group for c in CELLS):.2f} m")
+          f"{max(per_run('branch', lay, c).mean() for lay in group for c in CELLS):.2f} m")
 print("\nBoth filters' hc on the branch against realistic-hcdrop, mean RMSE (m), PF-HC / PF-SC / "
       "FS-HC / FS-SC\n")
 print("| layout | realistic-hcdrop | realistic |\n|---|---|---|")
 for lay in lays:
-    row = {r: " / ".join(f"{per_trial(r, lay, c).mean():.2f}" for c in CELLS) for r in ("hcdrop", "branch")}
+    row = {r: " / ".join(f"{per_run(r, lay, c).mean():.2f}" for c in CELLS) for r in ("hcdrop", "branch")}
     print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {row['hcdrop']} | {row['branch']} |")

@@ -11,30 +11,30 @@ set plus ``experiments.localize.WALL_LEARNED``: the loss per wall learned per pa
 U(0, 15) dB, 0.1 dB random walk per scan, NLOS 0 / 6 dB, counts within 45 m).
 """
 
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).parent
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
+from paired_common import CELLS, UNTOUCHED, per_trial, table  # noqa: E402
+from paired_common import ci as _ci  # noqa: E402
+
 runs = {
-    "none": (json.loads((HERE.parent / "heldout.json").read_text())["table"], "distance realistic"),
-    "fixed": (json.loads((HERE.parent / "wall_term" / "heldout.json").read_text())["table"], "distance"),
-    "learned": (json.loads((HERE / "heldout.json").read_text())["table"], "distance"),
+    "none": (table(), "distance realistic"),
+    "fixed": (table("wall_term"), "distance"),
+    "learned": (table("wall_learned"), "distance"),
 }
-UNTOUCHED = ("11Dbibli", "edge", "defdiff", "defsthdiff", "testair0", "defstr")
-CELLS = ("2D PF-HC", "2D PF-SC", "2D FS-HC", "2D FS-SC")
 rng = np.random.default_rng(0)
 
 
-def per_trial(run: str, lay: str, cell: str) -> np.ndarray:
-    table, key = runs[run]
-    return np.array(table[lay][key][cell]["rmse_m"]["per_trial"])
+def per_run(run: str, lay: str, cell: str) -> np.ndarray:
+    tab, key = runs[run]
+    return per_trial(tab, lay, cell, key)
 
 
 def ci(d: np.ndarray) -> str:
-    boot = [rng.choice(d, d.size).mean() for _ in range(2000)]
-    return f"{d.mean():+.2f} ({np.percentile(boot, 2.5):+.2f}, {np.percentile(boot, 97.5):+.2f})"
+    return _ci(d, rng)
 
 
 print("| layout | cell | no term | fixed 3 dB | learned | learned - no term (95 % bootstrap CI) "
@@ -47,7 +47,7 @@ for lay in runs["none"][0]:
         continue
     rows = []
     for cell in CELLS:
-        a, f, b = (per_trial(r, lay, cell) for r in ("none", "fixed", "learned"))
+        a, f, b = (per_run(r, lay, cell) for r in ("none", "fixed", "learned"))
         rows.append([a.mean(), f.mean(), b.mean()])
         print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {cell} | {a.mean():.2f} | {f.mean():.2f} "
               f"| {b.mean():.2f} | {ci(b - a)} | {ci(b - f)} |")
@@ -68,7 +68,7 @@ print("\nPooled over the untouched layouts, learned - no term (95 % bootstrap CI
       "within each layout):")
 boot_rng = np.random.default_rng(1)
 for label, cells in (("HC", ("2D PF-HC", "2D FS-HC")), ("SC", ("2D PF-SC", "2D FS-SC")), ("all", CELLS)):
-    d = np.array([[per_trial("learned", lay, c) - per_trial("none", lay, c) for c in cells]
+    d = np.array([[per_run("learned", lay, c) - per_run("none", lay, c) for c in cells]
                   for lay in UNTOUCHED])                                      # (layouts, cells, walks)
     boots = [d[:, :, boot_rng.integers(0, d.shape[2], d.shape[2])].mean() for _ in range(2000)]
     lo, hi = np.percentile(boots, [2.5, 97.5])

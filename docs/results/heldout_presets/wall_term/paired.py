@@ -10,16 +10,16 @@ realistic-walls --jobs 1 --out docs/results/heldout_presets/wall_term`` (the rea
 per-walk figure equal to the run at 6292527, when REALISTIC_FILTER held the term).
 """
 
-import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).parent
-before = json.loads((HERE.parent / "heldout.json").read_text())["table"]
-after = json.loads((HERE / "heldout.json").read_text())["table"]
-UNTOUCHED = ("11Dbibli", "edge", "defdiff", "defsthdiff", "testair0", "defstr")
-CELLS = ("2D PF-HC", "2D PF-SC", "2D FS-HC", "2D FS-SC")
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
+from paired_common import CELLS, UNTOUCHED, ci, per_trial, table  # noqa: E402
+
+before = table()
+after = table("wall_term")
 KEY, KEY_WALLS = "distance realistic", "distance"   # the walls run has one preset: no suffix
 rng = np.random.default_rng(0)
 print("| layout | cell | without the term | with it | with - without (95 % bootstrap CI) |")
@@ -30,13 +30,10 @@ for lay in before:
         continue
     rows = []
     for cell in CELLS:
-        a = np.array(before[lay][KEY][cell]["rmse_m"]["per_trial"])
-        b = np.array(after[lay][KEY_WALLS][cell]["rmse_m"]["per_trial"])
-        d = b - a
-        boot = [rng.choice(d, d.size).mean() for _ in range(2000)]
+        a = per_trial(before, lay, cell, KEY)
+        b = per_trial(after, lay, cell, KEY_WALLS)
         rows.append([a.mean(), b.mean()])
-        print(f"| {lay} | {cell} | {a.mean():.2f} | {b.mean():.2f} | {d.mean():+.2f} "
-              f"({np.percentile(boot, 2.5):+.2f}, {np.percentile(boot, 97.5):+.2f}) |")
+        print(f"| {lay} | {cell} | {a.mean():.2f} | {b.mean():.2f} | {ci(b - a, rng)} |")
     means[lay in UNTOUCHED].append(rows)
 for untouched, label in ((False, "tuning layouts (4)"), (True, "untouched layouts (6)")):
     m = np.array(means[untouched]).mean(axis=0)
