@@ -29,3 +29,17 @@ def ci(d: np.ndarray, rng: np.random.Generator) -> str:
     """``mean (lo, hi)`` of ``d`` with a 95 % bootstrap interval over its entries (2000 draws)."""
     boot = [rng.choice(d, d.size).mean() for _ in range(2000)]
     return f"{d.mean():+.2f} ({np.percentile(boot, 2.5):+.2f}, {np.percentile(boot, 97.5):+.2f})"
+
+
+def pooled(diffs: list[np.ndarray], rng: np.random.Generator) -> tuple[float, float, float]:
+    """Mean of the ``(layouts, walks)`` paired differences and its 95 % bootstrap interval, the
+    walks resampled within each layout (2000 draws)."""
+    d = np.array(diffs)
+    boots = [np.take_along_axis(d, rng.integers(0, d.shape[1], d.shape), axis=1).mean() for _ in range(2000)]
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return float(d.mean()), float(lo), float(hi)
+
+
+def identical(a: dict, b: dict, cells: tuple[str, ...]) -> bool:
+    """Whether two runs' tables give the same per-walk RMSEs in ``cells`` of every layout."""
+    return all(np.array_equal(per_trial(a, lay, c), per_trial(b, lay, c)) for lay in a for c in cells)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
-from paired_common import CELLS, UNTOUCHED, ci, per_trial, table  # noqa: E402
+from paired_common import CELLS, UNTOUCHED, ci, identical, per_trial, pooled, table  # noqa: E402
 
 runs = {
     "drop": table("wall_learned"),
@@ -28,8 +28,7 @@ def per_run(run: str, lay: str, cell: str) -> np.ndarray:
     return per_trial(runs[run], lay, cell)
 
 
-same = all(np.array_equal(per_run("drop", lay, c), per_run("branch", lay, c))
-           for lay in runs["drop"] for c in ("2D PF-HC", "2D PF-SC", "2D FS-SC"))
+same = identical(runs["drop"], runs["branch"], ("2D PF-HC", "2D PF-SC", "2D FS-SC"))
 print(f"PF-HC, PF-SC and FS-SC identical walk for walk in both runs: {same}\n")
 print("FS-HC, mean RMSE (m) over 30 walks\n")
 print("| layout | drop | branch | branch - drop (95 % bootstrap CI) | walks better / worse |")
@@ -44,14 +43,11 @@ for lay in runs["drop"]:
           f"{ci(b - a, rng)} | {int((b < a).sum())} / {int((b > a).sum())} |")
 boot_rng = np.random.default_rng(1)
 for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layouts (4)")):
-    d = np.array(diffs[untouched])                                   # (layouts, walks)
-    boots = [np.take_along_axis(d, boot_rng.integers(0, d.shape[1], d.shape), axis=1).mean()
-             for _ in range(2000)]                           # each layout's walks on their own
-    lo, hi = np.percentile(boots, [2.5, 97.5])
+    mean, lo, hi = pooled(diffs[untouched], boot_rng)
     lays = [lay for lay in runs["drop"] if lay != "TC2_METIS" and (lay in UNTOUCHED) == untouched]
     allc = {r: np.mean([per_run(r, lay, c).mean() for lay in lays for c in CELLS]) for r in runs}
     fs = {r: np.mean([per_run(r, lay, "2D FS-HC").mean() for lay in lays]) for r in runs}
     print(f"\nThe {label}: FS-HC {fs['drop']:.2f} -> {fs['branch']:.2f} m, pooled over their walks "
-          f"{d.mean():+.3f} m (95 % CI {lo:+.3f} to {hi:+.3f}, walks resampled within each layout); "
+          f"{mean:+.3f} m (95 % CI {lo:+.3f} to {hi:+.3f}, walks resampled within each layout); "
           f"all four cells {allc['drop']:.2f} -> {allc['branch']:.2f} m; the largest cell "
           f"{max(per_run('branch', lay, c).mean() for lay in lays for c in CELLS):.2f} m")

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
-from paired_common import CELLS, UNTOUCHED, ci, per_trial, table  # noqa: E402
+from paired_common import CELLS, UNTOUCHED, ci, identical, per_trial, pooled, table  # noqa: E402
 
 runs = {
     "hcdrop": table("wall_learned"),
@@ -30,8 +30,7 @@ def per_run(run: str, lay: str, cell: str) -> np.ndarray:
     return per_trial(runs[run], lay, cell)
 
 
-same = all(np.array_equal(per_run("drop", lay, c), per_run("branch", lay, c))
-           for lay in runs["drop"] for c in ("2D PF-SC", "2D FS-HC", "2D FS-SC"))
+same = identical(runs["drop"], runs["branch"], ("2D PF-SC", "2D FS-HC", "2D FS-SC"))
 print(f"PF-SC, FS-HC and FS-SC identical walk for walk in both runs: {same}\n")
 print("PF-HC, mean RMSE (m) over 30 walks; PF-SC beside it\n")
 print("| layout | drop | branch | branch - drop (95 % bootstrap CI) | walks better / worse | PF-SC |")
@@ -46,15 +45,12 @@ for lay in lays:
           f"{per_run('branch', lay, '2D PF-SC').mean():.2f} |")
 boot_rng = np.random.default_rng(1)
 for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layouts (4)")):
-    d = np.array(diffs[untouched])                                   # (layouts, walks)
-    boots = [np.take_along_axis(d, boot_rng.integers(0, d.shape[1], d.shape), axis=1).mean()
-             for _ in range(2000)]                           # each layout's walks on their own
-    lo, hi = np.percentile(boots, [2.5, 97.5])
+    mean, lo, hi = pooled(diffs[untouched], boot_rng)
     group = [lay for lay in lays if (lay in UNTOUCHED) == untouched]
     allc = {r: np.mean([per_run(r, lay, c).mean() for lay in group for c in CELLS]) for r in runs}
     pf = {r: np.mean([per_run(r, lay, "2D PF-HC").mean() for lay in group]) for r in runs}
     print(f"\nThe {label}: PF-HC {pf['drop']:.2f} -> {pf['branch']:.2f} m, pooled over their walks "
-          f"{d.mean():+.3f} m (95 % CI {lo:+.3f} to {hi:+.3f}, walks resampled within each layout); "
+          f"{mean:+.3f} m (95 % CI {lo:+.3f} to {hi:+.3f}, walks resampled within each layout); "
           f"all four cells {allc['drop']:.2f} -> {allc['branch']:.2f} m (realistic-hcdrop "
           f"{allc['hcdrop']:.2f}); the largest cell "
           f"{max(per_run('branch', lay, c).mean() for lay in group for c in CELLS):.2f} m")
