@@ -1,0 +1,91 @@
+"""How few survey walks the AP map needs, against fingerprinting: ``evaluate-traces`` per survey size.
+
+    python -m deeplocnet.experiments.survey_sweep --floor ../shared/data/ilc2020/site1/F1 \\
+        --floor ../shared/data/ilc2020/site1/F2 --sizes 5 10 20 all --out docs/results/phones_survey
+
+For each floor and each size N, ``evaluate_traces`` (experiments/traces.py, what ``deeplocnet
+evaluate-traces --survey-traces N`` runs) with a known start, 5 folds, seed 0: each fold's
+traces tracked with an AP map calibrated on N walks drawn at random from the other folds, and
+WKNN fingerprinting on the same N walks. Writes ``<floor>_<N>.json`` (per-trace rows dropped)
+and ``survey.md``: mean / median waypoint error per method and the filters' ratio to WKNN.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from deeplocnet.cli_support import guarded
+from deeplocnet.experiments.traces import TraceEvalConfig, evaluate_traces
+from deeplocnet.output import md_table
+
+METHODS = ("wknn", "apmodel", "pf", "fastslam")
+
+
+def _size(text: str) -> int | None:
+    if text == "all":
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--sizes {text!r}: must be an integer >= 1 or 'all'")
+    return n
+
+
+def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
+    rows = []
+    for (floor, size), r in runs.items():
+        m = r["methods"]
+        best = min(m[c]["mean_m"] for c in ("pf", "fastslam"))
+        rows.append([floor, size, r["traces"], r["waypoints"],
+                     *(f"{m[c]['mean_m']:.2f} / {m[c]['median_m']:.2f}" for c in METHODS),
+                     f"{best / m['wknn']['mean_m']:.2f}"])
+    return ("Waypoint error in m, mean / median, known start, 5 folds by trace; the AP map and the "
+            "fingerprints from N walks of the other folds (all: every one, about 4/5 of the floor).\n\n"
+            + md_table(["floor", "survey walks", "traces", "waypoints", *METHODS, "best filter / WKNN"], rows)
+            + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m deeplocnet.experiments.survey_sweep", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--floor", action="append", required=True, help="a floor folder (repeat)")
+    ap.add_argument("--sizes", nargs="+", type=_size, default=[5, 10, 20, None], metavar="N|all")
+    ap.add_argument("--folds", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+
+    def run() -> int:
+        os.makedirs(args.out, exist_ok=True)
+        runs: dict[tuple[str, str], dict[str, Any]] = {}
+        for floor in args.floor:
+            name = Path(floor).name
+            for n in args.sizes:
+                label = "all" if n is None else str(n)
+                cfg = TraceEvalConfig(folds=args.folds, seed=args.seed, start="known", methods=METHODS,
+                                      survey_traces=n).check()
+                r = evaluate_traces(floor, cfg, progress=sys.stderr.isatty())
+                r.pop("per_trace", None)
+                with open(os.path.join(args.out, f"{name}_{label}.json"), "w", encoding="utf-8") as fh:
+                    json.dump(r, fh, indent=1)
+                runs[(name, label)] = r
+                means = ", ".join(f"{k} {v['mean_m']:.2f}" for k, v in r["methods"].items())
+                print(f"{name} {label} walks: {means}", file=sys.stderr, flush=True)
+        md = markdown(runs)
+        with open(os.path.join(args.out, "survey.md"), "w", encoding="utf-8") as fh:
+            fh.write(md)
+        print(md)
+        return 0
+
+    return guarded("python -m deeplocnet.experiments.survey_sweep", run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
