@@ -40,6 +40,7 @@ from deeplocnet.experiments.replay import (
 )
 from deeplocnet.experiments.trajectory_io import write_trajectory
 from deeplocnet.output import dumps
+from deeplocnet.runtime._base import HC_NLOS
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.db_likelihood import LIKELIHOODS
@@ -54,6 +55,7 @@ OVERRIDES = {
     "bounds_pad": "bounds_pad_m", "nlos_model": "nlos_model", "likelihood": "likelihood",
     "db_std": "db_std_db", "height": "height_m", "wall_penalty": "wall_penalty",
     "map_particles": "map_particles", "heading_std": "heading_std_deg", "estimate": "estimate",
+    "hc_nlos": "hc_nlos",
 }
 
 
@@ -109,6 +111,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="known rotation from the odometry frame to the AP frame (deg; no map)")
     parser.add_argument("--nlos-model", choices=NLOS_MODELS, default=None,
                         help="mix's NLOS range density (likelihood range): fixed (default) or learned")
+    parser.add_argument("--hc-nlos", choices=HC_NLOS, default=None,
+                        help=f"mode hc, likelihood db: a reading called NLOS is dropped or weighed by "
+                             f"the NLOS branch (default {d.hc_nlos})")
     parser.add_argument("--all-readings", action="store_true",
                         help="feed every row's readings, cached repeats included")
     parser.add_argument("--estimate", choices=ESTIMATES, default=None,

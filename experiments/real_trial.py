@@ -29,6 +29,7 @@ from deeplocnet.experiments.localize_models import resolve_classifier
 from deeplocnet.experiments.register import register, registration_mode
 from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, load_floor_map, replay
 from deeplocnet.output import md_table
+from deeplocnet.runtime._base import HC_NLOS
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sites.registration import Registration
 from deeplocnet.sites.robot_trial import Trial, load_trial
@@ -51,8 +52,11 @@ def _stats(results: list[ReplayResult]) -> dict[str, float]:
 
 
 def real_trial_table(trial: Trial, map_yaml: str, *, seeds: int, model: str | None, modes: tuple[str, ...],
-                     log: Any = None) -> dict[str, Any]:
-    """Every cell and preset over ``seeds`` seeds; see the module docstring."""
+                     log: Any = None, hc_nlos: str | None = None) -> dict[str, Any]:
+    """Every cell and preset over ``seeds`` seeds; see the module docstring. ``hc_nlos`` (None:
+    ReplayConfig's default) is the real preset's, with and without the map (the paper preset's
+    range likelihood has no NLOS branch)."""
+    real_kw: dict[str, Any] = {} if hc_nlos is None else {"hc_nlos": hc_nlos}
     clf, clf_text = resolve_classifier(model, needed=any(m != "nc" for m in modes))
     fm = load_floor_map(map_yaml)
     say = log or (lambda m: None)
@@ -65,7 +69,7 @@ def real_trial_table(trial: Trial, map_yaml: str, *, seeds: int, model: str | No
         key = registration_mode(mode)
         if key not in found:
             t_reg = time.perf_counter()
-            reg, _ = register(trial, fm, ReplayConfig(mode=mode), classifier=clf)
+            reg, _ = register(trial, fm, ReplayConfig(mode=mode, **real_kw), classifier=clf)
             found[key] = (reg, time.perf_counter() - t_reg)
         reg, secs = found[key]
         registrations[mode] = {**reg.to_json(), "seconds": round(secs, 1)}
@@ -74,8 +78,9 @@ def real_trial_table(trial: Trial, map_yaml: str, *, seeds: int, model: str | No
             row: dict[str, Any] = {"algo": algo, "mode": mode}
             for name, cfg, kw in (
                 ("paper", ReplayConfig.from_preset("paper", algo=algo, mode=mode), {}),
-                ("real", ReplayConfig(algo=algo, mode=mode), {}),
-                ("real_map", ReplayConfig(algo=algo, mode=mode), {"floor_map": fm, "registration": reg}),
+                ("real", ReplayConfig(algo=algo, mode=mode, **real_kw), {}),
+                ("real_map", ReplayConfig(algo=algo, mode=mode, **real_kw),
+                 {"floor_map": fm, "registration": reg}),
             ):
                 res = [replay(trial, cfg, classifier=clf, seed=s, **kw) for s in range(seeds)]
                 row[name] = _stats(res)
@@ -87,7 +92,7 @@ def real_trial_table(trial: Trial, map_yaml: str, *, seeds: int, model: str | No
                     f"{row[name]['smoothed_sim2_mean']:.2f} m smoothed ({time.perf_counter() - t0:.0f} s)")
             rows.append(row)
     return {"schema": 1, "classifier": clf_text, "seeds": seeds, "map": map_yaml,
-            "registrations": registrations, "rows": rows, "config_real": ReplayConfig().__dict__,
+            "registrations": registrations, "rows": rows, "config_real": ReplayConfig(**real_kw).__dict__,
             "seconds": round(time.perf_counter() - t0, 1), "_figure": figure, "_map": fm, "_trial": trial}
 
 
@@ -123,7 +128,11 @@ def _markdown(t: dict[str, Any]) -> str:
     lines = [f"Real trial, ATE in m, mean +- std over seeds 0-{t['seeds'] - 1}; "
              f"classifier {t['classifier']}.",
              "Online = the filter's estimate at each row; smoothed = the final particles' histories "
-             "(offline). Ground truth only scores.", "", table]
+             "(offline). Ground truth only scores."]
+    if t["config_real"].get("hc_nlos", "drop") != "drop":
+        lines.append(f"Real preset's hc: a reading called NLOS on the NLOS branch (hc_nlos "
+                     f"{t['config_real']['hc_nlos']}), not dropped.")
+    lines += ["", table]
     lines += ["", "Registrations found (AP plan -> map, per mode): "
               + "; ".join(f"{k}: {v['rotation_deg']:.1f} deg, offset {v['offset_m']} m"
                           for k, v in t["registrations"].items()), ""]
@@ -139,6 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--modes", default="sc,hc", help="comma list of modes (default sc,hc)")
     ap.add_argument("--model", default=None)
+    ap.add_argument("--hc-nlos", choices=HC_NLOS, default=None,
+                    help="the real preset's hc: an NLOS call dropped or on the NLOS branch "
+                         "(default: ReplayConfig's)")
     ap.add_argument("--out", required=True, help="folder for real_trial.json / .md / _map.png")
     args = ap.parse_args(argv)
 
@@ -157,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         os.makedirs(args.out, exist_ok=True)
         t = real_trial_table(trial, map_yaml, seeds=args.seeds, model=args.model,
                              modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()),
-                             log=lambda m: print(m, file=sys.stderr))
+                             log=lambda m: print(m, file=sys.stderr), hc_nlos=args.hc_nlos)
         _figure(t, os.path.join(args.out, "real_trial_map.png"))
         for k in ("_figure", "_map", "_trial"):
             t.pop(k)

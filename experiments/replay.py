@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from deeplocnet.experiments.alignment import ate, umeyama
 from deeplocnet.experiments.smoothing import trace_back, weighted_mean
 from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, _checks
+from deeplocnet.runtime._base import HC_NLOS
 from deeplocnet.runtime._checks import MODES
 from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.runtime.db_likelihood import LIKELIHOODS
@@ -127,6 +128,7 @@ class ReplayConfig:
     wall_penalty: float = 10.0        # with a map: log-weight lost by a step through a wall
     map_particles: int = 10000        # with a map and no start: the global start needs more
     estimate: str = "smoothed"        # the trajectory reported: "smoothed" (offline) or "online"
+    hc_nlos: str = "drop"             # hc (dB likelihood): an NLOS call dropped or on the NLOS "branch"
 
     def __post_init__(self) -> None:
         _checks.choice("preset", self.preset, PRESETS)
@@ -135,6 +137,9 @@ class ReplayConfig:
         _checks.choice("nlos_model", self.nlos_model, NLOS_MODELS)
         _checks.choice("likelihood", self.likelihood, LIKELIHOODS)
         _checks.choice("estimate", self.estimate, ESTIMATES)
+        _checks.choice("hc_nlos", self.hc_nlos, HC_NLOS)
+        if self.hc_nlos != "drop" and self.likelihood != "db":
+            raise ValueError(f"hc_nlos == {self.hc_nlos!r} needs likelihood='db' (it is {self.likelihood!r})")
         for name in ("n_particles", "map_particles"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -165,7 +170,7 @@ class ReplayConfig:
         _checks.choice("preset", name, PRESETS)
         if name == "paper":
             return {"preset": "paper", "likelihood": "range", "pose": False, "motion_std_m": 1.0,
-                    "height_m": 0.0, "floor_loss_db": 0.0, "estimate": "online"}
+                    "height_m": 0.0, "floor_loss_db": 0.0, "estimate": "online", "hc_nlos": "drop"}
         return {"preset": "real"}
 
     def motion(self, on_map: bool) -> tuple[float, float, float]:
@@ -366,6 +371,8 @@ def _make_filter(cfg: ReplayConfig, aps: NDArray[np.float64], height: float, sta
         kw.update(likelihood="db", ref_dbm=_db_levels(trial, cfg, height),
                   path_loss_exponent=cfg.path_loss_exponent, db_std=cfg.db_std_db, db_dof=cfg.db_dof,
                   device_offset="marginal", offset_std_db=cfg.offset_std_db)
+        if cfg.hc_nlos != "drop":             # the runtime's default otherwise (bit-identical)
+            kw.update(hc_nlos=cfg.hc_nlos)
     if cfg.pose:
         prior = UNKNOWN_HEADING_STD if on_map else math.radians(cfg.initial_heading_std_deg)
         kw.update(pose=True, heading_std=math.radians(heading_std_deg), initial_heading_std=prior,
