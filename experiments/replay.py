@@ -94,6 +94,9 @@ class ReplayConfig:
     are not free-space emitters at 0 dBm), the robot's floor from the readings.
     ``paper`` is the paper's filter as this project first replayed it (FSPL from
     0 dBm, range likelihood, no pose state); every figure it gave stays reachable.
+    ``hc_nlos`` stays "drop" here although ``--preset realistic`` (simulation) weighs hc's
+    NLOS calls by the NLOS branch: on trial 1 the branch doubled the online error with the
+    map (docs/RESULTS.md, "Real trial 1 on its floor map").
     """
 
     preset: str = "real"
