@@ -45,6 +45,9 @@ python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" 
 # phone traces of the two ILC 2020 floors, 5 folds, known and unknown start (issue 14; ~2 + 6-7 min per floor)
 I=../shared/data/ilc2020/site1
 python -m deeplocnet.experiments.trace_table --floor "$I/F1" --floor "$I/F2" --folds 5 --seed 0 --out "$OUT/phones"
+# the same with the AP map and fingerprints from 5, 10, 20 or all survey walks (known start; ~7 min)
+python -m deeplocnet.experiments.survey_sweep --floor "$I/F1" --floor "$I/F2" --sizes 5 10 20 all \
+    --out "$OUT/phones_survey"
 # the demo, as a user runs it
 start=$(date +%s.%N)
 deeplocnet demo --model "$M" --out "$OUT/demo.png" > "$OUT/demo.txt" 2>/dev/null || echo "demo exit status $?" >> "$OUT/demo.txt"
