@@ -137,6 +137,8 @@ class Bridge:
         self.filter: ParticleFilter | FastSLAM | None = None
         # an apmap config's files, read once (reset rebuilds the filter from them)
         self._phone: PhoneFiles | None = None
+        self._fp_left = 0           # an unknown start's fingerprint scans still to weigh
+        self._fp_area = 1.0         # m^2 its density's outlier share spreads over
         self.lines = 0
         self.errors = 0
         self.scans = 0
@@ -253,14 +255,10 @@ class Bridge:
         if cfg.fingerprints is not None:
             ppath = confined_file(cfg.fingerprints, self.model_dir, "fingerprints")
             try:
-                fps = Fingerprints.load(ppath)
+                fps = Fingerprints.load(ppath, max_cells=MAX_FINGERPRINT_CELLS)
             except (OSError, ValueError) as exc:
-                raise ProtocolError(f"config: fingerprints {cfg.fingerprints!r} is not a readable "
+                raise ProtocolError(f"config: fingerprints {cfg.fingerprints!r} is not a usable "
                                     f"fingerprint file ({exc})") from None
-            cells = fps.fingerprints.size
-            if cells > MAX_FINGERPRINT_CELLS:
-                raise ProtocolError(f"config: fingerprints {cfg.fingerprints!r} holds {cells} readings "
-                                    f"(fingerprints x BSSIDs), at most {MAX_FINGERPRINT_CELLS} (memory)")
         return amap, fm, phone.radio_groups(amap.bssids, amap.freq_mhz), fps
 
     def _configure_phone(self, cfg: Config, files: PhoneFiles) -> dict[str, Any]:

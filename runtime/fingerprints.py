@@ -162,8 +162,10 @@ class Fingerprints:
                 zf.writestr(info, buf.getvalue(), compresslevel=9)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], k: int | None = None) -> Fingerprints:
-        """The fingerprints of a file :meth:`save` wrote (``k``: override the file's). A file
+    def load(cls, path: str | os.PathLike[str], k: int | None = None,
+             max_cells: int | None = None) -> Fingerprints:
+        """The fingerprints of a file :meth:`save` wrote (``k``: override the file's; ``max_cells``:
+        refuse, before anything dense is allocated, more than that many fingerprints x BSSIDs). A file
         with ``rest_sq_db2`` gets one more column, :data:`REST_COLUMN`, at ``missing_dbm +
         sqrt(rest)``: a query never hears it, so it adds ``rest`` to the squared distance, as
         the columns it stands for would for a query hearing none of them. A missing, damaged or
@@ -196,6 +198,9 @@ class Fingerprints:
         bits, val = z["heard_bits"], z["rssi_dbm"]
         rest = z["rest_sq_db2"].astype(np.float64) if "rest_sq_db2" in z else None
         n = len(vocab) * pos.shape[0]
+        if max_cells is not None and n > max_cells:
+            raise ValueError(f"{path}: {pos.shape[0]} fingerprints x {len(vocab)} BSSIDs is {n} readings "
+                             f"held dense, at most {max_cells} (memory)")
         if bits.size != (n + 7) // 8:
             raise ValueError(f"{path}: field 'heard_bits' has {bits.size} bytes, must be {(n + 7) // 8} "
                              f"({len(vocab)} BSSIDs x {pos.shape[0]} fingerprints)")

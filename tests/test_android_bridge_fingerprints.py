@@ -115,7 +115,7 @@ def test_without_fingerprints_the_start_is_another(session: dict[str, Any]) -> N
 @pytest.mark.parametrize("change, words", [
     ({"fingerprints": "missing.npz"}, "is not a file in the bridge's models folder"),
     ({"fingerprints": "../fingerprints.npz"}, "is not a file in the bridge's models folder"),
-    ({"fingerprints": "apmap.json"}, "is not a readable fingerprint file"),
+    ({"fingerprints": "apmap.json"}, "is not a usable fingerprint file"),
     ({"fingerprints": "floor_map.npz"}, "field 'vocab' is missing"),
     ({"fingerprints": 7}, "must be a file name"),
 ])
@@ -138,4 +138,4 @@ def test_fingerprints_need_an_apmap_and_fit_in_memory(session: dict[str, Any],
     assert "fingerprints needs apmap" in err["error"], err
     monkeypatch.setattr(bridge_mod, "MAX_FINGERPRINT_CELLS", 1000)
     err = json.loads(b.handle(json.dumps(session["config"])) or "")
-    assert "at most 1000 (memory)" in err["error"], err
+    assert "readings held dense, at most 1000 (memory)" in err["error"], err

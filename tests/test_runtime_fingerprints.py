@@ -103,6 +103,14 @@ def test_bad_files_name_the_file_and_field(tmp_path: Path, change: dict[str, obj
     assert words in str(exc.value), exc.value
 
 
+def test_max_cells_refused_before_densifying(tmp_path: Path) -> None:
+    small().save(tmp_path / "a.npz")
+    with pytest.raises(ValueError, match="a.npz: 8 fingerprints x 6 BSSIDs is 48 readings held dense, "
+                                         "at most 47"):
+        Fingerprints.load(tmp_path / "a.npz", max_cells=47)
+    assert Fingerprints.load(tmp_path / "a.npz", max_cells=48).fingerprints.shape == (8, 6)
+
+
 def test_missing_truncated_and_pickled_files(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="nope.npz: no such file"):
         Fingerprints.load(tmp_path / "nope.npz")
