@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="trajectory PNG (default ./deeplocnet-demo.png)")
     parser.add_argument("--json", action="store_true", help="print the results as one JSON object")
     parser.add_argument("--no-phone", action="store_true",
-                        help="skip the real phone trace (PDR / WKNN / PF on site1/F1, about 3 s)")
+                        help="skip the real phone trace (PDR / WKNN / PF with and without a tap, 1-3 s)")
 
 
 def _table(summary: dict[str, dict[str, Any]]) -> str:
@@ -122,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
             p = phone
             print(f"\nReal phone: trace {p['trace']} of {p['floor']} ({p['phone']}, {p['duration_s']:.0f} s, "
                   f"{p['waypoints']} waypoints, {p['scans']} WiFi scans), AP map and fingerprints from the "
-                  f"floor's other traces, known start, {p['particles']} particles\n")
+                  f"floor's other traces, known start, {p['particles']} particles (without a tap: "
+                  f"{p['particles_no_tap']} over the floor)\n")
             print(phone_table(p))
             print(f"\nerror at every waypoint after the first; tracks: {p['plot']} ({p['seconds']:.1f} s). "
                   "All traces, 5 folds: deeplocnet evaluate-traces; see docs/RESULTS.md.")

@@ -33,13 +33,16 @@ the data came from, MIT) is a floor folder as ``sites/`` reads one, plus:
   BSSID-major), ``rssi_dbm`` int8 (the readings are whole dBm, so exact), the
   positions float32 (within 1e-5 m), and ``rest_sq_db2``: per fingerprint, what
   the other BSSIDs add to the squared distance from a query that hears none of
-  them (runtime/fingerprints.py's format, docs/FORMATS.md). ``WKNN.load`` gives it back; its distances from
-  the demo trace's scans are those over the full vocabulary (the same WKNN track, to the bit).
+  them (runtime/fingerprints.py's format, docs/FORMATS.md). ``WKNN.load`` gives it back; its
+  distances from the demo trace's scans are those over the full vocabulary (the same WKNN track, to the bit).
 
 :func:`run_phone_demo` tracks the trace with PDR alone, WKNN and the particle
 filter (pose states, the floor map, the dB likelihood from the AP map, known
-start at the first waypoint) through ``experiments.traces.track_methods`` and
-scores them at every waypoint after the first as ``evaluate-traces`` does.
+start at the first waypoint) through ``experiments.traces.track_methods``, then
+with the filter again as an app without a tap runs it (``NO_TAP``: the unknown
+start, 10x the particles over the floor, its first scans weighed by the shipped
+fingerprints), and scores them at every waypoint after the first as
+``evaluate-traces`` does.
 """
 
 from __future__ import annotations
@@ -68,6 +71,7 @@ FILES = (TRACE, APMAP, FINGERPRINTS, *FLOOR_FILES, "LICENSE", "README.md")
 KEPT_TYPES = ("TYPE_WAYPOINT", "TYPE_ACCELEROMETER", "TYPE_GYROSCOPE", "TYPE_ROTATION_VECTOR", "TYPE_WIFI")
 MIN_S, MAX_S = 60.0, 120.0   # the demo trace's length range (first to last waypoint)
 METHODS = ("pdr", "wknn", "pf")
+NO_TAP = "pf_no_tap"         # the PF again, without a start: the fingerprints weigh its first scans
 N_PARTICLES = 1000           # as evaluate-traces
 # rotation-vector lines kept: the gyro heading reads the compass over its first ALIGN_S s only
 # (experiments.gyro_heading), plus a margin holding the next sample for its interpolation
@@ -318,6 +322,7 @@ copied from `../shared/data/ilc2020/LICENSE`), floor {info['floor']} of a shoppi
 def run_phone_demo(data_dir: str | Path = DATA_DIR, *, seed: int = 1, n_particles: int = N_PARTICLES,
                    plot: str | Path | None = None) -> dict[str, Any]:
     """Track the shipped trace with ``METHODS``; ``{"trace", "methods": {m: summary}, "plot", ...}``."""
+    from deeplocnet.experiments.trace_filters import UNKNOWN_PARTICLE_FACTOR
     from deeplocnet.experiments.traces import (
         TraceEvalConfig,
         build_survey,
@@ -345,6 +350,14 @@ def run_phone_demo(data_dir: str | Path = DATA_DIR, *, seed: int = 1, n_particle
         raise ValueError(f"{d}: the phone demo could not run {what}")
     errors: dict[str, NDArray[np.float64]] = {
         m: waypoint_errors(tracks[m], tr.waypoints, tr.waypoints[0, 1:])[0] for m in METHODS}
+    # the same walk as an app without a tap runs it (the bridge's "fingerprints" config): the
+    # unknown start of evaluate-traces, 10x the particles over the floor, its own generator
+    free = TraceEvalConfig(methods=("pf",), start="unknown", n_particles=n_particles)
+    no_tap, why = track_methods(tr, survey, free, np.random.default_rng(seed))
+    if why:
+        raise ValueError(f"{d}: the phone demo could not run pf without a start ({why['pf']})")
+    tracks[NO_TAP] = no_tap["pf"]
+    errors[NO_TAP] = waypoint_errors(tracks[NO_TAP], tr.waypoints, bounds.mean(axis=0))[0]
     trace_id = str(amap.meta.get("left_out", Path(tr.path).name))
     png: str | None = None
     if plot is not None:
@@ -352,6 +365,7 @@ def run_phone_demo(data_dir: str | Path = DATA_DIR, *, seed: int = 1, n_particle
     return {"trace": trace_id, "floor": amap.floor,
             "phone": tr.phone, "duration_s": round(tr.duration_s, 1), "waypoints": int(tr.waypoints.shape[0]),
             "scans": int(tr.wifi.n_scans), "particles": n_particles, "seed": seed, "start": "known",
+            "particles_no_tap": n_particles * UNKNOWN_PARTICLE_FACTOR,
             "methods": {m: summary(e) for m, e in errors.items()}, "plot": png,
             "seconds": round(time.perf_counter() - t0, 1), "_tracks": tracks}
 
@@ -363,7 +377,7 @@ def _plot(d: Path, trace_id: str, tr: Any, tracks: dict[str, Any], errors: dict[
         from deeplocnet.experiments.traces import plot_tracks
     except ImportError:
         return "(no PNG: matplotlib is not installed; pip install 'deeplocnet[sim]')"
-    named = {f"{LABELS[m]} ({float(np.mean(errors[m])):.1f} m)": tracks[m] for m in METHODS}
+    named = {f"{LABELS[m]} ({float(np.mean(errors[m])):.1f} m)": tracks[m] for m in errors}
     try:
         return plot_tracks(d, [{"trace": trace_id, "fold": "left out", "waypoints": tr.waypoints,
                                 "tracks": named}], path)
@@ -371,7 +385,8 @@ def _plot(d: Path, trace_id: str, tr: Any, tracks: dict[str, Any], errors: dict[
         return "(no PNG: matplotlib is not installed; pip install 'deeplocnet[sim]')"
 
 
-LABELS = {"pdr": "PDR alone", "wknn": "WKNN fingerprinting", "pf": "PF: PDR + floor map + AP map"}
+LABELS = {"pdr": "PDR alone", "wknn": "WKNN fingerprinting", "pf": "PF: PDR + floor map + AP map",
+          NO_TAP: "PF without a start tap (fingerprints)"}
 
 
 def phone_table(res: dict[str, Any]) -> str:

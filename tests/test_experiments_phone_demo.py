@@ -103,15 +103,18 @@ def test_pick_trace_rule():
 def test_phone_demo_runs_and_the_filter_wins(tmp_path):
     res = pd.run_phone_demo(seed=1, plot=tmp_path / "phone.png")
     m = res["methods"]
-    assert set(m) == {"pdr", "wknn", "pf"}
+    assert set(m) == {"pdr", "wknn", "pf", pd.NO_TAP}
     for s in m.values():
         assert s["n"] == 12 and all(math.isfinite(s[k]) for k in ("mean_m", "median_m", "p90_m"))
     assert m["pf"]["mean_m"] <= 5.2            # measured 4.03 m
     assert m["pdr"]["mean_m"] <= 6.6           # 5.11 m (deterministic)
     assert m["wknn"]["mean_m"] <= 9.9          # 7.64 m (deterministic)
     assert m["pf"]["mean_m"] < m["pdr"]["mean_m"] and m["pf"]["mean_m"] < m["wknn"]["mean_m"]
+    assert m[pd.NO_TAP]["mean_m"] <= 9.1      # measured 6.99 m (one walk; seeds 2, 3: 5.00, 4.39)
+    assert res["particles_no_tap"] == 10 * res["particles"]
     assert (tmp_path / "phone.png").stat().st_size > 10_000
-    assert "PF: PDR + floor map + AP map" in pd.phone_table(res)
+    table = pd.phone_table(res)
+    assert "PF: PDR + floor map + AP map" in table and "PF without a start tap (fingerprints)" in table
 
 
 def test_demo_command_has_the_phone_rows(tmp_path, capsys):
@@ -124,7 +127,8 @@ def test_demo_command_has_the_phone_rows(tmp_path, capsys):
     assert rc in (0, 1)                          # 1: no shipped classifier (NC only)
     res = json.loads(capsys.readouterr().out)
     phone = res["phone"]
-    assert phone["trace"] == "5dd9e7b29191710006b5705b" and set(phone["methods"]) == {"pdr", "wknn", "pf"}
+    assert phone["trace"] == "5dd9e7b29191710006b5705b"
+    assert set(phone["methods"]) == {"pdr", "wknn", "pf", pd.NO_TAP}
     assert Path(phone["plot"]) == (tmp_path / "demo_phone.png").resolve() and Path(phone["plot"]).is_file()
     args = ["--trials", "1", "--particles", "100", "--out", str(out), "--json", "--no-phone"]
     run_command("deeplocnet demo", cli_demo.__name__, args, "demo")
