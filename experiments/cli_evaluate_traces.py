@@ -38,7 +38,8 @@ PROG = "deeplocnet evaluate-traces"
 DESCRIPTION = "folds by trace on a phone-trace floor: pdr, wknn, apmodel, pf, fastslam waypoint errors"
 
 
-def _survey(value: str) -> int | None:
+def survey_size(value: str) -> int | None:
+    """``--survey-traces``' value: an integer >= 1, or None for ``all``."""
     if value == "all":
         return None
     try:
@@ -64,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="floor folder(s) (path_data_files/, floor_info.json, geojson_map.json); "
                              "several after one --floor or one per --floor")
     parser.add_argument("--folds", type=int, default=d.folds, help="K folds by trace (>= 2)")
-    parser.add_argument("--survey-traces", type=_survey, default=None, metavar="N|all",
+    parser.add_argument("--survey-traces", type=survey_size, default=None, metavar="N|all",
                         help="calibrate each fold on N traces drawn from the other folds (default all)")
     parser.add_argument("--start", choices=STARTS, default=d.start)
     parser.add_argument("--heading", choices=HEADINGS, default=d.heading,

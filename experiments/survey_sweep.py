@@ -13,32 +13,21 @@ and ``survey.md``: mean / median waypoint error per method and the filters' rati
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
 from typing import Any
 
 from deeplocnet.cli_support import guarded
-from deeplocnet.experiments.traces import TraceEvalConfig, evaluate_traces
+from deeplocnet.experiments.cli_evaluate_traces import survey_size
+from deeplocnet.experiments.trace_table import evaluate_and_save
+from deeplocnet.experiments.traces import TraceEvalConfig
 from deeplocnet.output import md_table
 
 METHODS = ("wknn", "apmodel", "pf", "fastslam")
 
 
-def _size(text: str) -> int | None:
-    if text == "all":
-        return None
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--sizes {text!r}: must be an integer >= 1 or 'all'")
-    return n
-
-
-def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
+def markdown(runs: dict[tuple[str, str], dict[str, Any]], folds: int = 5) -> str:
     rows = []
     for (floor, size), r in runs.items():
         m = r["methods"]
@@ -46,8 +35,8 @@ def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
         rows.append([floor, size, r["traces"], r["waypoints"],
                      *(f"{m[c]['mean_m']:.2f} / {m[c]['median_m']:.2f}" for c in METHODS),
                      f"{best / m['wknn']['mean_m']:.2f}"])
-    return ("Waypoint error in m, mean / median, known start, 5 folds by trace; the AP map and the "
-            "fingerprints from N walks of the other folds (all: every one, about 4/5 of the floor).\n\n"
+    return (f"Waypoint error in m, mean / median, known start, {folds} folds by trace; the AP map and the "
+            "fingerprints from N walks of the other folds (all: every one of them).\n\n"
             + md_table(["floor", "survey walks", "traces", "waypoints", *METHODS, "best filter / WKNN"], rows)
             + "\n")
 
@@ -56,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m deeplocnet.experiments.survey_sweep", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--floor", action="append", required=True, help="a floor folder (repeat)")
-    ap.add_argument("--sizes", nargs="+", type=_size, default=[5, 10, 20, None], metavar="N|all")
+    ap.add_argument("--sizes", nargs="+", type=survey_size, default=[5, 10, 20, None], metavar="N|all")
     ap.add_argument("--folds", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
@@ -71,14 +60,9 @@ def main(argv: list[str] | None = None) -> int:
                 label = "all" if n is None else str(n)
                 cfg = TraceEvalConfig(folds=args.folds, seed=args.seed, start="known", methods=METHODS,
                                       survey_traces=n).check()
-                r = evaluate_traces(floor, cfg, progress=sys.stderr.isatty())
-                r.pop("per_trace", None)
-                with open(os.path.join(args.out, f"{name}_{label}.json"), "w", encoding="utf-8") as fh:
-                    json.dump(r, fh, indent=1)
-                runs[(name, label)] = r
-                means = ", ".join(f"{k} {v['mean_m']:.2f}" for k, v in r["methods"].items())
-                print(f"{name} {label} walks: {means}", file=sys.stderr, flush=True)
-        md = markdown(runs)
+                path = os.path.join(args.out, f"{name}_{label}.json")
+                runs[(name, label)] = evaluate_and_save(floor, cfg, path, f"{name} {label} walks")
+        md = markdown(runs, args.folds)
         with open(os.path.join(args.out, "survey.md"), "w", encoding="utf-8") as fh:
             fh.write(md)
         print(md)

@@ -22,7 +22,7 @@ from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.traces import STARTS, TraceEvalConfig, evaluate_traces
 from deeplocnet.output import md_table
 
-__all__ = ["markdown"]
+__all__ = ["evaluate_and_save", "markdown"]
 
 COLUMNS = ("pdr", "wknn", "apmodel", "pf", "fastslam", "pf_smoothed", "fastslam_smoothed")
 
@@ -42,6 +42,18 @@ def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
             + table + "\n")
 
 
+def evaluate_and_save(floor: str, cfg: TraceEvalConfig, path: str, label: str) -> dict[str, Any]:
+    """``evaluate_traces`` on ``floor``, its JSON (per-trace rows dropped) written to ``path``,
+    the means said on stderr as ``label: method mean, ...``; returns the result."""
+    r = evaluate_traces(floor, cfg, progress=sys.stderr.isatty())
+    r.pop("per_trace", None)
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(r, fh, indent=1)
+    means = ", ".join(f"{k} {v['mean_m']:.2f}" for k, v in r["methods"].items())
+    print(f"{label}: {means}", file=sys.stderr, flush=True)
+    return r
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m deeplocnet.experiments.trace_table", description=__doc__)
     ap.add_argument("--floor", action="append", required=True, help="a floor folder (repeat)")
@@ -58,13 +70,8 @@ def main(argv: list[str] | None = None) -> int:
             name = Path(floor).name
             for start in [s.strip() for s in args.starts.split(",") if s.strip()]:
                 cfg = TraceEvalConfig(folds=args.folds, seed=args.seed, start=start).check()
-                r = evaluate_traces(floor, cfg, progress=sys.stderr.isatty())
-                r.pop("per_trace", None)
-                with open(os.path.join(args.out, f"{name}_{start}.json"), "w", encoding="utf-8") as fh:
-                    json.dump(r, fh, indent=1)
-                runs[(name, start)] = r
-                means = ", ".join(f"{k} {v['mean_m']:.2f}" for k, v in r["methods"].items())
-                print(f"{name} {start}: {means}", file=sys.stderr)
+                path = os.path.join(args.out, f"{name}_{start}.json")
+                runs[(name, start)] = evaluate_and_save(floor, cfg, path, f"{name} {start}")
         md = markdown(runs)
         with open(os.path.join(args.out, "phones.md"), "w", encoding="utf-8") as fh:
             fh.write(md)

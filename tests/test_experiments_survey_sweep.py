@@ -9,10 +9,13 @@ from deeplocnet.experiments import survey_sweep as ss
 
 
 def test_sizes_and_bad_sizes(capsys: pytest.CaptureFixture[str]) -> None:
-    assert ss._size("all") is None and ss._size("5") == 5
+    from deeplocnet.experiments.cli_evaluate_traces import survey_size
+
+    assert survey_size("all") is None and survey_size("5") == 5
     with pytest.raises(SystemExit) as exc:
         ss.main(["--floor", "x", "--sizes", "0", "--out", "y"])
-    assert exc.value.code == 2 and "--sizes '0': must be an integer >= 1 or 'all'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "argument --sizes: '0': must be an integer >= 1 or 'all'" in err
 
 
 def test_markdown_ratio_is_the_best_filter_over_wknn() -> None:
