@@ -309,6 +309,8 @@ class FilterBase:
         self.hc_nlos = _checks.choice("hc_nlos", hc_nlos, HC_NLOS)
         if self.hc_nlos != "drop" and self.likelihood != "db":
             raise ValueError(f"hc_nlos == {hc_nlos!r} needs likelihood='db' (it is {likelihood!r})")
+        # hc's calls into sc's mixture: _p_los hardens them, the filters run loglik's "mix"
+        self._hc_branch = self.mode == "hc" and self.hc_nlos == "branch"
         self.max_readings = self._max_readings(max_readings)
         self.pose = _checks.boolean("pose", pose)
         pose_kw = {k: _checks.non_negative_float(k, v) for k, v in (
@@ -862,6 +864,14 @@ class FilterBase:
             np.copyto(out, res, casting="unsafe")
         if self.walls_explain_nlos and self.db.walls is not None:   # counted pairs: LOS
             np.maximum(out, self.db.walls.counted(idx, tmp), out=out)
+        if self._hc_branch:         # the hard call, 1 LOS / 0 NLOS (NaN: NLOS, as "drop" drops it)
+            np.greater_equal(out, F32(0.5), out=out)
+
+    @property
+    def _loglik_mode(self) -> str:
+        """The mode ``db_likelihood.loglik`` runs: hc with ``hc_nlos="branch"`` is the mixture on
+        the hard calls ``_p_los`` gives, every other mode itself."""
+        return "mix" if self._hc_branch else self.mode
 
     def _temper_start(self) -> int:
         """Scans to temper after a start without a position."""

@@ -326,15 +326,12 @@ class FastSLAM(FilterBase):
         np.reciprocal(inv_sn, out=inv_sn)
         if self.mode != "nc":
             self._p_los(h, e, idx, r, inv_s, p_buf, u)
-        branch = self.mode == "hc" and self.hc_nlos == "branch"
-        if branch:               # the hard call (NaN: NLOS, as "drop" drops it) into sc's mixture
-            np.greater_equal(p_buf, F32(0.5), out=p_buf)
-        db_likelihood.loglik(db, "mix" if branch else self.mode, e, p_buf, inv_s, inv_sn, var, out,
+        db_likelihood.loglik(db, self._loglik_mode, e, p_buf, inv_s, inv_sn, var, out,
                              t, u, self._nwork, self._ll32)
         if not self.refine_map:
             return
-        if branch:                                          # hc's kept-pair mask: the LOS calls
-            np.greater_equal(p_buf, F32(0.5), out=t)        # (p was clipped to 1e-6, 1 - 1e-6)
+        if self._hc_branch:                                 # hc's kept-pair mask: the LOS calls
+            np.greater_equal(p_buf, F32(0.5), out=t)        # (mix clipped p to 1e-6, 1 - 1e-6)
         nu, p, mask = e, p_buf, t                           # e is now z, the corrected residual
         if self.mode in ("nc", "hc"):
             gain = u

@@ -61,10 +61,6 @@ class ParticleFilter(FilterBase):
         inv_varn = np.full((k, 1), 1.0 / db.nlos_var, dtype=F32)
         if self.mode != "nc":
             self._p_los(de, e, idx, r, inv_var, p_buf, u_buf)
-        mode = self.mode
-        if mode == "hc" and self.hc_nlos == "branch":   # the hard call (NaN: NLOS, as "drop"
-            np.greater_equal(p_buf, F32(0.5), out=p_buf)   # drops it) into sc's mixture
-            mode = "mix"
         # de's buffer is free from here: the per-pair log-likelihoods go there
-        db_likelihood.loglik(db, mode, e, p_buf, inv_var, inv_varn, None, de_buf, t_buf, u_buf,
+        db_likelihood.loglik(db, self._loglik_mode, e, p_buf, inv_var, inv_varn, None, de_buf, t_buf, u_buf,
                              self._nwork, self._ll32, uniform=db.var_uniform)
