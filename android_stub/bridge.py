@@ -91,7 +91,13 @@ from deeplocnet.android_stub.protocol import (
 )
 from deeplocnet.runtime import Classifier, FastSLAM, FloorMap, ParticleFilter, RangingModel, phone
 from deeplocnet.runtime.apmap import APMap
-from deeplocnet.runtime.fingerprints import FP_LATER_POWER, FP_SCANS, Fingerprints, StartDensity
+from deeplocnet.runtime.fingerprints import (
+    FP_LATER_POWER,
+    FP_SCANS,
+    Fingerprints,
+    StartDensity,
+    start_area_m2,
+)
 from deeplocnet.runtime.floormap_file import load_floor_map
 from deeplocnet.runtime.pdr import HEADING_RING, PDR, WEINBERG_K
 
@@ -289,8 +295,7 @@ class Bridge:
         self._clear_stream()
         # the unknown start's fingerprint scans still to weigh (trace_filters.filter_track's rule)
         self._fp_left = FP_SCANS if start is None and fps is not None else 0
-        self._fp_area = (float(fm.n_free) * float(fm.resolution) ** 2 if fm is not None
-                         else float(np.prod(flt.bounds[1] - flt.bounds[0])))
+        self._fp_area = start_area_m2(fm, flt.bounds)
         return {"ok": "config", "algo": cfg.algo, "mode": cfg.mode, "dim": 2, "n_aps": amap.n_aps,
                 "n_particles": cfg.n_particles, "nbytes": flt.nbytes + (fps.nbytes if fps else 0),
                 "apmap": cfg.apmap, "floor_map": cfg.floor_map, "fingerprints": cfg.fingerprints,

@@ -261,6 +261,7 @@ from deeplocnet.runtime.fingerprints import (  # noqa: F401 - the unknown start'
     FP_STD_M,
     Fingerprints,
     StartDensity,
+    start_area_m2,
 )
 from deeplocnet.runtime.phone import (  # noqa: F401 - the phone filter's settings, declared once there
     AP_STD_M,
@@ -332,7 +333,8 @@ def filter_track(trace: Any, steps: NDArray[np.float64], survey: Any, *, algo: s
     amap = survey.amap.select(survey.amap.usable)
     known = start == "known"
     t0 = float(trace.waypoints[0, 0])
-    fpd = None if known or survey.wknn is None else start_density(survey.wknn, trace, _free_area(survey))
+    area = start_area_m2(survey.floor_map, survey.bounds)
+    fpd = None if known or survey.wknn is None else start_density(survey.wknn, trace, area)
     flt = make_filter(amap, algo=algo, floor_map=survey.floor_map, bounds=survey.bounds,
                       start_xy=start_xy if known else None, rng=rng,
                       n_particles=n_particles if known else n_particles * UNKNOWN_PARTICLE_FACTOR)
@@ -407,9 +409,3 @@ def _mag_events(trace: Any, survey: Any, n_particles: int) -> tuple[Any, Any, An
                                  offset_std_ut=MAG_OFFSET_STD_UT)
 
 
-def _free_area(survey: Any) -> float:
-    """m^2 the unknown start spreads over: the floor map's free cells, else the bounds' box."""
-    fm = survey.floor_map
-    if fm is not None:
-        return float(fm.n_free) * float(fm.resolution) ** 2
-    return float(np.prod(np.asarray(survey.bounds[1] - survey.bounds[0], dtype=np.float64)))

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from deeplocnet.runtime._npz import read_archive
+from deeplocnet.runtime.floormap import FloorMap
 
 EPS_DB = 1e-6           # dB, in the inverse-distance weights: an exact match must not divide by zero
 FP_NEIGHBOURS = 10      # nearest survey fingerprints per scan in the start density
@@ -220,6 +221,15 @@ class Fingerprints:
             return cls(fp, pos, vocab, k=kk, missing_dbm=missing)
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
+
+
+def start_area_m2(floor_map: FloorMap | None, bounds: ArrayLike) -> float:
+    """m^2 an unknown start spreads over: the floor map's free cells, else the ``(2, dim)``
+    bounds' box (its first two axes)."""
+    if floor_map is not None:
+        return float(floor_map.n_free) * float(floor_map.resolution) ** 2
+    lo, hi = np.asarray(bounds, dtype=np.float64)
+    return float(np.prod(hi[:2] - lo[:2]))
 
 
 class StartDensity:

@@ -21,6 +21,7 @@ from deeplocnet.runtime.fingerprints import (
     REST_COLUMN,
     Fingerprints,
     StartDensity,
+    start_area_m2,
 )
 
 VOCAB = [f"aa:bb:cc:dd:ee:{i:02x}" for i in range(6)]
@@ -59,6 +60,16 @@ def test_start_density_against_a_loop() -> None:
         assert dens.log_density(0, xy)[i] == pytest.approx(ref, rel=1e-12)
     with pytest.raises(ValueError, match="area_m2"):
         StartDensity(fps, q, 0.0)
+
+
+def test_start_area_is_the_free_cells_or_the_box() -> None:
+    from deeplocnet.runtime import FloorMap
+
+    occ = np.zeros((10, 20), dtype=bool)
+    occ[:, :5] = True                            # 150 free cells of 0.5 m
+    fm = FloorMap(occ, resolution=0.5, origin=(0.0, 0.0))
+    assert start_area_m2(fm, [[0, 0], [99, 99]]) == pytest.approx(150 * 0.25)
+    assert start_area_m2(None, [[1.0, 2.0], [11.0, 7.0]]) == 50.0
 
 
 def test_save_load_and_a_rest_column_cannot_be_saved_again(tmp_path: Path) -> None:
