@@ -137,12 +137,20 @@ def _fingerprints(args: argparse.Namespace, floor: Path, cfg: TraceEvalConfig
     if args.fingerprints is not None:
         return WKNN.load(args.fingerprints, k=cfg.wknn_k), str(args.fingerprints)
     me = _trace_id(Path(args.trace))
-    others = [load_trace(p) for p in trace_paths(floor) if _trace_id(p) != me]
+    others, bad = [], 0
+    for p in trace_paths(floor):
+        if _trace_id(p) == me:
+            continue
+        try:
+            others.append(load_trace(p))
+        except ValueError as exc:   # a damaged survey walk costs its fingerprints, not the command
+            bad += 1
+            print(f"{PROG}: skipped for the fingerprints: {exc}", file=sys.stderr)
     try:
         wk = WKNN.from_traces(others, k=cfg.wknn_k, missing_dbm=cfg.missing_dbm)
     except ValueError:   # no fresh scan between two waypoints in any of them
         return None, None
-    return wk, f"{len(others)} other traces of the floor"
+    return wk, f"{len(others)} other traces of the floor" + (f" ({bad} unreadable, skipped)" if bad else "")
 
 
 def main(argv: list[str] | None = None) -> int:

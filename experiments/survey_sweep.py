@@ -20,7 +20,7 @@ from typing import Any
 
 from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.cli_evaluate_traces import survey_size
-from deeplocnet.experiments.trace_table import evaluate_and_save
+from deeplocnet.experiments.trace_table import best_filter_ratio, evaluate_and_save, mean_median
 from deeplocnet.experiments.traces import TraceEvalConfig
 from deeplocnet.output import md_table
 
@@ -31,10 +31,8 @@ def markdown(runs: dict[tuple[str, str], dict[str, Any]], folds: int = 5) -> str
     rows = []
     for (floor, size), r in runs.items():
         m = r["methods"]
-        best = min(m[c]["mean_m"] for c in ("pf", "fastslam"))
-        rows.append([floor, size, r["traces"], r["waypoints"],
-                     *(f"{m[c]['mean_m']:.2f} / {m[c]['median_m']:.2f}" for c in METHODS),
-                     f"{best / m['wknn']['mean_m']:.2f}"])
+        rows.append([floor, size, r["traces"], r["waypoints"], *(mean_median(m, c) for c in METHODS),
+                     best_filter_ratio(m)])
     return (f"Waypoint error in m, mean / median, known start, {folds} folds by trace; the AP map and the "
             "fingerprints from N walks of the other folds (all: every one of them).\n\n"
             + md_table(["floor", "survey walks", "traces", "waypoints", *METHODS, "best filter / WKNN"], rows)

@@ -22,18 +22,32 @@ from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.traces import STARTS, TraceEvalConfig, evaluate_traces
 from deeplocnet.output import md_table
 
-__all__ = ["evaluate_and_save", "markdown"]
+__all__ = ["best_filter_ratio", "evaluate_and_save", "markdown", "mean_median"]
 
 COLUMNS = ("pdr", "wknn", "apmodel", "pf", "fastslam", "pf_smoothed", "fastslam_smoothed")
+
+
+def mean_median(methods: dict[str, Any], name: str) -> str:
+    """``mean / median`` of one method's summary, ``-`` if it did not run or scored nothing."""
+    s = methods.get(name)
+    if not s or s.get("mean_m") is None:
+        return "-"
+    return f"{s['mean_m']:.2f} / {s['median_m']:.2f}"
+
+
+def best_filter_ratio(methods: dict[str, Any]) -> str:
+    """The better filter's mean over WKNN's, ``-`` without either."""
+    means = [methods[c]["mean_m"] for c in ("pf", "fastslam") if methods.get(c, {}).get("mean_m") is not None]
+    wknn = methods.get("wknn", {}).get("mean_m")
+    return f"{min(means) / wknn:.2f}" if means and wknn else "-"
 
 
 def markdown(runs: dict[tuple[str, str], dict[str, Any]]) -> str:
     rows = []
     for (floor, start), r in runs.items():
         m = r["methods"]
-        cells = [f"{m[c]['mean_m']:.2f} / {m[c]['median_m']:.2f}" if c in m else "-" for c in COLUMNS]
-        best = min(m[c]["mean_m"] for c in ("pf", "fastslam") if c in m)
-        rows.append([floor, start, r["traces"], r["waypoints"], *cells, f"{best / m['wknn']['mean_m']:.2f}"])
+        rows.append([floor, start, r["traces"], r["waypoints"], *(mean_median(m, c) for c in COLUMNS),
+                     best_filter_ratio(m)])
     table = md_table(["floor", "start", "traces", "waypoints", *COLUMNS, "best filter / WKNN"], rows)
     return ("Waypoint error in m, mean / median over every waypoint after the first, K folds by trace "
             "(calibrated on the other folds). pf / fastslam: PDR steps + floor map + calibrated AP map, "

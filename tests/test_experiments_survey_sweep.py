@@ -28,6 +28,13 @@ def test_markdown_ratio_is_the_best_filter_over_wknn() -> None:
     assert "| 5 | 10 | 60 | 8.00 / 7.00 | 9.00 / 8.00 | 4.00 / 3.00 | 3.00 / 2.00 | 0.38 |" in row
 
 
+def test_a_method_that_did_not_run_is_a_dash() -> None:
+    run = {"traces": 3, "waypoints": 9, "methods": {"wknn": {"mean_m": None, "median_m": None},
+                                                   "pf": {"mean_m": 4.0, "median_m": 3.0}}}
+    row = [r for r in ss.markdown({("X", "5"): run}).splitlines() if r.startswith("| X")][0]
+    assert row == "| X | 5 | 3 | 9 | - | - | 4.00 / 3.00 | - | - |"
+
+
 def test_a_missing_floor_is_one_line(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
     rc = ss.main(["--floor", str(tmp_path / "nope"), "--sizes", "5", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip()

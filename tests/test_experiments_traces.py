@@ -264,6 +264,39 @@ def test_calibrate_fingerprints_and_track_an_unknown_start(tmp_path, capsys):
     assert not (tmp_path / "m2.json").exists()
 
 
+def test_track_unknown_start_skips_an_unreadable_survey_walk(tmp_path, capsys):
+    """A damaged neighbour trace costs its fingerprints, not the command (a new floor's folder
+    may hold one)."""
+    import shutil
+
+    from deeplocnet.experiments import cli_track
+    from deeplocnet.sites import cli_calibrate
+    from deeplocnet.sites.apmap_calibration import _trace_id, trace_paths
+
+    if not F1.is_dir():
+        pytest.skip("site1/F1 data not present")
+    floor = tmp_path / "F1"
+    (floor / "path_data_files").mkdir(parents=True)
+    for f in F1.iterdir():
+        if f.is_file():
+            shutil.copy(f, floor / f.name)
+    paths = trace_paths(F1)[:4]
+    for p in paths:
+        shutil.copy(p, floor / "path_data_files" / p.name)
+    (floor / "path_data_files" / "broken.txt.gz").write_bytes(b"\x1f\x8b not really gzip")
+    amap = tmp_path / "apmap.json"
+    assert cli_calibrate.main(["--floor", str(floor), "--traces", *[_trace_id(p) for p in paths[1:]],
+                               "--out", str(amap), "--json"]) == 0
+    capsys.readouterr()
+    rc = cli_track.main(["--floor", str(floor), "--apmap", str(amap), "--trace", str(paths[0]), "--start",
+                         "unknown", "--particles", "50", "--out", str(tmp_path / "u.csv"), "--json"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    res = json.loads(out.out)
+    assert res["fingerprints"] == "3 other traces of the floor (1 unreadable, skipped)"
+    assert "broken.txt.gz" in out.err
+
+
 def test_one_per_radio_matches_a_loop():
     from deeplocnet.experiments.trace_filters import one_per_radio, radio_groups
 
