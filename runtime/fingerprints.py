@@ -134,6 +134,9 @@ class Fingerprints:
         cut = np.array([keep is not None and b not in keep for b in self.vocab], dtype=bool)
         fp = self.fingerprints[:, ~cut]
         vocab = [b for b, c in zip(self.vocab, cut.tolist(), strict=True) if not c]
+        odd = [b for b in vocab if not b.isascii()]
+        if odd:
+            raise ValueError(f"BSSID {odd[0]!r} is not ASCII: a fingerprint file holds ASCII BSSIDs")
         heard = (fp != self.missing_dbm).T   # BSSID-major: each BSSID's fingerprints in a run
         vals = self.fingerprints[self.fingerprints != self.missing_dbm]
         if np.any(vals != np.round(vals)) or vals.min(initial=0) < -128 or vals.max(initial=-128) > 127:

@@ -114,6 +114,13 @@ def test_bad_files_name_the_file_and_field(tmp_path: Path, change: dict[str, obj
     assert words in str(exc.value), exc.value
 
 
+def test_a_non_ascii_bssid_is_refused_by_name(tmp_path: Path) -> None:
+    fps = Fingerprints(np.array([[-50.0, -60.0]]), [[0.0, 0.0]], ["aa:bb", "café"])
+    with pytest.raises(ValueError, match="BSSID 'café' is not ASCII"):
+        fps.save(tmp_path / "a.npz")
+    assert not (tmp_path / "a.npz").exists()
+
+
 def test_max_cells_refused_before_densifying(tmp_path: Path) -> None:
     small().save(tmp_path / "a.npz")
     with pytest.raises(ValueError, match="a.npz: 8 fingerprints x 6 BSSIDs is 48 readings held dense, "
