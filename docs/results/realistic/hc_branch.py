@@ -53,26 +53,21 @@ for lay in TUNING:
              for a in ("pf", "fastslam") for m in ("hc", "sc", "nc")]
     print(f"| {lay} | " + " | ".join(f"{x:.2f}" for x in cells) + " |", flush=True)
 
-print(f"\n2. FastSLAM's hc, drop against branch ({WALKS} walks): mean RMSE; RMSE before the second "
-      "scan / from it on\n")
-print("| layout | drop | branch | drop: before / from | branch: before / from |\n|---|---:|---:|---|---|")
-means = {"drop": [], "branch": []}
-for lay in TUNING:
-    d, b = (runs(lay, algo="fastslam", mode="hc", hc_nlos=h) for h in ("drop", "branch"))
-    means["drop"].append(d[0])
-    means["branch"].append(b[0])
-    print(f"| {lay} | {d[0]:.2f} | {b[0]:.2f} | {d[1]:.2f} / {d[2]:.2f} | {b[1]:.2f} / {b[2]:.2f} |",
-          flush=True)
-print(f"| mean | {np.mean(means['drop']):.3f} | {np.mean(means['branch']):.3f} | | |")
 
-print(f"\n3. The PF's hc, drop against branch ({WALKS} walks): mean RMSE; RMSE before the second "
-      "scan / from it on\n")
-print("| layout | drop | branch | drop: before / from | branch: before / from |\n|---|---:|---:|---|---|")
-pf = {"drop": [], "branch": []}
-for lay in TUNING:
-    d, b = (runs(lay, algo="pf", mode="hc", hc_nlos=h) for h in ("drop", "branch"))
-    pf["drop"].append(d[0])
-    pf["branch"].append(b[0])
-    print(f"| {lay} | {d[0]:.2f} | {b[0]:.2f} | {d[1]:.2f} / {d[2]:.2f} | {b[1]:.2f} / {b[2]:.2f} |",
-          flush=True)
-print(f"| mean | {np.mean(pf['drop']):.3f} | {np.mean(pf['branch']):.3f} | | |")
+def drop_against_branch(number: int, who: str, algo: str) -> None:
+    """Section ``number``: ``algo``'s hc, drop against branch, per layout and their mean."""
+    print(f"\n{number}. {who} hc, drop against branch ({WALKS} walks): mean RMSE; RMSE before the second "
+          "scan / from it on\n")
+    print("| layout | drop | branch | drop: before / from | branch: before / from |\n|---|---:|---:|---|---|")
+    means: dict[str, list[float]] = {"drop": [], "branch": []}
+    for lay in TUNING:
+        d, b = (runs(lay, algo=algo, mode="hc", hc_nlos=h) for h in ("drop", "branch"))
+        means["drop"].append(d[0])
+        means["branch"].append(b[0])
+        print(f"| {lay} | {d[0]:.2f} | {b[0]:.2f} | {d[1]:.2f} / {d[2]:.2f} | {b[1]:.2f} / {b[2]:.2f} |",
+              flush=True)
+    print(f"| mean | {np.mean(means['drop']):.3f} | {np.mean(means['branch']):.3f} | | |")
+
+
+drop_against_branch(2, "FastSLAM's", "fastslam")
+drop_against_branch(3, "The PF's", "pf")
