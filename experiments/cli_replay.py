@@ -7,8 +7,10 @@
 Defaults are for real data (``--preset real``): a heading state and the RSSI
 likelihood in dB. ``--map`` adds the floor map's walls: the AP plan is then
 registered to the map from the run's own data (printed; ``--registration
-DEG,X,Y`` gives one instead) and the filter runs in the map's frame from an
-unknown start. ``--preset paper`` is the paper's filter as first replayed here.
+DEG,X,Y`` gives one instead), the dB likelihood's NLOS branch is fitted on the
+map the same way (printed; ``--nlos-db LOSS,STD`` gives one instead), and the
+filter runs in the map's frame from an unknown start. ``--preset paper`` is the
+paper's filter as first replayed here.
 Ground truth, when given, is only used for scoring (ATE after Umeyama alignment,
 Sim(2) and SE(2)). The reported trajectory (``--estimate``) is the smoothed one
 (the final particles' histories: a replay has the whole recording) or, with
@@ -23,13 +25,19 @@ import argparse
 import math
 import os
 import sys
-from dataclasses import fields
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
 
 from deeplocnet.experiments.localize_models import resolve_classifier
-from deeplocnet.experiments.register import MIN_FRESH_SCANS, register, runner_up_gap
+from deeplocnet.experiments.register import (
+    MIN_FRESH_SCANS,
+    fit_nlos,
+    needs_nlos_fit,
+    register_and_fit,
+    runner_up_gap,
+)
 from deeplocnet.experiments.replay import (
     ESTIMATES,
     PRESETS,
@@ -114,6 +122,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hc-nlos", choices=HC_NLOS, default=None,
                         help=f"mode hc, likelihood db: a reading called NLOS is dropped or weighed by "
                              f"the NLOS branch (default {d.hc_nlos})")
+    parser.add_argument("--nlos-db", default=None,
+                        help="the dB likelihood's NLOS branch as 'LOSS,STD' (dB) instead of fitting it "
+                             "(default: fitted on the map by the run's evidence, 6,8 without --map)")
     parser.add_argument("--all-readings", action="store_true",
                         help="feed every row's readings, cached repeats included")
     parser.add_argument("--estimate", choices=ESTIMATES, default=None,
@@ -137,6 +148,12 @@ def config_from_args(args: argparse.Namespace) -> ReplayConfig:
         given["start_xy"] = (x, y)
     if args.heading is not None:
         given["heading_deg"] = args.heading
+    if args.nlos_db is not None:
+        try:
+            loss, std = (float(v) for v in args.nlos_db.split(","))
+        except ValueError:
+            raise ValueError(f"--nlos-db == {args.nlos_db!r}, must be 'LOSS,STD' in dB") from None
+        given["nlos_db"] = (loss, std)
     names = {f.name for f in fields(ReplayConfig)}
     assert set(given) <= names
     return ReplayConfig.from_preset(args.preset, algo=args.algo, mode=args.mode,
@@ -199,23 +216,31 @@ def run(args: argparse.Namespace) -> int:
     trial = load_trial(args.aps, args.wifi, args.odom, args.ground_truth)
     cfg = config_from_args(args)
     clf, clf_text = resolve_classifier(args.model, needed=args.mode != "nc")
-    fm, reg, table = None, None, None
+    fm, reg, table, nlos_fits = None, None, None, None
     if args.map is not None:
         if cfg.start_xy is not None or cfg.heading_deg is not None:
             raise ValueError("--start/--heading are AP-frame options; with --map the start is unknown")
         fm = load_floor_map(args.map, coarsen=args.map_coarsen)
+        progress = None if args.json else (lambda m: print(m, file=sys.stderr))
         if args.registration is not None:
             reg = _registration(args.registration)
+            if needs_nlos_fit(cfg):
+                given_reg = reg
+                nlos, nlos_fits = _named(args, lambda: fit_nlos(trial, fm, cfg, given_reg, classifier=clf,
+                                                                progress=progress))
+                cfg = replace(cfg, nlos_db=nlos)
         else:
-            reg, table = _named(args, lambda: register(
-                trial, fm, cfg, classifier=clf,
-                progress=None if args.json else (lambda m: print(m, file=sys.stderr))))
+            reg, cfg, searches = _named(args, lambda: register_and_fit(trial, fm, cfg, classifier=clf,
+                                                                       progress=progress))
+            table, nlos_fits = searches["registration_search"], searches["nlos_fit"]
     elif args.registration is not None:
         raise ValueError("--registration goes with --map")
     res = _named(args, lambda: replay(trial, cfg, classifier=clf, seed=args.seed, floor_map=fm,
                                       registration=reg))
     out = res.to_json()
     out.update(classifier=clf_text, seed=args.seed)
+    if nlos_fits is not None:
+        out["nlos_fit"] = nlos_fits
     if table is not None:
         assert reg is not None
         out["registration_search"] = table
@@ -241,6 +266,9 @@ def run(args: argparse.Namespace) -> int:
         if gap is not None:
             how += f", {gap:.1f} above the best registration elsewhere"
         print(f"AP plan -> map: rotation {r['rotation_deg']:.1f} deg, offset {r['offset_m']} m ({how})")
+        if cfg.nlos_db is not None:
+            how = "given" if nlos_fits is None else f"fitted on the map, best of {len(nlos_fits)} by evidence"
+            print(f"NLOS branch: {cfg.nlos_db[0]:g} dB extra loss, {cfg.nlos_db[1]:g} dB std ({how})")
         for w in out.get("warnings", []):
             print(f"warning: {w}", file=sys.stderr)
     else:

@@ -26,7 +26,7 @@ import numpy as np
 
 from deeplocnet.cli_support import guarded
 from deeplocnet.experiments.localize_models import resolve_classifier
-from deeplocnet.experiments.register import register, registration_mode
+from deeplocnet.experiments.register import needs_nlos_fit, register_and_fit, registration_mode
 from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, load_floor_map, replay
 from deeplocnet.output import md_table
 from deeplocnet.runtime._base import HC_NLOS
@@ -64,22 +64,25 @@ def real_trial_table(trial: Trial, map_yaml: str, *, seeds: int, model: str | No
     registrations: dict[str, Any] = {}
     t0 = time.perf_counter()
     figure: tuple[ReplayResult, Any] | None = None
-    found: dict[str, tuple[Registration, float]] = {}   # by the mode that registers (hc: sc's)
+    # by the mode that registers (hc: sc's): the registration, its fitted NLOS branch, seconds
+    found: dict[str, tuple[Registration, tuple[float, float] | None, float]] = {}
     for mode in modes:
         key = registration_mode(mode)
         if key not in found:
             t_reg = time.perf_counter()
-            reg, _ = register(trial, fm, ReplayConfig(mode=mode, **real_kw), classifier=clf)
-            found[key] = (reg, time.perf_counter() - t_reg)
-        reg, secs = found[key]
-        registrations[mode] = {**reg.to_json(), "seconds": round(secs, 1)}
+            reg, fitted, _ = register_and_fit(trial, fm, ReplayConfig(mode=key, **real_kw), classifier=clf)
+            found[key] = (reg, fitted.nlos_db, time.perf_counter() - t_reg)
+        reg, nlos, secs = found[key]
+        fit_here = needs_nlos_fit(ReplayConfig(mode=mode, **real_kw))
+        map_kw = {**real_kw, "nlos_db": nlos} if fit_here else real_kw
+        registrations[mode] = {**reg.to_json(), "nlos_db": map_kw.get("nlos_db"), "seconds": round(secs, 1)}
         say(f"{mode}: registration {registrations[mode]}")
         for algo in ALGOS:
             row: dict[str, Any] = {"algo": algo, "mode": mode}
             for name, cfg, kw in (
                 ("paper", ReplayConfig.from_preset("paper", algo=algo, mode=mode), {}),
                 ("real", ReplayConfig(algo=algo, mode=mode, **real_kw), {}),
-                ("real_map", ReplayConfig(algo=algo, mode=mode, **real_kw),
+                ("real_map", ReplayConfig(algo=algo, mode=mode, **map_kw),
                  {"floor_map": fm, "registration": reg}),
             ):
                 res = [replay(trial, cfg, classifier=clf, seed=s, **kw) for s in range(seeds)]
@@ -111,6 +114,10 @@ def _figure(t: dict[str, Any], path: str) -> str | None:
         title="real trial, PF-HC seed 0 on the laser map (map frame; AP plan registered from the run)")
 
 
+def _nlos_text(nlos: Any) -> str:
+    return f"{nlos[0]:g} / {nlos[1]:g}" if nlos else "-"
+
+
 def _markdown(t: dict[str, Any]) -> str:
     def cell(d: dict[str, float], key: str) -> str:
         return f"{d[key + '_mean']:.2f} +- {d[key + '_std']:.2f}"
@@ -135,7 +142,9 @@ def _markdown(t: dict[str, Any]) -> str:
     lines += ["", table]
     lines += ["", "Registrations found (AP plan -> map, per mode): "
               + "; ".join(f"{k}: {v['rotation_deg']:.1f} deg, offset {v['offset_m']} m"
-                          for k, v in t["registrations"].items()), ""]
+                          for k, v in t["registrations"].items()) + ".",
+              "NLOS branch on the map (extra loss / std, dB; fitted by evidence, - where the mode has none): "
+              + "; ".join(f"{k}: {_nlos_text(v.get('nlos_db'))}" for k, v in t["registrations"].items()), ""]
     return "\n".join(lines)
 
 

@@ -1,7 +1,9 @@
-"""Register a recording's AP plan to a floor map from the run's own data.
+"""Register a recording's AP plan to a floor map, and fit its NLOS branch, from the run's own data.
 
-    reg, table = register(trial, floor_map, cfg, classifier=clf)
+    reg, cfg, searches = register_and_fit(trial, floor_map, cfg, classifier=clf)
     result = replay(trial, cfg, classifier=clf, floor_map=floor_map, registration=reg)
+
+(``register`` and ``fit_nlos`` are its two steps.)
 
 Two stages, no ground truth anywhere:
 
@@ -16,6 +18,12 @@ Two stages, no ground truth anywhere:
 
 The seeds are fixed, so the registration is a function of the recording, the
 map and the configuration: every replay seed and cell of a table can share it.
+
+``fit_nlos`` then picks the dB likelihood's NLOS branch (extra loss, std) from
+``NLOS_GRID`` by the same evidence, under the registration found: the runtime's
+6 / 8 dB is a guess, not a property of any building. Only with the map: the walls
+pin the trajectory, so the evidence weighs the readings' model; without them, on
+trial 1, the highest-evidence branch gave a worse track (docs/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -31,7 +39,8 @@ from deeplocnet.runtime import Classifier, FloorMap
 from deeplocnet.sites.registration import Registration, footprint_candidates
 from deeplocnet.sites.robot_trial import Trial
 
-__all__ = ["MIN_FRESH_SCANS", "REGISTRATION_SEEDS", "register", "registration_mode", "runner_up_gap"]
+__all__ = ["MIN_FRESH_SCANS", "NLOS_GRID", "REGISTRATION_SEEDS", "fit_nlos", "needs_nlos_fit", "register",
+           "register_and_fit", "registration_mode", "runner_up_gap"]
 
 # The evidence of one replay is noisy: on trial 1 (3000 particles) one seed's log evidence has a
 # std of 2-6 nats (HC) and 6-70 (SC) across seeds, as large as the gaps between registrations
@@ -42,6 +51,8 @@ REGISTRATION_SEEDS = tuple(range(1000, 1012))
 MIN_FRESH_SCANS = 3
 # registrations whose APs sit this far apart on average are different places, not refinements
 DISTINCT_M = 5.0
+# fit_nlos's candidates, (extra loss, std) in dB: the runtime's default (6, 8) among them
+NLOS_GRID = tuple((loss, std) for loss in (0.0, 3.0, 6.0, 10.0, 15.0) for std in (2.0, 3.0, 5.0, 8.0))
 
 
 def registration_mode(mode: str) -> str:
@@ -112,3 +123,47 @@ def runner_up_gap(table: list[dict[str, Any]], ap_xy: Any, best: Registration) -
                                         .apply(xy) - at, axis=1)) >= DISTINCT_M
               and math.isfinite(row["log_evidence"])]
     return round(best.score - max(others), 3) if others else None
+
+
+def needs_nlos_fit(cfg: ReplayConfig) -> bool:
+    """Whether a replay in ``cfg`` weighs readings by the NLOS branch and leaves it to be fitted:
+    the dB likelihood, ``nlos_db`` unset, and sc / mix (or hc on the branch; hc's drop has none)."""
+    uses_branch = cfg.mode in ("sc", "mix") or (cfg.mode == "hc" and cfg.hc_nlos != "drop")
+    return cfg.likelihood == "db" and cfg.nlos_db is None and uses_branch
+
+
+def fit_nlos(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, reg: Registration, *,
+             classifier: Classifier | None, grid: tuple[tuple[float, float], ...] = NLOS_GRID,
+             particles: int = 3000, seeds: tuple[int, ...] = REGISTRATION_SEEDS,
+             progress: Any = None) -> tuple[tuple[float, float], list[dict[str, Any]]]:
+    """The NLOS branch ``(loss_db, std_db)`` of ``grid`` whose replay on ``floor_map`` under ``reg``
+    has the highest mean evidence, and every candidate's score. As :func:`register`: a PF in
+    ``registration_mode(cfg.mode)``, ``particles`` particles, the fixed ``seeds``."""
+    if not grid or particles < 1 or not seeds:
+        raise ValueError(f"grid of {len(grid)}, particles == {particles}, seeds == {seeds!r}: "
+                         "need at least one of each")
+    pf_cfg = replace(cfg, algo="pf", mode=registration_mode(cfg.mode))
+    table: list[dict[str, Any]] = []
+    for loss, std in grid:
+        ev = _evidence(trial, floor_map, replace(pf_cfg, nlos_db=(loss, std)), reg, classifier, particles,
+                       seeds)
+        table.append({"nlos_loss_db": loss, "nlos_db_std": std, "log_evidence": round(ev, 3)})
+        if progress is not None:
+            progress(f"NLOS branch {loss:g} dB loss, {std:g} dB std: evidence {ev:.1f}")
+    best = max(table, key=lambda row: row["log_evidence"])
+    if not math.isfinite(best["log_evidence"]):
+        raise ValueError("no NLOS branch of the grid gives a finite evidence (every replay left the map?)")
+    return (float(best["nlos_loss_db"]), float(best["nlos_db_std"])), table
+
+
+def register_and_fit(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, *, classifier: Classifier | None,
+                     progress: Any = None) -> tuple[Registration, ReplayConfig, dict[str, Any]]:
+    """:func:`register`, then :func:`fit_nlos` if :func:`needs_nlos_fit`: the registration, ``cfg``
+    with the fitted ``nlos_db`` (unchanged if not fitted), and the searches' tables
+    (``registration_search``; ``nlos_fit``, None when not fitted)."""
+    reg, table = register(trial, floor_map, cfg, classifier=classifier, progress=progress)
+    fits = None
+    if needs_nlos_fit(cfg):
+        nlos, fits = fit_nlos(trial, floor_map, cfg, reg, classifier=classifier, progress=progress)
+        cfg = replace(cfg, nlos_db=nlos)
+    return reg, cfg, {"registration_search": table, "nlos_fit": fits}

@@ -94,9 +94,11 @@ class ReplayConfig:
     are not free-space emitters at 0 dBm), the robot's floor from the readings.
     ``paper`` is the paper's filter as this project first replayed it (FSPL from
     0 dBm, range likelihood, no pose state); every figure it gave stays reachable.
-    ``hc_nlos`` stays "drop" here although ``--preset realistic`` (simulation) weighs hc's
-    NLOS calls by the NLOS branch: on trial 1 the branch doubled the online error with the
-    map (docs/RESULTS.md, "Real trial 1 on its floor map").
+    hc weighs a reading it calls NLOS by the NLOS branch (``hc_nlos="branch"``, as
+    ``--preset realistic`` in simulation; the paper preset drops it), and on a map that
+    branch is fitted from the run's own evidence (``nlos_db``, set by
+    ``experiments.register.fit_nlos``): with the runtime's unfitted 6 / 8 dB branch hc
+    did better dropping its NLOS calls (docs/RESULTS.md, "Real trial 1 on its floor map").
     """
 
     preset: str = "real"
@@ -131,7 +133,10 @@ class ReplayConfig:
     wall_penalty: float = 10.0        # with a map: log-weight lost by a step through a wall
     map_particles: int = 10000        # with a map and no start: the global start needs more
     estimate: str = "smoothed"        # the trajectory reported: "smoothed" (offline) or "online"
-    hc_nlos: str = "drop"             # hc (dB likelihood): an NLOS call dropped or on the NLOS "branch"
+    hc_nlos: str = "branch"           # hc (dB likelihood): an NLOS call on the NLOS "branch" or "drop"ped
+    # the NLOS branch (dB likelihood): (extra loss, std) in dB; None: the runtime's 6 / 8. replay --map
+    # and real_trial fit it on the map from the run's own data (experiments.register.fit_nlos)
+    nlos_db: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         _checks.choice("preset", self.preset, PRESETS)
@@ -166,6 +171,13 @@ class ReplayConfig:
             raise ValueError(f"start_xy == {self.start_xy!r}, must be two finite numbers (m)")
         if self.heading_deg is not None and not np.isfinite(self.heading_deg):
             raise ValueError(f"heading_deg == {self.heading_deg!r}, must be finite")
+        if self.nlos_db is not None:
+            if self.likelihood != "db":
+                raise ValueError(f"nlos_db == {self.nlos_db!r} needs likelihood='db' "
+                                 f"(it is {self.likelihood!r})")
+            if (len(self.nlos_db) != 2 or not all(math.isfinite(v) for v in self.nlos_db)
+                    or self.nlos_db[0] < 0 or self.nlos_db[1] <= 0):
+                raise ValueError(f"nlos_db == {self.nlos_db!r}, must be (loss >= 0, std > 0) in dB")
 
     @staticmethod
     def preset_values(name: str) -> dict[str, Any]:
@@ -311,7 +323,9 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
     WiFi-only fit (:func:`initial_pose`). With it, in the map's frame: the AP plan moved
     by ``registration`` (``experiments.register`` finds one from the run's own data),
     particles stratified over the free cells with any heading (the pose state's offset
-    is then the odometry-to-map rotation), steps through walls penalised.
+    is then the odometry-to-map rotation), steps through walls penalised; the NLOS
+    branch is ``cfg.nlos_db``, which ``experiments.register.register_and_fit`` fits on
+    the map (left None, the runtime's unfitted 6 / 8 dB).
     """
     height = robot_height(trial, cfg)
     rssi = _fed(trial, cfg)
@@ -376,6 +390,8 @@ def _make_filter(cfg: ReplayConfig, aps: NDArray[np.float64], height: float, sta
                   device_offset="marginal", offset_std_db=cfg.offset_std_db)
         if cfg.hc_nlos != "drop":             # the runtime's default otherwise (bit-identical)
             kw.update(hc_nlos=cfg.hc_nlos)
+        if cfg.nlos_db is not None:
+            kw.update(nlos_loss_db=cfg.nlos_db[0], nlos_db_std=cfg.nlos_db[1])
     if cfg.pose:
         prior = UNKNOWN_HEADING_STD if on_map else math.radians(cfg.initial_heading_std_deg)
         kw.update(pose=True, heading_std=math.radians(heading_std_deg), initial_heading_std=prior,

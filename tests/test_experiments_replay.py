@@ -77,17 +77,19 @@ def test_bad_files_raise_one_line_errors(tmp_path: Path) -> None:
 
 
 def test_real_preset_on_the_map_beats_odometry_many_times(trial1: Trial, shared_data: Path) -> None:
-    """Trial 1 on its laser map with a given registration (the one `replay --map` finds:
-    280 deg, (-12.39, 56.95) m): PF-HC, 3000 particles, seed 0. Measured: online 1.76 m,
-    smoothed 0.86 m (Sim(2), reported); the odometry alone 15.63 m."""
+    """Trial 1 on its laser map with a given registration (near the one `replay --map` finds:
+    280 deg, (-12.39, 56.95) m) and the NLOS branch `replay --map` fits there (10 / 2 dB): PF-HC,
+    3000 particles, seed 0. Measured: online 1.29 m, smoothed 0.89 m (Sim(2), reported; hc
+    dropping its NLOS calls: 1.76 / 0.86); the odometry alone 15.63 m."""
     from deeplocnet.runtime import Classifier
     from deeplocnet.sites.floorplans import floor_map_from_ros
     from deeplocnet.sites.registration import Registration
 
     fm = floor_map_from_ros(shared_data / "name-building" / "map" / "NAME.yaml", coarsen=2)
     reg = Registration(math.radians(280.0), (-12.391, 56.954))
-    res = replay(trial1, ReplayConfig(algo="pf", mode="hc"), classifier=Classifier.load_default(), seed=0,
-                 floor_map=fm, registration=reg, n_particles=3000)
+    cfg = ReplayConfig(algo="pf", mode="hc", nlos_db=(10.0, 2.0))
+    res = replay(trial1, cfg, classifier=Classifier.load_default(), seed=0, floor_map=fm, registration=reg,
+                 n_particles=3000)
     assert res.frame == "map" and res.extra["height_m"] == 2.4
     assert res.ate_m is not None and round(res.ate_m, 4) == res.extra["smoothed_ate_m"] < 1.3   # reported
     assert res.extra["online_ate_m"] < 0.15 * res.odometry_ate_m

@@ -1,4 +1,4 @@
-"""Replay's ``hc_nlos``: hc's NLOS calls dropped (the default) or on the NLOS branch."""
+"""Replay's ``hc_nlos``: hc's NLOS calls on the NLOS branch (the real preset's default) or dropped."""
 
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ def trial1(shared_data: Path) -> Trial:
 
 
 def test_config_checks_hc_nlos_and_the_paper_preset_keeps_drop() -> None:
-    assert ReplayConfig().hc_nlos == "drop"
-    assert ReplayConfig(hc_nlos="branch").hc_nlos == "branch"
+    assert ReplayConfig().hc_nlos == "branch"
+    assert ReplayConfig(hc_nlos="drop").hc_nlos == "drop"
     assert ReplayConfig.from_preset("paper").hc_nlos == "drop"
     with pytest.raises(ValueError, match="hc_nlos"):
         ReplayConfig(hc_nlos="keep")
@@ -56,10 +56,10 @@ def test_cli_flag_reaches_the_config(shared_data: Path, capsys: pytest.CaptureFi
     base = ["replay", "--aps", str(d / "aps.csv"), "--wifi", str(d / "trial1" / "wifi.csv"),
             "--odom", str(d / "trial1" / "odom.csv"), "--algo", "pf", "--mode", "hc", "--particles", "300",
             "--json"]
-    assert main([*base, "--hc-nlos", "branch"]) == 0
-    assert json.loads(capsys.readouterr().out)["config"]["hc_nlos"] == "branch"
-    assert main(base) == 0
+    assert main([*base, "--hc-nlos", "drop"]) == 0
     assert json.loads(capsys.readouterr().out)["config"]["hc_nlos"] == "drop"
+    assert main(base) == 0
+    assert json.loads(capsys.readouterr().out)["config"]["hc_nlos"] == "branch"
     assert main([*base, "--preset", "paper", "--hc-nlos", "branch"]) == 2
     err = capsys.readouterr().err
     assert "hc_nlos" in err and len(err.strip().splitlines()) == 1

@@ -42,6 +42,9 @@ deeplocnet replay --aps "$D/aps.csv" --wifi "$D/trial1/wifi.csv" --odom "$D/tria
     --json > "$OUT/replay_trial1_fs_sc.json"
 # real trial 1 with the real-data defaults, without and with the floor map (issue 13), 10 seeds
 python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" --out "$OUT/real_trial"
+# ... with hc dropping its NLOS calls (the former default), and where the unfitted branch lost
+python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" --hc-nlos drop \
+    --out "$OUT/real_trial/hc_drop"
 # phone traces of the two ILC 2020 floors, 5 folds, known and unknown start (issue 14; ~2 + 6-7 min per floor)
 I=../shared/data/ilc2020/site1
 python -m deeplocnet.experiments.trace_table --floor "$I/F1" --floor "$I/F2" --folds 5 --seed 0 --out "$OUT/phones"

@@ -1,4 +1,4 @@
-"""Trial 1, real + map, hc: where hc_nlos="branch" loses to "drop", and what the classifier calls.
+"""Trial 1, real + map, hc: "drop" against the NLOS "branch" (unfitted, fitted); what the classifier calls.
 
     python docs/results/real_trial/hc_nlos_diagnosis.py --data ../shared/data/name-building \\
         > docs/results/real_trial/hc_nlos_diagnosis.md
@@ -6,7 +6,8 @@
 A diagnosis, not a tuning: ground truth is used to read the runs, never to run them. The
 registration is the table's (docs/results/real_trial/real_trial.json, hc's; the search runs
 sc for hc, which hc_nlos does not touch), as rounded there: the ATEs differ from the table's
-by up to 0.04 m. For PF-HC and FS-HC, seeds 0-9, each hc_nlos: the
+by up to 0.04 m. For PF-HC and FS-HC, seeds 0-9, hc dropping its NLOS calls, on the runtime's
+unfitted 6 / 8 dB branch, and on the branch ``replay --map`` fits (the table's ``nlos_db``): the
 online RMSE over the rows before the second fresh scan (rows 0-6, the global start) and from
 it on (Sim(2) alignment of the whole track, as the table), and the smoothed ATE. Then, PF-HC
 seed 0: at each fresh scan, the share of (particle, reading) pairs the classifier calls NLOS
@@ -51,10 +52,13 @@ def main() -> None:
     with open(os.path.join(HERE, "real_trial.json"), encoding="utf-8") as fh:
         r = json.load(fh)["registrations"]["hc"]
     reg = Registration(math.radians(r["rotation_deg"]), tuple(r["offset_m"]))
+    variants = {"drop": {"hc_nlos": "drop"}, "branch, 6 / 8": {"hc_nlos": "branch"},
+                f"branch, {r['nlos_db'][0]:g} / {r['nlos_db'][1]:g} (fitted)":
+                    {"hc_nlos": "branch", "nlos_db": tuple(r["nlos_db"])}}
     gt = trial.ground_truth[:, :2]
 
     calls: list[tuple[Any, Any, Any]] = []
-    cls = next(c for c in vars(_base).values() if isinstance(c, type) and "_p_los" in vars(c))
+    cls = next(c for c in _base.FilterBase.__mro__ if "_p_los" in vars(c))
     orig = cls._p_los
 
     def wrapped(self: Any, de: Any, e: Any, idx: Any, rr: Any, inv_var: Any, out: Any, tmp: Any) -> None:
@@ -64,15 +68,15 @@ def main() -> None:
     cls._p_los = wrapped
     print("Trial 1, real + map, hc; registration "
           f"{r['rotation_deg']} deg, {r['offset_m']} m (the table's). Seeds 0-9, mean (min-max).\n")
-    print("| cell | hc_nlos | online, rows 0-6 | online, rows 7-47 | online ATE | smoothed ATE |")
+    print("| cell | hc's NLOS calls | online, rows 0-6 | online, rows 7-47 | online ATE | smoothed ATE |")
     print("|---|---|---|---|---|---|")
     shares: dict[str, list[str]] = {}
     for algo in ("pf", "fastslam"):
-        for hc in ("drop", "branch"):
+        for hc, kw in variants.items():
             vals: list[tuple[float, float, float, float]] = []
             for s in SEEDS:
                 calls.clear()
-                res = replay(trial, ReplayConfig(algo=algo, mode="hc", hc_nlos=hc), classifier=clf, seed=s,
+                res = replay(trial, ReplayConfig(algo=algo, mode="hc", **kw), classifier=clf, seed=s,
                              floor_map=fm, registration=reg)
                 assert res.online is not None
                 _, al = ate(res.online, gt)
