@@ -120,7 +120,7 @@ PF_MAPS = ("true", "prior")      # run_trial's pf_map: the PF's AP map
 # * FastSLAM gets the same set: its 0.08-0.10 m behind the PF is its 0.54 m-off prior map, not
 #   a setting (a PF on that prior scores the same; the evidence margin widened by twice the
 #   prior's std is no better: docs/results/realistic_diagnosis.py).
-# * hc weighs a pair it calls NLOS by the NLOS branch (hc_nlos="branch", runtime/_base.py; the
+# * hc weighs a pair it calls NLOS by the NLOS branch (hc_nlos="branch", runtime/_params.py; the
 #   PF and FastSLAM) instead of dropping it: a dropped pair's 0 beats a kept pair's
 #   log-density at any residual, so "drop" favours particles from which many pairs look NLOS
 #   (HC was worse than NC and SC in every tuning layout). Tuning layouts, 20 walks

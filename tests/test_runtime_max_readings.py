@@ -1,4 +1,4 @@
-"""``max_readings`` (runtime/_base.py): work arrays of that many rows instead of the map's M.
+"""``max_readings`` (runtime/_params.py): work arrays of that many rows instead of the map's M.
 
 With at most that many valid readings per scan the filter is the same, bit for bit, at a
 fraction of the memory; a scan with more is updated with its strongest. The real-phone filter
