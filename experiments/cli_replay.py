@@ -141,18 +141,12 @@ def config_from_args(args: argparse.Namespace) -> ReplayConfig:
     given: dict[str, Any] = {f: getattr(args, a) for a, f in OVERRIDES.items()
                              if getattr(args, a) is not None}
     if args.start is not None:
-        try:
-            x, y = (float(v) for v in args.start.split(","))
-        except ValueError:
-            raise ValueError(f"--start == {args.start!r}, must be 'x,y' in metres") from None
+        x, y = _numbers("--start", args.start, 2, "'x,y' in metres")
         given["start_xy"] = (x, y)
     if args.heading is not None:
         given["heading_deg"] = args.heading
     if args.nlos_db is not None:
-        try:
-            loss, std = (float(v) for v in args.nlos_db.split(","))
-        except ValueError:
-            raise ValueError(f"--nlos-db == {args.nlos_db!r}, must be 'LOSS,STD' in dB") from None
+        loss, std = _numbers("--nlos-db", args.nlos_db, 2, "'LOSS,STD' in dB")
         given["nlos_db"] = (loss, std)
     names = {f.name for f in fields(ReplayConfig)}
     assert set(given) <= names
@@ -160,11 +154,19 @@ def config_from_args(args: argparse.Namespace) -> ReplayConfig:
                                     fresh_only=not args.all_readings, **given)
 
 
-def _registration(text: str) -> Registration:
+def _numbers(flag: str, text: str, count: int, form: str) -> list[float]:
+    """``text`` as ``count`` comma-separated numbers, or a ValueError naming ``flag`` and ``form``."""
     try:
-        deg, x, y = (float(v) for v in text.split(","))
+        vals = [float(v) for v in text.split(",")]
     except ValueError:
-        raise ValueError(f"--registration == {text!r}, must be 'DEG,X,Y' (degrees, metres)") from None
+        vals = []
+    if len(vals) != count:
+        raise ValueError(f"{flag} == {text!r}, must be {form}")
+    return vals
+
+
+def _registration(text: str) -> Registration:
+    deg, x, y = _numbers("--registration", text, 3, "'DEG,X,Y' (degrees, metres)")
     if not all(math.isfinite(v) for v in (deg, x, y)):
         raise ValueError(f"--registration == {text!r}, must be finite numbers")
     return Registration(math.radians(deg), (x, y))

@@ -14,7 +14,7 @@ from deeplocnet.experiments import register as reg_mod
 from deeplocnet.experiments.replay import ReplayConfig, _make_filter
 from deeplocnet.sites.registration import Registration
 from deeplocnet.sites.robot_trial import Trial
-from tests.test_sites_registration import APS_MAP, PLANTED, _l_corridor, _walk
+from tests.test_sites_registration import APS_MAP, PLANTED, _l_corridor, _walk, plan_aps
 
 
 def test_config_checks_nlos_db() -> None:
@@ -84,9 +84,7 @@ def _synthetic_trial(rng: np.random.Generator, nlos_aps: tuple[int, ...] = ()) -
     1 m, n = 2, 3 dB noise, a scan every 3 waypoints; the APs in ``nlos_aps`` read 12 dB weaker
     with 1.5 dB more noise. The AP plan is the planted transform's inverse, odometry exact."""
     path = _walk()
-    rot = PLANTED.rotation_rad
-    c, s = math.cos(-rot), math.sin(-rot)
-    plan = (APS_MAP - np.asarray(PLANTED.offset)) @ np.array([[c, -s], [s, c]]).T
+    plan = plan_aps()
     d = np.linalg.norm(path[:, None, :] - APS_MAP[None, :, :], axis=2)
     rssi = -40.0 - 20.0 * np.log10(np.maximum(d, 1.0)) + rng.normal(0.0, 3.0, d.shape)
     for j in nlos_aps:
@@ -148,3 +146,5 @@ def test_cli_prints_the_fit_and_takes_a_given_branch(shared_data: Path, capsys: 
     assert "--nlos-db" in err and len(err.strip().splitlines()) == 1
     assert main([*base, "--nlos-db", "9,-1"]) == 2
     assert "nlos_db" in capsys.readouterr().err
+    assert main([*base, "--start", "1,2,3"]) == 2         # the flags' shared parser counts the numbers
+    assert "--start == '1,2,3', must be 'x,y' in metres" in capsys.readouterr().err

@@ -36,13 +36,18 @@ APS_MAP = np.array([[3.0, 3.2], [12.0, -1.0], [20.0, 3.0], [28.0, -1.2], [36.0, 
 PLANTED = Registration(math.radians(35.0), (6.0, -4.0))     # plan -> map
 
 
+def plan_aps() -> np.ndarray:
+    """APS_MAP in the AP plan's own frame: the planted transform undone."""
+    c, s = math.cos(-PLANTED.rotation_rad), math.sin(-PLANTED.rotation_rad)
+    out: np.ndarray = (APS_MAP - np.asarray(PLANTED.offset)) @ np.array([[c, -s], [s, c]]).T
+    return out
+
+
 def _trial(rng: np.random.Generator) -> Trial:
     """Readings from a log-distance model (-40 dBm at 1 m, n = 2, 4 dB noise), a scan every
     5 waypoints; odometry with a 1 deg/m heading drift; the AP plan in its own frame."""
     path = _walk()
-    rot = PLANTED.rotation_rad
-    c, s = math.cos(-rot), math.sin(-rot)
-    plan = (APS_MAP - np.asarray(PLANTED.offset)) @ np.array([[c, -s], [s, c]]).T
+    plan = plan_aps()
     d = np.linalg.norm(path[:, None, :] - APS_MAP[None, :, :], axis=2)
     rssi = -40.0 - 20.0 * np.log10(np.maximum(d, 1.0)) + rng.normal(0.0, 4.0, d.shape)
     rssi[np.arange(len(path)) % 5 != 0] = np.nan
