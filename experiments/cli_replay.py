@@ -63,7 +63,7 @@ OVERRIDES = {
     "bounds_pad": "bounds_pad_m", "nlos_model": "nlos_model", "likelihood": "likelihood",
     "db_std": "db_std_db", "height": "height_m", "wall_penalty": "wall_penalty",
     "map_particles": "map_particles", "heading_std": "heading_std_deg", "estimate": "estimate",
-    "hc_nlos": "hc_nlos",
+    "hc_nlos": "hc_nlos", "restarts": "restarts",
 }
 
 
@@ -125,6 +125,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nlos-db", default=None,
                         help="the dB likelihood's NLOS branch as 'LOSS,STD' (dB) instead of fitting it "
                              "(default: fitted on the map by the run's evidence, 6,8 without --map)")
+    parser.add_argument("--restarts", type=int, default=None,
+                        help=f"replay from this many seeds; the smoothed track is the highest-evidence "
+                             f"run's, the online one the first's (default {d.restarts}; paper 1)")
     parser.add_argument("--all-readings", action="store_true",
                         help="feed every row's readings, cached repeats included")
     parser.add_argument("--estimate", choices=ESTIMATES, default=None,
@@ -279,6 +282,11 @@ def run(args: argparse.Namespace) -> int:
     last = res.trajectory[-1]
     print(f"final position ({last[0]:.2f}, {last[1]:.2f}) m in the {res.frame} frame; "
           f"log evidence {res.log_evidence:.1f}")
+    if "restarts" in res.extra:
+        r = res.extra["restarts"]
+        print(f"{len(r['log_evidence'])} restarts, log evidence "
+              + ", ".join(f"{e:.1f}" for e in r["log_evidence"])
+              + f": the smoothed track is run {r['smoothed_from']}'s, the online one run 0's")
     if res.ate_m is not None:
         x = res.extra
         print(f"ATE ({cfg.estimate}, reported): {res.ate_m:.2f} m Sim(2), {res.ate_se2_m:.2f} m SE(2); "

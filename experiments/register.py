@@ -62,7 +62,8 @@ def registration_mode(mode: str) -> str:
 
 def _evidence(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, reg: Registration,
               classifier: Classifier | None, particles: int, seeds: tuple[int, ...]) -> float:
-    ev = [replay(trial, cfg, classifier=classifier, seed=s, floor_map=floor_map, registration=reg,
+    one = replace(cfg, restarts=1)                  # the seeds are the search's own restarts
+    ev = [replay(trial, one, classifier=classifier, seed=s, floor_map=floor_map, registration=reg,
                  n_particles=particles).log_evidence for s in seeds]
     return float(np.mean(ev)) if all(math.isfinite(e) for e in ev) else -math.inf
 

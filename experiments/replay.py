@@ -137,6 +137,9 @@ class ReplayConfig:
     # the NLOS branch (dB likelihood): (extra loss, std) in dB; None: the runtime's 6 / 8. replay --map
     # and real_trial fit it on the map from the run's own data (experiments.register.fit_nlos)
     nlos_db: tuple[float, float] | None = None
+    # runs from independent seeds; the smoothed trajectory is the highest-evidence run's (offline:
+    # a global start can lock onto the wrong place in some runs), the online one always the first's
+    restarts: int = 4
 
     def __post_init__(self) -> None:
         _checks.choice("preset", self.preset, PRESETS)
@@ -148,7 +151,7 @@ class ReplayConfig:
         _checks.choice("hc_nlos", self.hc_nlos, HC_NLOS)
         if self.hc_nlos != "drop" and self.likelihood != "db":
             raise ValueError(f"hc_nlos == {self.hc_nlos!r} needs likelihood='db' (it is {self.likelihood!r})")
-        for name in ("n_particles", "map_particles"):
+        for name in ("n_particles", "map_particles", "restarts"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
                 raise ValueError(f"{name} == {v!r}, must be an integer > 0")
@@ -185,7 +188,8 @@ class ReplayConfig:
         _checks.choice("preset", name, PRESETS)
         if name == "paper":
             return {"preset": "paper", "likelihood": "range", "pose": False, "motion_std_m": 1.0,
-                    "height_m": 0.0, "floor_loss_db": 0.0, "estimate": "online", "hc_nlos": "drop"}
+                    "height_m": 0.0, "floor_loss_db": 0.0, "estimate": "online", "hc_nlos": "drop",
+                    "restarts": 1}
         return {"preset": "real"}
 
     def motion(self, on_map: bool) -> tuple[float, float, float]:
@@ -325,7 +329,10 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
     particles stratified over the free cells with any heading (the pose state's offset
     is then the odometry-to-map rotation), steps through walls penalised; the NLOS
     branch is ``cfg.nlos_db``, which ``experiments.register.register_and_fit`` fits on
-    the map (left None, the runtime's unfitted 6 / 8 dB).
+    the map (left None, the runtime's unfitted 6 / 8 dB). With ``cfg.restarts`` > 1 the
+    recording is replayed that many times from independent seeds (:func:`restart_seeds`): the
+    online trajectory and headings are the first run's (what one device would have shown), the
+    smoothed one, the evidence and FastSLAM's maps the run's with the highest evidence.
     """
     height = robot_height(trial, cfg)
     rssi = _fed(trial, cfg)
@@ -343,14 +350,24 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
         rot = np.array([[c, -s], [s, c]])
         aps = trial.ap_pos
     steps = np.diff(trial.odom[:, :2], axis=0) @ rot.T
-    filt = _make_filter(cfg, aps, height, start, classifier, seed, floor_map, n_particles, trial)
+    seeds = restart_seeds(seed, cfg.restarts)
+    filt = _make_filter(cfg, aps, height, start, classifier, seeds[0], floor_map, n_particles, trial)
     traj, smoothed, headings = _run(filt, steps, rssi, use)
+    evidences, best = [float(filt.log_evidence)], 0
+    for j, run_seed in enumerate(seeds[1:], start=1):
+        run = _make_filter(cfg, aps, height, start, classifier, run_seed, floor_map, n_particles, trial)
+        _, run_smoothed, _ = _run(run, steps, rssi, use)
+        evidences.append(float(run.log_evidence))
+        if evidences[j] > evidences[best]:                       # the first on a tie
+            best, filt, smoothed = j, run, run_smoothed
     odo_placed = trial.odom[:, :2] @ rot.T + ((start - rot @ trial.odom[0, :2]) if not on_map else 0.0)
     primary = smoothed if cfg.estimate == "smoothed" else traj
     res = ReplayResult(primary, odo_placed, use, heading, start, cfg, smoothed=smoothed, headings=headings,
                        online=traj,
                        log_evidence=float(filt.log_evidence), frame="map" if on_map else "ap")
     res.extra["height_m"] = height
+    if cfg.restarts > 1:
+        res.extra["restarts"] = {"log_evidence": [round(e, 4) for e in evidences], "smoothed_from": best}
     if registration is not None:
         res.extra["registration"] = registration.to_json()
     _score(res, trial)
@@ -359,6 +376,18 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
         res.extra["ap_shift_m"] = round(float(np.mean(np.linalg.norm(ap_mean[:, :2] - aps[:, :2],
                                                                      axis=1))), 4)
     return res
+
+
+def restart_seeds(seed: int | Any, restarts: int) -> list[Any]:
+    """``seed`` itself, then ``restarts - 1`` independent generators derived from it (an int seed
+    ``s`` gives ``default_rng([s, j])``, a Generator its ``spawn``, None fresh entropy)."""
+    if restarts == 1:
+        return [seed]
+    if isinstance(seed, np.random.Generator):
+        return [seed, *seed.spawn(restarts - 1)]
+    if seed is None:
+        return [None] * restarts
+    return [seed, *(np.random.default_rng([int(seed), j]) for j in range(1, restarts))]
 
 
 def _make_filter(cfg: ReplayConfig, aps: NDArray[np.float64], height: float, start: NDArray[np.float64],

@@ -79,7 +79,8 @@ def test_bad_files_raise_one_line_errors(tmp_path: Path) -> None:
 def test_real_preset_on_the_map_beats_odometry_many_times(trial1: Trial, shared_data: Path) -> None:
     """Trial 1 on its laser map with a given registration (near the one `replay --map` finds:
     280 deg, (-12.39, 56.95) m) and the NLOS branch `replay --map` fits there (10 / 2 dB): PF-HC,
-    3000 particles, seed 0. Measured: online 1.29 m, smoothed 0.89 m (Sim(2), reported; hc
+    3000 particles, seed 0 (4 restarts, the first the most probable). Measured: online 1.29 m,
+    smoothed 0.89 m (Sim(2), reported; hc
     dropping its NLOS calls: 1.76 / 0.86); the odometry alone 15.63 m."""
     from deeplocnet.runtime import Classifier
     from deeplocnet.sites.floorplans import floor_map_from_ros

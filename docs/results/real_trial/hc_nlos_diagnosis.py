@@ -15,7 +15,8 @@ seed 0: at each fresh scan, the share of (particle, reading) pairs the classifie
 particles within 3 m of the ground truth; and where the prior weight lies (within 3 m of the
 truth, 3-10 m, 10 m or more) and how far its weighted mean is from the truth. The calls are
 read by wrapping the filter's private ``_p_los`` (the classifier's output, before hc hardens
-it); the wrap changes no number.
+it); the wrap changes no number. One run per seed (``restarts=1``): the shares are one
+filter's, and the smoothed ATE is that run's, not replay's most probable of 4.
 """
 
 from __future__ import annotations
@@ -76,8 +77,8 @@ def main() -> None:
             vals: list[tuple[float, float, float, float]] = []
             for s in SEEDS:
                 calls.clear()
-                res = replay(trial, ReplayConfig(algo=algo, mode="hc", **kw), classifier=clf, seed=s,
-                             floor_map=fm, registration=reg)
+                res = replay(trial, ReplayConfig(algo=algo, mode="hc", restarts=1, **kw), classifier=clf,
+                             seed=s, floor_map=fm, registration=reg)
                 assert res.online is not None
                 _, al = ate(res.online, gt)
                 err = np.linalg.norm(al - gt, axis=1)

@@ -1,16 +1,18 @@
-"""Trial 1 walked backwards: a second, harder recording of the same building, before and after the NLOS fit.
+"""Trial 1 walked backwards: a second, harder recording of the same building, former and current defaults.
 
     python docs/results/real_trial/reversed_trial.py --data ../shared/data/name-building \\
         > docs/results/real_trial/reversed_trial.md
 
-A robustness probe, not a tuning: nothing here chose a default. Each fresh reading of trial 1
-stays at the row where it was fresh (every other reading becomes unheard), then the rows are
-reversed: odometry, ground truth and scans. The walk then starts with no scan until row 13, at
-the other end of the building. For the former real defaults ("former": hc dropping its NLOS calls,
-the runtime's unfitted 6 / 8 dB branch) and the current ones (hc on the branch, the branch fitted on
-the map by ``register_and_fit``), each with its own registration searched from the run, the
-mean ATE (Sim(2)) over seeds 0-9, online and smoothed, with and without the map; and the
-paper's filter (``--preset paper``, no map). Ground truth only scores.
+A robustness probe. It tuned no parameter; it is where replay's restarts showed their use
+(docs/RESULTS.md, "Restarts"). Each fresh reading of trial 1 stays at the row where it was
+fresh (every other reading becomes unheard), then the rows are reversed: odometry, ground
+truth and scans. The walk then starts with no scan until row 13, at the other end of the
+building. Two settings, each with its own registration searched from the run:
+"former", the real defaults before session 10 (hc dropping its NLOS calls, the runtime's
+unfitted 6 / 8 dB branch, one run per seed), and "current" (hc on the branch, the branch
+fitted on the map by ``register_and_fit``, 4 restarts). For each, the mean ATE (Sim(2)) over
+seeds 0-9, online and smoothed, with and without the map; and the paper's filter
+(``--preset paper``, no map). Ground truth only scores.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from deeplocnet.sites.robot_trial import Trial, fresh_readings, load_trial
 
 SEEDS = range(10)
 # name: (ReplayConfig overrides, whether the NLOS branch is fitted on the map)
-SETTINGS: dict[str, tuple[dict[str, Any], bool]] = {"former": ({"hc_nlos": "drop"}, False),
+SETTINGS: dict[str, tuple[dict[str, Any], bool]] = {"former": ({"hc_nlos": "drop", "restarts": 1}, False),
                                                     "current": ({}, True)}
 
 
