@@ -45,6 +45,8 @@ python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" 
 # ... with hc dropping its NLOS calls (the former default), and where the unfitted branch lost
 python -m deeplocnet.experiments.real_trial --data "$D" --seeds 10 --model "$M" --hc-nlos drop \
     --out "$OUT/real_trial/hc_drop"
+# trial 1 walked backwards or one fresh scan fewer, former and current defaults (~15 min)
+python docs/results/real_trial/variants.py --data "$D" > "$OUT/real_trial/variants.md"
 # phone traces of the two ILC 2020 floors, 5 folds, known and unknown start (issue 14; ~2 + 6-7 min per floor)
 I=../shared/data/ilc2020/site1
 python -m deeplocnet.experiments.trace_table --floor "$I/F1" --floor "$I/F2" --folds 5 --seed 0 --out "$OUT/phones"
