@@ -135,7 +135,8 @@ def _markdown(t: dict[str, Any]) -> str:
     lines = [f"Real trial, ATE in m, mean +- std over seeds 0-{t['seeds'] - 1}; "
              f"classifier {t['classifier']}.",
              "Online = the filter's estimate at each row; smoothed = the final particles' histories "
-             "(offline). Ground truth only scores."]
+             f"(offline; real presets: the most probable of {t['config_real'].get('restarts', 1)} restarts). "
+             "Ground truth only scores."]
     if t["config_real"].get("hc_nlos", "drop") != "drop":
         lines.append(f"Real preset's hc: a reading called NLOS on the NLOS branch (hc_nlos "
                      f"{t['config_real']['hc_nlos']}), not dropped.")
