@@ -1,9 +1,10 @@
-"""Shared fixtures: where ../shared is, and a seeded generator."""
+"""Shared fixtures: where ../shared is, real robot trial 1, and a seeded generator."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,6 +20,16 @@ def shared_data() -> Path:
     if not path.is_dir():
         pytest.skip(f"shared data not found at {path}")
     return path
+
+
+@pytest.fixture(scope="session")
+def trial1(shared_data: Path) -> Any:
+    """The NAME building's real robot trial 1 (sites.robot_trial.Trial), ground truth included."""
+    from deeplocnet.sites.robot_trial import load_trial
+
+    d = shared_data / "name-building"
+    return load_trial(d / "aps.csv", d / "trial1" / "wifi.csv", d / "trial1" / "odom.csv",
+                      d / "trial1" / "ground_truth.csv")
 
 
 @pytest.fixture

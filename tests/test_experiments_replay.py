@@ -16,13 +16,6 @@ from deeplocnet.sites.robot_trial import Trial, fresh_readings, load_trial, new_
 PAPER_FS_NC_1000_ATE = 13.987599052564546
 
 
-@pytest.fixture(scope="module")
-def trial1(shared_data: Path) -> Trial:
-    d = shared_data / "name-building"
-    return load_trial(d / "aps.csv", d / "trial1" / "wifi.csv", d / "trial1" / "odom.csv",
-                      d / "trial1" / "ground_truth.csv")
-
-
 def test_umeyama_recovers_a_similarity() -> None:
     rng = np.random.default_rng(0)
     src = rng.uniform(-10, 10, (30, 2))

@@ -10,14 +10,7 @@ import pytest
 from deeplocnet.experiments import register as reg_mod
 from deeplocnet.experiments.replay import ReplayConfig, ReplayResult, replay, restart_seeds
 from deeplocnet.runtime import Classifier
-from deeplocnet.sites.robot_trial import Trial, load_trial
-
-
-@pytest.fixture(scope="module")
-def trial1(shared_data: Path) -> Trial:
-    d = shared_data / "name-building"
-    return load_trial(d / "aps.csv", d / "trial1" / "wifi.csv", d / "trial1" / "odom.csv",
-                      d / "trial1" / "ground_truth.csv")
+from deeplocnet.sites.robot_trial import Trial
 
 
 def test_config_and_seeds() -> None:
