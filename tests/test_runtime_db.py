@@ -17,27 +17,11 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter
+from deeplocnet.runtime import FastSLAM, ParticleFilter
+from tests.analytic import AnalyticClassifier, p_los_ref
 
 LN10 = math.log(10.0)
 L_NLOS, STD_NLOS = 7.0, 9.0
-
-
-def p_los_ref(de: float, dr: float) -> float:
-    return 1.0 / (1.0 + math.exp(3.0 * (math.log1p(dr) - math.log1p(de)) - 0.5))
-
-
-class AnalyticClassifier(Classifier):
-    meta: dict[str, Any] = {"kind": "analytic"}
-
-    def p_los(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None = None,
-              ) -> NDArray[np.float32]:
-        z = 3.0 * (np.log1p(np.asarray(dr, np.float64)) - np.log1p(np.asarray(de, np.float64))) - 0.5
-        p = (1.0 / (1.0 + np.exp(z))).astype(np.float32)
-        if out is None:
-            return p
-        out[...] = p
-        return out
 
 
 def scenario(dim: int, m: int, seed: int) -> dict[str, Any]:

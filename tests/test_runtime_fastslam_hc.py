@@ -12,32 +12,11 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter
+from deeplocnet.runtime import FastSLAM, ParticleFilter
+from tests.analytic import AnalyticClassifier, p_los_ref
 
 LN10 = math.log(10.0)
 L_NLOS, STD_NLOS = 4.0, 7.0
-
-
-def p_los_ref(de: float, dr: float) -> float:
-    return 1.0 / (1.0 + math.exp(3.0 * (math.log1p(dr) - math.log1p(de)) - 0.5))
-
-
-class Analytic(Classifier):
-    meta: dict[str, Any] = {"kind": "analytic"}
-
-    def __init__(self, hard: bool = False) -> None:
-        self.hard = hard
-
-    def p_los(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None = None,
-              ) -> NDArray[np.float32]:
-        z = 3.0 * (np.log1p(np.asarray(dr, np.float64)) - np.log1p(np.asarray(de, np.float64))) - 0.5
-        p = (1.0 / (1.0 + np.exp(z))).astype(np.float32)
-        if self.hard:
-            p = (p >= 0.5).astype(np.float32)
-        if out is None:
-            return p
-        out[...] = p
-        return out
 
 
 def scenario(m: int = 7, seed: int = 11) -> dict[str, Any]:
@@ -55,7 +34,7 @@ def scenario(m: int = 7, seed: int = 11) -> dict[str, Any]:
 def make(sc: dict[str, Any], mode: str = "hc", hc_nlos: str = "drop", dof: float | None = None,
          offset: str = "none", hard: bool = False, **kw: Any) -> FastSLAM:
     return FastSLAM(sc["aps"], ap_std=np.linspace(1.0, 3.0, len(sc["aps"])), hc_nlos=hc_nlos,
-                    n_particles=40, mode=mode, likelihood="db", classifier=Analytic(hard),
+                    n_particles=40, mode=mode, likelihood="db", classifier=AnalyticClassifier(hard),
                     ref_dbm=sc["ref"], path_loss_exponent=sc["expo"], db_std=sc["std"], db_dof=dof,
                     nlos_loss_db=L_NLOS, nlos_db_std=STD_NLOS, device_offset=offset,
                     offset_std_db=5.0, resample_threshold=1e-9, seed=2, **kw)
@@ -167,16 +146,16 @@ def test_bad_hc_nlos() -> None:
     with pytest.raises(ValueError, match="hc_nlos == 'soft'"):
         make(sc, hc_nlos="soft")
     with pytest.raises(ValueError, match="hc_nlos == 'branch' needs likelihood='db'"):
-        FastSLAM(sc["aps"], hc_nlos="branch", mode="hc", classifier=Analytic())
+        FastSLAM(sc["aps"], hc_nlos="branch", mode="hc", classifier=AnalyticClassifier())
 
 
 def make_pf(sc: dict[str, Any], mode: str = "hc", dof: float | None = None, offset: str = "none",
             hard: bool = False, **kw: Any) -> ParticleFilter:
     return ParticleFilter(sc["aps"], n_particles=40, mode=mode, likelihood="db",
-                          classifier=Analytic(hard), ref_dbm=sc["ref"], path_loss_exponent=sc["expo"],
-                          db_std=sc["std"], db_dof=dof, nlos_loss_db=L_NLOS, nlos_db_std=STD_NLOS,
-                          device_offset=offset, offset_std_db=5.0, resample_threshold=1e-9, seed=2,
-                          **kw)
+                          classifier=AnalyticClassifier(hard), ref_dbm=sc["ref"],
+                          path_loss_exponent=sc["expo"], db_std=sc["std"], db_dof=dof, nlos_loss_db=L_NLOS,
+                          nlos_db_std=STD_NLOS, device_offset=offset, offset_std_db=5.0,
+                          resample_threshold=1e-9, seed=2, **kw)
 
 
 @pytest.mark.parametrize("dof, offset, uniform", [(None, "none", False), (None, "marginal", False),
@@ -223,6 +202,6 @@ def test_pf_bad_hc_nlos() -> None:
     with pytest.raises(ValueError, match="hc_nlos == 'soft'"):
         make_pf(sc, hc_nlos="soft")
     with pytest.raises(ValueError, match="hc_nlos == 'branch' needs likelihood='db'"):
-        ParticleFilter(sc["aps"], hc_nlos="branch", mode="hc", classifier=Analytic())
+        ParticleFilter(sc["aps"], hc_nlos="branch", mode="hc", classifier=AnalyticClassifier())
     with pytest.raises(ValueError, match="hc_nlos == 1"):
         make_pf(sc, hc_nlos=1)

@@ -17,31 +17,12 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from deeplocnet.runtime import Classifier, FastSLAM, ParticleFilter, RangingModel
+from deeplocnet.runtime import FastSLAM, ParticleFilter, RangingModel
 from deeplocnet.runtime import fastslam as fastslam_module
+from tests.analytic import AnalyticClassifier, p_los_ref
 
 R = 15.0          # sensing range
 SIGMA_N = 3.0     # the paper's dn ~ N(R, 3^2)
-
-
-def p_los_ref(de: float, dr: float) -> float:
-    """A smooth stand-in classifier: LOS when dr ~ de, NLOS when dr >> de."""
-    return 1.0 / (1.0 + math.exp(3.0 * (math.log1p(dr) - math.log1p(de)) - 0.5))
-
-
-class AnalyticClassifier(Classifier):
-    """``p_los_ref`` vectorised in float32, as a runtime classifier."""
-
-    meta: dict[str, Any] = {"kind": "analytic"}
-
-    def p_los(self, de: NDArray[Any], dr: NDArray[Any], out: NDArray[np.float32] | None = None,
-              ) -> NDArray[np.float32]:
-        z = 3.0 * (np.log1p(np.asarray(dr, np.float64)) - np.log1p(np.asarray(de, np.float64))) - 0.5
-        p = (1.0 / (1.0 + np.exp(z))).astype(np.float32)
-        if out is None:
-            return p
-        out[...] = p
-        return out
 
 
 def valid(r: float) -> bool:
