@@ -13,6 +13,7 @@ import numpy as np
 ROOT = Path(__file__).parent
 UNTOUCHED = ("11Dbibli", "edge", "defdiff", "defsthdiff", "testair0", "defstr")
 CELLS = ("2D PF-HC", "2D PF-SC", "2D FS-HC", "2D FS-SC")
+SKIPPED = ("TC2_METIS",)        # no AP heard in its walks: dead reckoning under any filter
 
 
 def table(folder: str = "") -> dict:
@@ -43,3 +44,23 @@ def pooled(diffs: list[np.ndarray], rng: np.random.Generator) -> tuple[float, fl
 def identical(a: dict, b: dict, cells: tuple[str, ...]) -> bool:
     """Whether two runs' tables give the same per-walk RMSEs in ``cells`` of every layout."""
     return all(np.array_equal(per_trial(a, lay, c), per_trial(b, lay, c)) for lay in a for c in cells)
+
+
+def scored(tab: dict) -> list[str]:
+    """The layouts of ``tab`` but ``SKIPPED``, in its order."""
+    return [lay for lay in tab if lay not in SKIPPED]
+
+
+def paired_cell(before: dict, after: dict, cell: str, rng: np.random.Generator
+                ) -> tuple[list[str], dict[bool, list[np.ndarray]]]:
+    """A Markdown row per scored layout for ``cell``: before and after mean RMSE, the paired
+    difference with its bootstrap interval, walks better / worse (``(tuning)`` marks a layout
+    the defaults were chosen on); and the per-walk differences, by whether the layout is
+    untouched."""
+    rows, diffs = [], {True: [], False: []}
+    for lay in scored(before):
+        a, b = per_trial(before, lay, cell), per_trial(after, lay, cell)
+        diffs[lay in UNTOUCHED].append(b - a)
+        rows.append(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {a.mean():.2f} | {b.mean():.2f} | "
+                    f"{ci(b - a, rng)} | {int((b < a).sum())} / {int((b > a).sum())} |")
+    return rows, diffs

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
-from paired_common import CELLS, UNTOUCHED, ci, identical, per_trial, pooled, table  # noqa: E402
+from paired_common import CELLS, UNTOUCHED, identical, paired_cell, per_trial, pooled, scored, table  # noqa: E402
 
 runs = {
     "drop": table("wall_learned"),
@@ -33,18 +33,12 @@ print(f"PF-HC, PF-SC and FS-SC identical walk for walk in both runs: {same}\n")
 print("FS-HC, mean RMSE (m) over 30 walks\n")
 print("| layout | drop | branch | branch - drop (95 % bootstrap CI) | walks better / worse |")
 print("|---|---:|---:|---|---|")
-diffs: dict[bool, list[np.ndarray]] = {True: [], False: []}
-for lay in runs["drop"]:
-    if lay == "TC2_METIS":          # no AP heard: dead reckoning either way
-        continue
-    a, b = per_run("drop", lay, "2D FS-HC"), per_run("branch", lay, "2D FS-HC")
-    diffs[lay in UNTOUCHED].append(b - a)
-    print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {a.mean():.2f} | {b.mean():.2f} | "
-          f"{ci(b - a, rng)} | {int((b < a).sum())} / {int((b > a).sum())} |")
+rows, diffs = paired_cell(runs["drop"], runs["branch"], "2D FS-HC", rng)
+print("\n".join(rows))
 boot_rng = np.random.default_rng(1)
 for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layouts (4)")):
     mean, lo, hi = pooled(diffs[untouched], boot_rng)
-    lays = [lay for lay in runs["drop"] if lay != "TC2_METIS" and (lay in UNTOUCHED) == untouched]
+    lays = [lay for lay in scored(runs["drop"]) if (lay in UNTOUCHED) == untouched]
     allc = {r: np.mean([per_run(r, lay, c).mean() for lay in lays for c in CELLS]) for r in runs}
     fs = {r: np.mean([per_run(r, lay, "2D FS-HC").mean() for lay in lays]) for r in runs}
     print(f"\nThe {label}: FS-HC {fs['drop']:.2f} -> {fs['branch']:.2f} m, pooled over their walks "

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
-from paired_common import CELLS, UNTOUCHED, ci, identical, per_trial, pooled, table  # noqa: E402
+from paired_common import CELLS, UNTOUCHED, identical, paired_cell, per_trial, pooled, scored, table  # noqa: E402
 
 runs = {
     "hcdrop": table("wall_learned"),
@@ -35,14 +35,10 @@ print(f"PF-SC, FS-HC and FS-SC identical walk for walk in both runs: {same}\n")
 print("PF-HC, mean RMSE (m) over 30 walks; PF-SC beside it\n")
 print("| layout | drop | branch | branch - drop (95 % bootstrap CI) | walks better / worse | PF-SC |")
 print("|---|---:|---:|---|---|---:|")
-lays = [lay for lay in runs["drop"] if lay != "TC2_METIS"]     # no AP heard: dead reckoning
-diffs: dict[bool, list[np.ndarray]] = {True: [], False: []}
-for lay in lays:
-    a, b = per_run("drop", lay, "2D PF-HC"), per_run("branch", lay, "2D PF-HC")
-    diffs[lay in UNTOUCHED].append(b - a)
-    print(f"| {lay}{'' if lay in UNTOUCHED else ' (tuning)'} | {a.mean():.2f} | {b.mean():.2f} | "
-          f"{ci(b - a, rng)} | {int((b < a).sum())} / {int((b > a).sum())} | "
-          f"{per_run('branch', lay, '2D PF-SC').mean():.2f} |")
+lays = scored(runs["drop"])
+rows, diffs = paired_cell(runs["drop"], runs["branch"], "2D PF-HC", rng)
+for lay, row in zip(lays, rows, strict=True):
+    print(f"{row} {per_run('branch', lay, '2D PF-SC').mean():.2f} |")
 boot_rng = np.random.default_rng(1)
 for untouched, label in ((True, "untouched layouts (6)"), (False, "tuning layouts (4)")):
     mean, lo, hi = pooled(diffs[untouched], boot_rng)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
-from paired_common import CELLS, UNTOUCHED, per_trial, table  # noqa: E402
+from paired_common import CELLS, UNTOUCHED, per_trial, scored, table  # noqa: E402
 from paired_common import ci as _ci  # noqa: E402
 
 runs = {
@@ -42,9 +42,7 @@ print("| layout | cell | no term | fixed 3 dB | learned | learned - no term (95 
 print("|---|---|---:|---:|---:|---|---|")
 means: dict[bool, list[list[list[float]]]] = {True: [], False: []}
 compact: list[str] = []
-for lay in runs["none"][0]:
-    if lay == "TC2_METIS":          # no AP heard: dead reckoning either way
-        continue
+for lay in scored(runs["none"][0]):
     rows = []
     for cell in CELLS:
         a, f, b = (per_run(r, lay, cell) for r in ("none", "fixed", "learned"))

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # paired_common, one folder up
-from paired_common import CELLS, UNTOUCHED, ci, per_trial, table  # noqa: E402
+from paired_common import CELLS, UNTOUCHED, ci, per_trial, scored, table  # noqa: E402
 
 before = table()
 after = table("wall_term")
@@ -25,9 +25,7 @@ rng = np.random.default_rng(0)
 print("| layout | cell | without the term | with it | with - without (95 % bootstrap CI) |")
 print("|---|---|---:|---:|---|")
 means: dict[bool, list[list[float]]] = {True: [], False: []}
-for lay in before:
-    if lay == "TC2_METIS":          # no AP heard: dead reckoning either way
-        continue
+for lay in scored(before):
     rows = []
     for cell in CELLS:
         a = per_trial(before, lay, cell, KEY)
