@@ -381,6 +381,7 @@ def replay(trial: Trial, cfg: ReplayConfig, *, classifier: Classifier | None = N
 def restart_seeds(seed: int | Any, restarts: int) -> list[Any]:
     """``seed`` itself, then ``restarts - 1`` independent generators derived from it (an int seed
     ``s`` gives ``default_rng([s, j])``, a Generator its ``spawn``, None fresh entropy)."""
+    _checks.seed(seed)                  # the filters' own message for a bad seed, before numpy's
     if restarts == 1:
         return [seed]
     if isinstance(seed, np.random.Generator):

@@ -23,6 +23,8 @@ def test_config_and_seeds() -> None:
     assert seeds[0] == 7 and all(isinstance(g, np.random.Generator) for g in seeds[1:])
     draws = [g.random() for g in seeds[1:]] + [g.random() for g in restart_seeds(7, 3)[1:]]
     assert draws[0] != draws[1] and draws[:2] == draws[2:]        # independent, and reproducible
+    with pytest.raises(ValueError, match="seed == -1, must be an int >= 0"):
+        restart_seeds(-1, 4)
     gen = np.random.default_rng(1)
     assert restart_seeds(gen, 2)[0] is gen and len(restart_seeds(None, 3)) == 3
 
