@@ -34,7 +34,7 @@ from deeplocnet.runtime.algorithms import ALGOS
 from deeplocnet.sites.registration import Registration
 from deeplocnet.sites.robot_trial import Trial, load_trial
 
-__all__ = ["real_trial_table"]
+__all__ = ["building_map", "real_trial_table"]
 
 
 def _stats(results: list[ReplayResult]) -> dict[str, float]:
@@ -114,6 +114,16 @@ def _figure(t: dict[str, Any], path: str) -> str | None:
         title="real trial, PF-HC seed 0 on the laser map (map frame; AP plan registered from the run)")
 
 
+def building_map(data: str) -> str:
+    """The one map YAML in ``data``/map (a building folder's layout), or a ValueError saying to
+    give one."""
+    mdir = os.path.join(data, "map")
+    found = sorted(f for f in os.listdir(mdir) if f.endswith(".yaml")) if os.path.isdir(mdir) else []
+    if len(found) != 1:
+        raise ValueError(f"{mdir}: expected one map .yaml, found {found}; give --map")
+    return os.path.join(mdir, found[0])
+
+
 def _nlos_text(nlos: Any) -> str:
     return f"{nlos[0]:g} / {nlos[1]:g}" if nlos else "-"
 
@@ -169,13 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         tdir = os.path.join(d, args.trial)
         trial = load_trial(os.path.join(d, "aps.csv"), os.path.join(tdir, "wifi.csv"),
                            os.path.join(tdir, "odom.csv"), os.path.join(tdir, "ground_truth.csv"))
-        map_yaml = args.map
-        if map_yaml is None:
-            mdir = os.path.join(d, "map")
-            found = sorted(f for f in os.listdir(mdir) if f.endswith(".yaml")) if os.path.isdir(mdir) else []
-            if len(found) != 1:
-                raise ValueError(f"{mdir}: expected one map .yaml, found {found}; give --map")
-            map_yaml = os.path.join(mdir, found[0])
+        map_yaml = args.map or building_map(d)
         os.makedirs(args.out, exist_ok=True)
         t = real_trial_table(trial, map_yaml, seeds=args.seeds, model=args.model,
                              modes=tuple(m.strip() for m in args.modes.split(",") if m.strip()),

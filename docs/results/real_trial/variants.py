@@ -2,6 +2,7 @@
 
     python docs/results/real_trial/variants.py --data ../shared/data/name-building \\
         > docs/results/real_trial/variants.md
+    # another trial or building of the same layout: --trial NAME [--map MAP.yaml]
 
 A robustness probe. It tuned no parameter; the reversed walk is where replay's restarts showed
 their use (docs/RESULTS.md, "Restarts"), so for them it is not an independent test. Each
@@ -19,11 +20,13 @@ the map. Ground truth only scores. About 15 minutes on one core.
 from __future__ import annotations
 
 import argparse
+import os
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from deeplocnet.experiments.real_trial import building_map
 from deeplocnet.experiments.register import needs_nlos_fit, register, register_and_fit
 from deeplocnet.experiments.replay import ReplayConfig, load_floor_map, replay
 from deeplocnet.runtime import Classifier, FloorMap
@@ -89,18 +92,24 @@ def rows_of(name: str, trial: Trial, fm: FloorMap, clf: Classifier) -> list[str]
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--data", required=True)
-    d = ap.parse_args().data
-    trial = load_trial(f"{d}/aps.csv", f"{d}/trial1/wifi.csv", f"{d}/trial1/odom.csv",
-                       f"{d}/trial1/ground_truth.csv")
-    fm = load_floor_map(f"{d}/map/NAME.yaml")
+    ap.add_argument("--data", required=True, help="building folder: aps.csv, TRIAL/*.csv, map/*.yaml")
+    ap.add_argument("--trial", default="trial1")
+    ap.add_argument("--map", default=None, help="map YAML (default: the one in DATA/map)")
+    args = ap.parse_args()
+    d, tdir = args.data, os.path.join(args.data, args.trial)
+    trial = load_trial(os.path.join(d, "aps.csv"), os.path.join(tdir, "wifi.csv"),
+                       os.path.join(tdir, "odom.csv"), os.path.join(tdir, "ground_truth.csv"))
+    fm = load_floor_map(args.map or building_map(d))
     clf = Classifier.load_default()
-    print("Trial 1 variants (fresh readings only; trial 1's fresh scans are at rows 0, 7, 22, 34 of 48; "
-          "reversed, at 13, 25, 40, 47). Mean ATE (m, Sim(2)) over seeds 0-9.\n")
+    found = variants(trial)
+    forward = np.flatnonzero(fresh_readings(trial.rssi).any(axis=1)).tolist()
+    back = np.flatnonzero(~np.all(np.isnan(found["reversed"].rssi), axis=1)).tolist()
+    print(f"{args.trial} variants (fresh readings only; its fresh scans are at rows {forward} of "
+          f"{trial.rssi.shape[0]}; reversed, at {back}). Mean ATE (m, Sim(2)) over seeds 0-9.\n")
     print("| variant | setting | registration, NLOS branch | cell | map: online | map: smoothed | "
           "no map: online | no map: smoothed | odometry |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, v in variants(trial).items():
+    for name, v in found.items():
         for line in rows_of(name, v, fm, clf):
             print(line, flush=True)
 
