@@ -25,19 +25,13 @@ import argparse
 import math
 import os
 import sys
-from dataclasses import fields, replace
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
 from deeplocnet.experiments.localize_models import resolve_classifier
-from deeplocnet.experiments.register import (
-    MIN_FRESH_SCANS,
-    fit_nlos,
-    needs_nlos_fit,
-    register_and_fit,
-    runner_up_gap,
-)
+from deeplocnet.experiments.register import MIN_FRESH_SCANS, register_and_fit, runner_up_gap
 from deeplocnet.experiments.replay import (
     ESTIMATES,
     PRESETS,
@@ -226,18 +220,11 @@ def run(args: argparse.Namespace) -> int:
         if cfg.start_xy is not None or cfg.heading_deg is not None:
             raise ValueError("--start/--heading are AP-frame options; with --map the start is unknown")
         fm = load_floor_map(args.map, coarsen=args.map_coarsen)
-        progress = None if args.json else (lambda m: print(m, file=sys.stderr))
-        if args.registration is not None:
-            reg = _registration(args.registration)
-            if needs_nlos_fit(cfg):
-                given_reg = reg
-                nlos, nlos_fits = _named(args, lambda: fit_nlos(trial, fm, cfg, given_reg, classifier=clf,
-                                                                progress=progress))
-                cfg = replace(cfg, nlos_db=nlos)
-        else:
-            reg, cfg, searches = _named(args, lambda: register_and_fit(trial, fm, cfg, classifier=clf,
-                                                                       progress=progress))
-            table, nlos_fits = searches["registration_search"], searches["nlos_fit"]
+        given = _registration(args.registration) if args.registration is not None else None
+        reg, cfg, searches = _named(args, lambda: register_and_fit(
+            trial, fm, cfg, classifier=clf, registration=given,
+            progress=None if args.json else (lambda m: print(m, file=sys.stderr))))
+        table, nlos_fits = searches["registration_search"], searches["nlos_fit"]
     elif args.registration is not None:
         raise ValueError("--registration goes with --map")
     res = _named(args, lambda: replay(trial, cfg, classifier=clf, seed=args.seed, floor_map=fm,

@@ -158,11 +158,14 @@ def fit_nlos(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, reg: Registra
 
 
 def register_and_fit(trial: Trial, floor_map: FloorMap, cfg: ReplayConfig, *, classifier: Classifier | None,
-                     progress: Any = None) -> tuple[Registration, ReplayConfig, dict[str, Any]]:
-    """:func:`register`, then :func:`fit_nlos` if :func:`needs_nlos_fit`: the registration, ``cfg``
-    with the fitted ``nlos_db`` (unchanged if not fitted), and the searches' tables
-    (``registration_search``; ``nlos_fit``, None when not fitted)."""
-    reg, table = register(trial, floor_map, cfg, classifier=classifier, progress=progress)
+                     progress: Any = None, registration: Registration | None = None,
+                     ) -> tuple[Registration, ReplayConfig, dict[str, Any]]:
+    """:func:`register` (unless ``registration`` is given), then :func:`fit_nlos` if
+    :func:`needs_nlos_fit`: the registration, ``cfg`` with the fitted ``nlos_db`` (unchanged if
+    not fitted), and the searches' tables (``registration_search`` and ``nlos_fit``, each None
+    when not searched)."""
+    reg, table = ((registration, None) if registration is not None else
+                  register(trial, floor_map, cfg, classifier=classifier, progress=progress))
     fits = None
     if needs_nlos_fit(cfg):
         nlos, fits = fit_nlos(trial, floor_map, cfg, reg, classifier=classifier, progress=progress)

@@ -67,6 +67,9 @@ def test_register_and_fit_takes_the_highest_evidence(monkeypatch: pytest.MonkeyP
     assert cfg.nlos_db == (10.0, 3.0) and cfg.algo == "fastslam"
     assert len(searches["nlos_fit"]) == len(reg_mod.NLOS_GRID) and searches["registration_search"]
     assert {s[:2] for s in seen} == {("pf", "sc")}
+    given, cfg, searches = reg_mod.register_and_fit(trial, fm, ReplayConfig(mode="sc"), classifier=None,
+                                                    registration=PLANTED)
+    assert given is PLANTED and searches["registration_search"] is None and cfg.nlos_db == (10.0, 3.0)
     _, cfg, searches = reg_mod.register_and_fit(trial, fm, ReplayConfig(mode="hc", hc_nlos="drop"),
                                                 classifier=None)
     assert cfg.nlos_db is None and searches["nlos_fit"] is None
